@@ -1,0 +1,1 @@
+"""hexafleet autopilot: the paper's controllers (pure core) and the per-vehicle process."""

@@ -1,0 +1,128 @@
+"""Mission data: the helix reference and the time-varying constraint envelope (pure data + math).
+
+Frames: world W, z up (controller-spec §1.1). Mission time ``t`` [s] is measured from the
+start of the helix item; every expression below is a function of that time only.
+
+The helix of the paper (controller-spec §5.1) is
+    x_d = cx + r sin(w t + phase),  y_d = cy + r cos(w t + phase),  z_d = cz + v_z t,
+    yaw_d = A_yaw sin(w_yaw t)
+and each vehicle flies it about its own offset ``delta_i`` (controller-spec §9 item 1).
+
+An envelope bound is a sum of terms of ``t``:  c0 + c1 t + sum_k A_k sin(w_k t + p_k).
+This covers the paper's forms (§5.4): x in (0.4 sin t - 0.5, 0.6 + 0.1 cos t), z in
+(0.5 t - 0.8, 0.5 t + 0.8). Bounds are absolute positions in W relative to the vehicle's
+offset, so an offset shifts the reference and its envelope together.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+AXES = ("x", "y", "z")
+
+
+@dataclass(frozen=True)
+class SineTerm:
+    """amplitude_m * sin(angular_rate_rps * t + phase_rad)."""
+
+    amplitude_m: float
+    angular_rate_rps: float
+    phase_rad: float = 0.0
+
+
+@dataclass(frozen=True)
+class Bound:
+    """c0 + c1 t + sum of sines [m]; t is mission time [s]."""
+
+    constant_m: float
+    rate_mps: float = 0.0
+    sines: tuple[SineTerm, ...] = ()
+
+    def value(self, t_s: float) -> float:
+        v = self.constant_m + self.rate_mps * t_s
+        for s in self.sines:
+            v += s.amplitude_m * math.sin(s.angular_rate_rps * t_s + s.phase_rad)
+        return v
+
+    def rate(self, t_s: float) -> float:
+        """d/dt of the bound [m/s]."""
+        d = self.rate_mps
+        for s in self.sines:
+            d += s.amplitude_m * s.angular_rate_rps * math.cos(s.angular_rate_rps * t_s + s.phase_rad)
+        return d
+
+
+@dataclass(frozen=True)
+class AxisEnvelope:
+    """k_c(t) < y(t) < kbar_c(t) on one axis (eq. 27)."""
+
+    lower: Bound
+    upper: Bound
+
+
+@dataclass(frozen=True)
+class Helix:
+    """The paper's helix reference (controller-spec §5.1), parametrised."""
+
+    centre_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    radius_m: float = 0.5
+    angular_rate_rps: float = 1.0
+    phase_rad: float = 0.0
+    climb_rate_mps: float = 0.5
+    yaw_amplitude_rad: float = 1.0
+    yaw_angular_rate_rps: float = 0.5
+    duration_s: float = 30.0
+
+    def position(self, t_s: float) -> tuple[float, float, float]:
+        """y_d(t) [m] in W."""
+        a = self.angular_rate_rps * t_s + self.phase_rad
+        cx, cy, cz = self.centre_m
+        return (cx + self.radius_m * math.sin(a), cy + self.radius_m * math.cos(a),
+                cz + self.climb_rate_mps * t_s)
+
+    def velocity(self, t_s: float) -> tuple[float, float, float]:
+        """dy_d/dt [m/s]."""
+        w = self.angular_rate_rps
+        a = w * t_s + self.phase_rad
+        return (self.radius_m * w * math.cos(a), -self.radius_m * w * math.sin(a), self.climb_rate_mps)
+
+    def acceleration(self, t_s: float) -> tuple[float, float, float]:
+        """d2y_d/dt2 [m/s^2]."""
+        w = self.angular_rate_rps
+        a = w * t_s + self.phase_rad
+        return (-self.radius_m * w * w * math.sin(a), -self.radius_m * w * w * math.cos(a), 0.0)
+
+    def yaw(self, t_s: float) -> float:
+        """psi_d(t) [rad]."""
+        return self.yaw_amplitude_rad * math.sin(self.yaw_angular_rate_rps * t_s)
+
+    def yaw_rate(self, t_s: float) -> float:
+        """dpsi_d/dt [rad/s]."""
+        w = self.yaw_angular_rate_rps
+        return self.yaw_amplitude_rad * w * math.cos(w * t_s)
+
+
+@dataclass(frozen=True)
+class Mission:
+    """A helix, its envelope per axis, and per-vehicle offsets (index = instance)."""
+
+    helix: Helix
+    envelope: tuple[AxisEnvelope, AxisEnvelope, AxisEnvelope]
+    offsets_m: tuple[tuple[float, float, float], ...] = field(default_factory=tuple)
+
+    def offset(self, instance: int) -> tuple[float, float, float]:
+        if not self.offsets_m:
+            return (0.0, 0.0, 0.0)
+        return self.offsets_m[instance]
+
+    def margins(self, axis: int, t_s: float) -> tuple[float, float, float, float]:
+        """(k_a, k_b, dk_a/dt, dk_b/dt) [m, m/s] of controller-spec §3.2 on ``axis``.
+
+        k_a = y_d - lower (room below the reference), k_b = upper - y_d (room above).
+        Offsets cancel: both the reference and the bounds move with the vehicle's offset.
+        """
+        env = self.envelope[axis]
+        yd = self.helix.position(t_s)[axis]
+        vd = self.helix.velocity(t_s)[axis]
+        return (yd - env.lower.value(t_s), env.upper.value(t_s) - yd,
+                vd - env.lower.rate(t_s), env.upper.rate(t_s) - vd)

@@ -1,0 +1,1 @@
+"""hexafleet ground station command-line tools."""

@@ -1,0 +1,1 @@
+"""hexafleet simulator: the lockstep six-rotor fleet plant and its MAVLink HIL server."""

@@ -1,0 +1,66 @@
+"""Typed fleet state shared by the plants, the lockstep server and the in-process runner.
+
+Frames (the paper's, controller-spec §1.1):
+  * world frame ``W``: x, y horizontal, z **up** (gravity is -g e3);
+  * body frame ``B``: x forward, y left, z up (FLU), origin at the centre of mass.
+Euler angles are Z-Y-X: ``R = Rz(yaw) Ry(pitch) Rx(roll)`` maps body to world.
+Conversion to MAVLink's NED/FRD happens only in ``simulator.lockstep_codec``.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal, Protocol
+
+import numpy as np
+
+ActuatorMode = Literal["rotor", "channel"]
+
+
+@dataclass(frozen=True)
+class FleetState:
+    """State of N vehicles at one instant. Every array has a leading axis of length N.
+
+    time_us:        sim time [us]
+    pos_w_m:        (N, 3) position in W [m]
+    vel_w_mps:      (N, 3) velocity in W [m/s]
+    euler_rad:      (N, 3) roll, pitch, yaw (Z-Y-X) [rad]
+    quat_wb:        (N, 4) unit quaternion body->world, scalar first (w, x, y, z)
+    omega_b_rps:    (N, 3) body angular rate in B (FLU) [rad/s]
+    euler_rate_rps: (N, 3) Euler-angle rates d/dt(roll, pitch, yaw) [rad/s]
+    on_ground:      (N,) bool, resting on the ground plane z = 0
+    """
+
+    time_us: int
+    pos_w_m: np.ndarray
+    vel_w_mps: np.ndarray
+    euler_rad: np.ndarray
+    quat_wb: np.ndarray
+    omega_b_rps: np.ndarray
+    euler_rate_rps: np.ndarray
+    on_ground: np.ndarray
+
+    @property
+    def n_vehicles(self) -> int:
+        return int(self.pos_w_m.shape[0])
+
+
+class FleetPlant(Protocol):
+    """What the lockstep server and the in-process runner need of a plant.
+
+    ``step`` advances the whole fleet by one fixed step with the actuator values held
+    (zero-order hold). Actuator rows are, per vehicle:
+      * ``"rotor"`` mode: 6 normalised rotor commands in [0, 1], airframe rotor order;
+      * ``"channel"`` mode (paper plant): (u1, u2, u3) [N] position-channel forces of
+        eq. (24) in W, then (u_roll, u_pitch, u_yaw) [rad/s^2] attitude-channel inputs of eq. (6).
+    """
+
+    actuator_mode: ActuatorMode
+    n_vehicles: int
+    dt_s: float
+
+    @property
+    def time_us(self) -> int: ...
+
+    def step(self, actuators: np.ndarray) -> None: ...
+
+    def true_state(self) -> FleetState: ...

@@ -1,0 +1,269 @@
+"""Scenario files: the fleet (plant, airframe, spawns, graph, disturbances, noise, seed)
+and the mission they fly. The same file drives ``hexa-sim``, the in-process runner and the
+SITL launcher.
+
+Every key is checked: an unknown key, a wrong type or a non-physical value raises
+``ConfigError`` naming the file, the key and the reason.
+
+Schema (units in the key names; frames: world z up, controller-spec §1.1)::
+
+    name: paper-decoupled
+    mission: paper_helix.yaml       # path relative to the scenario file
+    mode: decoupled                 # decoupled | cascade   (controller-spec §3.6, §9)
+    duration_s: 30.0                # mission time flown; default: the helix duration
+    dt_s: 0.001                     # physics step = controller tick
+    seed: 1                         # seeds every numpy.random.Generator of the run
+    plant:
+      kind: paper                   # paper (decoupled channels, eqs. 6/24) | rigid (eq. 1)
+      airframe: paper               # built-in airframe name or a YAML path
+      paper_disturbances: true      # g_n1, g_n2, f_iq1 of §5.1 (paper plant only)
+      z_disturbance_scale: 0.1      # controller-spec §3.6 choice for g_32
+    wind: {mean_w_mps: [0, 0, 0], gust_std_mps: 0.0, gust_time_constant_s: 2.0}
+    noise: {position_std_m: 0.0, velocity_std_mps: 0.0, angle_std_rad: 0.0, rate_std_rps: 0.0}
+    graph:
+      leader_gains: [1, 0, 0, 0]
+      adjacency: [[0,0,0,0], [1,0,0,0], [0,1,0,0], [1,0,1,0]]   # row i: from whom i receives
+    controller: {preset: paper, strategy: relative, overrides: {}}
+    vehicles:
+      - {position_m: [0.1, 0.4, 0.0], euler_rad: [0.1, 0.2, 0.2]}
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from simulator.config_error import ConfigError
+
+
+@dataclass(frozen=True)
+class Spawn:
+    """Initial pose of one vehicle in W; at rest (zero velocity and rates)."""
+
+    position_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    euler_rad: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+
+@dataclass(frozen=True)
+class WindConfig:
+    """Constant wind plus first-order (Gauss-Markov) gusts, in W."""
+
+    mean_w_mps: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    gust_std_mps: float = 0.0
+    gust_time_constant_s: float = 2.0
+
+
+@dataclass(frozen=True)
+class NoiseConfig:
+    """White Gaussian measurement noise added to the state sent to the autopilot."""
+
+    position_std_m: float = 0.0
+    velocity_std_mps: float = 0.0
+    angle_std_rad: float = 0.0
+    rate_std_rps: float = 0.0
+
+    @property
+    def enabled(self) -> bool:
+        return any(v > 0.0 for v in (self.position_std_m, self.velocity_std_mps,
+                                     self.angle_std_rad, self.rate_std_rps))
+
+
+@dataclass(frozen=True)
+class PlantConfig:
+    kind: str = "rigid"  # "paper" | "rigid"
+    airframe: str = "hexa_2kg"
+    paper_disturbances: bool = True
+    z_disturbance_scale: float = 0.1
+
+
+@dataclass(frozen=True)
+class FleetConfig:
+    """Everything the simulator needs to build the fleet's plant."""
+
+    plant: PlantConfig
+    spawns: tuple[Spawn, ...]
+    dt_s: float = 0.001
+    seed: int = 1
+    wind: WindConfig = field(default_factory=WindConfig)
+    noise: NoiseConfig = field(default_factory=NoiseConfig)
+
+    @property
+    def n_vehicles(self) -> int:
+        return len(self.spawns)
+
+    @property
+    def actuator_mode(self) -> str:
+        return "channel" if self.plant.kind == "paper" else "rotor"
+
+
+@dataclass(frozen=True)
+class GraphConfig:
+    leader_gains: tuple[float, ...]
+    adjacency: tuple[tuple[float, ...], ...]
+
+
+@dataclass(frozen=True)
+class ControllerConfig:
+    preset: str = "paper"
+    strategy: str = "relative"
+    overrides: tuple[tuple[str, Any], ...] = ()
+
+
+@dataclass(frozen=True)
+class Scenario:
+    path: str
+    name: str
+    mode: str
+    mission_path: str
+    duration_s: float | None
+    fleet: FleetConfig
+    graph: GraphConfig
+    controller: ControllerConfig
+
+
+_TOP_KEYS = {"name", "mission", "mode", "duration_s", "dt_s", "seed", "plant", "wind", "noise",
+             "graph", "controller", "vehicles"}
+
+
+def _check_keys(where: str, d: Any, allowed: set[str]) -> dict:
+    if not isinstance(d, dict):
+        raise ConfigError(f"{where}: expected a mapping, got {type(d).__name__}")
+    unknown = sorted(set(d) - allowed)
+    if unknown:
+        raise ConfigError(f"{where}: unknown key '{unknown[0]}' (allowed: {', '.join(sorted(allowed))})")
+    return d
+
+
+def _num(where: str, v: Any, *, positive: bool = False, nonneg: bool = False) -> float:
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(float(v)):
+        raise ConfigError(f"{where}: expected a finite number, got {v!r}")
+    v = float(v)
+    if positive and v <= 0.0:
+        raise ConfigError(f"{where}: must be > 0, got {v}")
+    if nonneg and v < 0.0:
+        raise ConfigError(f"{where}: must be >= 0, got {v}")
+    return v
+
+
+def _vec3(where: str, v: Any) -> tuple[float, float, float]:
+    if not isinstance(v, (list, tuple)) or len(v) != 3:
+        raise ConfigError(f"{where}: expected a list of 3 numbers, got {v!r}")
+    return tuple(_num(f"{where}[{k}]", x) for k, x in enumerate(v))  # type: ignore[return-value]
+
+
+def load_yaml_mapping(path: Path) -> dict:
+    """Read a YAML file that must hold a mapping; errors name the file."""
+    try:
+        text = path.read_text()
+    except OSError as err:
+        raise ConfigError(f"{path}: cannot read ({err.strerror})") from None
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as err:
+        mark = getattr(err, "problem_mark", None)
+        at = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
+        raise ConfigError(f"{path}: invalid YAML{at}: {getattr(err, 'problem', err)}") from None
+    if not isinstance(data, dict):
+        raise ConfigError(f"{path}: expected a mapping at the top level")
+    return data
+
+
+def parse_scenario(data: dict, path: str = "<scenario>") -> Scenario:
+    f = path
+    _check_keys(f, data, _TOP_KEYS)
+    for req in ("mission", "vehicles", "graph"):
+        if req not in data:
+            raise ConfigError(f"{f}: missing key '{req}'")
+    mode = data.get("mode", "decoupled")
+    if mode not in ("decoupled", "cascade"):
+        raise ConfigError(f"{f}: mode: expected 'decoupled' or 'cascade', got {mode!r}")
+    dt_s = _num(f"{f}: dt_s", data.get("dt_s", 0.001), positive=True)
+    if dt_s > 0.02:
+        raise ConfigError(f"{f}: dt_s: {dt_s} s is too coarse for the 1 kHz controller (max 0.02)")
+    seed = data.get("seed", 1)
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise ConfigError(f"{f}: seed: expected a non-negative integer, got {seed!r}")
+    duration = data.get("duration_s")
+    if duration is not None:
+        duration = _num(f"{f}: duration_s", duration, positive=True)
+
+    p = _check_keys(f"{f}: plant", data.get("plant", {}),
+                    {"kind", "airframe", "paper_disturbances", "z_disturbance_scale"})
+    kind = p.get("kind", "rigid")
+    if kind not in ("paper", "rigid"):
+        raise ConfigError(f"{f}: plant.kind: expected 'paper' or 'rigid', got {kind!r}")
+    airframe = p.get("airframe", "paper" if kind == "paper" else "hexa_2kg")
+    if not isinstance(airframe, str):
+        raise ConfigError(f"{f}: plant.airframe: expected a name or path, got {airframe!r}")
+    if airframe.endswith((".yaml", ".yml")) and not Path(airframe).is_absolute():
+        airframe = str((Path(path).parent / airframe).resolve())
+    pd = p.get("paper_disturbances", True)
+    if not isinstance(pd, bool):
+        raise ConfigError(f"{f}: plant.paper_disturbances: expected true or false, got {pd!r}")
+    plant = PlantConfig(kind=kind, airframe=airframe, paper_disturbances=pd,
+                        z_disturbance_scale=_num(f"{f}: plant.z_disturbance_scale",
+                                                 p.get("z_disturbance_scale", 0.1), nonneg=True))
+    if mode == "decoupled" and kind != "paper":
+        raise ConfigError(f"{f}: mode 'decoupled' needs plant.kind 'paper' (the channel models of eqs. 6 and 24)")
+
+    w = _check_keys(f"{f}: wind", data.get("wind", {}), {"mean_w_mps", "gust_std_mps", "gust_time_constant_s"})
+    wind = WindConfig(mean_w_mps=_vec3(f"{f}: wind.mean_w_mps", w.get("mean_w_mps", [0, 0, 0])),
+                      gust_std_mps=_num(f"{f}: wind.gust_std_mps", w.get("gust_std_mps", 0.0), nonneg=True),
+                      gust_time_constant_s=_num(f"{f}: wind.gust_time_constant_s",
+                                                w.get("gust_time_constant_s", 2.0), positive=True))
+    n = _check_keys(f"{f}: noise", data.get("noise", {}),
+                    {"position_std_m", "velocity_std_mps", "angle_std_rad", "rate_std_rps"})
+    noise = NoiseConfig(**{k: _num(f"{f}: noise.{k}", v, nonneg=True) for k, v in n.items()})
+
+    vehicles = data["vehicles"]
+    if not isinstance(vehicles, list) or not vehicles:
+        raise ConfigError(f"{f}: vehicles: expected a non-empty list of spawn poses")
+    spawns = []
+    for k, v in enumerate(vehicles):
+        _check_keys(f"{f}: vehicles[{k}]", v, {"position_m", "euler_rad"})
+        e = _vec3(f"{f}: vehicles[{k}].euler_rad", v.get("euler_rad", [0, 0, 0]))
+        if abs(e[0]) >= math.pi / 2 or abs(e[1]) >= math.pi / 2:
+            raise ConfigError(f"{f}: vehicles[{k}].euler_rad: |roll| and |pitch| must be < pi/2 (Assumption of §1.1)")
+        spawns.append(Spawn(position_m=_vec3(f"{f}: vehicles[{k}].position_m", v.get("position_m", [0, 0, 0])),
+                            euler_rad=e))
+    nv = len(spawns)
+
+    g = _check_keys(f"{f}: graph", data["graph"], {"leader_gains", "adjacency"})
+    lg = g.get("leader_gains")
+    adj = g.get("adjacency")
+    if not isinstance(lg, list) or len(lg) != nv:
+        raise ConfigError(f"{f}: graph.leader_gains: expected {nv} numbers (one per vehicle), got {lg!r}")
+    if not isinstance(adj, list) or len(adj) != nv or any(not isinstance(r, list) or len(r) != nv for r in adj):
+        raise ConfigError(f"{f}: graph.adjacency: expected a {nv}x{nv} matrix (row i: from whom vehicle i receives)")
+    graph = GraphConfig(
+        leader_gains=tuple(_num(f"{f}: graph.leader_gains[{i}]", x, nonneg=True) for i, x in enumerate(lg)),
+        adjacency=tuple(tuple(_num(f"{f}: graph.adjacency[{i}][{j}]", x, nonneg=True) for j, x in enumerate(r))
+                        for i, r in enumerate(adj)))
+
+    c = _check_keys(f"{f}: controller", data.get("controller", {}), {"preset", "strategy", "overrides"})
+    strategy = c.get("strategy", "relative")
+    if strategy not in ("fixed", "switching", "relative"):
+        raise ConfigError(f"{f}: controller.strategy: expected fixed, switching or relative, got {strategy!r}")
+    ov = c.get("overrides", {}) or {}
+    if not isinstance(ov, dict):
+        raise ConfigError(f"{f}: controller.overrides: expected a mapping of parameter name to value")
+    controller = ControllerConfig(preset=str(c.get("preset", "paper")), strategy=strategy,
+                                  overrides=tuple(sorted(ov.items())))
+
+    mission = data["mission"]
+    if not isinstance(mission, str):
+        raise ConfigError(f"{f}: mission: expected a path to a mission YAML file")
+    mission_path = mission if Path(mission).is_absolute() else str((Path(path).parent / mission).resolve())
+
+    fleet = FleetConfig(plant=plant, spawns=tuple(spawns), dt_s=dt_s, seed=seed, wind=wind, noise=noise)
+    return Scenario(path=path, name=str(data.get("name", Path(path).stem)), mode=mode,
+                    mission_path=mission_path, duration_s=duration, fleet=fleet, graph=graph,
+                    controller=controller)
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    path = Path(path)
+    return parse_scenario(load_yaml_mapping(path), str(path))
