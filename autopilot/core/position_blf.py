@@ -1,0 +1,160 @@
+"""One axis of the outer (position) loop with the asymmetric time-varying barrier Lyapunov
+function (controller-spec §3.3–§3.5, eqs. 26, 28–36).
+
+Frame: world W, z up; axis n ∈ {x, y, z}. Per sample, with margins k_a, k_b > 0 (§3.2):
+
+    s1  = η1 − y_d                                                            (26)
+    ξ   = 1/(k_b² − s1²) if s1 > 0 else 1/(k_a² − s1²)                        (29)
+    c̄   = sqrt((k̇_b/k_b)² + (k̇_a/k_a)² + Φ)                                  (31)
+    Ψ1  = ‖φ([η1])‖ + 1,  T1 = tanh(ξ s1 Ψ1/ϖ1)                               (§4)
+    a1  = ẏ_d − (c1 + c̄) s1 − Θ̂1 Ψ1 T1                                       (30)
+    ȧ1  ≈ D(a1)            D = SMD (§3.4, eq. 34) or DSC filter (§8)
+    s2  = η2 − a1                                                             (26)
+    Ψ2  = ‖φ([η1, η2])‖ + 1,  T2 = tanh(s2 Ψ2/ϖ2),  Td = tanh(s2/ϖ2)
+    u   = −m [c2 s2 + s2/2 − ȧ1 + d̂ Td + Θ̂2 Ψ2 T2 + ξ s1]                    (35)
+    Θ̂1' = r1 ξ s1 Ψ1 T1 − σ1 Θ̂1,  d̂' = r̄ s2 Td − σ̄ d̂,  Θ̂2' = r2 s2 Ψ2 T2 − σ2 Θ̂2   (32, 36)
+
+Variants (parameters, all off by default = the paper):
+* ``use_dsc``: the DSC filter τ ȧ_f + a_f = a1 replaces only the derivative estimate, as the
+  spec's independent implementation did (§8); ``dsc_classic_s2`` also sets s2 = η2 − a_f
+  (classic DSC), with a_f the filter state of this sample before its update.
+* ``accel_ff`` (§9 design rule): ȧ1 ≈ ÿ_d + D(a1 − ẏ_d), i.e. the reference acceleration is
+  fed forward and only a1 − ẏ_d is differentiated (the SMD with ε = 0.2 cannot follow ÿ_d).
+  With classic DSC s2 the filtered value is then a_f + ẏ_d.
+
+Barrier guard (§3.3): if |s1| ≥ the active margin (or a margin ≤ 0) the constraint is
+violated; ``barrier_violated`` is set and the denominator of ξ is clamped to
+``denom_min_m2`` > 0, so u stays finite. Margins in c̄ are floored at sqrt(denom_min_m2).
+
+Normalised margin (output): margin_frac = min((k_b − s1)/k_b, (k_a + s1)/k_a), the distance
+to the nearer barrier as a fraction of that side's margin: 1 on the reference, 0 on the
+barrier, < 0 outside the envelope.
+
+The differentiator is initialised on the first sample with that sample's input (ζ0(0) = a1(0),
+ζ1(0) = 0, a_f(0) = a1(0); spec §2.5, §5.2), so its first estimate is 0.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import NamedTuple, Union
+
+from autopilot.core.dsc import DscParams, DscState, dsc_step
+from autopilot.core.rbf import PAPER_RBF, RbfBasis, psi_from_sums
+from autopilot.core.smd import SmdParams, SmdState, smd_step
+
+
+@dataclass(frozen=True, slots=True)
+class BlfAxisParams:
+    """Gains of one position axis (spec §5.1 defaults are the paper's x axis).
+
+    c1, c2 [1/s]; r1, r2, rbar: adaptation rates; sigma1, sigma2, sigmabar: leakages [1/s];
+    varpi1, varpi2: tanh widths ϖ; phi: Φ inside c̄'s root [1/s²];
+    smd: SMD gains (eq. 34); dsc: DSC time constant; use_dsc / dsc_classic_s2 / accel_ff:
+    variants (module docstring); denom_min_m2: floor of ξ's denominator [m²]; rbf: Ψ basis.
+    """
+
+    c1: float = 10.0
+    c2: float = 10.0
+    r1: float = 0.1
+    sigma1: float = 1.5
+    r2: float = 0.1
+    sigma2: float = 1.5
+    rbar: float = 0.1
+    sigmabar: float = 1.5
+    varpi1: float = 0.02
+    varpi2: float = 0.02
+    phi: float = 0.1
+    smd: SmdParams = field(default_factory=SmdParams)
+    dsc: DscParams = field(default_factory=DscParams)
+    use_dsc: bool = False
+    dsc_classic_s2: bool = False
+    accel_ff: bool = False
+    denom_min_m2: float = 1e-6
+    rbf: RbfBasis = PAPER_RBF
+
+
+class BlfState(NamedTuple):
+    """Adaptive estimates Θ̂1, Θ̂2, d̂ and the differentiator state (None before the first sample)."""
+
+    theta1: float = 0.0
+    theta2: float = 0.0
+    d_hat: float = 0.0
+    diff: Union[SmdState, DscState, None] = None
+
+
+class BlfOutput(NamedTuple):
+    """u_n [N]; s1 [m]; a1 [m/s]; s2 [m/s]; ξ [1/m²]; c̄ [1/s]; ȧ1 estimate [m/s²];
+    margin_frac [-] (module docstring); barrier_violated."""
+
+    u_n: float
+    s1_m: float
+    a1_mps: float
+    s2_mps: float
+    xi: float
+    cbar: float
+    a1_dot: float
+    margin_frac: float
+    barrier_violated: bool
+
+
+def blf_step(p: BlfAxisParams, st: BlfState, eta1_m: float, eta2_mps: float, yd_m: float,
+             yd_dot_mps: float, yd_ddot_mps2: float,
+             margins: tuple[float, float, float, float], mass_kg: float,
+             dt_s: float) -> tuple[BlfOutput, BlfState]:
+    """One sample of the axis loop.
+
+    eta1_m, eta2_mps: measured position [m] and velocity [m/s] on the axis
+    yd_m, yd_dot_mps, yd_ddot_mps2: reference and its derivatives (ÿ_d used only if accel_ff)
+    margins: (k_a, k_b, k̇_a, k̇_b) [m, m, m/s, m/s] as from ``Mission.margins``
+    mass_kg: nominal mass m [kg];  dt_s: controller step [s]
+    """
+    ka, kb, ka_dot, kb_dot = margins
+    s1 = eta1_m - yd_m
+    # (29): one active side; guard at and beyond the barrier (§3.3)
+    k = kb if s1 > 0.0 else ka
+    denom = k * k - s1 * s1
+    violated = k <= 0.0 or abs(s1) >= k
+    if denom < p.denom_min_m2:
+        denom = p.denom_min_m2
+    xi = 1.0 / denom
+    k_floor = math.sqrt(p.denom_min_m2)
+    ka_s = ka if ka > k_floor else k_floor
+    kb_s = kb if kb > k_floor else k_floor
+    margin_frac = min((kb - s1) / kb_s, (ka + s1) / ka_s)
+    ra = ka_dot / ka_s
+    rb = kb_dot / kb_s
+    cbar = math.sqrt(rb * rb + ra * ra + p.phi)  # (31), square-root form
+    # (30): virtual control
+    psi1 = psi_from_sums(p.rbf, 1, eta1_m, eta1_m * eta1_m)
+    t1 = math.tanh(xi * s1 * psi1 / p.varpi1)
+    a1 = yd_dot_mps - (p.c1 + cbar) * s1 - st.theta1 * psi1 * t1
+    # (34) or §8: derivative of a1
+    value = a1 - yd_dot_mps if p.accel_ff else a1
+    diff = st.diff
+    if p.use_dsc:
+        if diff is None:
+            diff = DscState(value)
+        a_f = diff.filtered
+        rate, diff = dsc_step(p.dsc, diff, value, dt_s)
+    else:
+        if diff is None:
+            diff = SmdState(value, 0.0)
+        rate, diff = smd_step(p.smd, diff, value, dt_s)
+    if p.accel_ff:
+        rate += yd_ddot_mps2
+    if p.use_dsc and p.dsc_classic_s2:
+        s2 = eta2_mps - (a_f + yd_dot_mps if p.accel_ff else a_f)
+    else:
+        s2 = eta2_mps - a1
+    # (35)
+    psi2 = psi_from_sums(p.rbf, 2, eta1_m + eta2_mps, eta1_m * eta1_m + eta2_mps * eta2_mps)
+    t2 = math.tanh(s2 * psi2 / p.varpi2)
+    td = math.tanh(s2 / p.varpi2)
+    u = -mass_kg * (p.c2 * s2 + 0.5 * s2 - rate + st.d_hat * td + st.theta2 * psi2 * t2 + xi * s1)
+    # (32), (36): forward Euler with this sample's values (§5.3)
+    th1 = st.theta1 + dt_s * (p.r1 * xi * s1 * psi1 * t1 - p.sigma1 * st.theta1)
+    dh = st.d_hat + dt_s * (p.rbar * s2 * td - p.sigmabar * st.d_hat)
+    th2 = st.theta2 + dt_s * (p.r2 * s2 * psi2 * t2 - p.sigma2 * st.theta2)
+    return (BlfOutput(u, s1, a1, s2, xi, cbar, rate, margin_frac, violated),
+            BlfState(th1, th2, dh, diff))
