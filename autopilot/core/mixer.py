@@ -133,49 +133,76 @@ class MixOutput(NamedTuple):
 
 def _max_scale(base: list[float], d: list[float], lo: tuple[float, ...], hi: tuple[float, ...]) -> float:
     """Largest k ∈ [0, 1] with lo ≤ base + k·d ≤ hi for every rotor; −1 if none exists."""
-    k_lo, k_hi = 0.0, 1.0
+    k_lo = 0.0
+    k_hi = 1.0
     for r in range(N_ROTORS):
         dr = d[r]
-        a = lo[r] - base[r]
-        c = hi[r] - base[r]
         if dr > 0.0:
-            k_lo = max(k_lo, a / dr)
-            k_hi = min(k_hi, c / dr)
+            a = (lo[r] - base[r]) / dr
+            c = (hi[r] - base[r]) / dr
         elif dr < 0.0:
-            k_lo = max(k_lo, c / dr)
-            k_hi = min(k_hi, a / dr)
-        elif a > 0.0 or c < 0.0:
-            return -1.0
+            a = (hi[r] - base[r]) / dr
+            c = (lo[r] - base[r]) / dr
+        else:
+            if base[r] < lo[r] or base[r] > hi[r]:
+                return -1.0
+            continue
+        if a > k_lo:
+            k_lo = a
+        if c < k_hi:
+            k_hi = c
     return k_hi if k_hi >= k_lo else -1.0
 
 
 def mix(mixer: Mixer, u1_n: float, u2_nm: float, u3_nm: float, u4_nm: float) -> MixOutput:
     """Allocate the wrench (U1 [N], U2, U3, U4 [N·m]) to the rotors with §1.6's priority."""
-    inv = mixer.inverse
     lo, hi = mixer.w_min, mixer.w_max
-    u1 = min(max(u1_n, mixer.thrust_min_n), mixer.thrust_max_n)
-    w1 = [row[0] * u1 for row in inv]
-    w23 = [row[1] * u2_nm + row[2] * u3_nm for row in inv]
-    w4 = [row[3] * u4_nm for row in inv]
-    base = [w1[r] + w23[r] for r in range(N_ROTORS)]
+    u1 = u1_n
+    if u1 < mixer.thrust_min_n:
+        u1 = mixer.thrust_min_n
+    elif u1 > mixer.thrust_max_n:
+        u1 = mixer.thrust_max_n
+    w1 = []
+    w23 = []
+    w4 = []
+    base = []
+    for i0, i1, i2, i3 in mixer.inverse:
+        a = i0 * u1
+        b = i1 * u2_nm + i2 * u3_nm
+        w1.append(a)
+        w23.append(b)
+        w4.append(i3 * u4_nm)
+        base.append(a + b)
     k23 = 1.0
     k4 = _max_scale(base, w4, lo, hi)
     if k4 < 0.0:
-        k23 = max(_max_scale(w1, w23, lo, hi), 0.0)  # w1 alone is feasible, so k23 >= 0
+        k23 = _max_scale(w1, w23, lo, hi)  # w1 alone is feasible, so k23 >= 0 up to rounding
+        if k23 < 0.0:
+            k23 = 0.0
         base = [w1[r] + k23 * w23[r] for r in range(N_ROTORS)]
-        k4 = max(_max_scale(base, w4, lo, hi), 0.0)
+        k4 = _max_scale(base, w4, lo, hi)
+        if k4 < 0.0:
+            k4 = 0.0
     w = []
     cmd = []
+    f = t_roll = t_pitch = t_yaw = 0.0
+    m0, m1, m2, m3 = mixer.mix
+    om_min, om_max = mixer.omega_min_rps, mixer.omega_max_rps
     for r in range(N_ROTORS):
         wr = base[r] + k4 * w4[r]
-        wr = lo[r] if wr < lo[r] else (hi[r] if wr > hi[r] else wr)
+        if wr < lo[r]:
+            wr = lo[r]
+        elif wr > hi[r]:
+            wr = hi[r]
         w.append(wr)
-        om_lo = mixer.omega_min_rps[r]
-        c = (math.sqrt(wr) - om_lo) / (mixer.omega_max_rps[r] - om_lo)
+        f += m0[r] * wr
+        t_roll += m1[r] * wr
+        t_pitch += m2[r] * wr
+        t_yaw += m3[r] * wr
+        om_lo = om_min[r]
+        c = (math.sqrt(wr) - om_lo) / (om_max[r] - om_lo)
         cmd.append(0.0 if c < 0.0 else (1.0 if c > 1.0 else c))
-    m = mixer.mix
-    applied = tuple(sum(m[k][r] * w[r] for r in range(N_ROTORS)) for k in range(4))
-    return MixOutput(tuple(w), tuple(cmd), applied,  # type: ignore[arg-type]
+    return MixOutput(tuple(w), tuple(cmd), (f, t_roll, t_pitch, t_yaw),
                      u1 / u1_n if u1_n != 0.0 else 1.0, k23, k4)
 
 
