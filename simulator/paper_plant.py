@@ -175,6 +175,15 @@ class PaperFleetPlant:
         rk4_paper_step(self._state, u, wind, self._pinv, self._spin, self._prm, self.dt_s)
         self._k += 1
 
+    def set_state(self, index: int, *, pos_w_m=None, vel_w_mps=None, euler_rad=None,
+                  omega_b_rps=None) -> None:
+        """Overwrite parts of vehicle ``index``'s state: η1, η2, x_{q1}, x_{q2} (FleetState units)."""
+        x = self._state[index]
+        for sl, v in ((slice(0, 3), pos_w_m), (slice(3, 6), vel_w_mps), (slice(6, 9), euler_rad),
+                      (slice(9, 12), omega_b_rps)):
+            if v is not None:
+                x[sl] = v
+
     def true_state(self) -> FleetState:
         """Exact state at ``time_us`` (copies); euler_rate = ẋ_{q1} = x_{q2} + f_{q1}."""
         s = self._state

@@ -248,6 +248,24 @@ class RigidFleetPlant:
                        self._mix, self._spin, self._prm, self._om_lim, self.dt_s)
         self._k += 1
 
+    def set_state(self, index: int, *, pos_w_m=None, vel_w_mps=None, euler_rad=None,
+                  omega_b_rps=None, rotor_speeds_radps=None, on_ground: bool | None = None) -> None:
+        """Overwrite parts of vehicle ``index``'s state (test set-ups, scenario initial rates).
+        Units as in FleetState; rotor speeds are clipped to the airframe's limits."""
+        x = self._state[index]
+        if pos_w_m is not None:
+            x[_P:_P + 3] = pos_w_m
+        if vel_w_mps is not None:
+            x[_V:_V + 3] = vel_w_mps
+        if euler_rad is not None:
+            x[_Q:_Q + 4] = euler_to_quat(np.asarray(euler_rad, float))
+        if omega_b_rps is not None:
+            x[_W:_W + 3] = omega_b_rps
+        if rotor_speeds_radps is not None:
+            x[_R:_R + 6] = np.clip(rotor_speeds_radps, *self._om_lim)
+        if on_ground is not None:
+            self._on_ground[index] = on_ground
+
     def rotor_speeds_radps(self) -> np.ndarray:
         """(N, 6) current rotor speeds [rad/s] (a copy)."""
         return self._state[:, _R:_R + 6].copy()
