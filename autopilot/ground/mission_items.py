@@ -279,6 +279,8 @@ class _Block:
 def _side_to_blame(mission: Mission, axis: int) -> int:
     """1 (upper) if at the first failing scan time the reference is at/above the upper bound, else 0.
 
+    The reference is tested first: with lower >= upper it must be outside at least one of them.
+
     Mirrors check_mission's scan (same SCAN_STEP_S grid) so that the blamed bound is the one the
     reference actually leaves; a crossing lower >= upper blames the lower bound.
     """
@@ -287,10 +289,10 @@ def _side_to_blame(mission: Mission, axis: int) -> int:
     for k in range(steps + 1):
         t = min(k * SCAN_STEP_S, h.duration_s)
         lo, hi, ref = env.lower.value(t), env.upper.value(t), h.position(t)[axis]
-        if lo >= hi or ref <= lo:
-            return 0
         if ref >= hi:
             return 1
+        if ref <= lo or lo >= hi:
+            return 0
     return 0
 
 
