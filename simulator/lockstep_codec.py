@@ -1,33 +1,27 @@
-"""The one module converting between FleetState (world ENU z-up / body FLU) and the lockstep
+"""The one module converting between FleetState (world W z-up / body FLU) and the lockstep
 wire (MAVLink 2, NED / FRD, float32). The contract is written out in simulator/README.md.
 
-Frames
-  * world W of FleetState: x East, y North, z Up (ENU; the paper's z-up frame, controller-spec
-    §1.1, with x taken as East as in ROS REP-103 and PX4's Gazebo bridge);
-  * body B of FleetState: x Forward, y Left, z Up (FLU);
-  * wire: local NED (x North, y East, z Down) and body FRD (x Forward, y Right, z Down).
-  Conversions (all exact sign flips / swaps except the quaternion):
-    pos_ned = (y_enu, x_enu, -z_enu), vel likewise, omega_frd = (wx, -wy, -wz),
-    q_ned_frd = q(ENU->NED) * q_enu_flu * q(FLU->FRD) = s*(w+z, x+y, x-y, w-z), s = sqrt(1/2),
-    and back q_enu_flu = s*(W+Z, X+Y, X-Y, W-Z) (the same form: the map is an involution up
-    to rounding).
+Frames: the conventions of ``simulator.rotation`` (the project's one documented place). W is
+x North, y West, z Up; B is FLU; ``F = diag(1, -1, -1)`` maps W -> NED and FLU -> FRD, so
+every conversion is an exact sign flip (no rounding):
+    pos_ned = F pos_w,  vel_ned = F vel_w,  omega_frd = F omega_flu,
+    q_ned_frd = (w, x, -y, -z) of q_w_flu = (w, x, y, z).
 
-Per tick k the simulator sends vehicle i one *tick bundle*: EXTENDED_SYS_STATE (landed state)
-then ODOMETRY (time_usec = t_k). ODOMETRY closes the bundle. The autopilot answers with
-HIL_ACTUATOR_CONTROLS (time_usec = t_k, flags bit 0 = lockstep).
+Per tick k the simulator sends vehicle i one *tick bundle*, in this order:
+EXTENDED_SYS_STATE (landed state), ATTITUDE (Euler angles), DEBUG_VECT "EUL_RATE" (Euler
+rates), ODOMETRY (time_usec = t_k: position, quaternion, velocity, body rates). ODOMETRY
+closes the bundle. The autopilot answers HIL_ACTUATOR_CONTROLS (time_usec = t_k, flags bit 0
+= lockstep). Euler angles and rates are sent, not derived from the quaternion, because their
+meaning is the plant's (the paper plant integrates x_{q1} directly and its Euler rate is
+x_{q2} + f_{q1}, not T(Theta) omega).
 
-Quantisation: every wire field is float32. ``quantise_state`` / ``quantise_actuators`` apply
-exactly the arithmetic of encode + decode (the frame flip in float64, rounding to float32,
-the flip back, Euler angles and Euler rates recomputed from the decoded quaternion and body
-rate with scalar ``math``), so an in-process run can feed its controllers bit-for-bit what a
-SITL autopilot decodes off the wire. Euler angles are derived, not sent: roll, pitch, yaw are
-the Z-Y-X angles of the decoded quaternion (yaw wrapped to (-pi, pi]), and
-d/dt(roll, pitch, yaw) = T(Theta) omega_b (controller-spec §1.1). The decoded quaternion is
-not renormalised (|q| - 1 is of order 1e-7).
+Quantisation: every wire field is float32 and every frame conversion is a sign flip, which
+commutes exactly with round-to-nearest-even. So ``quantise_state`` is each field rounded to
+float32 (``on_ground`` and ``time_us`` pass through), and it equals, bit for bit, what
+``LockstepClient.recv_state`` decodes; ``quantise_actuators`` is the same for the controls.
 """
 from __future__ import annotations
 
-import math
 import struct
 from dataclasses import dataclass
 
@@ -35,9 +29,12 @@ import numpy as np
 
 from simulator.fleet_state import ActuatorMode, FleetState
 from simulator.mavlink_frame import Frame, encode_frame
+from simulator.rotation import euler_w_to_ned, quat_w_to_ned, vec_flu_to_frd, vec_w_to_ned
 
 # Message ids (pymavlink 2.4.50 common.xml).
 MSG_HEARTBEAT = 0
+MSG_ATTITUDE = 30
+MSG_DEBUG_VECT = 250
 MSG_HIL_ACTUATOR_CONTROLS = 93
 MSG_EXTENDED_SYS_STATE = 245
 MSG_NAMED_VALUE_INT = 252
@@ -60,8 +57,6 @@ ACT_MODE_CODE: dict[str, int] = {"rotor": 0, "channel": 1}
 LOCKSTEP_PROTOCOL_VERSION = 1
 N_ACTUATORS = 6
 
-_S = math.sqrt(0.5)
-
 # Payload layouts in MAVLink 2 wire order (fields sorted by type size).
 _ODOM_HEAD = struct.Struct("<Q13f")  # time_usec, x y z, q[4], vx vy vz, rollspeed pitchspeed yawspeed
 _ODOM_TAIL_FMT = struct.Struct("<21f21fBBBBb")  # covariances, frame_id, child_frame_id, reset, estimator, quality
@@ -74,6 +69,10 @@ _ODOM_TAIL = _ODOM_TAIL_FMT.pack(*([_NAN] + [0.0] * 20), *([_NAN] + [0.0] * 20),
 _ACT = struct.Struct("<QQ16fB")  # time_usec, flags, controls[16], mode
 _ACT_ZERO_TAIL = bytes(4 * (16 - N_ACTUATORS))
 _ESS = struct.Struct("<BB")  # vtol_state, landed_state
+_ATT = struct.Struct("<I6f")  # time_boot_ms, roll pitch yaw, rollspeed pitchspeed yawspeed
+_DVEC = struct.Struct("<Q3f10s")  # time_usec, x y z, name
+EULER_RATE_NAME = "EUL_RATE"
+_EUL_RATE_RAW = EULER_RATE_NAME.encode("ascii").ljust(10, b"\x00")
 _HEARTBEAT = struct.Struct("<IBBBBB")  # custom_mode, type, autopilot, base_mode, system_status, version
 _NVI = struct.Struct("<Ii10s")  # time_boot_ms, value, name
 
@@ -81,32 +80,34 @@ _NVI = struct.Struct("<Ii10s")  # time_boot_ms, value, name
 # ----------------------------------------------------------------------------- frames
 
 def ned_wire_values(state: FleetState) -> np.ndarray:
-    """(N, 13) float32 of the ODOMETRY float fields: pos NED, q FRD->NED, vel NED, omega FRD."""
-    p, v, q, w = state.pos_w_m, state.vel_w_mps, state.quat_wb, state.omega_b_rps
-    out = np.empty((state.n_vehicles, 13), dtype=np.float64)
-    out[:, 0], out[:, 1], out[:, 2] = p[:, 1], p[:, 0], -p[:, 2]
-    qw, qx, qy, qz = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
-    out[:, 3] = _S * (qw + qz)
-    out[:, 4] = _S * (qx + qy)
-    out[:, 5] = _S * (qx - qy)
-    out[:, 6] = _S * (qw - qz)
-    out[:, 7], out[:, 8], out[:, 9] = v[:, 1], v[:, 0], -v[:, 2]
-    out[:, 10], out[:, 11], out[:, 12] = w[:, 0], -w[:, 1], -w[:, 2]
+    """(N, 19) float32 of the bundle's float fields, NED/FRD:
+    [0:3] pos NED, [3:7] q FRD->NED, [7:10] vel NED, [10:13] omega FRD (ODOMETRY),
+    [13:16] Euler angles of FRD in NED (ATTITUDE), [16:19] their rates (DEBUG_VECT EUL_RATE)."""
+    out = np.empty((state.n_vehicles, 19), dtype=np.float64)
+    out[:, 0:3] = vec_w_to_ned(state.pos_w_m)
+    out[:, 3:7] = quat_w_to_ned(state.quat_wb)
+    out[:, 7:10] = vec_w_to_ned(state.vel_w_mps)
+    out[:, 10:13] = vec_flu_to_frd(state.omega_b_rps)
+    out[:, 13:16] = euler_w_to_ned(state.euler_rad)
+    out[:, 16:19] = euler_w_to_ned(state.euler_rate_rps)  # d/dt of (phi, -theta, -psi)
     return out.astype("<f4")
 
 
-def odometry_payload(time_us: int, wire_row: np.ndarray) -> bytes:
-    """ODOMETRY payload from one row of ``ned_wire_values`` (float32[13])."""
-    return struct.pack("<Q", time_us) + wire_row.tobytes() + _ODOM_TAIL
-
-
 def tick_bundle(state: FleetState, wire: np.ndarray, i: int, seq: int) -> tuple[bytes, int]:
-    """EXTENDED_SYS_STATE + ODOMETRY frames for vehicle i (sysid i+1); returns (bytes, next seq)."""
+    """The tick bundle of vehicle i (sysid i+1) from ``ned_wire_values``; returns (bytes, next seq)."""
     landed = MAV_LANDED_STATE_ON_GROUND if state.on_ground[i] else MAV_LANDED_STATE_IN_AIR
     sysid = i + 1
+    t = state.time_us
+    row = wire[i]
+    f = row.tolist()
     ess = encode_frame(MSG_EXTENDED_SYS_STATE, _ESS.pack(0, landed), seq, sysid, SIM_COMPID)
-    odo = encode_frame(MSG_ODOMETRY, odometry_payload(state.time_us, wire[i]), seq + 1, sysid, SIM_COMPID)
-    return ess + odo, (seq + 2) & 0xFF
+    att = encode_frame(MSG_ATTITUDE, _ATT.pack((t // 1000) & 0xFFFFFFFF, *f[13:16], *f[10:13]),
+                       (seq + 1) & 0xFF, sysid, SIM_COMPID)
+    dvec = encode_frame(MSG_DEBUG_VECT, _DVEC.pack(t, *f[16:19], _EUL_RATE_RAW), (seq + 2) & 0xFF,
+                        sysid, SIM_COMPID)
+    odo = encode_frame(MSG_ODOMETRY, struct.pack("<Q", t) + row[:13].tobytes() + _ODOM_TAIL,
+                       (seq + 3) & 0xFF, sysid, SIM_COMPID)
+    return ess + att + dvec + odo, (seq + 4) & 0xFF
 
 
 def heartbeat_frame(seq: int, sysid: int, compid: int, mav_type: int, autopilot: int,
@@ -177,6 +178,17 @@ def decode_odometry(frame: Frame) -> tuple[int, tuple[float, ...]]:
     return vals[0], vals[1:14]
 
 
+def decode_attitude(frame: Frame) -> tuple[float, float, float]:
+    """Euler angles (roll, pitch, yaw) of FRD in NED [rad] from ATTITUDE."""
+    return _ATT.unpack(frame.padded(_ATT.size))[1:4]
+
+
+def decode_debug_vect(frame: Frame) -> tuple[str, int, tuple[float, float, float]]:
+    """(name, time_usec, (x, y, z)) of DEBUG_VECT."""
+    t, x, y, z, name = _DVEC.unpack(frame.padded(_DVEC.size))
+    return name.rstrip(b"\x00").decode("ascii", "replace"), t, (x, y, z)
+
+
 def decode_landed(frame: Frame) -> bool:
     """True when EXTENDED_SYS_STATE says MAV_LANDED_STATE_ON_GROUND."""
     return _ESS.unpack(frame.padded(_ESS.size))[1] == MAV_LANDED_STATE_ON_GROUND
@@ -187,54 +199,34 @@ def decode_named_value_int(frame: Frame) -> tuple[str, int]:
     return name.rstrip(b"\x00").decode("ascii", "replace"), value
 
 
-def state_row_from_wire(wire: tuple[float, ...]) -> tuple[tuple[float, ...], ...]:
-    """World ENU / body FLU row from the 13 wire floats: (pos, vel, euler, quat, omega, euler_rate).
-
-    Scalar ``math`` only, so every caller (client, quantise_state) gets identical bits."""
-    xn, ye, zd, qw_, qx_, qy_, qz_, vn, ve, vd, p, q, r = wire
-    pos = (ye, xn, -zd)
-    vel = (ve, vn, -vd)
-    w = _S * (qw_ + qz_)
-    x = _S * (qx_ + qy_)
-    y = _S * (qx_ - qy_)
-    z = _S * (qw_ - qz_)
-    omega = (p, -q, -r)
-    # Z-Y-X Euler angles of R(q) (controller-spec §1.1), scale-invariant in |q|.
-    n2 = w * w + x * x + y * y + z * z
-    roll = math.atan2(2.0 * (w * x + y * z), w * w - x * x - y * y + z * z)
-    pitch = math.asin(max(-1.0, min(1.0, 2.0 * (w * y - z * x) / n2)))
-    yaw = math.atan2(2.0 * (w * z + x * y), w * w + x * x - y * y - z * z)
-    # Euler rates = T(Theta) omega_b (controller-spec §1.1).
-    sr, cr = math.sin(roll), math.cos(roll)
-    tp, cp = math.tan(pitch), math.cos(pitch)
-    wx, wy, wz = omega
-    rates = (wx + sr * tp * wy + cr * tp * wz, cr * wy - sr * wz, (sr * wy + cr * wz) / cp)
-    return pos, vel, (roll, pitch, yaw), (w, x, y, z), omega, rates
-
-
-def fleet_state_from_rows(time_us: int, rows: list[tuple[tuple[float, ...], ...]],
-                          on_ground: list[bool]) -> FleetState:
-    """Assemble a FleetState from ``state_row_from_wire`` rows (one per vehicle)."""
-    cols = list(zip(*rows))
+def vehicle_state_from_wire(time_us: int, odometry: tuple[float, ...], euler_ned: tuple[float, ...],
+                            euler_rate_ned: tuple[float, ...], on_ground: bool) -> FleetState:
+    """One-row FleetState (W / FLU) from the decoded bundle fields (NED / FRD): sign flips only."""
+    o = np.array(odometry, dtype=np.float64)
     return FleetState(time_us=time_us,
-                      pos_w_m=np.array(cols[0], dtype=np.float64),
-                      vel_w_mps=np.array(cols[1], dtype=np.float64),
-                      euler_rad=np.array(cols[2], dtype=np.float64),
-                      quat_wb=np.array(cols[3], dtype=np.float64),
-                      omega_b_rps=np.array(cols[4], dtype=np.float64),
-                      euler_rate_rps=np.array(cols[5], dtype=np.float64),
-                      on_ground=np.array(on_ground, dtype=bool))
+                      pos_w_m=vec_w_to_ned(o[0:3])[None, :],
+                      vel_w_mps=vec_w_to_ned(o[7:10])[None, :],
+                      euler_rad=euler_w_to_ned(np.array(euler_ned, dtype=np.float64))[None, :],
+                      quat_wb=quat_w_to_ned(o[3:7])[None, :],
+                      omega_b_rps=vec_flu_to_frd(o[10:13])[None, :],
+                      euler_rate_rps=euler_w_to_ned(np.array(euler_rate_ned, dtype=np.float64))[None, :],
+                      on_ground=np.array([on_ground], dtype=bool))
 
 
 # ----------------------------------------------------------------------------- quantisation
 
+def _f32(a: np.ndarray) -> np.ndarray:
+    return np.asarray(a, dtype=np.float64).astype(np.float32).astype(np.float64)
+
+
 def quantise_state(state: FleetState) -> FleetState:
-    """Exactly the FleetState an autopilot decodes off the wire for ``state`` (see module doc)."""
-    wire = ned_wire_values(state).tolist()  # float32 -> Python float is exact
-    rows = [state_row_from_wire(tuple(r)) for r in wire]
-    return fleet_state_from_rows(state.time_us, rows, [bool(g) for g in state.on_ground])
+    """Exactly the FleetState an autopilot decodes off the wire for ``state`` (module doc)."""
+    return FleetState(time_us=state.time_us, pos_w_m=_f32(state.pos_w_m), vel_w_mps=_f32(state.vel_w_mps),
+                      euler_rad=_f32(state.euler_rad), quat_wb=_f32(state.quat_wb),
+                      omega_b_rps=_f32(state.omega_b_rps), euler_rate_rps=_f32(state.euler_rate_rps),
+                      on_ground=np.asarray(state.on_ground, dtype=bool).copy())
 
 
 def quantise_actuators(actuators: np.ndarray) -> np.ndarray:
     """(N, 6) actuator array as the simulator decodes it: each value rounded to float32."""
-    return np.asarray(actuators, dtype=np.float64).astype(np.float32).astype(np.float64)
+    return _f32(actuators)

@@ -1,0 +1,191 @@
+"""Autopilot side of the lockstep link (thin I/O shell over ``simulator.lockstep_codec``).
+
+Usage (one vehicle, instance i, MAVLink system id i + 1)::
+
+    client = LockstepClient(instance=i, base_port=4560)
+    ann = client.connect()                  # retries connect, sends HEARTBEAT, reads announcement
+    while True:
+        tick = client.recv_state()          # TickState(time_us, FleetState with one row, extras)
+        client.send_actuators(tick.time_us, controls)   # answers exactly this tick
+
+Blocking socket with timeouts; every failure raises ``LockstepClientError`` with one line.
+Contract: simulator/README.md.
+"""
+from __future__ import annotations
+
+import socket
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from simulator.fleet_state import FleetState
+from simulator.lockstep_codec import (ACT_MODE_CODE, AUTOPILOT_COMPID, EULER_RATE_NAME, MAV_AUTOPILOT_GENERIC,
+                                      MAV_MODE_FLAG_SAFETY_ARMED, MAV_TYPE_HEXAROTOR, MSG_ATTITUDE,
+                                      MSG_DEBUG_VECT, MSG_EXTENDED_SYS_STATE, MSG_HEARTBEAT, MSG_NAMED_VALUE_INT,
+                                      MSG_ODOMETRY, actuator_frame, decode_attitude, decode_debug_vect,
+                                      decode_landed, decode_named_value_int, decode_odometry,
+                                      heartbeat_frame, vehicle_state_from_wire)
+from simulator.mavlink_frame import Frame, FrameError, FrameParser
+
+_MODE_BY_CODE = {v: k for k, v in ACT_MODE_CODE.items()}
+_REQUIRED = ("LS_VER", "ACT_MODE", "SIM_DT_US", "N_VEH")
+
+
+class LockstepClientError(RuntimeError):
+    """Connection refused/timed out, link closed, malformed frame, or bad announcement."""
+
+
+@dataclass(frozen=True)
+class Announcement:
+    """What the simulator announced right after accept (README: "Connect-time announcement")."""
+
+    protocol_version: int
+    actuator_mode: str  # "rotor" | "channel"
+    dt_us: int
+    n_vehicles: int
+
+
+@dataclass(frozen=True)
+class TickState:
+    """One received tick bundle: its time [us], the vehicle's state (FleetState, one row, W/FLU)
+    and any other frames of the bundle (room for relayed data, issue 4)."""
+
+    time_us: int
+    state: FleetState
+    extras: tuple[Frame, ...] = ()
+
+
+class LockstepClient:
+    """instance: vehicle index i (port base_port + i, sysid i + 1).
+    connect_timeout_s: how long connect() retries [s]; recv_timeout_s: bound per receive [s]."""
+
+    def __init__(self, instance: int, host: str = "127.0.0.1", base_port: int = 4560,
+                 connect_timeout_s: float = 10.0, recv_timeout_s: float = 10.0) -> None:
+        self.instance = instance
+        self.sysid = instance + 1
+        self.address = (host, base_port + instance)
+        self.connect_timeout_s = connect_timeout_s
+        self.recv_timeout_s = recv_timeout_s
+        self._sock: socket.socket | None = None
+        self._parser = FrameParser()
+        self._frames: list[Frame] = []
+        self._seq = 0
+        self.announcement: Announcement | None = None
+
+    # ------------------------------------------------------------------ link
+
+    def connect(self) -> Announcement:
+        deadline = time.monotonic() + self.connect_timeout_s
+        while True:
+            try:
+                sock = socket.create_connection(self.address, timeout=max(0.05, deadline - time.monotonic()))
+                break
+            except OSError as err:
+                if time.monotonic() >= deadline:
+                    raise LockstepClientError(f"cannot connect to {self.address[0]}:{self.address[1]} within "
+                                              f"{self.connect_timeout_s} s ({err.strerror or err})") from None
+                time.sleep(0.02)  # shell-side retry back-off (wall time; not core code)
+        sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+        sock.settimeout(self.recv_timeout_s)
+        self._sock = sock
+        self.send_raw(heartbeat_frame(self._next_seq(), self.sysid, AUTOPILOT_COMPID,
+                                      MAV_TYPE_HEXAROTOR, MAV_AUTOPILOT_GENERIC, MAV_MODE_FLAG_SAFETY_ARMED))
+        values: dict[str, int] = {}
+        while not all(k in values for k in _REQUIRED):
+            f = self._next_frame()
+            if f.msg_id == MSG_NAMED_VALUE_INT:
+                name, value = decode_named_value_int(f)
+                values[name] = value
+            elif f.msg_id != MSG_HEARTBEAT:
+                raise LockstepClientError(f"unexpected message id {f.msg_id} in the announcement")
+        if values["ACT_MODE"] not in _MODE_BY_CODE:
+            raise LockstepClientError(f"announced ACT_MODE {values['ACT_MODE']} is neither 0 (rotor) nor 1 (channel)")
+        self.announcement = Announcement(values["LS_VER"], _MODE_BY_CODE[values["ACT_MODE"]],
+                                         values["SIM_DT_US"], values["N_VEH"])
+        return self.announcement
+
+    def close(self) -> None:
+        if self._sock is not None:
+            self._sock.close()
+            self._sock = None
+
+    def __enter__(self) -> "LockstepClient":
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    # ------------------------------------------------------------------ receive
+
+    def _next_frame(self) -> Frame:
+        while not self._frames:
+            try:
+                data = self._sock.recv(65536)
+            except socket.timeout:
+                raise LockstepClientError(f"no data from the simulator for {self.recv_timeout_s} s") from None
+            except OSError as err:
+                raise LockstepClientError(f"lockstep link failed: {err.strerror or err}") from None
+            if not data:
+                raise LockstepClientError("the simulator closed the lockstep link")
+            for item in self._parser.feed(data):
+                if isinstance(item, FrameError):
+                    raise LockstepClientError(f"malformed frame from the simulator: {item.reason}")
+                self._frames.append(item)
+        return self._frames.pop(0)
+
+    def _next_bundle(self) -> tuple[Frame, dict[int, Frame], list[Frame]]:
+        """Frames up to and including the next ODOMETRY: (odometry, bundle parts by id, extras)."""
+        parts: dict[int, Frame] = {}
+        extras: list[Frame] = []
+        while True:
+            f = self._next_frame()
+            if f.msg_id == MSG_ODOMETRY:
+                return f, parts, extras
+            if f.msg_id in (MSG_EXTENDED_SYS_STATE, MSG_ATTITUDE, MSG_DEBUG_VECT):
+                if f.msg_id in parts:
+                    raise LockstepClientError(f"tick bundle holds message id {f.msg_id} twice")
+                parts[f.msg_id] = f
+            elif f.msg_id != MSG_HEARTBEAT:
+                extras.append(f)
+
+    def recv_time(self) -> int:
+        """Next tick's time_usec only (no state decoding: for trivial clients and benches)."""
+        odo, _, _ = self._next_bundle()
+        return int.from_bytes(odo.payload[:8].ljust(8, b"\x00"), "little")
+
+    def recv_state(self) -> TickState:
+        """Next tick bundle, decoded exactly like ``lockstep_codec.quantise_state``."""
+        odo, parts, extras = self._next_bundle()
+        missing = [m for m in (MSG_EXTENDED_SYS_STATE, MSG_ATTITUDE, MSG_DEBUG_VECT) if m not in parts]
+        if missing:
+            raise LockstepClientError(f"tick bundle without message id(s) {missing} before ODOMETRY")
+        t, odometry = decode_odometry(odo)
+        name, t_rate, euler_rate = decode_debug_vect(parts[MSG_DEBUG_VECT])
+        if name != EULER_RATE_NAME or t_rate != t:
+            raise LockstepClientError(f"tick bundle of t={t} us has DEBUG_VECT {name!r} stamped {t_rate} us")
+        state = vehicle_state_from_wire(t, odometry, decode_attitude(parts[MSG_ATTITUDE]), euler_rate,
+                                        decode_landed(parts[MSG_EXTENDED_SYS_STATE]))
+        return TickState(t, state, tuple(extras))
+
+    # ------------------------------------------------------------------ send
+
+    def _next_seq(self) -> int:
+        s = self._seq
+        self._seq = (s + 1) & 0xFF
+        return s
+
+    def send_raw(self, data: bytes) -> None:
+        try:
+            self._sock.sendall(data)
+        except OSError as err:
+            raise LockstepClientError(f"lockstep link failed on send: {err.strerror or err}") from None
+
+    def send_actuators(self, time_us: int, controls: np.ndarray | tuple[float, ...], armed: bool = True,
+                       lockstep: bool = True) -> None:
+        """HIL_ACTUATOR_CONTROLS answering tick ``time_us`` with 6 controls (README for units)."""
+        self.send_raw(actuator_frame(time_us, controls, self._next_seq(), self.sysid, armed, lockstep))
+
+    def next_seq(self) -> int:
+        """Take the next outgoing sequence number (for callers building their own frames)."""
+        return self._next_seq()

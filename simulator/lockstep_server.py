@@ -1,0 +1,413 @@
+"""The lockstep server: one process, one thread, N TCP links, one sim clock (thin I/O shell).
+
+Contract: simulator/README.md. In short, for vehicle i (MAVLink system id i + 1) the server
+listens on ``host:base_port + i``; once all N links are connected it runs, per tick k:
+
+    write   send every active vehicle its tick bundle stamped t_k (state after noise)
+    read    wait until every active vehicle answered HIL_ACTUATOR_CONTROLS(time_usec = t_k)
+    compute advance all vehicles to t_{k+1} with the (N, 6) actuator array (zero-order hold)
+
+Before a vehicle's first answer its tick-0 bundle is resent every ``freewheel_period_s`` (wall
+time; sim time does not advance). Protocol anomalies are reported one line each on the log
+stream and counted; vehicle faults (silent, closed, answers from the future, missing lockstep
+flag, non-finite controls) raise ``LockstepError`` or, with ``on_fault="drop"``, remove the
+vehicle from the barrier and hold its last command (logged loudly).
+
+Pacing: ``speed`` None = as fast as possible; X > 0 paces sim time to X times wall time on one
+world clock (the wall start is taken when tick 0 completes).
+"""
+from __future__ import annotations
+
+import selectors
+import socket
+import sys
+import time
+from dataclasses import dataclass, field
+from typing import Callable, TextIO
+
+import numpy as np
+
+from simulator.config_error import ConfigError
+from simulator.fleet_state import FleetPlant, FleetState
+from simulator.lockstep_answers import AnswerTracker, Verdict
+from simulator.lockstep_codec import (MSG_HEARTBEAT, MSG_HIL_ACTUATOR_CONTROLS, N_ACTUATORS,
+                                      announcement_frames, decode_actuators, ned_wire_values,
+                                      tick_bundle)
+from simulator.mavlink_frame import Frame, FrameError, FrameParser
+
+_RECV_BYTES = 65536
+
+
+class LockstepError(RuntimeError):
+    """A vehicle fault under the ``exit`` policy, or a startup timeout; one-line message."""
+
+
+@dataclass(frozen=True)
+class ServerConfig:
+    """host/base_port: listen address, vehicle i on base_port + i.
+    connect_timeout_s: wall bound for all N vehicles to connect, and for each to answer its
+        first tick-0 state (autopilot start-up) [s].
+    silent_timeout_s: wall bound for an answer once a vehicle has answered once [s].
+    on_fault: "exit" (raise LockstepError) or "drop" (remove from barrier, hold last command).
+    speed: None = as fast as possible, else sim time / wall time.
+    duration_s: sim seconds to run (None = forever).
+    freewheel_period_s: resend period of the tick-0 state before the first answer [s]."""
+
+    host: str = "127.0.0.1"
+    base_port: int = 4560
+    connect_timeout_s: float = 60.0
+    silent_timeout_s: float = 5.0
+    on_fault: str = "exit"
+    speed: float | None = None
+    duration_s: float | None = None
+    freewheel_period_s: float = 0.1
+
+
+@dataclass(frozen=True)
+class RunSummary:
+    ticks: int
+    sim_time_s: float
+    wall_time_s: float
+    anomalies: dict[str, int]
+    dropped_sysids: tuple[int, ...]
+
+    @property
+    def real_time_factor(self) -> float:
+        return self.sim_time_s / self.wall_time_s if self.wall_time_s > 0 else float("inf")
+
+    def line(self) -> str:
+        anomalies = ", ".join(f"{k} {v}" for k, v in sorted(self.anomalies.items())) or "none"
+        dropped = ",".join(map(str, self.dropped_sysids)) or "none"
+        return (f"hexa-sim: done: {self.ticks} ticks, sim {self.sim_time_s:.3f} s, wall "
+                f"{self.wall_time_s:.3f} s, real-time factor {self.real_time_factor:.2f}, "
+                f"anomalies: {anomalies}, dropped sysids: {dropped}")
+
+
+@dataclass
+class _Link:
+    index: int
+    listener: socket.socket
+    sock: socket.socket | None = None
+    parser: FrameParser = field(default_factory=FrameParser)
+    tracker: AnswerTracker | None = None
+    seq_out: int = 0
+    seq_in: int | None = None
+    waiting_since: float = 0.0  # wall time the current tick's state was sent
+    last_send: float = 0.0
+    connected_at: float = 0.0
+    dropped: bool = False
+    outbuf: bytearray = field(default_factory=bytearray)
+
+    @property
+    def sysid(self) -> int:
+        return self.index + 1
+
+
+class LockstepServer:
+    """Lockstep master for an injected plant.
+
+    plant:   FleetPlant (true state, time, actuator mode, dt)
+    config:  ServerConfig
+    measure: true state -> state sent to the autopilots (measurement noise); identity if None
+    advance: actuators (N, 6) -> None, integrates one step (wind etc.); plant.step if None
+    log:     stream for one-line reports (stderr by default)
+    """
+
+    def __init__(self, plant: FleetPlant, config: ServerConfig,
+                 measure: Callable[[FleetState], FleetState] | None = None,
+                 advance: Callable[[np.ndarray], None] | None = None,
+                 log: TextIO | None = None) -> None:
+        if config.on_fault not in ("exit", "drop"):
+            raise ConfigError(f"on_fault: expected 'exit' or 'drop', got {config.on_fault!r}")
+        if config.speed is not None and not config.speed > 0.0:
+            raise ConfigError(f"speed: expected a positive factor, got {config.speed!r}")
+        self.plant = plant
+        self.cfg = config
+        self.n = plant.n_vehicles
+        self.dt_us = round(plant.dt_s * 1e6)
+        self._measure = measure
+        self._advance = advance or plant.step
+        self._log = log or sys.stderr
+        self._sel = selectors.DefaultSelector()
+        self._links: list[_Link] = []
+        self._actuators = np.zeros((self.n, N_ACTUATORS))
+        self.anomalies: dict[str, int] = {}
+        self.tick = 0
+        self._tick_us = plant.time_us
+        self._answered = [False] * self.n
+
+    # ------------------------------------------------------------------ setup
+
+    @property
+    def ports(self) -> list[int]:
+        return [link.listener.getsockname()[1] for link in self._links]
+
+    def listen(self) -> None:
+        """Bind and listen on base_port + i for every vehicle; a busy port is a ConfigError."""
+        for i in range(self.n):
+            port = self.cfg.base_port + i
+            s = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
+            s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+            try:
+                s.bind((self.cfg.host, port))
+            except OSError as err:
+                s.close()
+                self.close()
+                raise ConfigError(f"--base-port: cannot listen on {self.cfg.host}:{port} for vehicle "
+                                  f"sysid {i + 1} ({err.strerror})") from None
+            s.listen(1)
+            s.setblocking(False)
+            self._links.append(_Link(index=i, listener=s))
+            self._sel.register(s, selectors.EVENT_READ, ("listen", i))
+
+    def close(self) -> None:
+        for link in self._links:
+            for s in (link.sock, link.listener):
+                if s is not None:
+                    try:
+                        self._sel.unregister(s)
+                    except (KeyError, ValueError):
+                        pass
+                    s.close()
+            link.sock = None
+        self._sel.close()
+
+    # ------------------------------------------------------------------ reporting
+
+    def _report(self, kind: str, link: _Link, detail: str) -> None:
+        self.anomalies[kind] = self.anomalies.get(kind, 0) + 1
+        t = self._tick_us * 1e-6
+        print(f"hexa-sim: vehicle sysid {link.sysid} at tick {self.tick} (t={t:.6f} s): {kind}: {detail}",
+              file=self._log, flush=True)
+
+    def _fault(self, link: _Link, message: str) -> None:
+        """Vehicle fault: raise (exit policy) or drop the vehicle and hold its last command."""
+        if self.cfg.on_fault == "exit":
+            raise LockstepError(message)
+        self.anomalies["dropped"] = self.anomalies.get("dropped", 0) + 1
+        held = ("its last command " + np.array2string(self._actuators[link.index], precision=4)
+                if link.tracker and link.tracker.answered_once else "zeros (it never answered)")
+        print(f"hexa-sim: {message}; DROPPED from the lockstep, holding {held} for the rest of the run",
+              file=self._log, flush=True)
+        link.dropped = True
+        self._answered[link.index] = True
+        if all(lk.dropped for lk in self._links):
+            raise LockstepError("every vehicle has been dropped; nothing left to simulate")
+        if link.sock is not None:
+            self._sel.unregister(link.sock)
+            link.sock.close()
+            link.sock = None
+
+    # ------------------------------------------------------------------ I/O helpers
+
+    def _send(self, link: _Link, data: bytes) -> None:
+        if link.sock is None:
+            return
+        if not link.outbuf:
+            try:
+                sent = link.sock.send(data)
+            except BlockingIOError:
+                sent = 0
+            except OSError as err:
+                self._closed(link, f"send failed ({err.strerror})")
+                return
+            data = data[sent:]
+            if not data:
+                return
+            self._sel.modify(link.sock, selectors.EVENT_READ | selectors.EVENT_WRITE, ("link", link.index))
+        link.outbuf += data
+
+    def _flush(self, link: _Link) -> None:
+        try:
+            sent = link.sock.send(link.outbuf)
+        except BlockingIOError:
+            return
+        except OSError as err:
+            self._closed(link, f"send failed ({err.strerror})")
+            return
+        del link.outbuf[:sent]
+        if not link.outbuf:
+            self._sel.modify(link.sock, selectors.EVENT_READ, ("link", link.index))
+
+    def _closed(self, link: _Link, why: str) -> None:
+        t = self._tick_us * 1e-6
+        self._fault(link, f"vehicle sysid {link.sysid} closed the connection at tick {self.tick} "
+                          f"(t={t:.6f} s): {why}")
+
+    def _accept(self, i: int) -> None:
+        link = self._links[i]
+        conn, peer = link.listener.accept()
+        if link.sock is not None or link.dropped:
+            conn.close()
+            self._report("refused extra connection", link, f"from {peer[0]}:{peer[1]}, already connected")
+            return
+        conn.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+        conn.setblocking(False)
+        link.sock = conn
+        link.connected_at = time.monotonic()
+        self._sel.register(conn, selectors.EVENT_READ, ("link", i))
+        self._send(link, announcement_frames(link.sysid, self.plant.actuator_mode, self.dt_us, self.n))
+        link.seq_out = 5
+
+    def _receive(self, link: _Link) -> None:
+        try:
+            data = link.sock.recv(_RECV_BYTES)
+        except BlockingIOError:
+            return
+        except OSError as err:
+            self._closed(link, err.strerror or "recv failed")
+            return
+        if not data:
+            self._closed(link, "EOF")
+            return
+        for item in link.parser.feed(data):
+            if link.dropped:
+                return
+            if isinstance(item, FrameError):
+                self._report("malformed frame", link, item.reason)
+            else:
+                self._on_frame(link, item)
+
+    def _on_frame(self, link: _Link, frame: Frame) -> None:
+        if link.seq_in is not None and frame.seq != (link.seq_in + 1) & 0xFF:
+            self._report("sequence gap", link, f"seq {frame.seq} after {link.seq_in}")
+        link.seq_in = frame.seq
+        if frame.sysid != link.sysid:
+            self._fault(link, f"vehicle on port {self.cfg.base_port + link.index} sent system id "
+                              f"{frame.sysid}, expected {link.sysid}")
+            return
+        if frame.msg_id == MSG_HIL_ACTUATOR_CONTROLS:
+            self._on_answer(link, frame)
+        elif frame.msg_id != MSG_HEARTBEAT:
+            # Hook: issue 4 relays per-vehicle extra data (e.g. the last Zenoh sequence number)
+            # through extra messages handled here and appended to the next tick bundles.
+            self._report("unexpected message", link, f"message id {frame.msg_id} ignored")
+
+    def _on_answer(self, link: _Link, frame: Frame) -> None:
+        if link.tracker is None:  # before tick 0 was sent
+            self._report("answer before any state", link, "ignored")
+            return
+        answer = decode_actuators(frame)
+        verdict = link.tracker.classify(answer, self._tick_us)
+        if verdict is Verdict.ACCEPT:
+            self._actuators[link.index] = answer.controls
+            self._answered[link.index] = True
+        elif verdict is Verdict.ECHO:
+            self.anomalies["free-wheel echo"] = self.anomalies.get("free-wheel echo", 0) + 1
+        elif verdict.is_fault:
+            self._fault(link, f"vehicle sysid {link.sysid} at tick {self.tick} (t={self._tick_us * 1e-6:.6f} s): "
+                              f"{verdict.value} (time_usec={answer.time_us}, flags={answer.flags}, "
+                              f"controls={answer.controls})")
+        else:
+            self._report(verdict.value, link, f"time_usec={answer.time_us}, expected {self._tick_us}")
+
+    def _poll(self, timeout: float) -> None:
+        for key, mask in self._sel.select(timeout):
+            kind, i = key.data
+            link = self._links[i]
+            if kind == "listen":
+                self._accept(i)
+                continue
+            if link.sock is None:
+                continue
+            if mask & selectors.EVENT_WRITE and link.outbuf:
+                self._flush(link)
+            if mask & selectors.EVENT_READ and link.sock is not None:
+                self._receive(link)
+
+    # ------------------------------------------------------------------ phases
+
+    def wait_for_connections(self) -> None:
+        """Block (bounded by connect_timeout_s) until every vehicle is connected."""
+        deadline = time.monotonic() + self.cfg.connect_timeout_s
+        while True:
+            missing = [link.sysid for link in self._links if link.sock is None and not link.dropped]
+            if not missing:
+                return
+            remaining = deadline - time.monotonic()
+            if remaining <= 0:
+                ports = ", ".join(str(self.cfg.base_port + s - 1) for s in missing)
+                raise LockstepError(f"vehicles sysid {', '.join(map(str, missing))} did not connect within "
+                                    f"{self.cfg.connect_timeout_s} s (ports {ports} on {self.cfg.host})")
+            self._poll(remaining)
+
+    def _send_tick(self, state: FleetState) -> None:
+        wire = ned_wire_values(state)
+        now = time.monotonic()
+        for link in self._links:
+            if link.dropped:
+                continue
+            data, link.seq_out = tick_bundle(state, wire, link.index, link.seq_out)
+            self._send(link, data)
+            link.waiting_since = now
+            link.last_send = now
+
+    def _await_answers(self, state: FleetState, first: bool) -> None:
+        """The barrier: return when every active vehicle answered the current tick."""
+        free_wheel = self.cfg.freewheel_period_s
+        while not all(self._answered):
+            now = time.monotonic()
+            next_wake = now + 1.0
+            for link in self._links:
+                if self._answered[link.index]:
+                    continue
+                before_first = not link.tracker.answered_once
+                bound = self.cfg.connect_timeout_s if before_first else self.cfg.silent_timeout_s
+                start = link.connected_at if before_first else link.waiting_since
+                if now - start >= bound:
+                    self._fault(link, f"vehicle sysid {link.sysid} silent at tick {self.tick} "
+                                      f"(t={self._tick_us * 1e-6:.6f} s) for {bound:.1f} s")
+                    continue
+                next_wake = min(next_wake, start + bound)
+                if first and before_first:
+                    if now - link.last_send >= free_wheel:  # free-wheel: resend the tick-0 state
+                        wire = ned_wire_values(state)
+                        data, link.seq_out = tick_bundle(state, wire, link.index, link.seq_out)
+                        self._send(link, data)
+                        link.tracker.t0_sent += 1
+                        link.last_send = now
+                    next_wake = min(next_wake, link.last_send + free_wheel)
+            if all(self._answered):
+                return
+            self._poll(max(0.0, next_wake - time.monotonic()))
+
+    def _pace(self, wall0: float, start_us: int) -> None:
+        """Hold the next tick until wall0 + (t - t0) / speed, servicing sockets meanwhile."""
+        target = wall0 + (self._tick_us - start_us) * 1e-6 / self.cfg.speed
+        while (remaining := target - time.monotonic()) > 0:
+            self._poll(remaining)
+
+    def run(self) -> RunSummary:
+        """Connect, then lockstep until duration_s sim seconds (or forever). Closes on exit."""
+        try:
+            self.wait_for_connections()
+            start_us = self._tick_us = self.plant.time_us
+            for link in self._links:
+                link.tracker = AnswerTracker(t0_us=start_us, t0_sent=1)
+            n_ticks = None if self.cfg.duration_s is None else round(self.cfg.duration_s * 1e6 / self.dt_us)
+            wall_start = time.monotonic()
+            wall0 = wall_start
+            while n_ticks is None or self.tick < n_ticks:
+                # write: the state at t_k (after measurement noise)
+                truth = self.plant.true_state()
+                state = self._measure(truth) if self._measure else truth
+                self._answered = [link.dropped for link in self._links]
+                self._send_tick(state)
+                # read: the fleet-wide barrier
+                self._await_answers(state, first=self.tick == 0)
+                if self.tick == 0:
+                    wall0 = time.monotonic()
+                # compute: integrate every vehicle to t_{k+1}
+                self._advance(self._actuators.copy())
+                expect = self._tick_us + self.dt_us
+                if self.plant.time_us != expect:
+                    raise RuntimeError(f"plant time {self.plant.time_us} us after a step, expected {expect} us")
+                self._tick_us = expect
+                self.tick += 1
+                if self.cfg.speed is not None:
+                    self._pace(wall0, start_us)
+            wall = time.monotonic() - wall_start
+            return RunSummary(self.tick, (self._tick_us - start_us) * 1e-6, wall, dict(self.anomalies),
+                              tuple(link.sysid for link in self._links if link.dropped))
+        finally:
+            self.close()
