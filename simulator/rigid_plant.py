@@ -151,6 +151,7 @@ def rk4_fleet_step(state, om_cmd, wind, on_ground, mix, spin, prm, om_lim, dt):
             for r in range(6):
                 x[13 + r] = om_cmd[i, r]
         x0, y0 = x[0], x[1]
+        q0w, q0x, q0y, q0z = x[6], x[7], x[8], x[9]
         _deriv(x, om_cmd[i], wind[i], mix, spin, prm, k1)
         for k in range(19):
             tmp[k] = x[k] + 0.5 * dt * k1[k]
@@ -169,9 +170,10 @@ def rk4_fleet_step(state, om_cmd, wind, on_ground, mix, spin, prm, om_lim, dt):
         for r in range(6):
             x[13 + r] = min(om_lim[1], max(om_lim[0], x[13 + r]))
         if on_ground[i]:
-            if x[2] <= 0.0:
+            if x[2] <= 0.0:  # held by the ground: the pose before the step is kept
                 x[0] = x0
                 x[1] = y0
+                x[6], x[7], x[8], x[9] = q0w, q0x, q0y, q0z
                 _rest_level(x)
             else:
                 on_ground[i] = False
