@@ -1,7 +1,132 @@
-"""hexa-sim: the lockstep fleet simulator (being built, issue 2)."""
+"""hexa-sim: the lockstep fleet simulator (contract: simulator/README.md).
+
+    hexa-sim --scenario missions/paper_scenario.yaml [--duration 30]
+    hexa-sim --vehicles 4 --airframe hexa_2kg --plant rigid --dt 0.001 --seed 1 \\
+             --spawn 0,0,0 --spawn 1,0,0,0,0,1.57 ...
+
+Exit codes: 0 done (duration reached), 1 a vehicle fault or startup timeout (one line),
+2 a user error (bad file, key, value or busy port; one line), 130 interrupted.
+"""
+from __future__ import annotations
+
+import argparse
+import math
 import sys
 
+import numpy as np
 
-def main() -> int:
-    print("hexa-sim: not built yet (the lockstep server lands with issue 2)", file=sys.stderr)
-    return 2
+from simulator.config_error import ConfigError
+from simulator.plant_factory import FleetSimulation
+from simulator.scenario import FleetConfig, PlantConfig, Spawn, load_scenario
+from simulator.lockstep_server import LockstepError, LockstepServer, ServerConfig
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> None:  # one line, exit 2 (argparse's default prints usage)
+        raise ConfigError(f"hexa-sim: {message}")
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = _Parser(prog="hexa-sim", description="Lockstep six-rotor fleet simulator (MAVLink HIL over TCP).")
+    p.add_argument("--scenario", help="scenario YAML (its fleet section is used)")
+    p.add_argument("--vehicles", type=int, help="number of vehicles (without --scenario)")
+    p.add_argument("--airframe", default="hexa_2kg", help="built-in airframe name or YAML path")
+    p.add_argument("--plant", choices=("rigid", "paper"), default="rigid")
+    p.add_argument("--dt", type=float, default=0.001, help="physics step = lockstep tick [s]")
+    p.add_argument("--seed", type=int, default=1)
+    p.add_argument("--spawn", action="append", default=[],
+                   help="x,y,z[,roll,pitch,yaw] in W [m, rad]; repeat once per vehicle")
+    p.add_argument("--speed", type=float, help="pace sim time to SPEED x wall time (default: as fast as possible)")
+    p.add_argument("--host", default="127.0.0.1")
+    p.add_argument("--base-port", type=int, default=4560, help="vehicle i listens on BASE_PORT + i")
+    p.add_argument("--duration", type=float, help="sim seconds to run (default: the scenario's, else forever)")
+    p.add_argument("--silent-timeout", type=float, default=5.0, help="wall seconds before a silent vehicle is a fault")
+    p.add_argument("--on-silent", choices=("exit", "drop"), default="exit",
+                   help="on a vehicle fault: exit non-zero, or drop it and hold its last command")
+    p.add_argument("--connect-timeout", type=float, default=60.0,
+                   help="wall seconds for all vehicles to connect (and each to answer tick 0)")
+    return p
+
+
+def _spawn(text: str) -> Spawn:
+    try:
+        v = [float(x) for x in text.split(",")]
+    except ValueError:
+        raise ConfigError(f"--spawn {text!r}: expected x,y,z[,roll,pitch,yaw] numbers") from None
+    if len(v) not in (3, 6) or not all(math.isfinite(x) for x in v):
+        raise ConfigError(f"--spawn {text!r}: expected 3 or 6 finite numbers")
+    e = tuple(v[3:]) if len(v) == 6 else (0.0, 0.0, 0.0)
+    if abs(e[0]) >= math.pi / 2 or abs(e[1]) >= math.pi / 2:
+        raise ConfigError(f"--spawn {text!r}: |roll| and |pitch| must be < pi/2")
+    return Spawn(position_m=tuple(v[:3]), euler_rad=e)  # type: ignore[arg-type]
+
+
+def _positive(name: str, v: float | None) -> None:
+    if v is not None and not (math.isfinite(v) and v > 0.0):
+        raise ConfigError(f"{name}: expected a positive number, got {v}")
+
+
+def _fleet(a: argparse.Namespace) -> tuple[FleetConfig, float | None]:
+    if a.scenario:
+        if a.vehicles is not None or a.spawn:
+            raise ConfigError("--scenario: give either a scenario file or --vehicles/--spawn, not both")
+        sc = load_scenario(a.scenario)
+        return sc.fleet, sc.duration_s
+    if a.vehicles is None:
+        raise ConfigError("hexa-sim: give --scenario FILE or --vehicles N")
+    if a.vehicles < 1:
+        raise ConfigError(f"--vehicles: expected >= 1, got {a.vehicles}")
+    _positive("--dt", a.dt)
+    if a.seed < 0:
+        raise ConfigError(f"--seed: expected a non-negative integer, got {a.seed}")
+    if a.spawn and len(a.spawn) != a.vehicles:
+        raise ConfigError(f"--spawn: given {len(a.spawn)} times for --vehicles {a.vehicles}")
+    spawns = tuple(_spawn(s) for s in a.spawn) if a.spawn else \
+        tuple(Spawn(position_m=(2.0 * i, 0.0, 0.0)) for i in range(a.vehicles))  # 2 m apart on x
+    return FleetConfig(plant=PlantConfig(kind=a.plant, airframe=a.airframe), spawns=spawns,
+                       dt_s=a.dt, seed=a.seed), None
+
+
+def run(argv: list[str] | None = None) -> int:
+    a = _parser().parse_args(argv)
+    fleet, scenario_duration = _fleet(a)
+    for name, v in (("--speed", a.speed), ("--duration", a.duration), ("--silent-timeout", a.silent_timeout),
+                    ("--connect-timeout", a.connect_timeout)):
+        _positive(name, v)
+    if not 0 < a.base_port <= 65535 - fleet.n_vehicles + 1:
+        raise ConfigError(f"--base-port: {a.base_port} + {fleet.n_vehicles} vehicles is outside 1..65535")
+    sim = FleetSimulation(fleet, np.random.default_rng(fleet.seed))
+    cfg = ServerConfig(host=a.host, base_port=a.base_port, connect_timeout_s=a.connect_timeout,
+                       silent_timeout_s=a.silent_timeout, on_fault=a.on_silent, speed=a.speed,
+                       duration_s=a.duration if a.duration is not None else scenario_duration)
+    server = LockstepServer(sim.plant, cfg, measure=sim.noise.apply if fleet.noise.enabled else None,
+                            advance=sim.step)
+    server.listen()
+    ports = server.ports
+    print(f"hexa-sim: ready: {fleet.n_vehicles} vehicles, plant {fleet.plant.kind} ({sim.plant.actuator_mode} "
+          f"actuators), dt {round(fleet.dt_s * 1e6)} us, listening on {a.host} ports {ports[0]}..{ports[-1]}",
+          file=sys.stderr, flush=True)
+    summary = server.run()
+    print(summary.line(), file=sys.stderr, flush=True)
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    try:
+        return run(argv)
+    except ConfigError as err:
+        print(str(err) if str(err).startswith("hexa-sim") else f"hexa-sim: {err}", file=sys.stderr)
+        return 2
+    except LockstepError as err:
+        print(f"hexa-sim: {err}", file=sys.stderr)
+        return 1
+    except OSError as err:
+        print(f"hexa-sim: {err.strerror or err}" + (f": {err.filename}" if err.filename else ""), file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("hexa-sim: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -72,6 +72,8 @@ _ESS = struct.Struct("<BB")  # vtol_state, landed_state
 _ATT = struct.Struct("<I6f")  # time_boot_ms, roll pitch yaw, rollspeed pitchspeed yawspeed
 _DVEC = struct.Struct("<Q3f10s")  # time_usec, x y z, name
 EULER_RATE_NAME = "EUL_RATE"
+_F = (1.0, -1.0, -1.0)
+_WIRE_SIGNS = np.array(_F + (1.0, 1.0, -1.0, -1.0) + _F + _F + _F + _F)
 _EUL_RATE_RAW = EULER_RATE_NAME.encode("ascii").ljust(10, b"\x00")
 _HEARTBEAT = struct.Struct("<IBBBBB")  # custom_mode, type, autopilot, base_mode, system_status, version
 _NVI = struct.Struct("<Ii10s")  # time_boot_ms, value, name
@@ -83,13 +85,10 @@ def ned_wire_values(state: FleetState) -> np.ndarray:
     """(N, 19) float32 of the bundle's float fields, NED/FRD:
     [0:3] pos NED, [3:7] q FRD->NED, [7:10] vel NED, [10:13] omega FRD (ODOMETRY),
     [13:16] Euler angles of FRD in NED (ATTITUDE), [16:19] their rates (DEBUG_VECT EUL_RATE)."""
-    out = np.empty((state.n_vehicles, 19), dtype=np.float64)
-    out[:, 0:3] = vec_w_to_ned(state.pos_w_m)
-    out[:, 3:7] = quat_w_to_ned(state.quat_wb)
-    out[:, 7:10] = vec_w_to_ned(state.vel_w_mps)
-    out[:, 10:13] = vec_flu_to_frd(state.omega_b_rps)
-    out[:, 13:16] = euler_w_to_ned(state.euler_rad)
-    out[:, 16:19] = euler_w_to_ned(state.euler_rate_rps)  # d/dt of (phi, -theta, -psi)
+    # One concatenate and one multiply by the signs of F (exactly what rotation.vec_w_to_ned,
+    # quat_w_to_ned, vec_flu_to_frd and euler_w_to_ned do, field by field; tested equal).
+    out = np.concatenate((state.pos_w_m, state.quat_wb, state.vel_w_mps, state.omega_b_rps,
+                          state.euler_rad, state.euler_rate_rps), axis=1) * _WIRE_SIGNS
     return out.astype("<f4")
 
 
