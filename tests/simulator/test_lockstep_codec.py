@@ -1,0 +1,142 @@
+"""Lockstep codec: lean MAVLink 2 framing against pymavlink, frames against hand-computed
+NED/FRD values, quantisation against float32 rounding (independent of the code under test)."""
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault("MAVLINK20", "1")
+
+import math  # noqa: E402
+
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
+from pymavlink.dialects.v20 import common as mav  # noqa: E402
+from pymavlink.generator.mavcrc import x25crc_slow  # noqa: E402
+
+from simulator import lockstep_codec as codec  # noqa: E402
+from simulator.fleet_state import FleetState  # noqa: E402
+from simulator.mavlink_frame import Frame, FrameError, FrameParser, x25_crc  # noqa: E402
+from simulator.rotation import euler_to_quat, quat_to_rotmat  # noqa: E402
+
+
+def random_state(rng: np.random.Generator, n: int = 3, t_us: int = 1_234_567) -> FleetState:
+    euler = rng.uniform(-1.2, 1.2, size=(n, 3))
+    return FleetState(time_us=t_us, pos_w_m=rng.normal(0, 30, (n, 3)), vel_w_mps=rng.normal(0, 3, (n, 3)),
+                      euler_rad=euler, quat_wb=euler_to_quat(euler), omega_b_rps=rng.normal(0, 2, (n, 3)),
+                      euler_rate_rps=rng.normal(0, 2, (n, 3)), on_ground=rng.random(n) < 0.5)
+
+
+@pytest.mark.parametrize("n", [0, 1, 7, 81, 255])
+def test_crc_matches_pymavlink_reference(n):
+    data = np.random.default_rng(n).integers(0, 256, n, dtype=np.uint8).tobytes()
+    assert x25_crc(data) == x25crc_slow(data).crc
+    assert x25_crc(data[n // 2:], x25_crc(data[:n // 2])) == x25crc_slow(data).crc
+
+
+def test_tick_bundle_parses_with_pymavlink_with_ned_frd_values():
+    rng = np.random.default_rng(1)
+    st = random_state(rng)
+    wire = codec.ned_wire_values(st)
+    data, nxt = codec.tick_bundle(st, wire, 2, 250)
+    assert nxt == (250 + 4) & 0xFF
+    m = mav.MAVLink(None)
+    msgs = m.parse_buffer(data)
+    assert [x.get_type() for x in msgs] == ["EXTENDED_SYS_STATE", "ATTITUDE", "DEBUG_VECT", "ODOMETRY"]
+    assert all(x.get_srcSystem() == 3 for x in msgs)
+    assert [x.get_seq() for x in msgs] == [250, 251, 252, 253]
+    ess, att, dv, odo = msgs
+    f32 = lambda v: float(np.float32(v))  # noqa: E731
+    p, v, e, er, w = st.pos_w_m[2], st.vel_w_mps[2], st.euler_rad[2], st.euler_rate_rps[2], st.omega_b_rps[2]
+    assert ess.landed_state == (1 if st.on_ground[2] else 2)
+    # W is x North, y West, z Up: NED = (x, -y, -z); FLU -> FRD likewise (hand-written here).
+    assert (odo.x, odo.y, odo.z) == (f32(p[0]), f32(-p[1]), f32(-p[2]))
+    assert (odo.vx, odo.vy, odo.vz) == (f32(v[0]), f32(-v[1]), f32(-v[2]))
+    assert (odo.rollspeed, odo.pitchspeed, odo.yawspeed) == (f32(w[0]), f32(-w[1]), f32(-w[2]))
+    assert odo.time_usec == st.time_us and odo.frame_id == 1 and odo.child_frame_id == 1
+    assert math.isnan(odo.pose_covariance[0]) and math.isnan(odo.velocity_covariance[0])
+    assert (att.roll, att.pitch, att.yaw) == (f32(e[0]), f32(-e[1]), f32(-e[2]))
+    assert att.time_boot_ms == st.time_us // 1000
+    assert dv.name == "EUL_RATE" and dv.time_usec == st.time_us
+    assert (dv.x, dv.y, dv.z) == (f32(er[0]), f32(-er[1]), f32(-er[2]))
+    # Physics truth for the quaternion: a body vector b (FLU) seen in W, flipped to NED, equals
+    # the same vector flipped to FRD and rotated by the wire's FRD->NED quaternion.
+    F = np.diag([1.0, -1.0, -1.0])
+    b = np.array([0.3, -1.2, 2.0])
+    v_ned = F @ quat_to_rotmat(st.quat_wb[2]) @ b
+    q = np.array(odo.q, dtype=float)
+    np.testing.assert_allclose(quat_to_rotmat(q / np.linalg.norm(q)) @ (F @ b), v_ned, atol=1e-6)
+
+
+def test_announcement_and_actuators_parse_with_pymavlink():
+    m = mav.MAVLink(None)
+    ann = m.parse_buffer(codec.announcement_frames(4, "channel", 1000, 6))
+    assert ann[0].get_type() == "HEARTBEAT"
+    assert {(x.name, x.value) for x in ann[1:]} == {("LS_VER", 1), ("ACT_MODE", 1), ("SIM_DT_US", 1000),
+                                                     ("N_VEH", 6)}
+    ctl = (0.1, 0.25, -3.5, 1e-9, 0.0, 7.0)
+    a = m.parse_buffer(codec.actuator_frame(42_000, ctl, 9, 2))[0]
+    assert a.get_type() == "HIL_ACTUATOR_CONTROLS" and a.time_usec == 42_000 and a.flags == 1
+    assert a.mode == 128 and a.get_srcSystem() == 2 and a.get_seq() == 9
+    assert list(a.controls) == [float(np.float32(c)) for c in ctl] + [0.0] * 10
+
+
+def test_pymavlink_frames_parse_and_decode_with_lean_parser():
+    pm = mav.MAVLink(None, srcSystem=3, srcComponent=1)
+    ctl = [0.5, 0.125, 0.75, 1.0, 0.0, 0.3] + [0.0] * 10
+    raw = mav.MAVLink_hil_actuator_controls_message(77_000, ctl, 128, 1).pack(pm)
+    raw += mav.MAVLink_heartbeat_message(13, 0, 128, 0, 4, 3).pack(pm)
+    frames = FrameParser().feed(raw)
+    assert [f.msg_id for f in frames] == [93, 0] and frames[0].sysid == 3 and frames[1].compid == 1
+    ans = codec.decode_actuators(frames[0])
+    assert ans.time_us == 77_000 and ans.lockstep and ans.armed
+    assert ans.controls == tuple(float(np.float32(c)) for c in ctl[:6])
+
+
+def test_parser_byte_by_byte_garbage_and_corruption():
+    good = codec.actuator_frame(5, (0.0,) * 6, 0, 1, armed=False)  # zero tail: truncated on the wire
+    assert len(good) < 10 + 81 + 2
+    p = FrameParser()
+    out = []
+    for b in b"\x01\x02" + good:
+        out += p.feed(bytes([b]))
+    assert isinstance(out[0], FrameError) and "not MAVLink 2" in out[0].reason
+    assert isinstance(out[-1], Frame) and codec.decode_actuators(out[-1]).time_us == 5
+    bad = bytearray(good)
+    bad[12] ^= 0xFF
+    res = FrameParser().feed(bytes(bad) + good)
+    assert isinstance(res[0], FrameError) and "CRC mismatch" in res[0].reason
+    assert isinstance(res[1], Frame) and len(res) == 2
+
+
+def test_quantise_state_is_float32_rounding_of_every_field():
+    st = random_state(np.random.default_rng(7), n=5)
+    q = codec.quantise_state(st)
+    for name in ("pos_w_m", "vel_w_mps", "euler_rad", "quat_wb", "omega_b_rps", "euler_rate_rps"):
+        a = getattr(st, name)
+        expect = np.array([[float(np.float32(x)) for x in row] for row in a])
+        assert np.array_equal(getattr(q, name), expect), name
+        assert np.max(np.abs(getattr(q, name) - a)) <= np.max(np.abs(a)) * 2.0 ** -24
+    assert np.array_equal(q.on_ground, st.on_ground) and q.time_us == st.time_us
+
+
+def test_decoded_bundle_equals_quantise_state_bit_for_bit():
+    st = random_state(np.random.default_rng(3), n=4)
+    wire = codec.ned_wire_values(st)
+    q = codec.quantise_state(st)
+    for i in range(4):
+        frames = FrameParser().feed(codec.tick_bundle(st, wire, i, 0)[0])
+        ess, att, dv, odo = frames
+        t, odom = codec.decode_odometry(odo)
+        row = codec.vehicle_state_from_wire(t, odom, codec.decode_attitude(att), codec.decode_debug_vect(dv)[2],
+                                            codec.decode_landed(ess))
+        for name in ("pos_w_m", "vel_w_mps", "euler_rad", "quat_wb", "omega_b_rps", "euler_rate_rps"):
+            assert getattr(row, name)[0].tobytes() == getattr(q, name)[i].tobytes(), (i, name)
+        assert row.on_ground[0] == st.on_ground[i]
+
+
+def test_quantise_actuators_matches_wire():
+    a = np.random.default_rng(0).uniform(-10, 10, (3, 6))
+    frames = [FrameParser().feed(codec.actuator_frame(0, a[i], 0, 1))[0] for i in range(3)]
+    wire = np.array([codec.decode_actuators(f).controls for f in frames])
+    assert wire.tobytes() == codec.quantise_actuators(a).tobytes()
+    assert not np.array_equal(wire, a)  # the rounding is real
