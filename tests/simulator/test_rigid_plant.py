@@ -320,3 +320,14 @@ def test_ned_conversion_round_trips_and_hand_values():
     np.testing.assert_allclose(quat_w_to_ned(quat_w_to_ned(q)), q, atol=0)
     # a vehicle yawed +90° in W (nose to +y = west) has NED yaw −90° (nose west)
     assert abs(euler_w_to_ned(np.array([0.0, 0.0, math.pi / 2]))[2] + math.pi / 2) < 1e-15
+
+
+def test_motor_lag_is_first_order_and_commands_clip():
+    a = frame()                                           # τ = 0.03 s, Ω ∈ [100, 1000] rad/s
+    p = RigidFleetPlant(a, [Spawn((0, 0, 50.0))] * 2, 0.001)
+    for _ in range(30):
+        p.step(np.array([[1.0] * 6, [1.5] * 6]))          # 1.5 is clipped to full speed
+    om = p.rotor_speeds_radps()
+    expect = 1000.0 - 900.0 * math.exp(-0.03 / a.motor_time_constant_s)
+    np.testing.assert_allclose(om, expect, rtol=0, atol=1e-5)
+    assert np.array_equal(om[0], om[1])
