@@ -56,10 +56,10 @@ _TRANSITIONS: dict[tuple[ClientState, str], str] = {
     (ClientState.DOWNLOADING, "MISSION_ITEM_INT"): "_got_item",
     (ClientState.DOWNLOADING, "MISSION_ACK"): "_ack_end",
     (ClientState.CLEARING, "MISSION_ACK"): "_ack_end",
-    (ClientState.UPLOADING, "STATUSTEXT"): "_reason",
-    (ClientState.LISTING, "STATUSTEXT"): "_reason",
-    (ClientState.DOWNLOADING, "STATUSTEXT"): "_reason",
-    (ClientState.CLEARING, "STATUSTEXT"): "_reason",
+    (ClientState.UPLOADING, "STATUSTEXT"): "_statustext",
+    (ClientState.LISTING, "STATUSTEXT"): "_statustext",
+    (ClientState.DOWNLOADING, "STATUSTEXT"): "_statustext",
+    (ClientState.CLEARING, "STATUSTEXT"): "_statustext",
 }
 
 
@@ -186,7 +186,7 @@ class MissionClient:
         ack = mavlink2.MAVLink_mission_ack_message(*self.target, mavlink2.MAV_MISSION_ACCEPTED, self._type)
         return Step((ack,)) + self._end(True, "MAV_MISSION_ACCEPTED", "", tuple(self._items))
 
-    def _reason(self, msg: Message, now_s: float) -> Step:
+    def _statustext(self, msg: Message, now_s: float) -> Step:
         text = msg.text.decode("ascii", "replace") if isinstance(msg.text, bytes) else str(msg.text)
         self._reason = (self._reason + text) if msg.chunk_seq else text
         return EMPTY
