@@ -1,7 +1,118 @@
-"""hexa-fleet: run a scenario in process or through the SITL processes."""
+"""hexa-fleet: fly a scenario.
+
+    hexa-fleet run SCENARIO.yaml --in-process [--strategy fixed|switching|relative|all]
+                   [--duration S] [--json OUT] [--markdown OUT] [--plots DIR]
+
+The SITL form (without ``--in-process``) and ``up``/``down`` land with issue 4 and say so.
+User errors (bad files, unknown keys, impossible envelopes) print one line and exit 2.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
 import sys
+from pathlib import Path
+
+from simulator.config_error import ConfigError
+
+STRATEGIES = ("fixed", "switching", "relative")
 
 
-def main() -> int:
-    print("hexa-fleet: not built yet (the in-process runner lands with issue 3)", file=sys.stderr)
-    return 2
+def _clean(obj):
+    """JSON has no NaN/Infinity: write them as null."""
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    if isinstance(obj, dict):
+        return {k: _clean(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_clean(v) for v in obj]
+    return obj
+
+
+def _summary_lines(report: dict) -> list[str]:
+    lines = []
+    for run in report["runs"]:
+        div = f", DIVERGED at t = {run['diverged_at_s']:.3f} s" if run["diverged_at_s"] is not None else ""
+        lines.append(f"{run['strategy']}: wall {run['wall_s']:.2f} s{div}")
+        for v in run["vehicles"]:
+            ev = v["events"]
+            viol = sum(v["envelope_violations"].values())
+            mm = min(v["min_normalised_margin"].values())
+            lines.append(f"  UAV{v['sysid']}: events roll/pitch/yaw {ev['roll']}/{ev['pitch']}/{ev['yaw']} "
+                         f"of {v['samples']}, envelope violations {viol}, min normalised margin {mm:.3f}")
+    return lines
+
+
+def _cmd_run(args: argparse.Namespace) -> int:
+    from simulator.scenario import load_scenario
+
+    scenario = load_scenario(args.scenario)
+    if not args.in_process:
+        print("hexa-fleet run: the SITL run (real processes) is not built yet (issue 4); use --in-process",
+              file=sys.stderr)
+        return 2
+    from simulator.fleet.in_process import run_scenario
+    from simulator.fleet.report import table1_markdown
+
+    strategies = list(STRATEGIES) if args.strategy == "all" else [args.strategy or scenario.controller.strategy]
+    report, hists = run_scenario(scenario, strategies, args.duration)
+    md = table1_markdown(report["runs"])
+    report["table1_markdown"] = md
+    for line in _summary_lines(report):
+        print(line)
+    print()
+    print(md, end="")
+    if args.json:
+        out = Path(args.json)
+        out.parent.mkdir(parents=True, exist_ok=True)
+        out.write_text(json.dumps(_clean(report), indent=1) + "\n")
+        print(f"report: {out}")
+    if args.markdown:
+        Path(args.markdown).parent.mkdir(parents=True, exist_ok=True)
+        Path(args.markdown).write_text(md)
+    if args.plots:
+        try:
+            from simulator.fleet.plots import write_plots
+        except ImportError as err:
+            print(f"hexa-fleet: --plots needs matplotlib (pip install '.[plot]'): {err}", file=sys.stderr)
+            return 2
+        from autopilot.mission_file import load_mission
+
+        paths = write_plots(hists, load_mission(scenario.mission_path), Path(args.plots))
+        print(f"plots: {len(paths)} PNG files in {args.plots}")
+    diverged = any(r["diverged_at_s"] is not None for r in report["runs"])
+    return 1 if diverged else 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="hexa-fleet", description=__doc__.split("\n\n")[0])
+    sub = ap.add_subparsers(dest="cmd", required=True)
+    run = sub.add_parser("run", help="fly a scenario file")
+    run.add_argument("scenario", help="scenario YAML (see missions/paper_scenario.yaml)")
+    run.add_argument("--in-process", action="store_true", help="plant and controllers in one process, no sockets")
+    run.add_argument("--strategy", choices=[*STRATEGIES, "all"], help="actuator triggering (default: the scenario's)")
+    run.add_argument("--duration", type=float, help="mission seconds to fly (default: the scenario's)")
+    run.add_argument("--json", help="write the JSON report here")
+    run.add_argument("--markdown", help="write the Table-1 comparison here")
+    run.add_argument("--plots", help="write PNG plots mirroring the paper's figures into this folder")
+    for name in ("up", "down"):
+        sub.add_parser(name, help="(issue 4) keep a SITL fleet up for a ground station")
+    args = ap.parse_args(argv)
+    try:
+        if args.cmd == "run":
+            if args.duration is not None and not (args.duration > 0 and math.isfinite(args.duration)):
+                raise ConfigError(f"--duration: expected a positive number of seconds, got {args.duration}")
+            return _cmd_run(args)
+        print(f"hexa-fleet {args.cmd}: not built yet (the SITL fleet lands with issue 4)", file=sys.stderr)
+        return 2
+    except ConfigError as err:
+        print(f"hexa-fleet: {err}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("hexa-fleet: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

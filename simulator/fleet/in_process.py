@@ -1,0 +1,180 @@
+"""The in-process runner: the simulator package's plant and every vehicle's controller in one
+loop, no sockets (DESIGN.md "Two ways to run the same core").
+
+It applies exactly the SITL's rules, so that the two agree sample for sample:
+  * the controller sees the state the wire would deliver: the measured state (noise model)
+    rounded to float32 (``lockstep_codec.quantise_state``), and the plant receives the
+    actuator values rounded to float32 (``quantise_actuators``);
+  * neighbour data published at tick k is used from tick k+1 (``NeighbourState``);
+  * a vehicle publishes when its broadcast trigger fires (every tick by default).
+Mission time t = 0 is the first tick (the paper's scenario starts on the helix).
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from autopilot.core.broadcast_trigger import BroadcastTriggerParams, broadcast_due
+from autopilot.core.graph import CommunicationGraph
+from autopilot.core.mission import Mission
+from autopilot.core.mixer import build_mixer
+from autopilot.core.params import ControllerParams, load_params
+from autopilot.core.trigger import STRATEGIES
+from autopilot.core.vehicle_controller import (Measurement, NeighbourState, VehicleControllerConfig,
+                                               event_counts, initial_state, vehicle_step)
+from autopilot.mission_file import load_mission
+from simulator.airframe import Airframe, load_airframe
+from simulator.config_error import ConfigError
+from simulator.fleet.history import RunHistory
+from simulator.fleet.report import vehicle_report
+from simulator.lockstep_codec import quantise_actuators, quantise_state
+from simulator.plant_factory import FleetSimulation
+from simulator.scenario import Scenario
+
+#: a run is declared diverged when a position error exceeds this [m] or a state is non-finite
+DIVERGENCE_ERROR_M = 5.0
+
+
+@dataclass(frozen=True)
+class VehicleSetup:
+    config: VehicleControllerConfig
+    params: ControllerParams
+
+
+def airframe_mixer(af: Airframe):
+    return build_mixer([math.radians(r.azimuth_deg) for r in af.rotors], [r.arm_m for r in af.rotors],
+                       [float(r.spin) for r in af.rotors], af.lift_constant_n_per_radps2,
+                       af.drag_torque_constant_nm_per_radps2, af.rotor_speed_min_radps,
+                       af.rotor_speed_max_radps)
+
+
+def build_vehicles(scenario: Scenario, mission: Mission, strategy: str,
+                   extra_overrides: dict[str, float] | None = None) -> list[VehicleSetup]:
+    """Validated per-vehicle controller configurations (graph, parameters, mixer)."""
+    fleet = scenario.fleet
+    n = fleet.n_vehicles
+    graph = CommunicationGraph.from_config(scenario.graph.adjacency, scenario.graph.leader_gains,
+                                           where=f"{scenario.path}: graph")
+    if mission.offsets_m and len(mission.offsets_m) < n:
+        raise ConfigError(f"{scenario.mission_path}: offsets_m lists {len(mission.offsets_m)} vehicles, "
+                          f"the fleet has {n}")
+    af = load_airframe(fleet.plant.airframe)
+    mixer = airframe_mixer(af) if scenario.mode == "cascade" else None
+    overrides = dict(scenario.controller.overrides)
+    overrides["TRIG_STRATEGY"] = float(STRATEGIES.index(strategy))
+    overrides.update(extra_overrides or {})
+    out = []
+    for i in range(n):
+        params = load_params(scenario.controller.preset, i, overrides)
+        if params.rates.outer_divisor * fleet.dt_s > 0.1:
+            raise ConfigError(f"{scenario.path}: outer loop period {params.rates.outer_divisor * fleet.dt_s} s is too slow")
+        nbrs = graph.in_neighbours(i)
+        cfg = VehicleControllerConfig(instance=i, mode=scenario.mode, params=params, mission=mission,
+                                      leader_gain=graph.leader_gains[i], in_neighbours=nbrs,
+                                      weights=tuple(graph.adjacency[i][m] for m in nbrs), dt_s=fleet.dt_s,
+                                      mixer=mixer)
+        out.append(VehicleSetup(cfg, params))
+    return out
+
+
+def _measurement(state, i: int) -> Measurement:
+    p, v, e, w = state.pos_w_m[i], state.vel_w_mps[i], state.euler_rad[i], state.omega_b_rps[i]
+    return Measurement((float(p[0]), float(p[1]), float(p[2])), (float(v[0]), float(v[1]), float(v[2])),
+                       (float(e[0]), float(e[1]), float(e[2])), (float(w[0]), float(w[1]), float(w[2])))
+
+
+def run_strategy(scenario: Scenario, mission: Mission, strategy: str, duration_s: float,
+                 broadcast: BroadcastTriggerParams | None = None,
+                 extra_overrides: dict[str, float] | None = None) -> tuple[dict, RunHistory]:
+    """Fly ``scenario`` with one triggering strategy; returns (run report, history)."""
+    fleet = scenario.fleet
+    n = fleet.n_vehicles
+    vehicles = build_vehicles(scenario, mission, strategy, extra_overrides)
+    broadcast = broadcast or BroadcastTriggerParams()
+    sim = FleetSimulation(fleet, np.random.default_rng(fleet.seed))
+    dt = fleet.dt_s
+    n_ticks = int(round(duration_s / dt))
+    hist = RunHistory.allocate(n_ticks, n)
+    states = [initial_state() for _ in range(n)]
+    published: list[NeighbourState | None] = [None] * n
+    last_sent: list[tuple[float, float, float] | None] = [None] * n
+    since_sent = [0] * n
+    sent = [0] * n
+    received = [0] * n
+    actuators = np.zeros((n, 6))
+    diverged_at = None
+    helix = mission.helix
+    offsets = [mission.offset(i) for i in range(n)]
+    t0 = time.perf_counter()
+    for k in range(n_ticks):
+        t = k * dt
+        true = sim.true_state()
+        meas = quantise_state(sim.measured_state())
+        inbox = list(published)  # what was published up to tick k-1
+        ref = helix.position(t)
+        for i in range(n):
+            cfg = vehicles[i].config
+            nb = [inbox[m] for m in cfg.in_neighbours]
+            out, states[i] = vehicle_step(cfg, states[i], _measurement(meas, i), t, nb)
+            actuators[i, :] = out.actuators
+            # neighbour broadcast (its own trigger; spec §9 item 2, issue 4)
+            e = out.att_error_rad
+            since_sent[i] += 1
+            if broadcast_due(broadcast, last_sent[i], e, since_sent[i]):
+                sent[i] += 1
+                last_sent[i] = e
+                since_sent[i] = 0
+                y = meas.euler_rad[i]
+                published[i] = NeighbourState(i + 1, sent[i], meas.time_us, e,
+                                              (float(y[0]), float(y[1]), float(y[2])))
+            hist.att_ref_rad[k, i] = out.att_ref_rad
+            hist.held_cmd[k, i] = out.held_cmd
+            hist.events[k, i] = out.fired
+            hist.barrier[k, i] = out.barrier
+            hist.ref_w_m[k, i] = (ref[0] + offsets[i][0], ref[1] + offsets[i][1], ref[2] + offsets[i][2])
+        for i in range(n):
+            for m in vehicles[i].config.in_neighbours:
+                if published[m] is not None and published[m] is not inbox[m]:
+                    received[i] += 1
+        hist.t_s[k] = t
+        hist.pos_w_m[k] = true.pos_w_m
+        hist.euler_rad[k] = true.euler_rad
+        act = quantise_actuators(actuators)
+        hist.actuators[k] = act
+        hist.n_ticks = k + 1
+        err = np.abs(true.pos_w_m - hist.ref_w_m[k])
+        if not np.all(np.isfinite(act)) or not np.all(np.isfinite(true.pos_w_m)) or err.max() > DIVERGENCE_ERROR_M:
+            diverged_at = t
+            break
+        sim.step(act)
+    wall = time.perf_counter() - t0
+    h = hist.trimmed()
+    u_limit = vehicles[0].params.attitude[0].u_n
+    report = {
+        "strategy": strategy,
+        "diverged_at_s": diverged_at,
+        "wall_s": wall,
+        "vehicles": [vehicle_report(h, mission, i, u_limit, sent[i], received[i]) for i in range(n)],
+    }
+    for i in range(n):
+        assert tuple(report["vehicles"][i]["events"].values()) == event_counts(states[i])
+    return report, h
+
+
+def run_scenario(scenario: Scenario, strategies: list[str], duration_s: float | None = None,
+                 broadcast: BroadcastTriggerParams | None = None) -> tuple[dict, dict[str, RunHistory]]:
+    """All requested strategies; the JSON report of issue 3 and the histories for plots."""
+    mission = load_mission(scenario.mission_path)
+    duration = duration_s or scenario.duration_s or mission.helix.duration_s
+    t0 = time.perf_counter()
+    runs, hists = [], {}
+    for s in strategies:
+        r, h = run_strategy(scenario, mission, s, duration, broadcast)
+        runs.append(r)
+        hists[s] = h
+    return ({"scenario": scenario.path, "mode": scenario.mode, "runner": "in-process",
+             "duration_s": duration, "dt_s": scenario.fleet.dt_s, "seed": scenario.fleet.seed,
+             "noise": scenario.fleet.noise.__dict__, "wall_s": time.perf_counter() - t0, "runs": runs}, hists)
