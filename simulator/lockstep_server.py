@@ -343,33 +343,38 @@ class LockstepServer:
             link.last_send = now
 
     def _await_answers(self, state: FleetState, first: bool) -> None:
-        """The barrier: return when every active vehicle answered the current tick."""
+        """The barrier: return when every active vehicle answered the current tick.
+
+        Fast path: block in select until the earliest timer (silent bound or free-wheel
+        resend); the per-vehicle timer scan runs only when that timer is due."""
         free_wheel = self.cfg.freewheel_period_s
+        next_check = 0.0
         while not all(self._answered):
             now = time.monotonic()
-            next_wake = now + 1.0
-            for link in self._links:
-                if self._answered[link.index]:
-                    continue
-                before_first = not link.tracker.answered_once
-                bound = self.cfg.connect_timeout_s if before_first else self.cfg.silent_timeout_s
-                start = link.connected_at if before_first else link.waiting_since
-                if now - start >= bound:
-                    self._fault(link, f"vehicle sysid {link.sysid} silent at tick {self.tick} "
-                                      f"(t={self._tick_us * 1e-6:.6f} s) for {bound:.1f} s")
-                    continue
-                next_wake = min(next_wake, start + bound)
-                if first and before_first:
-                    if now - link.last_send >= free_wheel:  # free-wheel: resend the tick-0 state
-                        wire = ned_wire_values(state)
-                        data, link.seq_out = tick_bundle(state, wire, link.index, link.seq_out)
-                        self._send(link, data)
-                        link.tracker.t0_sent += 1
-                        link.last_send = now
-                    next_wake = min(next_wake, link.last_send + free_wheel)
-            if all(self._answered):
-                return
-            self._poll(max(0.0, next_wake - time.monotonic()))
+            if now >= next_check:
+                next_check = now + 1.0
+                for link in self._links:
+                    if self._answered[link.index]:
+                        continue
+                    before_first = not link.tracker.answered_once
+                    bound = self.cfg.connect_timeout_s if before_first else self.cfg.silent_timeout_s
+                    start = link.connected_at if before_first else link.waiting_since
+                    if now - start >= bound:
+                        self._fault(link, f"vehicle sysid {link.sysid} silent at tick {self.tick} "
+                                          f"(t={self._tick_us * 1e-6:.6f} s) for {bound:.1f} s")
+                        continue
+                    next_check = min(next_check, start + bound)
+                    if first and before_first:
+                        if now - link.last_send >= free_wheel:  # free-wheel: resend the tick-0 state
+                            data, link.seq_out = tick_bundle(state, ned_wire_values(state), link.index,
+                                                             link.seq_out)
+                            self._send(link, data)
+                            link.tracker.t0_sent += 1
+                            link.last_send = now
+                        next_check = min(next_check, link.last_send + free_wheel)
+                if all(self._answered):
+                    return
+            self._poll(max(0.0, next_check - now))
 
     def _pace(self, wall0: float, start_us: int) -> None:
         """Hold the next tick until wall0 + (t - t0) / speed, servicing sockets meanwhile."""
