@@ -152,3 +152,23 @@ def test_lossy_links_mostly_succeed():
         run(v, c, c.start_upload(paper_plan(), 0.0), up, down, t_end_s=40.0)
         ok += c.result.ok and len(v.plan()) == 19
     assert ok >= 9
+
+
+def test_very_lossy_link_exercises_clean_failures():
+    """At 45 % loss some transfers must give up; every one that does leaves old-or-new, never a mix."""
+    failures = 0
+    for seed in range(20):
+        rng = np.random.default_rng(1000 + seed)
+        v, c = MissionServer(1), MissionClient(1)
+        new = paper_plan()
+        up, down = wired(rng, p_drop=0.45, p_dup=0.1, max_delay_s=0.04)
+        run(v, c, c.start_upload(new, 0.0), up, down, t_end_s=60.0)
+        stored = [item_fields(i) for i in v.plan()]
+        assert stored in ([], as_received(new))
+        if c.result.ok:
+            assert stored == as_received(new)
+        else:
+            failures += 1
+            assert c.result.result_name in ("TIMEOUT", "MAV_MISSION_OPERATION_CANCELLED")
+            assert c.result.result_name != "TIMEOUT" or c.result.reason.startswith("timeout awaiting MISSION_")
+    assert failures >= 1
