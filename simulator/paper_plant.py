@@ -39,7 +39,6 @@ from simulator.airframe import Airframe
 from simulator.config_error import ConfigError
 from simulator.fleet_state import ActuatorMode, FleetState
 from simulator.rigid_plant import dt_to_us
-from simulator.rotation import euler_to_quat
 from simulator.scenario import Spawn
 
 N_STATE = 12  # η1(3) η2(3) x1(3) x2(3)
@@ -116,6 +115,32 @@ def rk4_paper_step(state, inputs, wind, pinv, spin, prm, dt):
             x[k] += dt / 6.0 * (k1[k] + 2.0 * k2[k] + 2.0 * k3[k] + k4[k])
 
 
+@numba.njit(cache=True)
+def _derived(state, disturbances):
+    """Per vehicle: unit quaternion (w, x, y, z; w >= 0) of the Euler angles, and the Euler
+    rates x_{q2} + f_{q1}; the scalar form of ``rotation.euler_to_quat`` (tested against it)."""
+    n = state.shape[0]
+    out = np.empty((n, 7))
+    for i in range(n):
+        cf, sf = math.cos(0.5 * state[i, 6]), math.sin(0.5 * state[i, 6])
+        ct, st = math.cos(0.5 * state[i, 7]), math.sin(0.5 * state[i, 7])
+        cp, sp = math.cos(0.5 * state[i, 8]), math.sin(0.5 * state[i, 8])
+        w = cp * ct * cf + sp * st * sf
+        x = cp * ct * sf - sp * st * cf
+        y = cp * st * cf + sp * ct * sf
+        z = sp * ct * cf - cp * st * sf
+        sg = -1.0 if w < 0.0 else 1.0
+        out[i, 0] = sg * w
+        out[i, 1] = sg * x
+        out[i, 2] = sg * y
+        out[i, 3] = sg * z
+        for q in range(3):
+            x1 = state[i, 6 + q]
+            x2 = state[i, 9 + q]
+            out[i, 4 + q] = x2 + (0.1 * math.sin(x1) * math.sin(x2) if disturbances else 0.0)
+    return out
+
+
 class PaperFleetPlant:
     """The paper's decoupled plant for N vehicles; FleetPlant, actuator_mode "channel".
 
@@ -187,9 +212,7 @@ class PaperFleetPlant:
     def true_state(self) -> FleetState:
         """Exact state at ``time_us`` (copies); euler_rate = ẋ_{q1} = x_{q2} + f_{q1}."""
         s = self._state
-        euler = s[:, 6:9].copy()
-        omega = s[:, 9:12].copy()
-        f1 = 0.1 * np.sin(euler) * np.sin(omega) if self.paper_disturbances else 0.0
+        d = _derived(s, self.paper_disturbances)
         return FleetState(time_us=self.time_us, pos_w_m=s[:, 0:3].copy(), vel_w_mps=s[:, 3:6].copy(),
-                          euler_rad=euler, quat_wb=euler_to_quat(euler), omega_b_rps=omega,
-                          euler_rate_rps=omega + f1, on_ground=np.zeros(self.n_vehicles, dtype=bool))
+                          euler_rad=s[:, 6:9].copy(), quat_wb=d[:, 0:4], omega_b_rps=s[:, 9:12].copy(),
+                          euler_rate_rps=d[:, 4:7], on_ground=np.zeros(self.n_vehicles, dtype=bool))

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 AXES = ("x", "y", "z")
 
@@ -102,6 +103,22 @@ class Helix:
         return self.yaw_amplitude_rad * w * math.cos(w * t_s)
 
 
+class MissionSample(NamedTuple):
+    """Everything the controllers need of the mission at one instant (computed once per tick
+    for the whole fleet: every vehicle shares the helix and the envelope).
+
+    t_s: mission time [s]; pos/vel/acc: y_d, dy_d/dt, d2y_d/dt2 in W without offset [m, m/s, m/s^2];
+    yaw_rad: psi_d; margins: per axis (k_a, k_b, dk_a/dt, dk_b/dt) [m, m, m/s, m/s].
+    """
+
+    t_s: float
+    pos_m: tuple[float, float, float]
+    vel_mps: tuple[float, float, float]
+    acc_mps2: tuple[float, float, float]
+    yaw_rad: float
+    margins: tuple[tuple[float, float, float, float], ...]
+
+
 @dataclass(frozen=True)
 class Mission:
     """A helix, its envelope per axis, and per-vehicle offsets (index = instance)."""
@@ -114,6 +131,12 @@ class Mission:
         if not self.offsets_m:
             return (0.0, 0.0, 0.0)
         return self.offsets_m[instance]
+
+    def sample(self, t_s: float) -> MissionSample:
+        """Reference, its derivatives, yaw and the three axes' margins at ``t_s``."""
+        h = self.helix
+        return MissionSample(t_s, h.position(t_s), h.velocity(t_s), h.acceleration(t_s), h.yaw(t_s),
+                             (self.margins(0, t_s), self.margins(1, t_s), self.margins(2, t_s)))
 
     def margins(self, axis: int, t_s: float) -> tuple[float, float, float, float]:
         """(k_a, k_b, dk_a/dt, dk_b/dt) [m, m/s] of controller-spec §3.2 on ``axis``.

@@ -35,7 +35,7 @@ from typing import NamedTuple, Sequence
 
 from autopilot.core.attitude_consensus import (AttitudeChannelState, attitude_channel_commit,
                                                attitude_channel_step)
-from autopilot.core.mission import Mission
+from autopilot.core.mission import Mission, MissionSample
 from autopilot.core.mixer import Mixer, mix
 from autopilot.core.params import ControllerParams
 from autopilot.core.position_blf import BlfState, blf_step
@@ -105,6 +105,10 @@ class VehicleControllerConfig:
             raise ValueError(f"vehicle {self.instance + 1} has neither a leader gain nor in-neighbours")
 
     @property
+    def offset_m(self) -> tuple[float, float, float]:
+        return self.mission.offset(self.instance)
+
+    @property
     def gain_sum(self) -> float:
         """d̄_i + b_i."""
         return self.leader_gain + sum(self.weights)
@@ -159,33 +163,22 @@ def event_counts(state: VehicleControllerState) -> tuple[int, int, int]:
 
 
 def _outer(cfg: VehicleControllerConfig, st: VehicleControllerState, meas: Measurement,
-           t_s: float, dt_s: float) -> tuple[OuterHold, tuple[BlfState, BlfState, BlfState]]:
+           ref: MissionSample, dt_s: float) -> tuple[OuterHold, tuple[BlfState, BlfState, BlfState]]:
     p = cfg.params
-    mission = cfg.mission
-    helix = mission.helix
-    off = mission.offset(cfg.instance)
-    yd = helix.position(t_s)
-    vd = helix.velocity(t_s)
-    ad = helix.acceleration(t_s)
+    off = cfg.offset_m
     m = p.vehicle.mass_kg
-    u = [0.0, 0.0, 0.0]
-    s1 = [0.0, 0.0, 0.0]
-    frac = [0.0, 0.0, 0.0]
-    bar = [False, False, False]
-    new = []
-    for n in range(3):
-        out, bs = blf_step(p.position[n], st.position[n], meas.pos_w_m[n] - off[n], meas.vel_w_mps[n],
-                           yd[n], vd[n], ad[n], mission.margins(n, t_s), m, dt_s)
-        u[n] = out.u_n
-        s1[n] = out.s1_m
-        frac[n] = out.margin_frac
-        bar[n] = out.barrier_violated
-        new.append(bs)
-    yaw_d = helix.yaw(t_s)
-    ta = thrust_attitude(u[0], u[1], u[2], yaw_d, m, p.vehicle.gravity_mps2, p.limits)
-    hold = OuterHold((u[0], u[1], u[2]), ta.thrust_n, (ta.roll_d_rad, ta.pitch_d_rad, yaw_d),
-                     (s1[0], s1[1], s1[2]), (frac[0], frac[1], frac[2]), (bar[0], bar[1], bar[2]))
-    return hold, (new[0], new[1], new[2])
+    pos, vel = meas.pos_w_m, meas.vel_w_mps
+    yd, vd, ad, mg = ref.pos_m, ref.vel_mps, ref.acc_mps2, ref.margins
+    pp, sp = p.position, st.position
+    ox, bx = blf_step(pp[0], sp[0], pos[0] - off[0], vel[0], yd[0], vd[0], ad[0], mg[0], m, dt_s)
+    oy, by = blf_step(pp[1], sp[1], pos[1] - off[1], vel[1], yd[1], vd[1], ad[1], mg[1], m, dt_s)
+    oz, bz = blf_step(pp[2], sp[2], pos[2] - off[2], vel[2], yd[2], vd[2], ad[2], mg[2], m, dt_s)
+    yaw_d = ref.yaw_rad
+    ta = thrust_attitude(ox.u_n, oy.u_n, oz.u_n, yaw_d, m, p.vehicle.gravity_mps2, p.limits)
+    hold = OuterHold((ox.u_n, oy.u_n, oz.u_n), ta.thrust_n, (ta.roll_d_rad, ta.pitch_d_rad, yaw_d),
+                     (ox.s1_m, oy.s1_m, oz.s1_m), (ox.margin_frac, oy.margin_frac, oz.margin_frac),
+                     (ox.barrier_violated, oy.barrier_violated, oz.barrier_violated))
+    return hold, (bx, by, bz)
 
 
 def _wrap_pi(a: float) -> float:
@@ -194,9 +187,9 @@ def _wrap_pi(a: float) -> float:
 
 
 def vehicle_step(cfg: VehicleControllerConfig, st: VehicleControllerState, meas: Measurement,
-                 t_s: float, neighbours: Sequence[NeighbourState | None]
+                 ref: MissionSample, neighbours: Sequence[NeighbourState | None]
                  ) -> tuple[VehicleControllerOutput, VehicleControllerState]:
-    """One physics tick of the vehicle's controller at mission time ``t_s`` [s]."""
+    """One physics tick of the vehicle's controller; ``ref = mission.sample(t)`` at mission time t."""
     p = cfg.params
     k = st.tick
     dt = cfg.dt_s
@@ -204,7 +197,7 @@ def vehicle_step(cfg: VehicleControllerConfig, st: VehicleControllerState, meas:
     position = st.position
     outer = st.outer
     if outer is None or k % outer_div == 0:
-        outer, position = _outer(cfg, st, meas, t_s, outer_div * dt)
+        outer, position = _outer(cfg, st, meas, ref, outer_div * dt)
     att_ref = outer.att_ref_rad
     y = meas.euler_rad
     e_own = (y[0] - att_ref[0], y[1] - att_ref[1], _wrap_pi(y[2] - att_ref[2]))

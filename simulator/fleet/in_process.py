@@ -106,20 +106,28 @@ def run_strategy(scenario: Scenario, mission: Mission, strategy: str, duration_s
     received = [0] * n
     actuators = np.zeros((n, 6))
     diverged_at = None
-    helix = mission.helix
-    offsets = [mission.offset(i) for i in range(n)]
+    offsets_arr = np.array([mission.offset(i) for i in range(n)], dtype=float)
+    # per-tick records kept as Python lists (cheap appends), turned into arrays at the end
+    rec_out: list[list] = [[] for _ in range(n)]
+    rec_true: list[np.ndarray] = []
+    rec_act: list[np.ndarray] = []
+    configs = [v.config for v in vehicles]
     t0 = time.perf_counter()
+    k = 0
     for k in range(n_ticks):
         t = k * dt
         true = sim.true_state()
-        meas = quantise_state(sim.measured_state())
+        meas = quantise_state(sim.noise.apply(true))
+        rows = np.concatenate([meas.pos_w_m, meas.vel_w_mps, meas.euler_rad, meas.omega_b_rps], axis=1).tolist()
+        ref = mission.sample(t)
         inbox = list(published)  # what was published up to tick k-1
-        ref = helix.position(t)
         for i in range(n):
-            cfg = vehicles[i].config
-            nb = [inbox[m] for m in cfg.in_neighbours]
-            out, states[i] = vehicle_step(cfg, states[i], _measurement(meas, i), t, nb)
+            cfg = configs[i]
+            r = rows[i]
+            meas_i = Measurement((r[0], r[1], r[2]), (r[3], r[4], r[5]), (r[6], r[7], r[8]), (r[9], r[10], r[11]))
+            out, states[i] = vehicle_step(cfg, states[i], meas_i, ref, [inbox[m] for m in cfg.in_neighbours])
             actuators[i, :] = out.actuators
+            rec_out[i].append(out)
             # neighbour broadcast (its own trigger; spec §9 item 2, issue 4)
             e = out.att_error_rad
             since_sent[i] += 1
@@ -127,29 +135,36 @@ def run_strategy(scenario: Scenario, mission: Mission, strategy: str, duration_s
                 sent[i] += 1
                 last_sent[i] = e
                 since_sent[i] = 0
-                y = meas.euler_rad[i]
-                published[i] = NeighbourState(i + 1, sent[i], meas.time_us, e,
-                                              (float(y[0]), float(y[1]), float(y[2])))
-            hist.att_ref_rad[k, i] = out.att_ref_rad
-            hist.held_cmd[k, i] = out.held_cmd
-            hist.events[k, i] = out.fired
-            hist.barrier[k, i] = out.barrier
-            hist.ref_w_m[k, i] = (ref[0] + offsets[i][0], ref[1] + offsets[i][1], ref[2] + offsets[i][2])
+                published[i] = NeighbourState(i + 1, sent[i], meas.time_us, e, (r[6], r[7], r[8]))
         for i in range(n):
-            for m in vehicles[i].config.in_neighbours:
-                if published[m] is not None and published[m] is not inbox[m]:
+            for m in configs[i].in_neighbours:
+                if published[m] is not inbox[m]:
                     received[i] += 1
-        hist.t_s[k] = t
-        hist.pos_w_m[k] = true.pos_w_m
-        hist.euler_rad[k] = true.euler_rad
         act = quantise_actuators(actuators)
-        hist.actuators[k] = act
-        hist.n_ticks = k + 1
-        err = np.abs(true.pos_w_m - hist.ref_w_m[k])
-        if not np.all(np.isfinite(act)) or not np.all(np.isfinite(true.pos_w_m)) or err.max() > DIVERGENCE_ERROR_M:
+        true_rows = np.concatenate([true.pos_w_m, true.euler_rad], axis=1)
+        rec_true.append(true_rows)
+        rec_act.append(act)
+        if not (np.isfinite(act).all() and np.isfinite(true_rows).all()) or \
+                np.abs(true.pos_w_m - np.asarray(ref.pos_m) - offsets_arr).max() > DIVERGENCE_ERROR_M:
             diverged_at = t
             break
         sim.step(act)
+    ticks = len(rec_act)
+    hist.n_ticks = ticks
+    hist.t_s[:ticks] = np.arange(ticks) * dt
+    if ticks:
+        tr = np.stack(rec_true)
+        hist.pos_w_m[:ticks] = tr[:, :, 0:3]
+        hist.euler_rad[:ticks] = tr[:, :, 3:6]
+        hist.actuators[:ticks] = np.stack(rec_act)
+        for i in range(n):
+            o = rec_out[i]
+            hist.att_ref_rad[:ticks, i] = [x.att_ref_rad for x in o]
+            hist.held_cmd[:ticks, i] = [x.held_cmd for x in o]
+            hist.events[:ticks, i] = [x.fired for x in o]
+            hist.barrier[:ticks, i] = [x.barrier for x in o]
+        pos_ref = np.array([mission.helix.position(tk) for tk in hist.t_s[:ticks]])
+        hist.ref_w_m[:ticks] = pos_ref[:, None, :] + offsets_arr[None, :, :]
     wall = time.perf_counter() - t0
     h = hist.trimmed()
     u_limit = vehicles[0].params.attitude[0].u_n
