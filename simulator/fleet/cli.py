@@ -44,6 +44,19 @@ def _summary_lines(report: dict) -> list[str]:
     return lines
 
 
+def _parse_sets(items: list[str]) -> dict[str, float]:
+    out = {}
+    for item in items:
+        name, sep, value = item.partition("=")
+        try:
+            if not sep:
+                raise ValueError
+            out[name.strip()] = float(value)
+        except ValueError:
+            raise ConfigError(f"--set {item!r}: expected NAME=NUMBER, e.g. POS_DIFF=1") from None
+    return out
+
+
 def _cmd_run(args: argparse.Namespace) -> int:
     from simulator.scenario import load_scenario
 
@@ -56,7 +69,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     from simulator.fleet.report import table1_markdown
 
     strategies = list(STRATEGIES) if args.strategy == "all" else [args.strategy or scenario.controller.strategy]
-    report, hists = run_scenario(scenario, strategies, args.duration)
+    report, hists = run_scenario(scenario, strategies, args.duration, overrides=_parse_sets(args.set))
     md = table1_markdown(report["runs"])
     report["table1_markdown"] = md
     for line in _summary_lines(report):
@@ -96,6 +109,8 @@ def main(argv: list[str] | None = None) -> int:
     run.add_argument("--json", help="write the JSON report here")
     run.add_argument("--markdown", help="write the Table-1 comparison here")
     run.add_argument("--plots", help="write PNG plots mirroring the paper's figures into this folder")
+    run.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                     help="override a controller parameter for every vehicle (repeatable), e.g. POS_DIFF=1")
     for name in ("up", "down"):
         sub.add_parser(name, help="(issue 4) keep a SITL fleet up for a ground station")
     args = ap.parse_args(argv)

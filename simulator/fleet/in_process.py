@@ -180,16 +180,17 @@ def run_strategy(scenario: Scenario, mission: Mission, strategy: str, duration_s
 
 
 def run_scenario(scenario: Scenario, strategies: list[str], duration_s: float | None = None,
-                 broadcast: BroadcastTriggerParams | None = None) -> tuple[dict, dict[str, RunHistory]]:
+                 broadcast: BroadcastTriggerParams | None = None,
+                 overrides: dict[str, float] | None = None) -> tuple[dict, dict[str, RunHistory]]:
     """All requested strategies; the JSON report of issue 3 and the histories for plots."""
     mission = load_mission(scenario.mission_path)
     duration = duration_s or scenario.duration_s or mission.helix.duration_s
     t0 = time.perf_counter()
     runs, hists = [], {}
     for s in strategies:
-        r, h = run_strategy(scenario, mission, s, duration, broadcast)
+        r, h = run_strategy(scenario, mission, s, duration, broadcast, overrides)
         runs.append(r)
         hists[s] = h
     return ({"scenario": scenario.path, "mode": scenario.mode, "runner": "in-process",
              "duration_s": duration, "dt_s": scenario.fleet.dt_s, "seed": scenario.fleet.seed,
-             "noise": scenario.fleet.noise.__dict__, "wall_s": time.perf_counter() - t0, "runs": runs}, hists)
+             "noise": scenario.fleet.noise.__dict__, "overrides": dict(overrides or {}), "wall_s": time.perf_counter() - t0, "runs": runs}, hists)

@@ -7,6 +7,7 @@ JSON schema (one entry of ``runs``; all figures over the recorded samples)::
         "events": {"roll": n, "pitch": n, "yaw": n},          # actuator events (eq. 13)
         "event_fraction": {...},                              # events / samples
         "envelope_violations": {"x": n, "y": n, "z": n},       # samples with y outside (k_c, kbar_c)
+        "first_violation_s": {"x": t | null, ...},            # mission time of the first one
         "min_normalised_margin": {"x": m, ...},                # min over t of 1 - |chi|, chi = s/k_b (s>0) or s/k_a
         "max_abs_error_m": {...}, "rms_error_m": {...}, "rms_error_m_after_5s": {...},
         "attitude_error_rad": {"max_after_5s": {...}, "rms_after_5s": {...}},   # y_i - y_{i,0}
@@ -68,7 +69,9 @@ def vehicle_report(h: RunHistory, mission: Mission, i: int, u_limit: float,
     with np.errstate(divide="ignore", invalid="ignore"):
         chi = np.where(s > 0.0, s / kb, s / ka)
     margin = 1.0 - np.abs(chi)
-    violations = ((pos <= lo) | (pos >= hi) | ~np.isfinite(pos)).sum(axis=0)
+    outside = (pos <= lo) | (pos >= hi) | ~np.isfinite(pos)
+    violations = outside.sum(axis=0)
+    first = [float(t[np.argmax(outside[:, n])]) if outside[:, n].any() else None for n in range(3)]
     late = t >= 5.0
     err = np.abs(s)
     att_err = h.euler_rad[:, i, :] - h.att_ref_rad[:, i, :]
@@ -87,6 +90,7 @@ def vehicle_report(h: RunHistory, mission: Mission, i: int, u_limit: float,
         "events": {CHANNELS[q]: int(events[q]) for q in range(3)},
         "event_fraction": _per_channel(events / max(T, 1)),
         "envelope_violations": {AXES[n]: int(violations[n]) for n in range(3)},
+        "first_violation_s": {AXES[n]: first[n] for n in range(3)},
         "min_normalised_margin": _per_axis(np.nanmin(np.where(np.isfinite(margin), margin, -np.inf), axis=0)),
         "max_abs_error_m": _per_axis(mx(err)),
         "rms_error_m": _per_axis(rms(s)),
