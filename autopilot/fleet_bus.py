@@ -27,8 +27,9 @@ Delivery rule (what makes lockstep and Zenoh agree; same config + seed => same r
 Session: client mode by default. Every vehicle opens one TCP link to the router at the explicit
 connect endpoints; all traffic is routed there (star topology, one route per message, so each
 sender's messages arrive in publication order). Peer mode (``mode="peer"``) is for vehicles
-that should also listen for direct links (``listen_endpoints``); gossip through the router tells
-peers where. Multicast scouting is off in both. The publisher is reliable with congestion
+that exchange over direct links: each must listen (``listen_endpoints``; a peer that only
+connects hears nothing — zenoh 1.10's router does not relay between peers), and gossip through
+the router tells the peers each other's endpoints. Multicast scouting is off in both. The publisher is reliable with congestion
 control BLOCK (a full queue delays the publisher instead of dropping — determinism) and express
 (no batching: each message is needed by the next tick).
 
@@ -150,6 +151,9 @@ class FleetBus:
             raise ConfigError(f"fleet bus: mode must be one of {MODES}, got {mode!r}")
         if mode == "client" and listen_endpoints:
             raise ConfigError("fleet bus: listen endpoints need mode 'peer' (a client only connects)")
+        if mode == "peer" and not listen_endpoints:
+            raise ConfigError("fleet bus: mode 'peer' needs listen endpoints (peers exchange over "
+                              "direct links; the router does not relay between them)")
         if not connect_endpoints:
             raise ConfigError("fleet bus: at least one connect endpoint (the router) is required")
         self.mode = mode
