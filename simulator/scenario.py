@@ -24,6 +24,12 @@ Schema (units in the key names; frames: world z up, controller-spec §1.1)::
       leader_gains: [1, 0, 0, 0]
       adjacency: [[0,0,0,0], [1,0,0,0], [0,1,0,0], [1,0,1,0]]   # row i: from whom i receives
     controller: {preset: paper, strategy: relative, overrides: {}}
+    broadcast: {mode: every_tick, lam: 0.1, mu: 0.001, max_silence_ticks: 0}  # neighbour bus trigger
+    sitl:                           # where the SITL processes meet (defaults: one host, loopback)
+      sim_host: 127.0.0.1           # lockstep server address (vehicle i on base_port + i)
+      base_port: 4560
+      router_endpoint: tcp/127.0.0.1:7447   # Zenoh router the autopilots connect to
+      fleet_name: hexafleet         # Zenoh key namespace hexafleet/<fleet_name>/<sysid>/...
     vehicles:
       - {position_m: [0.1, 0.4, 0.0], euler_rad: [0.1, 0.2, 0.2]}
 """
@@ -113,6 +119,24 @@ class ControllerConfig:
 
 
 @dataclass(frozen=True)
+class BroadcastConfig:
+    """Neighbour-broadcast trigger (autopilot.core.broadcast_trigger)."""
+
+    mode: str = "every_tick"
+    lam: float = 0.1
+    mu: float = 1e-3
+    max_silence_ticks: int = 0
+
+
+@dataclass(frozen=True)
+class SitlConfig:
+    sim_host: str = "127.0.0.1"
+    base_port: int = 4560
+    router_endpoint: str = "tcp/127.0.0.1:7447"
+    fleet_name: str = "hexafleet"
+
+
+@dataclass(frozen=True)
 class Scenario:
     path: str
     name: str
@@ -122,10 +146,12 @@ class Scenario:
     fleet: FleetConfig
     graph: GraphConfig
     controller: ControllerConfig
+    broadcast: BroadcastConfig = field(default_factory=BroadcastConfig)
+    sitl: SitlConfig = field(default_factory=SitlConfig)
 
 
 _TOP_KEYS = {"name", "mission", "mode", "duration_s", "dt_s", "seed", "plant", "wind", "noise",
-             "graph", "controller", "vehicles"}
+             "graph", "controller", "vehicles", "broadcast", "sitl"}
 
 
 def _check_keys(where: str, d: Any, allowed: set[str]) -> dict:
@@ -253,6 +279,30 @@ def parse_scenario(data: dict, path: str = "<scenario>") -> Scenario:
     controller = ControllerConfig(preset=str(c.get("preset", "paper")), strategy=strategy,
                                   overrides=tuple(sorted(ov.items())))
 
+    b = _check_keys(f"{f}: broadcast", data.get("broadcast", {}), {"mode", "lam", "mu", "max_silence_ticks"})
+    bmode = b.get("mode", "every_tick")
+    if bmode not in ("every_tick", "relative"):
+        raise ConfigError(f"{f}: broadcast.mode: expected every_tick or relative, got {bmode!r}")
+    lam = _num(f"{f}: broadcast.lam", b.get("lam", 0.1), nonneg=True)
+    if lam >= 1.0:
+        raise ConfigError(f"{f}: broadcast.lam: must be in [0, 1), got {lam}")
+    silence = b.get("max_silence_ticks", 0)
+    if isinstance(silence, bool) or not isinstance(silence, int) or silence < 0:
+        raise ConfigError(f"{f}: broadcast.max_silence_ticks: expected a non-negative integer, got {silence!r}")
+    broadcast = BroadcastConfig(bmode, lam, _num(f"{f}: broadcast.mu", b.get("mu", 1e-3), positive=True), silence)
+    si = _check_keys(f"{f}: sitl", data.get("sitl", {}), {"sim_host", "base_port", "router_endpoint", "fleet_name"})
+    port = si.get("base_port", 4560)
+    if isinstance(port, bool) or not isinstance(port, int) or not 1 <= port <= 65535 - nv:
+        raise ConfigError(f"{f}: sitl.base_port: expected a TCP port with room for {nv} vehicles, got {port!r}")
+    for key in ("sim_host", "router_endpoint", "fleet_name"):
+        if key in si and (not isinstance(si[key], str) or not si[key]):
+            raise ConfigError(f"{f}: sitl.{key}: expected a non-empty string")
+    fleet_name = si.get("fleet_name", "hexafleet")
+    if not fleet_name.replace("_", "").replace("-", "").isalnum():
+        raise ConfigError(f"{f}: sitl.fleet_name: use letters, digits, '-' and '_' only (a Zenoh key chunk)")
+    sitl = SitlConfig(si.get("sim_host", "127.0.0.1"), port, si.get("router_endpoint", "tcp/127.0.0.1:7447"),
+                      fleet_name)
+
     mission = data["mission"]
     if not isinstance(mission, str):
         raise ConfigError(f"{f}: mission: expected a path to a mission YAML file")
@@ -261,7 +311,7 @@ def parse_scenario(data: dict, path: str = "<scenario>") -> Scenario:
     fleet = FleetConfig(plant=plant, spawns=tuple(spawns), dt_s=dt_s, seed=seed, wind=wind, noise=noise)
     return Scenario(path=path, name=str(data.get("name", Path(path).stem)), mode=mode,
                     mission_path=mission_path, duration_s=duration, fleet=fleet, graph=graph,
-                    controller=controller)
+                    controller=controller, broadcast=broadcast, sitl=sitl)
 
 
 def load_scenario(path: str | Path) -> Scenario:

@@ -22,6 +22,12 @@ from typing import NamedTuple
 AXES = ("x", "y", "z")
 
 
+def mission_time_s(time_us: int, start_us: int = 0) -> float:
+    """Mission time [s] from sim time stamps [us]; the one conversion every runner uses, so
+    that the in-process runner and the SITL processes compute bit-identical references."""
+    return (time_us - start_us) / 1e6
+
+
 @dataclass(frozen=True)
 class SineTerm:
     """amplitude_m * sin(angular_rate_rps * t + phase_rad)."""

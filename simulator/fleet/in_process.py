@@ -11,23 +11,18 @@ Mission time t = 0 is the first tick (the paper's scenario starts on the helix).
 """
 from __future__ import annotations
 
-import math
 import time
 from dataclasses import dataclass
 
 import numpy as np
 
 from autopilot.core.broadcast_trigger import BroadcastTriggerParams, broadcast_due
-from autopilot.core.graph import CommunicationGraph
-from autopilot.core.mission import Mission
-from autopilot.core.mixer import build_mixer
-from autopilot.core.params import ControllerParams, load_params
-from autopilot.core.trigger import STRATEGIES
+from autopilot.core.mission import Mission, mission_time_s
+from autopilot.core.params import ControllerParams
 from autopilot.core.vehicle_controller import (Measurement, NeighbourState, VehicleControllerConfig,
                                                event_counts, initial_state, vehicle_step)
 from autopilot.mission_file import load_mission
-from simulator.airframe import Airframe, load_airframe
-from simulator.config_error import ConfigError
+from autopilot.vehicle_setup import broadcast_params, build_vehicle, scenario_graph
 from simulator.fleet.history import RunHistory
 from simulator.fleet.report import vehicle_report
 from simulator.lockstep_codec import quantise_actuators, quantise_state
@@ -44,39 +39,13 @@ class VehicleSetup:
     params: ControllerParams
 
 
-def airframe_mixer(af: Airframe):
-    return build_mixer([math.radians(r.azimuth_deg) for r in af.rotors], [r.arm_m for r in af.rotors],
-                       [float(r.spin) for r in af.rotors], af.lift_constant_n_per_radps2,
-                       af.drag_torque_constant_nm_per_radps2, af.rotor_speed_min_radps,
-                       af.rotor_speed_max_radps)
-
-
 def build_vehicles(scenario: Scenario, mission: Mission, strategy: str,
                    extra_overrides: dict[str, float] | None = None) -> list[VehicleSetup]:
-    """Validated per-vehicle controller configurations (graph, parameters, mixer)."""
-    fleet = scenario.fleet
-    n = fleet.n_vehicles
-    graph = CommunicationGraph.from_config(scenario.graph.adjacency, scenario.graph.leader_gains,
-                                           where=f"{scenario.path}: graph")
-    if mission.offsets_m and len(mission.offsets_m) < n:
-        raise ConfigError(f"{scenario.mission_path}: offsets_m lists {len(mission.offsets_m)} vehicles, "
-                          f"the fleet has {n}")
-    af = load_airframe(fleet.plant.airframe)
-    mixer = airframe_mixer(af) if scenario.mode == "cascade" else None
-    overrides = dict(scenario.controller.overrides)
-    overrides["TRIG_STRATEGY"] = float(STRATEGIES.index(strategy))
-    overrides.update(extra_overrides or {})
+    graph = scenario_graph(scenario)
     out = []
-    for i in range(n):
-        params = load_params(scenario.controller.preset, i, overrides)
-        if params.rates.outer_divisor * fleet.dt_s > 0.1:
-            raise ConfigError(f"{scenario.path}: outer loop period {params.rates.outer_divisor * fleet.dt_s} s is too slow")
-        nbrs = graph.in_neighbours(i)
-        cfg = VehicleControllerConfig(instance=i, mode=scenario.mode, params=params, mission=mission,
-                                      leader_gain=graph.leader_gains[i], in_neighbours=nbrs,
-                                      weights=tuple(graph.adjacency[i][m] for m in nbrs), dt_s=fleet.dt_s,
-                                      mixer=mixer)
-        out.append(VehicleSetup(cfg, params))
+    for i in range(scenario.fleet.n_vehicles):
+        cfg = build_vehicle(scenario, mission, i, strategy, extra_overrides, graph)
+        out.append(VehicleSetup(cfg, cfg.params))
     return out
 
 
@@ -93,7 +62,7 @@ def run_strategy(scenario: Scenario, mission: Mission, strategy: str, duration_s
     fleet = scenario.fleet
     n = fleet.n_vehicles
     vehicles = build_vehicles(scenario, mission, strategy, extra_overrides)
-    broadcast = broadcast or BroadcastTriggerParams()
+    broadcast = broadcast or broadcast_params(scenario)
     sim = FleetSimulation(fleet, np.random.default_rng(fleet.seed))
     dt = fleet.dt_s
     n_ticks = int(round(duration_s / dt))
@@ -115,8 +84,8 @@ def run_strategy(scenario: Scenario, mission: Mission, strategy: str, duration_s
     t0 = time.perf_counter()
     k = 0
     for k in range(n_ticks):
-        t = k * dt
         true = sim.true_state()
+        t = mission_time_s(true.time_us)
         meas = quantise_state(sim.noise.apply(true))
         rows = np.concatenate([meas.pos_w_m, meas.vel_w_mps, meas.euler_rad, meas.omega_b_rps], axis=1).tolist()
         ref = mission.sample(t)
@@ -151,7 +120,7 @@ def run_strategy(scenario: Scenario, mission: Mission, strategy: str, duration_s
         sim.step(act)
     ticks = len(rec_act)
     hist.n_ticks = ticks
-    hist.t_s[:ticks] = np.arange(ticks) * dt
+    hist.t_s[:ticks] = (np.arange(ticks) * int(round(dt * 1e6))) / 1e6  # = mission_time_s(time_us)
     if ticks:
         tr = np.stack(rec_true)
         hist.pos_w_m[:ticks] = tr[:, :, 0:3]

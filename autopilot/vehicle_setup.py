@@ -1,0 +1,67 @@
+"""Build one vehicle's controller configuration from a scenario (start-up, not per tick).
+
+Used alike by the autopilot process and by the in-process runner, so that both fly exactly
+the same controller: the graph is validated (spanning tree from the leader), the parameter
+preset is loaded for this instance with the scenario's overrides and strategy, and in cascade
+mode the mixer is built from the airframe's rotor table.
+"""
+from __future__ import annotations
+
+import math
+
+from autopilot.core.broadcast_trigger import BroadcastTriggerParams
+from autopilot.core.graph import CommunicationGraph
+from autopilot.core.mission import Mission
+from autopilot.core.mixer import Mixer, build_mixer
+from autopilot.core.trigger import STRATEGIES
+from autopilot.core.vehicle_controller import VehicleControllerConfig
+from autopilot.core.params import load_params
+from simulator.airframe import Airframe, load_airframe
+from simulator.config_error import ConfigError
+from simulator.scenario import Scenario
+
+
+def airframe_mixer(af: Airframe) -> Mixer:
+    """The controller's mixer from the airframe's rotor table (controller-spec §1.5)."""
+    return build_mixer([math.radians(r.azimuth_deg) for r in af.rotors], [r.arm_m for r in af.rotors],
+                       [float(r.spin) for r in af.rotors], af.lift_constant_n_per_radps2,
+                       af.drag_torque_constant_nm_per_radps2, af.rotor_speed_min_radps,
+                       af.rotor_speed_max_radps)
+
+
+def scenario_graph(scenario: Scenario) -> CommunicationGraph:
+    return CommunicationGraph.from_config(scenario.graph.adjacency, scenario.graph.leader_gains,
+                                          where=f"{scenario.path}: graph")
+
+
+def broadcast_params(scenario: Scenario) -> BroadcastTriggerParams:
+    b = scenario.broadcast
+    return BroadcastTriggerParams(mode=b.mode, lam=b.lam, mu=b.mu, max_silence_ticks=b.max_silence_ticks)
+
+
+def build_vehicle(scenario: Scenario, mission: Mission, instance: int, strategy: str | None = None,
+                  overrides: dict[str, float] | None = None,
+                  graph: CommunicationGraph | None = None) -> VehicleControllerConfig:
+    """Validated controller configuration of vehicle ``instance`` (0-based)."""
+    fleet = scenario.fleet
+    n = fleet.n_vehicles
+    if not 0 <= instance < n:
+        raise ConfigError(f"{scenario.path}: --instance {instance}: the fleet has vehicles 0..{n - 1}")
+    graph = graph or scenario_graph(scenario)
+    if mission.offsets_m and len(mission.offsets_m) < n:
+        raise ConfigError(f"{scenario.mission_path}: offsets_m lists {len(mission.offsets_m)} vehicles, "
+                          f"the fleet has {n}")
+    strategy = strategy or scenario.controller.strategy
+    ov = dict(scenario.controller.overrides)
+    ov["TRIG_STRATEGY"] = float(STRATEGIES.index(strategy))
+    ov.update(overrides or {})
+    params = load_params(scenario.controller.preset, instance, ov)
+    if params.rates.outer_divisor * fleet.dt_s > 0.1:
+        raise ConfigError(f"{scenario.path}: outer loop period {params.rates.outer_divisor * fleet.dt_s} s "
+                          f"is too slow (max 0.1 s)")
+    mixer = airframe_mixer(load_airframe(fleet.plant.airframe)) if scenario.mode == "cascade" else None
+    nbrs = graph.in_neighbours(instance)
+    return VehicleControllerConfig(instance=instance, mode=scenario.mode, params=params, mission=mission,
+                                   leader_gain=graph.leader_gains[instance], in_neighbours=nbrs,
+                                   weights=tuple(graph.adjacency[instance][m] for m in nbrs),
+                                   dt_s=fleet.dt_s, mixer=mixer)
