@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import signal
 import sys
 
 import numpy as np
@@ -45,7 +46,34 @@ def _parser() -> argparse.ArgumentParser:
                    help="on a vehicle fault: exit non-zero, or drop it and hold its last command")
     p.add_argument("--connect-timeout", type=float, default=60.0,
                    help="wall seconds for all vehicles to connect (and each to answer tick 0)")
+    p.add_argument("--record", help="write the run record (true states and actuators per tick, .npz) here on exit")
     return p
+
+
+class RunRecorder:
+    """Per-tick truth and actuators of a run, written as .npz (the SITL report's plant side).
+
+    Arrays: time_us (T,), pos_w_m (T, N, 3) and euler_rad (T, N, 3) true state in W (before
+    measurement noise), actuators (T, N, 6) as applied over [t_k, t_k+1)."""
+
+    def __init__(self) -> None:
+        self.time_us: list[int] = []
+        self.rows: list[np.ndarray] = []
+        self.actuators: list[np.ndarray] = []
+
+    def __call__(self, tick: int, truth, actuators: np.ndarray) -> None:
+        self.time_us.append(truth.time_us)
+        self.rows.append(np.concatenate([truth.pos_w_m, truth.euler_rad], axis=1))
+        self.actuators.append(actuators)
+
+    def save(self, path: str) -> None:
+        rows = np.stack(self.rows) if self.rows else np.zeros((0, 0, 6))
+        tmp = f"{path}.tmp.npz"
+        np.savez(tmp, time_us=np.array(self.time_us, dtype=np.int64), pos_w_m=rows[:, :, 0:3],
+                 euler_rad=rows[:, :, 3:6],
+                 actuators=np.stack(self.actuators) if self.actuators else np.zeros((0, 0, 6)))
+        import os
+        os.replace(tmp, path)
 
 
 def _spawn(text: str) -> Spawn:
@@ -99,19 +127,29 @@ def run(argv: list[str] | None = None) -> int:
     cfg = ServerConfig(host=a.host, base_port=a.base_port, connect_timeout_s=a.connect_timeout,
                        silent_timeout_s=a.silent_timeout, on_fault=a.on_silent, speed=a.speed,
                        duration_s=a.duration if a.duration is not None else scenario_duration)
+    recorder = RunRecorder() if a.record else None
     server = LockstepServer(sim.plant, cfg, measure=sim.noise.apply if fleet.noise.enabled else None,
-                            advance=sim.step)
+                            advance=sim.step, record=recorder)
     server.listen()
     ports = server.ports
     print(f"hexa-sim: ready: {fleet.n_vehicles} vehicles, plant {fleet.plant.kind} ({sim.plant.actuator_mode} "
           f"actuators), dt {round(fleet.dt_s * 1e6)} us, listening on {a.host} ports {ports[0]}..{ports[-1]}",
           file=sys.stderr, flush=True)
-    summary = server.run()
+    try:
+        summary = server.run()
+    finally:
+        if recorder is not None:
+            recorder.save(a.record)
     print(summary.line(), file=sys.stderr, flush=True)
     return 0
 
 
+def _terminate(signum, frame) -> None:
+    raise KeyboardInterrupt  # SIGTERM: stop like Ctrl-C, so the record and sockets are closed
+
+
 def main(argv: list[str] | None = None) -> int:
+    signal.signal(signal.SIGTERM, _terminate)
     try:
         return run(argv)
     except ConfigError as err:

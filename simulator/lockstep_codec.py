@@ -39,6 +39,7 @@ MSG_HIL_ACTUATOR_CONTROLS = 93
 MSG_EXTENDED_SYS_STATE = 245
 MSG_NAMED_VALUE_INT = 252
 MSG_ODOMETRY = 331
+MSG_DEBUG_FLOAT_ARRAY = 350
 
 MAV_FRAME_LOCAL_NED = 1
 MAV_LANDED_STATE_ON_GROUND = 1
@@ -77,6 +78,16 @@ _WIRE_SIGNS = np.array(_F + (1.0, 1.0, -1.0, -1.0) + _F + _F + _F + _F)
 _EUL_RATE_RAW = EULER_RATE_NAME.encode("ascii").ljust(10, b"\x00")
 _HEARTBEAT = struct.Struct("<IBBBBB")  # custom_mode, type, autopilot, base_mode, system_status, version
 _NVI = struct.Struct("<Ii10s")  # time_boot_ms, value, name
+_DFA = struct.Struct("<QH10s58f")  # time_usec, array_id, name, data[58] (extension)
+
+# Fleet-bus relay (issue 4, simulator/README.md "Neighbour-bus relay"): each autopilot puts
+# NAMED_VALUE_INT "BUS_SEQ" = its last published Zenoh sequence number right before its
+# HIL_ACTUATOR_CONTROLS; the simulator sends every vehicle, in the next tick bundle and before
+# ODOMETRY, DEBUG_FLOAT_ARRAY "BUS_SEQ" whose data[m] is vehicle m's (sysid m + 1) number.
+BUS_SEQ_NAME = "BUS_SEQ"
+_BUS_SEQ_RAW = BUS_SEQ_NAME.encode("ascii").ljust(10, b"\x00")
+BUS_RELAY_MAX_VEHICLES = 58
+BUS_SEQ_MAX = 1 << 24  # float32 carries every integer below 2^24 exactly
 
 
 # ----------------------------------------------------------------------------- frames
@@ -92,8 +103,33 @@ def ned_wire_values(state: FleetState) -> np.ndarray:
     return out.astype("<f4")
 
 
-def tick_bundle(state: FleetState, wire: np.ndarray, i: int, seq: int) -> tuple[bytes, int]:
-    """The tick bundle of vehicle i (sysid i+1) from ``ned_wire_values``; returns (bytes, next seq)."""
+def bus_seqs_frame(time_us: int, bus_seqs: list[int], seq: int, sysid: int) -> bytes:
+    """DEBUG_FLOAT_ARRAY "BUS_SEQ": data[m] = last published bus sequence number of vehicle m."""
+    if len(bus_seqs) > BUS_RELAY_MAX_VEHICLES:
+        raise ValueError(f"the bus relay carries at most {BUS_RELAY_MAX_VEHICLES} vehicles")
+    data = list(bus_seqs) + [0.0] * (BUS_RELAY_MAX_VEHICLES - len(bus_seqs))
+    return encode_frame(MSG_DEBUG_FLOAT_ARRAY, _DFA.pack(time_us, 0, _BUS_SEQ_RAW, *data), seq, sysid, SIM_COMPID)
+
+
+def decode_bus_seqs(frame: Frame, n_vehicles: int) -> tuple[int, tuple[int, ...]]:
+    """(time_usec, the n sequence numbers) of a DEBUG_FLOAT_ARRAY "BUS_SEQ" frame."""
+    t, _, name, *data = _DFA.unpack(frame.padded(_DFA.size))
+    if name.rstrip(b"\x00") != _BUS_SEQ_RAW.rstrip(b"\x00"):
+        raise ValueError(f"DEBUG_FLOAT_ARRAY {name!r} is not the bus relay")
+    return t, tuple(int(v) for v in data[:n_vehicles])
+
+
+def bus_seq_frame(published_seq: int, seq: int, sysid: int) -> bytes:
+    """NAMED_VALUE_INT "BUS_SEQ" (autopilot -> simulator), sent right before the answer."""
+    if not 0 <= published_seq < BUS_SEQ_MAX:
+        raise ValueError(f"bus sequence number {published_seq} outside [0, 2^24)")
+    return named_value_int_frame(seq, sysid, AUTOPILOT_COMPID, BUS_SEQ_NAME, published_seq)
+
+
+def tick_bundle(state: FleetState, wire: np.ndarray, i: int, seq: int,
+                relay: list[int] | None = None) -> tuple[bytes, int]:
+    """The tick bundle of vehicle i (sysid i+1) from ``ned_wire_values``; returns (bytes, next seq).
+    ``relay``: the fleet's bus sequence numbers of the previous tick (None: no bus in use)."""
     landed = MAV_LANDED_STATE_ON_GROUND if state.on_ground[i] else MAV_LANDED_STATE_IN_AIR
     sysid = i + 1
     t = state.time_us
@@ -104,9 +140,13 @@ def tick_bundle(state: FleetState, wire: np.ndarray, i: int, seq: int) -> tuple[
                        (seq + 1) & 0xFF, sysid, SIM_COMPID)
     dvec = encode_frame(MSG_DEBUG_VECT, _DVEC.pack(t, *f[16:19], _EUL_RATE_RAW), (seq + 2) & 0xFF,
                         sysid, SIM_COMPID)
+    extra = b""
+    if relay is not None:
+        extra = bus_seqs_frame(t, relay, (seq + 3) & 0xFF, sysid)
+        seq += 1
     odo = encode_frame(MSG_ODOMETRY, struct.pack("<Q", t) + row[:13].tobytes() + _ODOM_TAIL,
                        (seq + 3) & 0xFF, sysid, SIM_COMPID)
-    return ess + att + dvec + odo, (seq + 4) & 0xFF
+    return ess + att + dvec + extra + odo, (seq + 4) & 0xFF
 
 
 def heartbeat_frame(seq: int, sysid: int, compid: int, mav_type: int, autopilot: int,

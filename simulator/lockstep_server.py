@@ -30,9 +30,10 @@ import numpy as np
 from simulator.config_error import ConfigError
 from simulator.fleet_state import FleetPlant, FleetState
 from simulator.lockstep_answers import AnswerTracker, Verdict
-from simulator.lockstep_codec import (MSG_HEARTBEAT, MSG_HIL_ACTUATOR_CONTROLS, N_ACTUATORS,
-                                      announcement_frames, decode_actuators, ned_wire_values,
-                                      tick_bundle)
+from simulator.lockstep_codec import (BUS_RELAY_MAX_VEHICLES, BUS_SEQ_NAME, MSG_HEARTBEAT,
+                                      MSG_HIL_ACTUATOR_CONTROLS, MSG_NAMED_VALUE_INT, N_ACTUATORS,
+                                      announcement_frames, decode_actuators, decode_named_value_int,
+                                      ned_wire_values, tick_bundle)
 from simulator.mavlink_frame import Frame, FrameError, FrameParser
 
 _RECV_BYTES = 65536
@@ -97,6 +98,7 @@ class _Link:
     connected_at: float = 0.0
     dropped: bool = False
     outbuf: bytearray = field(default_factory=bytearray)
+    pending_bus_seq: int | None = None  # BUS_SEQ received, committed with the next accepted answer
 
     @property
     def sysid(self) -> int:
@@ -111,12 +113,15 @@ class LockstepServer:
     measure: true state -> state sent to the autopilots (measurement noise); identity if None
     advance: actuators (N, 6) -> None, integrates one step (wind etc.); plant.step if None
     log:     stream for one-line reports (stderr by default)
+    record:  called once per tick with (tick, truth, actuators) after the barrier, before
+             the plant advances (the run record of ``hexa-sim --record``)
     """
 
     def __init__(self, plant: FleetPlant, config: ServerConfig,
                  measure: Callable[[FleetState], FleetState] | None = None,
                  advance: Callable[[np.ndarray], None] | None = None,
-                 log: TextIO | None = None) -> None:
+                 log: TextIO | None = None,
+                 record: Callable[[int, FleetState, np.ndarray], None] | None = None) -> None:
         if config.on_fault not in ("exit", "drop"):
             raise ConfigError(f"on_fault: expected 'exit' or 'drop', got {config.on_fault!r}")
         if config.speed is not None and not config.speed > 0.0:
@@ -135,6 +140,9 @@ class LockstepServer:
         self.tick = 0
         self._tick_us = plant.time_us
         self._answered = [False] * self.n
+        self._record = record
+        # bus relay: last published bus sequence number per vehicle (None until a vehicle uses it)
+        self._bus_seqs: list[int] | None = None
 
     # ------------------------------------------------------------------ setup
 
@@ -278,9 +286,18 @@ class LockstepServer:
             return
         if frame.msg_id == MSG_HIL_ACTUATOR_CONTROLS:
             self._on_answer(link, frame)
+        elif frame.msg_id == MSG_NAMED_VALUE_INT:
+            name, value = decode_named_value_int(frame)
+            if name != BUS_SEQ_NAME:
+                self._report("unexpected message", link, f"NAMED_VALUE_INT {name!r} ignored")
+            elif self.n > BUS_RELAY_MAX_VEHICLES:
+                self._fault(link, f"the neighbour-bus relay carries at most {BUS_RELAY_MAX_VEHICLES} "
+                                  f"vehicles, this fleet has {self.n}")
+            elif value < 0 or (self._bus_seqs is not None and value < self._bus_seqs[link.index]):
+                self._report("bus sequence went back", link, f"BUS_SEQ {value} ignored")
+            else:
+                link.pending_bus_seq = value
         elif frame.msg_id != MSG_HEARTBEAT:
-            # Hook: issue 4 relays per-vehicle extra data (e.g. the last Zenoh sequence number)
-            # through extra messages handled here and appended to the next tick bundles.
             self._report("unexpected message", link, f"message id {frame.msg_id} ignored")
 
     def _on_answer(self, link: _Link, frame: Frame) -> None:
@@ -292,6 +309,11 @@ class LockstepServer:
         if verdict is Verdict.ACCEPT:
             self._actuators[link.index] = answer.controls
             self._answered[link.index] = True
+            if link.pending_bus_seq is not None:
+                if self._bus_seqs is None:
+                    self._bus_seqs = [0] * self.n
+                self._bus_seqs[link.index] = link.pending_bus_seq
+                link.pending_bus_seq = None
         elif verdict is Verdict.ECHO:
             self.anomalies["free-wheel echo"] = self.anomalies.get("free-wheel echo", 0) + 1
         elif verdict.is_fault:
@@ -334,10 +356,11 @@ class LockstepServer:
     def _send_tick(self, state: FleetState) -> None:
         wire = ned_wire_values(state)
         now = time.monotonic()
+        relay = None if self._bus_seqs is None else list(self._bus_seqs)
         for link in self._links:
             if link.dropped:
                 continue
-            data, link.seq_out = tick_bundle(state, wire, link.index, link.seq_out)
+            data, link.seq_out = tick_bundle(state, wire, link.index, link.seq_out, relay)
             self._send(link, data)
             link.waiting_since = now
             link.last_send = now
@@ -402,6 +425,8 @@ class LockstepServer:
                 self._await_answers(state, first=self.tick == 0)
                 if self.tick == 0:
                     wall0 = time.monotonic()
+                if self._record is not None:
+                    self._record(self.tick, truth, self._actuators.copy())
                 # compute: integrate every vehicle to t_{k+1}
                 self._advance(self._actuators.copy())
                 expect = self._tick_us + self.dt_us
