@@ -30,8 +30,9 @@ sender's messages arrive in publication order). Peer mode (``mode="peer"``) is f
 that exchange over direct links: each must listen (``listen_endpoints``; a peer that only
 connects hears nothing — zenoh 1.10's router does not relay between peers), and gossip through
 the router tells the peers each other's endpoints. Multicast scouting is off in both. The publisher is reliable with congestion
-control BLOCK (a full queue delays the publisher instead of dropping — determinism) and express
-(no batching: each message is needed by the next tick).
+control BLOCK (a full queue delays the publisher instead of dropping — determinism) and not
+express: zenoh's batcher sends at once when its queue is idle, so batching costs no latency
+(bench_bus: same median round trip, lower p99) and gives ~3x the throughput of express.
 
 Threads: zenoh calls the subscriber callbacks on its own threads; the inbox, counters and
 membership are guarded by one lock, and ``wait_for`` sleeps on a condition of that lock.
@@ -55,6 +56,10 @@ from simulator.config_error import ConfigError
 NAMESPACE = "hexafleet"
 MODES = ("client", "peer")
 LEASE_MS = 2000  # a vehicle whose link goes silent is declared gone after this [ms]
+# Liveliness changes travel at zenoh's control priority, ahead of data still queued in the
+# router, so a vehicle's last messages can arrive just after its DELETE: wait_for keeps waiting
+# this long after a loss before it gives up on that neighbour [s].
+LOST_GRACE_S = 0.2
 _MAX_EVENTS = 1024
 
 
@@ -166,7 +171,7 @@ class FleetBus:
         self._malformed = 0
         self.last_malformed = ""  # reason of the last dropped payload (diagnostics)
         self._alive: set[int] = set()
-        self._lost: set[int] = set()
+        self._lost: dict[int, float] = {}  # sysid -> wall time of the loss (time.monotonic) [s]
         self._events: collections.deque[MembershipEvent] = collections.deque(maxlen=_MAX_EVENTS)
         self._closed = False
 
@@ -198,7 +203,7 @@ class FleetBus:
                               "(duplicate system id)")
         self._publisher = s.declare_publisher(state_key(self.fleet_name, self.sysid),
                                               congestion_control=zenoh.CongestionControl.BLOCK,
-                                              reliability=zenoh.Reliability.RELIABLE, express=True)
+                                              reliability=zenoh.Reliability.RELIABLE, express=False)
         self._subscribers = [s.declare_subscriber(state_key(self.fleet_name, m), self._receiver(m))
                              for m in self.in_neighbours]
         self._alive_sub = s.liveliness().declare_subscriber(f"{NAMESPACE}/{self.fleet_name}/*/alive",
@@ -239,11 +244,11 @@ class FleetBus:
         with self._cond:
             if sample.kind == zenoh.SampleKind.PUT and sysid not in self._alive:
                 self._alive.add(sysid)
-                self._lost.discard(sysid)
+                self._lost.pop(sysid, None)
                 self._events.append(MembershipEvent("joined", sysid))
             elif sample.kind == zenoh.SampleKind.DELETE and sysid in self._alive:
                 self._alive.discard(sysid)
-                self._lost.add(sysid)
+                self._lost[sysid] = time.monotonic()
                 self._events.append(MembershipEvent("lost", sysid))
             self._cond.notify_all()
 
@@ -292,7 +297,8 @@ class FleetBus:
 
         Raises NeighbourTimeout naming the missing sysids and seqs when ``timeout_s`` wall
         seconds pass (or at once when a missing seq was already pushed out of the ring), and
-        NeighbourLost when a neighbour with a missing message has lost its liveliness token.
+        NeighbourLost when a neighbour with a missing message lost its liveliness token at
+        least LOST_GRACE_S ago (in-flight data may trail the DELETE).
         """
         for m in required:
             self._check_neighbour(m)
@@ -311,14 +317,18 @@ class FleetBus:
                 if evicted:
                     raise NeighbourTimeout(f"fleet bus {self.sysid}: already evicted from the ring: {what}",
                                            missing, newest)
+                now = time.monotonic()
                 lost = sorted(m for m in missing if m in self._lost)
-                if lost:
-                    raise NeighbourLost(f"fleet bus {self.sysid}: neighbour(s) {lost} lost liveliness; "
+                settled = [m for m in lost if now - self._lost[m] >= LOST_GRACE_S]
+                if settled:
+                    raise NeighbourLost(f"fleet bus {self.sysid}: neighbour(s) {settled} lost liveliness; "
                                         f"missing {what}", missing, newest)
-                left = deadline - time.monotonic()
+                left = deadline - now
                 if left <= 0:
                     raise NeighbourTimeout(f"fleet bus {self.sysid}: no message within {timeout_s} s "
                                            f"from {what}", missing, newest)
+                if lost:
+                    left = min(left, max(1e-3, min(LOST_GRACE_S - (now - self._lost[m]) for m in lost)))
                 self._cond.wait(left)
 
     def alive_neighbours(self) -> frozenset[int]:

@@ -13,7 +13,7 @@ import pytest
 import zenoh
 
 from autopilot.core.vehicle_controller import NeighbourState
-from autopilot.fleet_bus import (BusError, FleetBus, MembershipEvent, NeighbourLost, NeighbourTimeout,
+from autopilot.fleet_bus import (LOST_GRACE_S, BusError, FleetBus, MembershipEvent, NeighbourLost, NeighbourTimeout,
                                  alive_key, state_key)
 from bus_harness import wait_until
 from bus_peer import burst_values
@@ -139,8 +139,12 @@ def test_sigkill_shows_as_lost_within_seconds_and_join_as_joined(router, spawn, 
         assert bus.poll_events() == [("lost", 2)]
         # data that arrived before the crash is still served; what it never sent fails fast
         assert bus.wait_for({2: 1}, 1.0)[2].seq == 1
-        with pytest.raises(NeighbourLost, match=r"neighbour\(s\) \[2\] lost liveliness"):
+        t_call = time.monotonic()
+        with pytest.raises(NeighbourLost, match=r"neighbour\(s\) \[2\] lost liveliness") as info:
             bus.wait_for({2: 2}, 5.0)
+        # not before the grace for trailing in-flight data, and far before the 5 s timeout
+        assert LOST_GRACE_S - 0.02 <= time.monotonic() - t_call < LOST_GRACE_S + 0.5
+        assert info.value.missing == {2: 2} and info.value.newest == {2: 1}
         assert time.monotonic() - t0 < 4.0
         # a replacement vehicle 2 joins again
         spawn(fleet, 2, [])
