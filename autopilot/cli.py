@@ -1,7 +1,131 @@
-"""hexa-autopilot: one vehicle's autopilot process (issue 4: not built yet)."""
+"""hexa-autopilot: one vehicle's autopilot process (MAVLink system id = instance + 1).
+
+    hexa-autopilot --instance I --scenario SCENARIO.yaml [--sim-host H] [--base-port P]
+                   [--router tcp/127.0.0.1:7447] [--record OUT.npz] [--strategy S] [--set NAME=V]
+
+Connects to the simulator's TCP base_port + I (retrying for --connect-timeout), checks that the
+simulator's plant matches the scenario (rotor vs channel actuators, physics step), joins the
+Zenoh fleet bus through the router, and runs one controller tick per lockstep state until the
+simulator ends the run. Exit codes: 0 the simulator ended the run; 1 a fault (link lost, a
+neighbour's message missing, no router); 2 a user error (bad file, key or value); 130 interrupted.
+"""
+from __future__ import annotations
+
+import argparse
+import signal
 import sys
 
+from simulator.config_error import ConfigError
 
-def main() -> int:
-    print("hexa-autopilot: not built yet (the per-vehicle autopilot process lands with issue 4)", file=sys.stderr)
-    return 2
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> None:
+        raise ConfigError(message)
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = _Parser(prog="hexa-autopilot", description="One vehicle's autopilot process.")
+    p.add_argument("--instance", type=int, required=True, help="vehicle index i (MAVLink system id i+1)")
+    p.add_argument("--scenario", required=True, help="scenario YAML (fleet, graph, controller, mission)")
+    p.add_argument("--sim-host", help="lockstep server address (default: the scenario's sitl.sim_host)")
+    p.add_argument("--base-port", type=int, help="lockstep base port; this vehicle uses BASE_PORT + i")
+    p.add_argument("--router", action="append", help="Zenoh router endpoint (repeatable; default: the scenario's)")
+    p.add_argument("--strategy", choices=("fixed", "switching", "relative"), help="actuator trigger strategy")
+    p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE", help="parameter override")
+    p.add_argument("--record", help="write this vehicle's per-tick record (.npz) here at the end")
+    p.add_argument("--connect-timeout", type=float, default=30.0, help="wall seconds to reach the simulator")
+    p.add_argument("--neighbour-timeout", type=float, default=5.0,
+                   help="wall seconds to wait for a neighbour's announced message")
+    return p
+
+
+def _terminate(signum, frame) -> None:
+    raise KeyboardInterrupt
+
+
+def run(argv: list[str] | None) -> int:
+    a = _parser().parse_args(argv)
+    from autopilot.mission_file import load_mission
+    from autopilot.sitl_vehicle import VehicleRunError, run_vehicle
+    from autopilot.vehicle_record import VehicleRecorder
+    from autopilot.vehicle_setup import broadcast_params, build_vehicle, scenario_graph
+    from simulator.fleet.cli import _parse_sets
+    from simulator.lockstep_client import LinkClosed, LockstepClient, LockstepClientError
+    from simulator.scenario import load_scenario
+
+    scenario = load_scenario(a.scenario)
+    mission = load_mission(scenario.mission_path)
+    graph = scenario_graph(scenario)
+    cfg = build_vehicle(scenario, mission, a.instance, a.strategy, _parse_sets(a.set), graph)
+    sysid = a.instance + 1
+    sitl = scenario.sitl
+    host = a.sim_host or sitl.sim_host
+    base_port = a.base_port if a.base_port is not None else sitl.base_port
+    routers = a.router or [sitl.router_endpoint]
+    expected_mode = "channel" if scenario.mode == "decoupled" else "rotor"
+    dt_us = round(scenario.fleet.dt_s * 1e6)
+    recorder = VehicleRecorder(sysid)
+    tag = f"hexa-autopilot {sysid}"
+    client = LockstepClient(a.instance, host, base_port, connect_timeout_s=a.connect_timeout,
+                            recv_timeout_s=max(10.0, a.neighbour_timeout + 5.0))
+    bus = None
+    try:
+        try:
+            ann = client.connect()
+        except LockstepClientError as err:
+            print(f"{tag}: {err}", file=sys.stderr)
+            return 1
+        if ann.actuator_mode != expected_mode:
+            raise ConfigError(f"the simulator on {host}:{base_port + a.instance} runs {ann.actuator_mode} actuators; "
+                              f"scenario mode {scenario.mode!r} needs {expected_mode} (plant.kind "
+                              f"{'paper' if expected_mode == 'channel' else 'rigid'}): refusing to fly")
+        if ann.dt_us != dt_us:
+            raise ConfigError(f"the simulator's step is {ann.dt_us} us, the scenario's {dt_us} us: refusing to fly")
+        if ann.n_vehicles != scenario.fleet.n_vehicles:
+            raise ConfigError(f"the simulator runs {ann.n_vehicles} vehicles, the scenario {scenario.fleet.n_vehicles}")
+        fleet_size = scenario.fleet.n_vehicles
+        talks = bool(cfg.in_neighbours) or any(graph.adjacency[j][a.instance] > 0 for j in range(fleet_size))
+        if talks:
+            from autopilot.fleet_bus import BusError, FleetBus
+            try:
+                bus = FleetBus(sitl.fleet_name, sysid, [m + 1 for m in cfg.in_neighbours], routers)
+            except BusError as err:
+                print(f"{tag}: {err}", file=sys.stderr)
+                return 1
+        print(f"{tag}: flying ({scenario.mode}, {ann.actuator_mode} actuators, in-neighbours "
+              f"{[m + 1 for m in cfg.in_neighbours]}, bus {'on' if bus else 'off'})", file=sys.stderr, flush=True)
+        try:
+            ticks = run_vehicle(client, bus, cfg, graph, mission, broadcast_params(scenario), fleet_size,
+                                recorder, a.neighbour_timeout)
+        except LinkClosed:
+            ticks = len(recorder.time_us)
+            print(f"{tag}: the simulator ended the run after {ticks} ticks "
+                  f"(published {recorder.bus_published}, received {recorder.bus_received} neighbour messages)",
+                  file=sys.stderr, flush=True)
+            return 0
+        except (LockstepClientError, VehicleRunError) as err:
+            print(f"{tag}: {err}", file=sys.stderr)
+            return 1
+        return 0
+    finally:
+        if a.record:
+            recorder.save(a.record)
+        if bus is not None:
+            bus.close()
+        client.close()
+
+
+def main(argv: list[str] | None = None) -> int:
+    signal.signal(signal.SIGTERM, _terminate)
+    try:
+        return run(argv)
+    except ConfigError as err:
+        print(f"hexa-autopilot: {err}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("hexa-autopilot: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -16,6 +16,7 @@ from __future__ import annotations
 import socket
 import time
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -36,6 +37,10 @@ class LockstepClientError(RuntimeError):
     """Connection refused/timed out, link closed, malformed frame, or bad announcement."""
 
 
+class LinkClosed(LockstepClientError):
+    """The simulator closed the link (its run ended, or it stopped)."""
+
+
 @dataclass(frozen=True)
 class Announcement:
     """What the simulator announced right after accept (README: "Connect-time announcement")."""
@@ -44,6 +49,20 @@ class Announcement:
     actuator_mode: str  # "rotor" | "channel"
     dt_us: int
     n_vehicles: int
+
+
+class VehicleTick(NamedTuple):
+    """One tick bundle decoded straight into Python floats in W / FLU (the autopilot's fast
+    path; the same values as ``recv_state`` and ``quantise_state``: float32 widened, signs
+    flipped, both exact)."""
+
+    time_us: int
+    pos_w_m: tuple[float, float, float]
+    vel_w_mps: tuple[float, float, float]
+    euler_rad: tuple[float, float, float]
+    omega_b_rps: tuple[float, float, float]
+    on_ground: bool
+    extras: tuple[Frame, ...]
 
 
 @dataclass(frozen=True)
@@ -127,7 +146,7 @@ class LockstepClient:
             except OSError as err:
                 raise LockstepClientError(f"lockstep link failed: {err.strerror or err}") from None
             if not data:
-                raise LockstepClientError("the simulator closed the lockstep link")
+                raise LinkClosed("the simulator closed the lockstep link")
             for item in self._parser.feed(data):
                 if isinstance(item, FrameError):
                     raise LockstepClientError(f"malformed frame from the simulator: {item.reason}")
@@ -167,6 +186,18 @@ class LockstepClient:
         state = vehicle_state_from_wire(t, odometry, decode_attitude(parts[MSG_ATTITUDE]), euler_rate,
                                         decode_landed(parts[MSG_EXTENDED_SYS_STATE]))
         return TickState(t, state, tuple(extras))
+
+    def recv_vehicle(self) -> VehicleTick:
+        """Next tick bundle as ``VehicleTick`` (no numpy; for the per-tick loop)."""
+        odo, parts, extras = self._next_bundle()
+        att = parts.get(MSG_ATTITUDE)
+        if att is None or MSG_EXTENDED_SYS_STATE not in parts:
+            raise LockstepClientError("tick bundle without ATTITUDE or EXTENDED_SYS_STATE before ODOMETRY")
+        t, o = decode_odometry(odo)
+        r, p, y = decode_attitude(att)
+        # NED/FRD -> W/FLU: F = diag(1, -1, -1) on vectors; roll kept, pitch and yaw negated
+        return VehicleTick(t, (o[0], -o[1], -o[2]), (o[7], -o[8], -o[9]), (r, -p, -y), (o[10], -o[11], -o[12]),
+                           decode_landed(parts[MSG_EXTENDED_SYS_STATE]), tuple(extras))
 
     # ------------------------------------------------------------------ send
 

@@ -61,15 +61,18 @@ def _cmd_run(args: argparse.Namespace) -> int:
     from simulator.scenario import load_scenario
 
     scenario = load_scenario(args.scenario)
-    if not args.in_process:
-        print("hexa-fleet run: the SITL run (real processes) is not built yet (issue 4); use --in-process",
-              file=sys.stderr)
-        return 2
-    from simulator.fleet.in_process import run_scenario
     from simulator.fleet.report import table1_markdown
 
     strategies = list(STRATEGIES) if args.strategy == "all" else [args.strategy or scenario.controller.strategy]
-    report, hists = run_scenario(scenario, strategies, args.duration, overrides=_parse_sets(args.set))
+    if args.in_process:
+        from simulator.fleet.in_process import run_scenario
+
+        report, hists = run_scenario(scenario, strategies, args.duration, overrides=_parse_sets(args.set))
+    else:
+        from simulator.fleet.sitl_run import run_sitl
+
+        report, hists = run_sitl(scenario, args.scenario, strategies, args.duration, args.set, args.base_port,
+                                 args.router, args.run_dir, on_silent=args.on_silent)
     md = table1_markdown(report["runs"])
     report["table1_markdown"] = md
     for line in _summary_lines(report):
@@ -111,6 +114,11 @@ def main(argv: list[str] | None = None) -> int:
     run.add_argument("--plots", help="write PNG plots mirroring the paper's figures into this folder")
     run.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
                      help="override a controller parameter for every vehicle (repeatable), e.g. POS_DIFF=1")
+    run.add_argument("--base-port", type=int, help="SITL: lockstep base port (default: the scenario's sitl.base_port)")
+    run.add_argument("--router", help="SITL: Zenoh router endpoint to start (default: the scenario's)")
+    run.add_argument("--run-dir", help="SITL: folder for logs and run records (default: runs/<name>-<time>)")
+    run.add_argument("--on-silent", choices=("exit", "drop"), default="exit",
+                     help="SITL: a vehicle that stops answering ends the run (default) or is dropped")
     for name in ("up", "down"):
         sub.add_parser(name, help="(issue 4) keep a SITL fleet up for a ground station")
     args = ap.parse_args(argv)
@@ -124,9 +132,15 @@ def main(argv: list[str] | None = None) -> int:
     except ConfigError as err:
         print(f"hexa-fleet: {err}", file=sys.stderr)
         return 2
+    except RuntimeError as err:  # FleetFailure, RecordError: a process died or a bound passed
+        print(f"hexa-fleet: {err}", file=sys.stderr)
+        return 1
     except KeyboardInterrupt:
         print("hexa-fleet: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # stdout piped into e.g. head: not an error of the run
+        sys.stderr.close()
+        return 0
 
 
 if __name__ == "__main__":

@@ -69,6 +69,7 @@ def run_strategy(scenario: Scenario, mission: Mission, strategy: str, duration_s
     hist = RunHistory.allocate(n_ticks, n)
     states = [initial_state() for _ in range(n)]
     published: list[NeighbourState | None] = [None] * n
+    prev_inbox: list[NeighbourState | None] = [None] * n
     last_sent: list[tuple[float, float, float] | None] = [None] * n
     since_sent = [0] * n
     sent = [0] * n
@@ -90,6 +91,11 @@ def run_strategy(scenario: Scenario, mission: Mission, strategy: str, duration_s
         rows = np.concatenate([meas.pos_w_m, meas.vel_w_mps, meas.euler_rad, meas.omega_b_rps], axis=1).tolist()
         ref = mission.sample(t)
         inbox = list(published)  # what was published up to tick k-1
+        for i in range(n):  # received: neighbour messages that entered this tick's computation
+            for m in configs[i].in_neighbours:
+                if inbox[m] is not prev_inbox[m]:
+                    received[i] += 1
+        prev_inbox = inbox
         for i in range(n):
             cfg = configs[i]
             r = rows[i]
@@ -105,10 +111,6 @@ def run_strategy(scenario: Scenario, mission: Mission, strategy: str, duration_s
                 last_sent[i] = e
                 since_sent[i] = 0
                 published[i] = NeighbourState(i + 1, sent[i], meas.time_us, e, (r[6], r[7], r[8]))
-        for i in range(n):
-            for m in configs[i].in_neighbours:
-                if published[m] is not inbox[m]:
-                    received[i] += 1
         act = quantise_actuators(actuators)
         true_rows = np.concatenate([true.pos_w_m, true.euler_rad], axis=1)
         rec_true.append(true_rows)

@@ -1,0 +1,138 @@
+"""One vehicle's autopilot process loop (thin shell): lockstep link + fleet bus + core.
+
+Per lockstep tick (read -> compute -> write):
+  read     the tick bundle (state at t_k, float32 on the wire) and the relayed bus sequence
+           numbers of tick k-1; wait (bounded) until the fleet bus holds exactly the message
+           each in-neighbour announced (delivery rule, autopilot/fleet_bus.py);
+  compute  ``vehicle_step`` (outer loop, eq. 25, consensus, trigger) and the broadcast trigger;
+  write    publish the neighbour state if the trigger fired, then NAMED_VALUE_INT BUS_SEQ and
+           HIL_ACTUATOR_CONTROLS(time_usec = t_k) in one TCP write.
+
+Neighbour loss (liveliness DELETE, or a wait that ends in NeighbourLost): the vehicle removes
+that in-neighbour's edge from its own consensus (its weight leaves z1 and d̄_i) and says so on
+stderr. If the remaining graph gives it no path to the leader, it sets its leader gain to 1 —
+it then tracks its own reference directly (controller-spec §9 item 5) — and reports that.
+Loss handling is driven by wall-clock liveliness, so a run with a loss is not reproducible
+tick for tick; a run without one is.
+"""
+from __future__ import annotations
+
+import dataclasses
+import sys
+from typing import TextIO
+
+from autopilot.core.broadcast_trigger import BroadcastTriggerParams, broadcast_due
+from autopilot.core.graph import CommunicationGraph
+from autopilot.core.mission import Mission, mission_time_s
+from autopilot.core.vehicle_controller import (Measurement, NeighbourState, VehicleControllerConfig,
+                                               initial_state, vehicle_step)
+from autopilot.vehicle_record import VehicleRecorder
+from simulator.lockstep_client import LockstepClient
+from simulator.lockstep_codec import (BUS_SEQ_NAME, MSG_DEBUG_FLOAT_ARRAY, actuator_frame, bus_seq_frame,
+                                      decode_bus_seqs)
+
+
+class VehicleRunError(RuntimeError):
+    """A fault of this vehicle's run (one line for the user)."""
+
+
+def drop_neighbour(cfg: VehicleControllerConfig, graph: CommunicationGraph, lost: set[int],
+                   log: TextIO) -> VehicleControllerConfig:
+    """The configuration without the lost in-neighbours (0-based indices), per the module rule."""
+    i = cfg.instance
+    keep = [(m, w) for m, w in zip(cfg.in_neighbours, cfg.weights) if m not in lost]
+    new = dataclasses.replace(cfg, in_neighbours=tuple(m for m, _ in keep), weights=tuple(w for _, w in keep))
+    reachable = graph.reachable_from_leader(removed_vehicles=frozenset(lost))
+    if i not in reachable and cfg.leader_gain == 0.0 or not keep and cfg.leader_gain == 0.0:
+        new = dataclasses.replace(new, leader_gain=1.0)
+        print(f"hexa-autopilot {i + 1}: no path to the leader left (lost {sorted(m + 1 for m in lost)}); "
+              f"flying its own reference (leader gain set to 1)", file=log, flush=True)
+    return new
+
+
+def run_vehicle(client: LockstepClient, bus, cfg: VehicleControllerConfig, graph: CommunicationGraph,
+                mission: Mission, broadcast: BroadcastTriggerParams, n_vehicles: int,
+                recorder: VehicleRecorder, neighbour_timeout_s: float = 5.0,
+                log: TextIO = sys.stderr, max_ticks: int | None = None) -> int:
+    """Lockstep until the simulator closes the link (normal end) or ``max_ticks``; returns ticks run.
+
+    ``bus`` is a FleetBus or None (a vehicle with no neighbours in a fleet of one)."""
+    sysid = cfg.instance + 1
+    st = initial_state()
+    start_us: int | None = None
+    last_sent = None
+    since_sent = 0
+    pub_seq = 0
+    lost: set[int] = set()
+    sysid_of = {m: m + 1 for m in cfg.in_neighbours}
+    prev_used: dict[int, int] = {}
+    ticks = 0
+    last_answer = b""
+    last_us = None
+    while max_ticks is None or ticks < max_ticks:
+        tick = client.recv_vehicle()
+        if tick.time_us == last_us:
+            # a free-wheel resend of a tick already computed: answer it again, never recompute
+            client.send_raw(last_answer)
+            continue
+        last_us = tick.time_us
+        if start_us is None:
+            start_us = tick.time_us
+        # relayed sequence numbers of tick k-1 (absent at tick 0 or without a bus)
+        seqs = None
+        for f in tick.extras:
+            if f.msg_id == MSG_DEBUG_FLOAT_ARRAY:
+                _, seqs = decode_bus_seqs(f, n_vehicles)
+        if bus is not None:
+            for ev in bus.poll_events():
+                if ev.kind == "lost" and (ev.sysid - 1) in cfg.in_neighbours:
+                    print(f"hexa-autopilot {sysid}: neighbour sysid {ev.sysid} lost (liveliness gone) at "
+                          f"t={tick.time_us / 1e6:.3f} s; dropping it from the consensus", file=log, flush=True)
+                    lost.add(ev.sysid - 1)
+                    cfg = drop_neighbour(cfg, graph, lost, log)
+        neighbours: list[NeighbourState | None] = []
+        if cfg.in_neighbours:
+            required = {sysid_of[m]: (seqs[m] if seqs is not None else 0) for m in cfg.in_neighbours}
+            try:
+                got = bus.wait_for(required, neighbour_timeout_s)
+            except Exception as err:  # NeighbourLost / NeighbourTimeout from the bus
+                if type(err).__name__ == "NeighbourLost":
+                    gone = {m for m in cfg.in_neighbours if sysid_of[m] in err.missing}
+                    print(f"hexa-autopilot {sysid}: {err}; dropping {sorted(s + 1 for s in gone)}",
+                          file=log, flush=True)
+                    lost |= gone
+                    cfg = drop_neighbour(cfg, graph, lost, log)
+                    continue_required = {sysid_of[m]: required[sysid_of[m]] for m in cfg.in_neighbours}
+                    got = bus.wait_for(continue_required, neighbour_timeout_s)
+                elif type(err).__name__ == "NeighbourTimeout":
+                    raise VehicleRunError(f"tick t={tick.time_us / 1e6:.6f} s: {err}") from None
+                else:
+                    raise
+            for m in cfg.in_neighbours:
+                s = sysid_of[m]
+                neighbours.append(got[s])
+                if got[s] is not None and prev_used.get(s) != got[s].seq:
+                    recorder.bus_received += 1
+                    prev_used[s] = got[s].seq
+        meas = Measurement(tick.pos_w_m, tick.vel_w_mps, tick.euler_rad, tick.omega_b_rps)
+        ref = mission.sample(mission_time_s(tick.time_us, start_us))
+        out, st = vehicle_step(cfg, st, meas, ref, neighbours)
+        recorder.add(tick.time_us, out)
+        since_sent += 1
+        if bus is not None and broadcast_due(broadcast, last_sent, out.att_error_rad, since_sent):
+            pub_seq += 1
+            bus.publish(NeighbourState(sysid, pub_seq, tick.time_us, out.att_error_rad, tick.euler_rad))
+            last_sent = out.att_error_rad
+            since_sent = 0
+            recorder.bus_published = pub_seq
+        data = b""
+        if bus is not None:
+            data = bus_seq_frame(pub_seq, client.next_seq(), sysid)
+        data += actuator_frame(tick.time_us, out.actuators, client.next_seq(), sysid)
+        client.send_raw(data)
+        last_answer = data
+        ticks += 1
+    return ticks
+
+
+__all__ = ["run_vehicle", "VehicleRunError", "drop_neighbour", "BUS_SEQ_NAME"]

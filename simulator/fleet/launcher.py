@@ -1,0 +1,147 @@
+"""The SITL fleet launcher: a Zenoh router, the simulator and N autopilots, started in that
+order, watched, and stopped in reverse order (autopilots, simulator, router).
+
+Run folder: every process's log (``router.log``, ``sim.log``, ``autopilot-<sysid>.log``) and
+run records (``sim.npz``, ``autopilot-<sysid>.npz``) from which the report is built. If any
+child dies before the simulator ends the run, the launcher names it and its exit status,
+stops the rest and fails. Ctrl-C and SIGTERM stop everything the same way.
+"""
+from __future__ import annotations
+
+import signal
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+from simulator.config_error import ConfigError
+from simulator.fleet.processes import Child, child_env, exit_description, wait_until
+from simulator.scenario import Scenario
+
+START_TIMEOUT_S = 30.0
+
+
+class FleetFailure(RuntimeError):
+    """A child died or a start-up bound passed; one line naming the process."""
+
+
+@dataclass(frozen=True)
+class LaunchConfig:
+    scenario_path: str
+    run_dir: Path
+    base_port: int
+    router_endpoint: str
+    duration_s: float
+    strategy: str | None = None
+    overrides: tuple[str, ...] = ()  # NAME=VALUE for every autopilot
+    on_silent: str = "exit"
+    silent_timeout_s: float = 5.0
+    speed: float | None = None
+    python: str = sys.executable
+
+
+class FleetLauncher:
+    def __init__(self, scenario: Scenario, cfg: LaunchConfig) -> None:
+        self.scenario = scenario
+        self.cfg = cfg
+        self.n = scenario.fleet.n_vehicles
+        cfg.run_dir.mkdir(parents=True, exist_ok=True)
+        d, py = cfg.run_dir, cfg.python
+        self.router = Child("zenoh router", [py, "-m", "simulator.fleet.zenoh_router", "--listen",
+                                             cfg.router_endpoint], d / "router.log")
+        sim_argv = [py, "-m", "simulator.cli", "--scenario", cfg.scenario_path, "--base-port", str(cfg.base_port),
+                    "--host", scenario.sitl.sim_host, "--duration", repr(cfg.duration_s),
+                    "--record", str(d / "sim.npz"), "--on-silent", cfg.on_silent,
+                    "--silent-timeout", repr(cfg.silent_timeout_s)]
+        if cfg.speed:
+            sim_argv += ["--speed", repr(cfg.speed)]
+        self.sim = Child("simulator", sim_argv, d / "sim.log")
+        self.autopilots = []
+        for i in range(self.n):
+            argv = [py, "-m", "autopilot.cli", "--instance", str(i), "--scenario", cfg.scenario_path,
+                    "--base-port", str(cfg.base_port), "--sim-host", scenario.sitl.sim_host,
+                    "--router", cfg.router_endpoint, "--record", str(d / f"autopilot-{i + 1}.npz")]
+            if cfg.strategy:
+                argv += ["--strategy", cfg.strategy]
+            for ov in cfg.overrides:
+                argv += ["--set", ov]
+            self.autopilots.append(Child(f"autopilot sysid {i + 1}", argv, d / f"autopilot-{i + 1}.log"))
+        self._stopping = False
+
+    def _children(self) -> list[Child]:
+        return [self.router, self.sim, *self.autopilots]
+
+    def _check_alive(self, children: list[Child]) -> None:
+        for c in children:
+            code = c.poll()
+            if code is not None:
+                raise FleetFailure(f"{c.name} (pid {c.pid}) died: {exit_description(code)}: {c.log_tail()}")
+
+    def start(self) -> None:
+        env = child_env()
+        self.router.start(env)
+        if not wait_until(lambda: self.router.log_has("zenoh router listening") or self.router.poll() is not None,
+                          START_TIMEOUT_S):
+            raise FleetFailure(f"zenoh router did not start within {START_TIMEOUT_S} s")
+        self._check_alive([self.router])
+        self.sim.start(env)
+        if not wait_until(lambda: self.sim.log_has("hexa-sim: ready") or self.sim.poll() is not None,
+                          START_TIMEOUT_S):
+            raise FleetFailure(f"simulator did not start within {START_TIMEOUT_S} s")
+        self._check_alive([self.router, self.sim])
+        for a in self.autopilots:
+            a.start(env)
+
+    def watch(self, progress=None) -> None:
+        """Until the simulator ends the run: any child death first is a FleetFailure naming it."""
+        while True:
+            code = self.sim.poll()
+            # an autopilot that died is the cause even if the simulator noticed it first
+            for a in self.autopilots:
+                ac = a.poll()
+                if ac is not None and ac != 0:
+                    raise FleetFailure(f"{a.name} (pid {a.pid}) died: {exit_description(ac)}: {a.log_tail()}")
+            if code is not None:
+                if code != 0:
+                    raise FleetFailure(f"simulator (pid {self.sim.pid}) failed: {exit_description(code)}: "
+                                       f"{self.sim.log_tail()}")
+                break
+            self._check_alive([self.router])
+            if progress is not None:
+                progress()
+            time.sleep(0.02)
+        # the simulator ended the run: every autopilot sees the link close and exits 0
+        if not wait_until(lambda: all(a.poll() is not None for a in self.autopilots), 15.0):
+            slow = [a.name for a in self.autopilots if a.poll() is None]
+            raise FleetFailure(f"{', '.join(slow)} did not exit after the simulator ended the run")
+        for a in self.autopilots:
+            if a.poll() != 0:
+                raise FleetFailure(f"{a.name} (pid {a.pid}) failed: {exit_description(a.poll())}: {a.log_tail()}")
+
+    def stop(self) -> None:
+        """Autopilots, then the simulator, then the router: terminate -> wait -> kill."""
+        for a in self.autopilots:
+            if a.proc is not None and a.proc.poll() is None:
+                a.proc.terminate()
+        for a in self.autopilots:
+            a.stop()
+        self.sim.stop()
+        self.router.stop()
+
+    def run(self, progress=None) -> None:
+        previous = signal.signal(signal.SIGTERM, _raise_interrupt)
+        try:
+            self.start()
+            self.watch(progress)
+        finally:
+            self.stop()
+            signal.signal(signal.SIGTERM, previous)
+
+
+def _raise_interrupt(signum, frame) -> None:
+    raise KeyboardInterrupt
+
+
+def check_ports(base_port: int, n: int) -> None:
+    if not 1 <= base_port <= 65535 - n:
+        raise ConfigError(f"--base-port {base_port}: no room for {n} vehicles below 65536")

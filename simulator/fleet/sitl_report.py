@@ -1,0 +1,55 @@
+"""Build the run report of a SITL run from its run records (same schema as the in-process run).
+
+``sim.npz`` (hexa-sim --record): the plant's true state and the applied actuators per tick;
+``autopilot-<sysid>.npz`` (hexa-autopilot --record): each controller's outputs per tick.
+Ticks are matched by their time stamps; a record that disagrees is an error.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from autopilot.core.mission import Mission
+from simulator.fleet.history import RunHistory
+from simulator.fleet.report import vehicle_report
+
+
+class RecordError(RuntimeError):
+    pass
+
+
+def history_from_records(run_dir: Path, mission: Mission, n_vehicles: int) -> tuple[RunHistory, list[tuple[int, int]]]:
+    sim = np.load(run_dir / "sim.npz")
+    t_us = sim["time_us"]
+    T = len(t_us)
+    h = RunHistory.allocate(T, n_vehicles)
+    h.n_ticks = T
+    h.t_s[:] = (t_us - t_us[0]) / 1e6 if T else t_us
+    h.pos_w_m[:] = sim["pos_w_m"]
+    h.euler_rad[:] = sim["euler_rad"]
+    h.actuators[:] = sim["actuators"]
+    ref = np.array([mission.helix.position(t) for t in h.t_s]).reshape(T, 3)
+    counts = []
+    for i in range(n_vehicles):
+        path = run_dir / f"autopilot-{i + 1}.npz"
+        if not path.exists():
+            raise RecordError(f"{path}: missing (autopilot sysid {i + 1} wrote no record)")
+        a = np.load(path)
+        if len(a["time_us"]) < T or not np.array_equal(a["time_us"][:T], t_us):
+            raise RecordError(f"{path}: its ticks do not match the simulator's record")
+        h.att_ref_rad[:, i] = a["att_ref_rad"][:T]
+        h.held_cmd[:, i] = a["held_cmd"][:T]
+        h.events[:, i] = a["events"][:T]
+        h.barrier[:, i] = a["barrier"][:T]
+        h.ref_w_m[:, i] = ref + np.asarray(mission.offset(i))
+        counts.append((int(a["bus_published"]), int(a["bus_received"])))
+    return h, counts
+
+
+def sitl_run_report(run_dir: Path, mission: Mission, n_vehicles: int, strategy: str, u_limit: float,
+                    wall_s: float) -> tuple[dict, RunHistory]:
+    h, counts = history_from_records(run_dir, mission, n_vehicles)
+    return ({"strategy": strategy, "diverged_at_s": None, "wall_s": wall_s, "run_dir": str(run_dir),
+             "real_time_factor": (h.n_ticks * (h.t_s[1] - h.t_s[0]) / wall_s) if h.n_ticks > 1 and wall_s > 0 else None,
+             "vehicles": [vehicle_report(h, mission, i, u_limit, *counts[i]) for i in range(n_vehicles)]}, h)

@@ -1,0 +1,47 @@
+"""``hexa-fleet run SCENARIO`` through real processes: one launch per strategy, then the
+report from the run records (the same JSON schema as ``--in-process``)."""
+from __future__ import annotations
+
+import sys
+import time
+from pathlib import Path
+
+from autopilot.mission_file import load_mission
+from autopilot.vehicle_setup import build_vehicle, scenario_graph
+from simulator.fleet.history import RunHistory
+from simulator.fleet.launcher import FleetLauncher, LaunchConfig, check_ports
+from simulator.fleet.sitl_report import sitl_run_report
+from simulator.scenario import Scenario
+
+
+def run_sitl(scenario: Scenario, scenario_path: str, strategies: list[str], duration_s: float | None,
+             sets: list[str], base_port: int | None, router: str | None, run_dir: str | None,
+             on_silent: str = "exit") -> tuple[dict, dict[str, RunHistory]]:
+    mission = load_mission(scenario.mission_path)
+    graph = scenario_graph(scenario)
+    n = scenario.fleet.n_vehicles
+    for i in range(n):  # validate every vehicle's configuration here, before any process starts
+        build_vehicle(scenario, mission, i, strategies[0], None, graph)
+    duration = duration_s or scenario.duration_s or mission.helix.duration_s
+    base = base_port if base_port is not None else scenario.sitl.base_port
+    check_ports(base, n)
+    endpoint = router or scenario.sitl.router_endpoint
+    root = Path(run_dir) if run_dir else Path("runs") / f"{scenario.name}-{time.strftime('%Y%m%d-%H%M%S')}"
+    u_limit = build_vehicle(scenario, mission, 0, strategies[0], None, graph).params.attitude[0].u_n
+    runs, hists = [], {}
+    t0 = time.perf_counter()
+    for s in strategies:
+        d = root / s if len(strategies) > 1 else root
+        cfg = LaunchConfig(scenario_path=str(Path(scenario_path).resolve()), run_dir=d, base_port=base,
+                           router_endpoint=endpoint, duration_s=duration, strategy=s, overrides=tuple(sets),
+                           on_silent=on_silent)
+        print(f"hexa-fleet: {s}: router {endpoint}, simulator ports {base}..{base + n - 1}, logs in {d}",
+              file=sys.stderr, flush=True)
+        w0 = time.perf_counter()
+        FleetLauncher(scenario, cfg).run()
+        report, h = sitl_run_report(d, mission, n, s, u_limit, time.perf_counter() - w0)
+        runs.append(report)
+        hists[s] = h
+    return ({"scenario": scenario.path, "mode": scenario.mode, "runner": "sitl", "duration_s": duration,
+             "dt_s": scenario.fleet.dt_s, "seed": scenario.fleet.seed, "noise": scenario.fleet.noise.__dict__,
+             "overrides": sets, "wall_s": time.perf_counter() - t0, "runs": runs}, hists)
