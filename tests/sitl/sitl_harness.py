@@ -1,0 +1,241 @@
+"""SITL test harness: real processes (launcher, simulator, autopilots, router) on free ports,
+/proc-based process inspection, bounded waits, terminate -> kill teardown.
+
+Nothing here sleeps unboundedly: every wait is a predicate with a wall-clock bound.
+"""
+from __future__ import annotations
+
+import math
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable
+
+import yaml
+
+REPO = Path(__file__).resolve().parents[2]
+PAPER_SCENARIO = REPO / "missions" / "paper_scenario.yaml"
+PY = sys.executable
+
+_handed_out: set[int] = set()  # ports given to earlier tests of this session (TIME_WAIT, late exits)
+
+
+def _bindable(port: int) -> bool:
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        try:
+            s.bind(("127.0.0.1", port))
+        except OSError:
+            return False
+    return True
+
+
+def free_port_block(n: int, start: int = 21000, stop: int = 59000) -> int:
+    """First port of ``n`` consecutive loopback TCP ports that are bindable now and were not
+    handed out before in this session (searched from a pid-dependent offset, so parallel
+    pytest processes of other engineers rarely collide)."""
+    span = stop - start - n
+    offset = (os.getpid() * 131) % span
+    for k in range(0, span, n):
+        base = start + (offset + k) % span
+        block = range(base, base + n)
+        if any(p in _handed_out for p in block):
+            continue
+        if all(_bindable(p) for p in block):
+            _handed_out.update(block)
+            return base
+    raise RuntimeError(f"no {n} consecutive free TCP ports in {start}..{stop}")
+
+
+@dataclass(frozen=True)
+class Ports:
+    """base: lockstep base port (vehicle i on base + i); router: Zenoh router endpoint."""
+
+    base: int
+    router_port: int
+
+    @property
+    def router(self) -> str:
+        return f"tcp/127.0.0.1:{self.router_port}"
+
+
+def wait_for(pred: Callable[[], bool], timeout_s: float, what: str, poll_s: float = 0.02) -> float:
+    """Poll ``pred`` until true; returns the wall seconds it took; AssertionError after the bound."""
+    t0 = time.monotonic()
+    while not pred():
+        if time.monotonic() - t0 > timeout_s:
+            raise AssertionError(f"timed out after {timeout_s} s waiting for {what}")
+        time.sleep(poll_s)
+    return time.monotonic() - t0
+
+
+# ---------------------------------------------------------------- /proc inspection (Linux)
+
+def _stat_fields(pid: int) -> list[str] | None:
+    try:
+        text = Path(f"/proc/{pid}/stat").read_text()
+    except OSError:
+        return None
+    return text[text.rindex(")") + 2:].split()  # after "pid (comm) ": state, ppid, ...
+
+
+def pid_running(pid: int) -> bool:
+    """True while ``pid`` exists and is not a zombie (a zombie has exited already)."""
+    f = _stat_fields(pid)
+    return f is not None and f[0] not in ("Z", "X")
+
+
+def children_of(pid: int) -> list[int]:
+    """Live child pids of ``pid`` (scan of /proc/*/stat ppid fields)."""
+    out = []
+    for entry in os.listdir("/proc"):
+        if entry.isdigit():
+            f = _stat_fields(int(entry))
+            if f is not None and int(f[1]) == pid and f[0] not in ("Z", "X"):
+                out.append(int(entry))
+    return sorted(out)
+
+
+def cmdline(pid: int) -> list[str]:
+    try:
+        return Path(f"/proc/{pid}/cmdline").read_bytes().decode(errors="replace").split("\0")[:-1]
+    except OSError:
+        return []
+
+
+def role_of(pid: int) -> str:
+    """'router', 'simulator', 'autopilot-<sysid>' or 'other' from a child's command line."""
+    argv = cmdline(pid)
+    if "simulator.fleet.zenoh_router" in argv:
+        return "router"
+    if "simulator.cli" in argv:
+        return "simulator"
+    if "autopilot.cli" in argv and "--instance" in argv:
+        return f"autopilot-{int(argv[argv.index('--instance') + 1]) + 1}"
+    return "other"
+
+
+def roles(pid: int) -> dict[str, int]:
+    return {role_of(c): c for c in children_of(pid)}
+
+
+def kill_leftovers(pids) -> None:
+    """SIGKILL any of ``pids`` still running (test teardown: they are this test's processes)."""
+    for p in pids:
+        if pid_running(p):
+            try:
+                os.kill(p, signal.SIGKILL)
+            except ProcessLookupError:
+                pass
+
+
+# ---------------------------------------------------------------- scenarios
+
+def scenario_dict(path: Path = PAPER_SCENARIO) -> dict:
+    data = yaml.safe_load(path.read_text())
+    data["mission"] = str((path.parent / data["mission"]).resolve())  # absolute: file moves to tmp
+    return data
+
+
+def write_scenario(tmp_path: Path, name: str, **top: object) -> Path:
+    """The paper scenario with top-level keys replaced (e.g. noise=..., broadcast=...)."""
+    data = scenario_dict()
+    data.update(top)
+    out = tmp_path / f"{name}.yaml"
+    out.write_text(yaml.safe_dump(data, sort_keys=False))
+    return out
+
+
+# ---------------------------------------------------------------- processes
+
+class Proc:
+    """A subprocess with stdout+stderr in ``log``; ``close()`` terminates, then kills."""
+
+    def __init__(self, argv: list[str], log: Path, **popen) -> None:
+        self.log = log
+        self._fh = open(log, "wb")
+        self.proc = subprocess.Popen(argv, cwd=REPO, stdin=subprocess.DEVNULL, stdout=self._fh,
+                                     stderr=subprocess.STDOUT, env={**os.environ, "PYTHONUNBUFFERED": "1"},
+                                     **popen)
+
+    @property
+    def pid(self) -> int:
+        return self.proc.pid
+
+    @property
+    def text(self) -> str:
+        try:
+            return self.log.read_text(errors="replace")
+        except OSError:
+            return ""
+
+    def wait(self, timeout_s: float) -> int:
+        return self.proc.wait(timeout=timeout_s)
+
+    def close(self, grace_s: float = 5.0) -> int | None:
+        if self.proc.poll() is None:
+            self.proc.terminate()
+            try:
+                self.proc.wait(grace_s)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait(5.0)
+        self._fh.close()
+        return self.proc.returncode
+
+
+def launcher_argv(scenario: Path, ports: Ports, run_dir: Path, duration_s: float,
+                  json_out: Path | None = None, *extra: str) -> list[str]:
+    argv = [PY, "-m", "simulator.fleet.cli", "run", str(scenario), "--duration", repr(duration_s),
+            "--base-port", str(ports.base), "--router", ports.router, "--run-dir", str(run_dir)]
+    if json_out is not None:
+        argv += ["--json", str(json_out)]
+    return argv + list(extra)
+
+
+def run_launcher(scenario: Path, ports: Ports, run_dir: Path, duration_s: float, json_out: Path,
+                 *extra: str, timeout_s: float = 60.0) -> subprocess.CompletedProcess:
+    """hexa-fleet run through real processes to the end (bounded); raises on a non-zero exit."""
+    r = subprocess.run(launcher_argv(scenario, ports, run_dir, duration_s, json_out, *extra), cwd=REPO,
+                       capture_output=True, text=True, timeout=timeout_s, stdin=subprocess.DEVNULL)
+    assert r.returncode == 0, f"hexa-fleet exit {r.returncode}: {r.stderr[-2000:]}"
+    return r
+
+
+def sim_ticks_done(sim_log: Path) -> bool:
+    """The simulator got past tick 0 (it prints 'ready', and every vehicle answered)."""
+    try:
+        return "ready" in sim_log.read_text(errors="replace")
+    except OSError:
+        return False
+
+
+# ---------------------------------------------------------------- report comparison
+
+def differences(a, b, path: str = "", tol: float = 1e-9) -> list[str]:
+    """Every leaf where two JSON-like trees differ (floats to ``tol`` absolute, NaN == NaN and
+    NaN == None, since the JSON writer turns NaN into null)."""
+    if isinstance(a, dict) and isinstance(b, dict):
+        out = [f"{path}: keys {sorted(set(a) ^ set(b))}"] if set(a) != set(b) else []
+        for k in sorted(set(a) & set(b), key=str):
+            out += differences(a[k], b[k], f"{path}.{k}", tol)
+        return out
+    if isinstance(a, list) and isinstance(b, list):
+        if len(a) != len(b):
+            return [f"{path}: lengths {len(a)} != {len(b)}"]
+        return [d for k, (x, y) in enumerate(zip(a, b)) for d in differences(x, y, f"{path}[{k}]", tol)]
+
+    def nan_like(v) -> bool:
+        return v is None or (isinstance(v, float) and math.isnan(v))
+
+    if nan_like(a) and nan_like(b):
+        return []
+    if isinstance(a, bool) or isinstance(b, bool) or not all(isinstance(v, (int, float)) for v in (a, b)):
+        return [] if a == b else [f"{path}: {a!r} != {b!r}"]
+    if isinstance(a, int) and isinstance(b, int):
+        return [] if a == b else [f"{path}: {a} != {b}"]
+    return [] if abs(a - b) <= tol else [f"{path}: {a!r} != {b!r}"]

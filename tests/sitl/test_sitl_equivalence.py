@@ -1,0 +1,102 @@
+"""SITL through real processes (router, hexa-sim, 4 hexa-autopilots, Zenoh bus) computes the
+same run as the in-process runner, run after run (issue 4 acceptance 1-3).
+
+The in-process runner (simulator/fleet/in_process.py) is the independent implementation: one
+loop, no sockets, no Zenoh, the same delivery rule (data of tick k used from tick k+1) applied
+by list indexing instead of BUS_SEQ relays and a per-neighbour ring. Agreement of every report
+field is the evidence that wire quantisation, relays and the bus change nothing.
+"""
+from __future__ import annotations
+
+import copy
+import json
+
+import pytest
+
+from sitl_harness import Ports, differences, free_port_block, run_launcher, write_scenario
+from simulator.fleet.in_process import run_scenario
+from simulator.scenario import load_scenario
+
+DURATION_S = 3.0
+WALL_FIELDS = ("wall_s", "real_time_factor", "run_dir")
+
+VARIANTS = {
+    "plain": {},
+    # seeded white noise on every measured quantity (simulator/disturbances.py)
+    "noise": {"noise": {"position_std_m": 0.001, "velocity_std_mps": 0.002, "angle_std_rad": 0.001,
+                        "rate_std_rps": 0.01}},
+    # neighbour-broadcast trigger: publish on a relative change of e_i, keep-alive every 250 ticks
+    "broadcast": {"broadcast": {"mode": "relative", "lam": 0.1, "mu": 0.001, "max_silence_ticks": 250}},
+}
+
+
+@pytest.fixture(scope="module")
+def sitl(tmp_path_factory):
+    """variant -> (scenario path, SITL JSON report); each variant flown once per module."""
+    cache: dict[str, tuple] = {}
+    scenarios = tmp_path_factory.mktemp("scenarios")
+
+    def fly(variant: str, tag: str = "a"):
+        """``tag`` names a repeat: the same scenario file flown again into its own run folder."""
+        key = f"{variant}-{tag}"
+        if key not in cache:
+            d = tmp_path_factory.mktemp(key)
+            scen = scenarios / f"{variant}.yaml"
+            if not scen.exists():
+                write_scenario(scenarios, variant, **VARIANTS[variant])
+            base = free_port_block(5)
+            out = d / "report.json"
+            run_launcher(scen, Ports(base, base + 4), d / "run", DURATION_S, out, timeout_s=60)
+            cache[key] = (scen, json.loads(out.read_text()))
+        return cache[key][0], copy.deepcopy(cache[key][1])
+
+    return fly
+
+
+@pytest.mark.parametrize("variant", list(VARIANTS))
+def test_sitl_report_equals_in_process(sitl, variant):
+    scen, sitl_report = sitl(variant)
+    ref, _ = run_scenario(load_scenario(scen), ["relative"], DURATION_S)
+    got = sitl_report["runs"][0]["vehicles"]
+    want = ref["runs"][0]["vehicles"]
+    diffs = differences(got, want, "vehicles", tol=1e-9)
+    assert not diffs, "\n".join(diffs[:20])
+    # the comparison is not vacuous: the controllers triggered and the bus carried data
+    assert all(v["samples"] == round(DURATION_S / 0.001) for v in got)
+    assert all(sum(v["events"].values()) > 0 for v in got)
+    assert got[3]["neighbour_messages"]["received"] > 0  # UAV4 hears UAV1 and UAV3
+
+
+def test_noise_changes_the_run(sitl):
+    """The noise variant really is noisy (guards against a scenario edit that did nothing)."""
+    plain = sitl("plain")[1]["runs"][0]["vehicles"]
+    noisy = sitl("noise")[1]["runs"][0]["vehicles"]
+    assert [v["events"] for v in plain] != [v["events"] for v in noisy]
+
+
+def test_two_sitl_runs_identical_apart_from_wall_clock(sitl):
+    a = sitl("plain", "a")[1]
+    b = sitl("plain", "b")[1]
+    for rep in (a, b):
+        rep.pop("wall_s")
+        for run in rep["runs"]:
+            for k in WALL_FIELDS:
+                run.pop(k)
+    assert a["runs"][0]["vehicles"][0]["samples"] == 3000
+    assert a == b
+
+
+def test_relative_broadcast_publishes_90_percent_less(sitl):
+    every = sitl("plain")[1]["runs"][0]["vehicles"]
+    rel = sitl("broadcast")[1]["runs"][0]["vehicles"]
+    for v in every:  # every_tick: one publication per tick
+        assert v["neighbour_messages"]["sent"] == v["samples"]
+    for v in rel:
+        sent, samples = v["neighbour_messages"]["sent"], v["samples"]
+        assert 0 < sent <= 0.1 * samples, (v["sysid"], sent, samples)
+        # the keep-alive alone publishes samples / 250 times
+        assert sent >= samples // 250
+        assert sum(v["envelope_violations"].values()) == 0
+    # a follower hears no more messages than its in-neighbours published (UAV4 <- UAV1, UAV3)
+    assert rel[3]["neighbour_messages"]["received"] <= rel[0]["neighbour_messages"]["sent"] + \
+        rel[2]["neighbour_messages"]["sent"]
