@@ -120,7 +120,10 @@ def role_of(pid: int) -> str:
 
 
 def roles(pid: int) -> dict[str, int]:
-    return {role_of(c): c for c in children_of(pid)}
+    """role -> pid of ``pid``'s children; 'other' (e.g. a fork not yet exec'd) is left out."""
+    out = {role_of(c): c for c in children_of(pid)}
+    out.pop("other", None)
+    return out
 
 
 def kill_leftovers(pids) -> None:
@@ -206,14 +209,6 @@ def run_launcher(scenario: Path, ports: Ports, run_dir: Path, duration_s: float,
     return r
 
 
-def sim_ticks_done(sim_log: Path) -> bool:
-    """The simulator got past tick 0 (it prints 'ready', and every vehicle answered)."""
-    try:
-        return "ready" in sim_log.read_text(errors="replace")
-    except OSError:
-        return False
-
-
 # ---------------------------------------------------------------- report comparison
 
 def differences(a, b, path: str = "", tol: float = 1e-9) -> list[str]:
@@ -239,3 +234,50 @@ def differences(a, b, path: str = "", tol: float = 1e-9) -> list[str]:
     if isinstance(a, int) and isinstance(b, int):
         return [] if a == b else [f"{path}: {a} != {b}"]
     return [] if abs(a - b) <= tol else [f"{path}: {a!r} != {b!r}"]
+
+
+# ---------------------------------------------------------------- sim-time progress over the bus
+
+class SimClockProbe:
+    """Listens on the fleet bus (a zenoh client of the run's router, publishing nothing and
+    holding no liveliness token, so no vehicle sees it) and keeps the newest ``time_us`` each
+    vehicle stamped on its neighbour state: sim time as the vehicles lived it, a direct
+    predicate for "the run is under way" without reading a wall clock in the processes."""
+
+    def __init__(self, router: str, fleet_name: str = "hexafleet") -> None:
+        import threading
+
+        import zenoh
+
+        from autopilot.fleet_bus import NAMESPACE
+        from autopilot.neighbour_message import decode
+
+        self._lock = threading.Lock()
+        self.newest_us: dict[int, int] = {}
+        conf = zenoh.Config()
+        conf.insert_json5("mode", '"client"')
+        conf.insert_json5("connect/endpoints", f'["{router}"]')
+        conf.insert_json5("scouting/multicast/enabled", "false")
+        self._session = zenoh.open(conf)
+
+        def on_sample(sample) -> None:
+            st = decode(sample.payload.to_bytes())
+            with self._lock:
+                self.newest_us[st.sysid] = max(self.newest_us.get(st.sysid, 0), st.time_us)
+
+        self._sub = self._session.declare_subscriber(f"{NAMESPACE}/{fleet_name}/*/state", on_sample)
+
+    def sim_time_s(self, sysid: int) -> float:
+        with self._lock:
+            return self.newest_us.get(sysid, -1) / 1e6
+
+    def close(self) -> None:
+        self._sub.undeclare()
+        self._session.close()
+
+
+def router_ready(run_dir: Path) -> bool:
+    try:
+        return "listening" in (run_dir / "router.log").read_text(errors="replace")
+    except OSError:
+        return False

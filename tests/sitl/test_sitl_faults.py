@@ -1,0 +1,101 @@
+"""The fleet launcher under faults and signals (issue 4 acceptance 4-5): a SIGKILLed autopilot
+is named by sysid within 5 s and everything else stops; SIGTERM/SIGINT stop everything with
+exit 130; a SIGKILLed launcher leaves no orphan (PR_SET_PDEATHSIG). Process ids come from
+/proc (children of the launcher); "the run is under way" is read in sim time from the fleet
+bus (SimClockProbe), never guessed with a sleep.
+"""
+from __future__ import annotations
+
+import os
+import signal
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import pytest
+
+from sitl_harness import (PAPER_SCENARIO, Proc, SimClockProbe, kill_leftovers, launcher_argv, pid_running,
+                          roles, router_ready, wait_for)
+
+ROLES = ("router", "simulator", "autopilot-1", "autopilot-2", "autopilot-3", "autopilot-4")
+
+
+@dataclass
+class FleetRun:
+    launcher: Proc
+    run_dir: Path
+    probe: SimClockProbe | None = None
+    pids: dict[str, int] = field(default_factory=dict)  # every child seen, kept after it dies
+
+    def snapshot(self) -> dict[str, int]:
+        self.pids.update(roles(self.launcher.pid))
+        return self.pids
+
+    def running(self) -> list[str]:
+        return [r for r, p in self.pids.items() if pid_running(p)]
+
+
+@pytest.fixture
+def fleet_run(tmp_path, ports):
+    """start() -> a FleetRun whose six children exist and whose sim time passed 0.2 s.
+    Teardown: probe closed, launcher terminated then killed, any child left SIGKILLed."""
+    runs: list[FleetRun] = []
+
+    def start(duration_s: float = 60.0) -> FleetRun:
+        p = ports(4)
+        run_dir = tmp_path / f"run{len(runs)}"
+        launcher = Proc(launcher_argv(PAPER_SCENARIO, p, run_dir, duration_s), tmp_path / f"launcher{len(runs)}.log")
+        run = FleetRun(launcher, run_dir)
+        runs.append(run)
+        wait_for(lambda: router_ready(run_dir) or launcher.proc.poll() is not None, 30, "the router's ready line")
+        assert launcher.proc.poll() is None, launcher.text
+        run.probe = SimClockProbe(p.router)
+        wait_for(lambda: set(run.snapshot()) >= set(ROLES) or launcher.proc.poll() is not None, 30,
+                 "router, simulator and 4 autopilots as children of the launcher")
+        # UAV4 publishes each tick (every_tick broadcast): its stamp is the fleet's sim time
+        wait_for(lambda: run.probe.sim_time_s(4) >= 0.2 or launcher.proc.poll() is not None, 30,
+                 "sim time 0.2 s on the fleet bus")
+        assert launcher.proc.poll() is None, launcher.text
+        assert set(run.snapshot()) == set(ROLES), run.pids
+        return run
+
+    yield start
+    for run in runs:
+        if run.probe is not None:
+            run.probe.close()
+        run.launcher.close()
+        kill_leftovers(run.pids.values())
+
+
+def test_kill9_autopilot_is_named_and_everything_stops(fleet_run):
+    run = fleet_run()
+    victim = run.pids["autopilot-2"]
+    os.kill(victim, signal.SIGKILL)
+    took = wait_for(lambda: "autopilot sysid 2" in run.launcher.text, 5.0, "the launcher naming sysid 2")
+    assert took < 5.0
+    assert run.launcher.wait(20) == 1
+    line = [ln for ln in run.launcher.text.splitlines() if "autopilot sysid 2" in ln][0]
+    assert f"pid {victim}" in line and "killed by SIGKILL" in line, line
+    wait_for(lambda: not run.running(), 5.0, f"every child gone, still running: {run.running()}")
+    for name in ("router.log", "sim.log", *(f"autopilot-{i}.log" for i in range(1, 5))):
+        assert (run.run_dir / name).stat().st_size > 0, name  # the run folder keeps every log
+    assert "flying" in (run.run_dir / "autopilot-2.log").read_text()
+
+
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT], ids=["SIGTERM", "SIGINT"])
+def test_signal_to_launcher_stops_everything(fleet_run, sig):
+    run = fleet_run()
+    t0 = time.monotonic()
+    run.launcher.proc.send_signal(sig)
+    assert run.launcher.wait(20) == 130
+    assert "interrupted" in run.launcher.text
+    wait_for(lambda: not run.running(), 5.0, f"every child gone, still running: {run.running()}")
+    assert time.monotonic() - t0 < 15.0
+
+
+def test_sigkill_of_launcher_leaves_no_orphan(fleet_run):
+    run = fleet_run()
+    run.launcher.proc.kill()
+    assert run.launcher.wait(5) == -signal.SIGKILL
+    # the children got SIGTERM from the kernel (PR_SET_PDEATHSIG) and stop on their own
+    wait_for(lambda: not run.running(), 8.0, f"every child gone, still running: {run.running()}")
