@@ -12,6 +12,7 @@ neighbour's message missing, no router); 2 a user error (bad file, key or value)
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import signal
 import sys
 
@@ -36,6 +37,16 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--connect-timeout", type=float, default=30.0, help="wall seconds to reach the simulator")
     p.add_argument("--neighbour-timeout", type=float, default=5.0,
                    help="wall seconds to wait for a neighbour's announced message")
+    g = p.add_argument_group("MAVLink ground link (autopilot/GROUND_LINK.md)")
+    g.add_argument("--ground", action="store_true",
+                   help="serve the ground link; the vehicle then waits for a ground station to arm and start")
+    g.add_argument("--autostart", action="store_true",
+                   help="with --ground: still fly the scenario's mission from the first tick")
+    g.add_argument("--ground-host", default="127.0.0.1")
+    g.add_argument("--gcs-port", type=int, default=18570, help="GCS link socket base (vehicle i binds BASE + i)")
+    g.add_argument("--gcs-remote-port", type=int, default=14550, help="where the GCS link sends")
+    g.add_argument("--api-port", type=int, default=14580, help="API link socket base (vehicle i binds BASE + i)")
+    g.add_argument("--api-remote-port", type=int, default=14540, help="API link sends to BASE + i")
     return p
 
 
@@ -69,6 +80,35 @@ def run(argv: list[str] | None) -> int:
     client = LockstepClient(a.instance, host, base_port, connect_timeout_s=a.connect_timeout,
                             recv_timeout_s=max(10.0, a.neighbour_timeout + 5.0))
     bus = None
+    link = None
+    flight = None
+    if a.ground:
+        from autopilot.core.params import param_table, with_param
+        from autopilot.flight_manager import FlightManager
+        from autopilot.ground.param_protocol import ParamEntry
+        from autopilot.ground_link import GroundLink, GroundLinkConfig
+
+        view = {"params": cfg.params}
+
+        def entries():
+            return [ParamEntry(n, v, m.min, m.max) for n, v, m in param_table(view["params"])]
+
+        def setter(name: str, value: float) -> str | None:
+            try:
+                view["params"] = with_param(view["params"], name, value)
+            except ConfigError as err:
+                return str(err)
+            return None
+
+        try:
+            link = GroundLink(GroundLinkConfig(a.instance, a.ground_host, a.gcs_port, a.gcs_remote_port, a.api_port,
+                                               a.api_remote_port), entries, setter)
+        except OSError as err:
+            raise ConfigError(err.strerror or str(err)) from None
+        flight = FlightManager(mission if a.autostart else None, autostart=a.autostart)
+        if not a.autostart:
+            cfg = dataclasses.replace(cfg, mission=mission)  # replaced by the uploaded plan
+        link.start()
     try:
         try:
             ann = client.connect()
@@ -96,7 +136,7 @@ def run(argv: list[str] | None) -> int:
               f"{[m + 1 for m in cfg.in_neighbours]}, bus {'on' if bus else 'off'})", file=sys.stderr, flush=True)
         try:
             ticks = run_vehicle(client, bus, cfg, graph, mission, broadcast_params(scenario), fleet_size,
-                                recorder, a.neighbour_timeout)
+                                recorder, a.neighbour_timeout, link=link, flight=flight)
         except LinkClosed:
             ticks = len(recorder.time_us)
             print(f"{tag}: the simulator ended the run after {ticks} ticks "
@@ -110,6 +150,8 @@ def run(argv: list[str] | None) -> int:
     finally:
         if a.record:
             recorder.save(a.record)
+        if link is not None:
+            link.stop()
         if bus is not None:
             bus.close()
         client.close()

@@ -23,9 +23,13 @@ from typing import TextIO
 
 from autopilot.core.broadcast_trigger import BroadcastTriggerParams, broadcast_due
 from autopilot.core.graph import CommunicationGraph
-from autopilot.core.mission import Mission, mission_time_s
+from autopilot.core.mission import Mission
+from autopilot.core.params import with_param
 from autopilot.core.vehicle_controller import (Measurement, NeighbourState, VehicleControllerConfig,
-                                               initial_state, vehicle_step)
+                                               VehicleControllerOutput, initial_state, vehicle_step)
+from autopilot.flight_manager import FlightManager
+from autopilot.ground.mission_protocol import PlanAccepted, PlanCleared
+from autopilot.ground_link import ParamChanged, Snapshot
 from autopilot.vehicle_record import VehicleRecorder
 from simulator.lockstep_client import LockstepClient
 from simulator.lockstep_codec import (BUS_SEQ_NAME, MSG_DEBUG_FLOAT_ARRAY, actuator_frame, bus_seq_frame,
@@ -50,16 +54,55 @@ def drop_neighbour(cfg: VehicleControllerConfig, graph: CommunicationGraph, lost
     return new
 
 
+_IDLE_OUTPUT = VehicleControllerOutput((0.0,) * 6, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0),
+                                       (False, False, False), 0.0, (0.0, 0.0, 0.0), (1.0, 1.0, 1.0),
+                                       (False, False, False))
+
+
+def _helix_seq(items) -> int:
+    for it in items:
+        if it.command == 31000:
+            return it.seq
+    return 0
+
+
+def _apply_link_events(link, flight: FlightManager, cfg: VehicleControllerConfig, time_us: int,
+                       log: TextIO) -> VehicleControllerConfig:
+    """Drain what the ground link queued since the last tick (arm, start, plan, parameters)."""
+    while link.events:
+        ev = link.events.popleft()
+        if isinstance(ev, PlanAccepted):
+            if ev.mission_type != 0:
+                continue
+            mission = ev.decoded[0] if ev.decoded else None
+            flight.set_plan(mission, _helix_seq(ev.items))
+            if mission is not None and not flight.flying_mission:
+                cfg = dataclasses.replace(cfg, mission=mission)
+        elif isinstance(ev, PlanCleared):
+            if ev.mission_type in (0, 255):
+                flight.set_plan(None)
+        elif isinstance(ev, ParamChanged):
+            cfg = dataclasses.replace(cfg, params=with_param(cfg.params, ev.name, ev.value))
+        else:
+            flight.apply(ev, time_us)
+    return cfg
+
+
 def run_vehicle(client: LockstepClient, bus, cfg: VehicleControllerConfig, graph: CommunicationGraph,
                 mission: Mission, broadcast: BroadcastTriggerParams, n_vehicles: int,
                 recorder: VehicleRecorder, neighbour_timeout_s: float = 5.0,
-                log: TextIO = sys.stderr, max_ticks: int | None = None) -> int:
+                log: TextIO = sys.stderr, max_ticks: int | None = None, link=None,
+                flight: FlightManager | None = None) -> int:
     """Lockstep until the simulator closes the link (normal end) or ``max_ticks``; returns ticks run.
 
-    ``bus`` is a FleetBus or None (a vehicle with no neighbours in a fleet of one)."""
+    ``bus`` is a FleetBus or None (a vehicle with no neighbours in a fleet of one); ``link`` the
+    GroundLink or None; ``flight`` decides when the controller flies (default: autostart, i.e.
+    the scenario's mission from the first tick, as ``hexa-fleet run`` and the in-process runner)."""
     sysid = cfg.instance + 1
+    flight = flight or FlightManager(mission, autostart=True)
+    events = [0, 0, 0]
+    violations = [0, 0, 0]
     st = initial_state()
-    start_us: int | None = None
     last_sent = None
     since_sent = 0
     pub_seq = 0
@@ -76,8 +119,8 @@ def run_vehicle(client: LockstepClient, bus, cfg: VehicleControllerConfig, graph
             client.send_raw(last_answer)
             continue
         last_us = tick.time_us
-        if start_us is None:
-            start_us = tick.time_us
+        if link is not None:
+            cfg = _apply_link_events(link, flight, cfg, tick.time_us, log)
         # relayed sequence numbers of tick k-1 (absent at tick 0 or without a bus)
         seqs = None
         for f in tick.extras:
@@ -115,11 +158,32 @@ def run_vehicle(client: LockstepClient, bus, cfg: VehicleControllerConfig, graph
                     recorder.bus_received += 1
                     prev_used[s] = got[s].seq
         meas = Measurement(tick.pos_w_m, tick.vel_w_mps, tick.euler_rad, tick.omega_b_rps)
-        ref = mission.sample(mission_time_s(tick.time_us, start_us))
-        out, st = vehicle_step(cfg, st, meas, ref, neighbours)
+        ref = flight.reference(tick.time_us)
+        if ref is None:  # idle: disarmed or not started; the next mission starts from scratch
+            out, st = _IDLE_OUTPUT, initial_state()
+        else:
+            out, st = vehicle_step(cfg, st, meas, ref, neighbours)
+            for q in range(3):
+                if out.fired[q]:
+                    events[q] += 1
+                if out.margin_frac[q] <= 0.0:
+                    violations[q] += 1
         recorder.add(tick.time_us, out)
+        if link is not None:
+            while flight.notes:
+                note = flight.notes.pop(0)
+                print(f"hexa-autopilot {sysid}: {note}", file=log, flush=True)
+                link.announce(note)
+            while flight.reached:
+                link.item_reached(flight.reached.pop(0))
+            link.missions.uploads_denied = "flying a mission" if flight.flying_mission else None
+            link.snapshot = Snapshot(tick.time_us, tick.pos_w_m, tick.vel_w_mps, tick.euler_rad, tick.omega_b_rps,
+                                     tick.on_ground, flight.armed, flight.mode, flight.mission_time_s(tick.time_us),
+                                     out.margin_frac, out.s1_m, (events[0], events[1], events[2]), pub_seq,
+                                     recorder.bus_received, ticks + 1, (violations[0], violations[1], violations[2]),
+                                     flight.flying_mission)
         since_sent += 1
-        if bus is not None and broadcast_due(broadcast, last_sent, out.att_error_rad, since_sent):
+        if ref is not None and bus is not None and broadcast_due(broadcast, last_sent, out.att_error_rad, since_sent):
             pub_seq += 1
             bus.publish(NeighbourState(sysid, pub_seq, tick.time_us, out.att_error_rad, tick.euler_rad))
             last_sent = out.att_error_rad
@@ -128,7 +192,7 @@ def run_vehicle(client: LockstepClient, bus, cfg: VehicleControllerConfig, graph
         data = b""
         if bus is not None:
             data = bus_seq_frame(pub_seq, client.next_seq(), sysid)
-        data += actuator_frame(tick.time_us, out.actuators, client.next_seq(), sysid)
+        data += actuator_frame(tick.time_us, out.actuators, client.next_seq(), sysid, armed=flight.armed)
         client.send_raw(data)
         last_answer = data
         ticks += 1

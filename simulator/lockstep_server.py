@@ -111,7 +111,8 @@ class LockstepServer:
     plant:   FleetPlant (true state, time, actuator mode, dt)
     config:  ServerConfig
     measure: true state -> state sent to the autopilots (measurement noise); identity if None
-    advance: actuators (N, 6) -> None, integrates one step (wind etc.); plant.step if None
+    advance: (actuators (N, 6), armed (N,) bool) -> None, integrates one step (wind etc.);
+             plant.step if None
     log:     stream for one-line reports (stderr by default)
     record:  called once per tick with (tick, truth, actuators) after the barrier, before
              the plant advances (the run record of ``hexa-sim --record``)
@@ -131,7 +132,7 @@ class LockstepServer:
         self.n = plant.n_vehicles
         self.dt_us = round(plant.dt_s * 1e6)
         self._measure = measure
-        self._advance = advance or plant.step
+        self._advance = advance or (lambda actuators, armed: plant.step(actuators, None, armed))
         self._log = log or sys.stderr
         self._sel = selectors.DefaultSelector()
         self._links: list[_Link] = []
@@ -141,6 +142,7 @@ class LockstepServer:
         self._tick_us = plant.time_us
         self._answered = [False] * self.n
         self._record = record
+        self._armed = np.ones(self.n, dtype=bool)  # from each answer's mode flag (SAFETY_ARMED)
         # bus relay: last published bus sequence number per vehicle (None until a vehicle uses it)
         self._bus_seqs: list[int] | None = None
 
@@ -308,6 +310,7 @@ class LockstepServer:
         verdict = link.tracker.classify(answer, self._tick_us)
         if verdict is Verdict.ACCEPT:
             self._actuators[link.index] = answer.controls
+            self._armed[link.index] = answer.armed
             self._answered[link.index] = True
             if link.pending_bus_seq is not None:
                 if self._bus_seqs is None:
@@ -428,7 +431,7 @@ class LockstepServer:
                 if self._record is not None:
                     self._record(self.tick, truth, self._actuators.copy())
                 # compute: integrate every vehicle to t_{k+1}
-                self._advance(self._actuators.copy())
+                self._advance(self._actuators.copy(), self._armed.copy())
                 expect = self._tick_us + self.dt_us
                 if self.plant.time_us != expect:
                     raise RuntimeError(f"plant time {self.plant.time_us} us after a step, expected {expect} us")

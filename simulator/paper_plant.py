@@ -183,9 +183,13 @@ class PaperFleetPlant:
         """Sim time [µs] = steps taken × dt."""
         return self._k * self._dt_us
 
-    def step(self, actuators: np.ndarray, wind_w_mps: np.ndarray | None = None) -> None:
+    def step(self, actuators: np.ndarray, wind_w_mps: np.ndarray | None = None,
+             armed: np.ndarray | None = None) -> None:
         """Advance by dt with channel inputs (N, 6) = (u1, u2, u3 [N], u_φ, u_θ, u_ψ [rad/s²])
-        and wind (N, 3) [m/s] in W (None = calm), both held over the step."""
+        and wind (N, 3) [m/s] in W (None = calm), both held over the step.
+
+        ``armed`` (N,) bool, None = all: a disarmed vehicle holds its state (the paper's model
+        has no ground to rest on, so "at rest" means not integrated); time still advances."""
         u = np.asarray(actuators, dtype=float)
         if u.shape != (self.n_vehicles, 6):
             raise ValueError(f"actuators: expected shape ({self.n_vehicles}, 6), got {u.shape}")
@@ -197,7 +201,13 @@ class PaperFleetPlant:
             wind = np.asarray(wind_w_mps, dtype=float)
             if wind.shape != (self.n_vehicles, 3) or not np.all(np.isfinite(wind)):
                 raise ValueError(f"wind_w_mps: expected finite shape ({self.n_vehicles}, 3), got {wind.shape}")
+        held = None
+        if armed is not None and not np.all(armed):
+            idle = ~np.asarray(armed, dtype=bool)
+            held = (idle, self._state[idle].copy())
         rk4_paper_step(self._state, u, wind, self._pinv, self._spin, self._prm, self.dt_s)
+        if held is not None:
+            self._state[held[0]] = held[1]
         self._k += 1
 
     def set_state(self, index: int, *, pos_w_m=None, vel_w_mps=None, euler_rad=None,

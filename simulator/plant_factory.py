@@ -51,9 +51,10 @@ class FleetSimulation:
     def time_us(self) -> int:
         return self.plant.time_us
 
-    def step(self, actuators: np.ndarray) -> None:
-        """Advance one dt with the actuator rows of the plant's ``actuator_mode``."""
-        self.plant.step(actuators, self.wind.sample())  # type: ignore[call-arg]
+    def step(self, actuators: np.ndarray, armed: np.ndarray | None = None) -> None:
+        """Advance one dt with the actuator rows of the plant's ``actuator_mode``; ``armed``
+        (N,) bool from the answers' mode flag (None = all armed)."""
+        self.plant.step(actuators, self.wind.sample(), armed)  # type: ignore[call-arg]
 
     def true_state(self) -> FleetState:
         return self.plant.true_state()

@@ -232,9 +232,11 @@ class RigidFleetPlant:
         lo, hi = self._om_lim
         return lo + np.clip(command, 0.0, 1.0) * (hi - lo)
 
-    def step(self, actuators: np.ndarray, wind_w_mps: np.ndarray | None = None) -> None:
+    def step(self, actuators: np.ndarray, wind_w_mps: np.ndarray | None = None,
+             armed: np.ndarray | None = None) -> None:
         """Advance the fleet by dt with the rotor commands (N, 6) ∈ [0, 1] and the wind
-        (N, 3) [m/s] in W (None = calm) held over the step."""
+        (N, 3) [m/s] in W (None = calm) held over the step. ``armed`` is accepted for the
+        protocol: a disarmed vehicle's commands are zero (rotors at their minimum speed)."""
         cmd = np.asarray(actuators, dtype=float)
         if cmd.shape != (self.n_vehicles, 6):
             raise ValueError(f"actuators: expected shape ({self.n_vehicles}, 6), got {cmd.shape}")
@@ -246,6 +248,8 @@ class RigidFleetPlant:
             wind = np.asarray(wind_w_mps, dtype=float)
             if wind.shape != (self.n_vehicles, 3) or not np.all(np.isfinite(wind)):
                 raise ValueError(f"wind_w_mps: expected finite shape ({self.n_vehicles}, 3), got {wind.shape}")
+        if armed is not None and not np.all(armed):
+            cmd = np.where(np.asarray(armed, dtype=bool)[:, None], cmd, 0.0)
         rk4_fleet_step(self._state, self.command_to_speed_radps(cmd), wind, self._on_ground,
                        self._mix, self._spin, self._prm, self._om_lim, self.dt_s)
         self._k += 1

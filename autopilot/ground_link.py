@@ -1,0 +1,360 @@
+"""The vehicle's MAVLink ground link: a UDP shell on wall time around the sans-I/O machines of
+``autopilot/ground`` (contract: autopilot/GROUND_LINK.md).
+
+Threads: ``GroundLink`` runs its own thread (select on two UDP sockets, timers on wall time),
+so it answers while the lockstep is slow or paused. It never touches the controller: it reads
+the ``snapshot`` the flight loop publishes once per tick (one attribute assignment of an
+immutable tuple) and queues events (arm, start, new plan, parameter change) that the flight
+loop drains once per tick. Frames that do not parse are dropped and counted; datagrams beyond
+``MAX_DATAGRAMS_PER_S`` are read and dropped (a flood cannot starve the flight loop).
+"""
+from __future__ import annotations
+
+import collections
+import math
+import select
+import socket
+import threading
+import time
+from dataclasses import dataclass
+from typing import Callable, NamedTuple
+
+from autopilot.core.mission_check import vehicle_inside_envelope
+from autopilot.ground.command_protocol import (CommandServer, MessageIntervalRequested, MissionCurrentRequested,
+                                               VehicleStatus)
+from autopilot.ground.dialect import mavlink2 as M
+from autopilot.ground.mission_protocol import MISSION, MissionServer, PlanAccepted, PlanCleared
+from autopilot.ground.modes import FlightMode, heartbeat
+from autopilot.ground.param_protocol import ParamEntry, ParamServer
+from autopilot.ground.step import Step, statustext
+
+MAX_DATAGRAMS_PER_S = 2000.0
+EARTH_RADIUS_M = 6378137.0
+UID_BASE = 0x4845584100000000  # "HEXA" + sysid
+
+#: default telemetry intervals [s] (GROUND_LINK.md)
+DEFAULT_INTERVALS_S = {
+    M.MAVLINK_MSG_ID_HEARTBEAT: 1.0, M.MAVLINK_MSG_ID_SYS_STATUS: 1.0, M.MAVLINK_MSG_ID_ATTITUDE: 0.05,
+    M.MAVLINK_MSG_ID_LOCAL_POSITION_NED: 0.05, M.MAVLINK_MSG_ID_GLOBAL_POSITION_INT: 0.2,
+    M.MAVLINK_MSG_ID_MISSION_CURRENT: 1.0, M.MAVLINK_MSG_ID_EXTENDED_SYS_STATE: 1.0,
+    M.MAVLINK_MSG_ID_NAMED_VALUE_FLOAT: 0.2, M.MAVLINK_MSG_ID_NAMED_VALUE_INT: 0.2,
+}
+
+
+class Snapshot(NamedTuple):
+    """What the flight loop publishes each tick (W frame, z up; sim time)."""
+
+    time_us: int
+    pos_w_m: tuple[float, float, float]
+    vel_w_mps: tuple[float, float, float]
+    euler_rad: tuple[float, float, float]
+    omega_b_rps: tuple[float, float, float]
+    on_ground: bool
+    armed: bool
+    mode: FlightMode
+    mission_t_s: float
+    margin_frac: tuple[float, float, float]
+    error_m: tuple[float, float, float]
+    events: tuple[int, int, int]
+    bus_tx: int
+    bus_rx: int
+    ticks: int
+    violations: tuple[int, int, int]
+    flying_mission: bool
+    link_ok: bool = True
+
+
+@dataclass(frozen=True)
+class GroundLinkConfig:
+    instance: int
+    host: str = "127.0.0.1"
+    gcs_local_port: int = 18570   # + instance
+    gcs_remote_port: int = 14550  # shared by all vehicles
+    api_local_port: int = 14580   # + instance
+    api_remote_port: int = 14540  # + instance
+    home_lat_deg: float = 47.397742
+    home_lon_deg: float = 8.545594
+    home_alt_m: float = 488.0
+
+
+@dataclass(frozen=True)
+class ParamChanged:
+    name: str
+    value: float
+
+
+class _Port:
+    """One UDP socket of the link with its MAVLink sender and the peers that talked to it."""
+
+    def __init__(self, name: str, host: str, local: int, remote: int, sysid: int) -> None:
+        self.name = name
+        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        try:
+            self.sock.bind((host, local))
+        except OSError as err:
+            self.sock.close()
+            raise OSError(err.errno, f"{name} link: cannot bind UDP {host}:{local} ({err.strerror}); "
+                                     f"is another vehicle with system id {sysid} running?") from None
+        self.sock.setblocking(False)
+        self.default_peer = (host, remote)
+        self.peers: dict[tuple[str, int], float] = {}
+        self.tx = M.MAVLink(None, srcSystem=sysid, srcComponent=1)
+
+    def send(self, msg, addr) -> None:
+        try:
+            self.sock.sendto(msg.pack(self.tx), addr)
+        except OSError:
+            pass  # nobody listening on that UDP port: normal for a GCS that is not running
+
+    def broadcast(self, msg) -> None:
+        data = msg.pack(self.tx)
+        for addr in {self.default_peer, *self.peers}:
+            try:
+                self.sock.sendto(data, addr)
+            except OSError:
+                pass
+
+
+class GroundLink:
+    """The ground link of one vehicle (start() runs its thread; stop() ends it)."""
+
+    def __init__(self, cfg: GroundLinkConfig, params: Callable[[], list[ParamEntry]],
+                 param_setter: Callable[[str, float], "str | None"]) -> None:
+        self.cfg = cfg
+        self.sysid = cfg.instance + 1
+        i = cfg.instance
+        self.ports = [_Port("GCS", cfg.host, cfg.gcs_local_port + i, cfg.gcs_remote_port, self.sysid)]
+        try:
+            self.ports.append(_Port("API", cfg.host, cfg.api_local_port + i, cfg.api_remote_port + i, self.sysid))
+        except OSError:
+            self.ports[0].sock.close()
+            raise
+        self.events: collections.deque = collections.deque()      # link -> flight loop
+        self.events_out: collections.deque = collections.deque()  # flight loop -> link
+        self.snapshot: Snapshot | None = None
+        self.missions = MissionServer(self.sysid)
+        self.params = ParamServer(self.sysid, params, self._set_param(param_setter))
+        self.commands = CommandServer(self.sysid, UID_BASE + self.sysid, self._arm_check)
+        self.intervals = dict(DEFAULT_INTERVALS_S)
+        self._next_due = {mid: 0.0 for mid in self.intervals}
+        self.dropped_frames = 0
+        self.flood_dropped = 0
+        self.received = 0
+        self._bucket = MAX_DATAGRAMS_PER_S
+        self._bucket_t = time.monotonic()
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, name=f"ground-link-{self.sysid}", daemon=True)
+
+    # ------------------------------------------------------------------ API for the flight loop
+
+    def start(self) -> None:
+        self._thread.start()
+
+    def stop(self) -> None:
+        self._stop.set()
+        self._thread.join(2.0)
+        for p in self.ports:
+            p.sock.close()
+
+    def announce(self, text: str, severity: int = M.MAV_SEVERITY_INFO) -> None:
+        """STATUSTEXT to every peer (called from the flight loop; queued for the link thread)."""
+        self.events_out.append(("text", text, severity))
+
+    def item_reached(self, seq: int) -> None:
+        self.events_out.append(("reached", seq))
+
+    # ------------------------------------------------------------------ machines' callbacks
+
+    def _set_param(self, setter):
+        def set_param(name: str, value: float) -> str | None:
+            reason = setter(name, value)
+            if reason is None:
+                self.events.append(ParamChanged(name, value))
+            return reason
+        return set_param
+
+    def _arm_check(self) -> str | None:
+        decoded = self.missions.decoded(MISSION)
+        mission = decoded[0] if decoded else None
+        if mission is None:
+            return "no mission with a helix and its envelope loaded"
+        s = self.snapshot
+        if s is None:
+            return "no state from the simulator yet"
+        if not s.link_ok:
+            return "the lockstep link to the simulator is down"
+        probs = vehicle_inside_envelope(mission, self.cfg.instance, s.pos_w_m, 0.0)
+        if probs:
+            return str(probs[0])
+        return None
+
+    def _status(self) -> VehicleStatus:
+        s = self.snapshot
+        return VehicleStatus(armed=bool(s and s.armed), landed=bool(s is None or s.on_ground or not s.armed),
+                             mode=s.mode if s else FlightMode.READY,
+                             mission_items=len(self.missions.plan(MISSION)),
+                             home_enu_m=(0.0, 0.0, 0.0))
+
+    # ------------------------------------------------------------------ the thread
+
+    def _run(self) -> None:
+        socks = {p.sock: p for p in self.ports}
+        while not self._stop.is_set():
+            now = time.monotonic()
+            wait = max(0.0, min(self._next_due.values(), default=now + 0.05) - now)
+            try:
+                ready, _, _ = select.select(list(socks), [], [], min(wait, 0.05))
+            except (OSError, ValueError):
+                return
+            now = time.monotonic()
+            for sock in ready:
+                self._drain(socks[sock], now)
+            self._emit(self.missions.tick(now), None, None)
+            self._flush_flight_events()
+            self._telemetry(now)
+
+    def _drain(self, port: _Port, now: float) -> None:
+        for _ in range(256):
+            try:
+                data, addr = port.sock.recvfrom(4096)
+            except (BlockingIOError, InterruptedError):
+                return
+            except OSError:
+                return
+            # token bucket: at most MAX_DATAGRAMS_PER_S processed, the rest read and dropped
+            self._bucket = min(MAX_DATAGRAMS_PER_S, self._bucket + (now - self._bucket_t) * MAX_DATAGRAMS_PER_S)
+            self._bucket_t = now
+            if self._bucket < 1.0:
+                self.flood_dropped += 1
+                continue
+            self._bucket -= 1.0
+            parser = M.MAVLink(None)
+            parser.robust_parsing = True
+            try:
+                msgs = parser.parse_buffer(data) or []
+            except Exception:  # pymavlink raises MAVError and struct errors on some garbage
+                self.dropped_frames += 1
+                continue
+            for msg in msgs:
+                kind = msg.get_type()
+                if kind in ("BAD_DATA",) or kind.startswith("UNKNOWN"):
+                    self.dropped_frames += 1
+                    continue
+                self.received += 1
+                port.peers[addr] = now
+                self._dispatch(msg, port, addr, now)
+
+    def _dispatch(self, msg, port: _Port, addr, now: float) -> None:
+        kind = msg.get_type()
+        if kind.startswith("MISSION_"):
+            self._emit(self.missions.handle(msg, now), port, addr)
+        elif kind.startswith("PARAM_"):
+            self._emit(self.params.handle(msg, now), port, addr)
+        elif kind in ("COMMAND_LONG", "COMMAND_INT"):
+            self._emit(self.commands.handle(msg, now, self._status()), port, addr)
+        elif kind == "FILE_TRANSFER_PROTOCOL" and msg.target_system in (0, self.sysid):
+            # MAVLink-FTP is not offered: NAK (opcode 129) so MAVProxy falls back at once
+            payload = bytearray(msg.payload)
+            seq = payload[0] | (payload[1] << 8)
+            nak = bytearray(251)
+            nak[0:2] = ((seq + 1) & 0xFFFF).to_bytes(2, "little")
+            nak[3] = 129       # NAK
+            nak[4] = 1         # size
+            nak[5] = payload[3]  # req_opcode
+            nak[12] = 8        # error: UnknownCommand
+            port.send(M.MAVLink_file_transfer_protocol_message(0, msg.get_srcSystem(), msg.get_srcComponent(),
+                                                               list(nak)), addr)
+
+    def _emit(self, step: Step, port: _Port | None, addr) -> None:
+        for m in step.messages:
+            if port is None:
+                for p in self.ports:
+                    p.broadcast(m)
+            elif m.get_type() == "STATUSTEXT" or addr is None:
+                port.send(m, addr) if addr else port.broadcast(m)
+            else:
+                port.send(m, addr)
+        for ev in step.events:
+            if isinstance(ev, MessageIntervalRequested):
+                if ev.interval_us < 0:
+                    self.intervals.pop(ev.message_id, None)
+                elif ev.interval_us == 0:
+                    if ev.message_id in DEFAULT_INTERVALS_S:
+                        self.intervals[ev.message_id] = DEFAULT_INTERVALS_S[ev.message_id]
+                else:
+                    self.intervals[ev.message_id] = ev.interval_us / 1e6
+                self._next_due = {mid: self._next_due.get(mid, 0.0) for mid in self.intervals}
+            elif isinstance(ev, MissionCurrentRequested):
+                self._emit(self.missions.set_current(ev.seq), None, None)
+            else:
+                self.events.append(ev)
+
+    def _flush_flight_events(self) -> None:
+        while self.events_out:
+            item = self.events_out.popleft()
+            if item[0] == "text":
+                self._emit(Step(statustext(item[1], item[2])), None, None)
+            elif item[0] == "reached":
+                self._emit(self.missions.item_reached(item[1]), None, None)
+                self._emit(self.missions.set_mission_state(M.MISSION_STATE_COMPLETE), None, None)
+
+    # ------------------------------------------------------------------ telemetry
+
+    def _telemetry(self, now: float) -> None:
+        s = self.snapshot
+        for mid, interval in self.intervals.items():
+            if now < self._next_due.get(mid, 0.0):
+                continue
+            self._next_due[mid] = now + interval
+            for m in self._messages(mid, s):
+                for p in self.ports:
+                    p.broadcast(m)
+
+    def _messages(self, mid: int, s: Snapshot | None) -> list:
+        if mid == M.MAVLINK_MSG_ID_HEARTBEAT:
+            return [heartbeat(bool(s and s.armed), s.mode if s else FlightMode.READY,
+                              faulted=bool(s and not s.link_ok), booting=s is None)]
+        if s is None:
+            return []
+        t_ms = (s.time_us // 1000) & 0xFFFFFFFF
+        x, y, z = s.pos_w_m
+        vx, vy, vz = s.vel_w_mps
+        if mid == M.MAVLINK_MSG_ID_ATTITUDE:
+            r, p, yw = s.euler_rad
+            wx, wy, wz = s.omega_b_rps
+            return [M.MAVLink_attitude_message(t_ms, r, -p, -yw, wx, -wy, -wz)]
+        if mid == M.MAVLINK_MSG_ID_LOCAL_POSITION_NED:
+            return [M.MAVLink_local_position_ned_message(t_ms, x, -y, -z, vx, -vy, -vz)]
+        if mid == M.MAVLINK_MSG_ID_GLOBAL_POSITION_INT:
+            c = self.cfg
+            lat = c.home_lat_deg + math.degrees(x / EARTH_RADIUS_M)
+            lon = c.home_lon_deg + math.degrees(-y / (EARTH_RADIUS_M * math.cos(math.radians(c.home_lat_deg))))
+            hdg = int(round(math.degrees(-s.euler_rad[2]) % 360.0 * 100)) % 36000
+            return [M.MAVLink_global_position_int_message(t_ms, int(round(lat * 1e7)), int(round(lon * 1e7)),
+                                                          int(round((c.home_alt_m + z) * 1000)), int(round(z * 1000)),
+                                                          int(round(vx * 100)), int(round(-vy * 100)),
+                                                          int(round(-vz * 100)), hdg)]
+        if mid == M.MAVLINK_MSG_ID_SYS_STATUS:
+            present = (M.MAV_SYS_STATUS_SENSOR_3D_GYRO | M.MAV_SYS_STATUS_SENSOR_3D_ACCEL
+                       | M.MAV_SYS_STATUS_SENSOR_GPS | M.MAV_SYS_STATUS_GEOFENCE | M.MAV_SYS_STATUS_PREARM_CHECK)
+            healthy = present if self._arm_check() is None else present & ~M.MAV_SYS_STATUS_PREARM_CHECK
+            return [M.MAVLink_sys_status_message(present, present, healthy, 0, 12000, -1, -1, 0,
+                                                 min(self.dropped_frames + self.flood_dropped, 65535), 0, 0, 0, 0)]
+        if mid == M.MAVLINK_MSG_ID_MISSION_CURRENT:
+            return [self.missions.mission_current()]
+        if mid == M.MAVLINK_MSG_ID_EXTENDED_SYS_STATE:
+            landed = M.MAV_LANDED_STATE_ON_GROUND if s.on_ground else M.MAV_LANDED_STATE_IN_AIR
+            return [M.MAVLink_extended_sys_state_message(M.MAV_VTOL_STATE_UNDEFINED, landed)]
+        if mid == M.MAVLINK_MSG_ID_NAMED_VALUE_FLOAT:
+            f = [("T_MIS", s.mission_t_s)]
+            f += [(f"MRG_{a}", v) for a, v in zip("XYZ", s.margin_frac)]
+            f += [(f"ERR_{a}", v) for a, v in zip("XYZ", s.error_m)]
+            return [M.MAVLink_named_value_float_message(t_ms, n.encode(), v) for n, v in f]
+        if mid == M.MAVLINK_MSG_ID_NAMED_VALUE_INT:
+            iv = [(f"EV_{c}", v) for c, v in zip("RPY", s.events)]
+            iv += [("NB_TX", s.bus_tx), ("NB_RX", s.bus_rx), ("TICKS", s.ticks)]
+            iv += [(f"VIOL_{a}", v) for a, v in zip("XYZ", s.violations)]
+            return [M.MAVLink_named_value_int_message(t_ms, n.encode(), int(v) & 0x7FFFFFFF) for n, v in iv]
+        return []
+
+
