@@ -1,0 +1,72 @@
+"""hexa-autopilot as a process (issue 4 acceptance 6-7): a plant of the wrong actuator mode is
+refused at connect time; user errors are one line with exit 2; an unreachable simulator is one
+line with exit 1 within the connect timeout."""
+from __future__ import annotations
+
+import subprocess
+import time
+
+import yaml
+
+from sitl_harness import PAPER_SCENARIO, PY, REPO, Proc, scenario_dict, wait_for
+
+
+def autopilot(*args: str, timeout_s: float = 30.0) -> subprocess.CompletedProcess:
+    return subprocess.run([PY, "-m", "autopilot.cli", *args], cwd=REPO, capture_output=True, text=True,
+                          timeout=timeout_s, stdin=subprocess.DEVNULL)
+
+
+def one_line(r: subprocess.CompletedProcess, code: int) -> str:
+    assert r.returncode == code, (r.returncode, r.stderr)
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in r.stderr, r.stderr
+    return lines[0]
+
+
+def test_channel_autopilot_refuses_a_rotor_plant(tmp_path, ports):
+    p = ports(1)
+    sim = Proc([PY, "-m", "simulator.cli", "--vehicles", "1", "--plant", "rigid", "--base-port", str(p.base),
+                "--connect-timeout", "20"], tmp_path / "sim.log")
+    try:
+        wait_for(lambda: "ready" in sim.text or sim.proc.poll() is not None, 30, "hexa-sim ready line")
+        # the paper scenario is decoupled: it needs the paper plant's channel actuators
+        r = autopilot("--instance", "0", "--scenario", str(PAPER_SCENARIO), "--base-port", str(p.base),
+                      "--router", p.router, "--connect-timeout", "10")
+        line = one_line(r, 2)
+        assert "rotor" in line and "channel" in line and "refusing to fly" in line, line
+        # the simulator sees the vehicle leave before answering tick 0 and names it
+        assert sim.wait(15) == 1
+        assert "vehicle sysid 1 closed the connection at tick 0" in sim.text, sim.text
+    finally:
+        sim.close()
+
+
+def test_unreachable_simulator_is_one_line_exit_1_within_the_timeout(ports):
+    p = ports(1)  # nothing listens there
+    t0 = time.monotonic()
+    r = autopilot("--instance", "0", "--scenario", str(PAPER_SCENARIO), "--base-port", str(p.base),
+                  "--router", p.router, "--connect-timeout", "1.5")
+    took = time.monotonic() - t0
+    line = one_line(r, 1)
+    assert f"127.0.0.1:{p.base}" in line and "1.5 s" in line, line
+    assert 1.5 <= took < 1.5 + 8.0  # it retried for the timeout, then gave up (+ interpreter start)
+
+
+def test_bad_scenario_is_one_line_exit_2(tmp_path):
+    data = scenario_dict()
+    data["controller"]["stratgey"] = "fixed"
+    bad = tmp_path / "typo.yaml"
+    bad.write_text(yaml.safe_dump(data))
+    line = one_line(autopilot("--instance", "0", "--scenario", str(bad)), 2)
+    assert str(bad) in line and "stratgey" in line, line
+    missing = tmp_path / "nope.yaml"
+    line = one_line(autopilot("--instance", "0", "--scenario", str(missing)), 2)
+    assert str(missing) in line, line
+
+
+def test_instance_out_of_range_is_exit_2():
+    for bad in ("4", "-1"):
+        line = one_line(autopilot("--instance", bad, "--scenario", str(PAPER_SCENARIO)), 2)
+        assert f"--instance {bad}" in line and "0..3" in line, line
+    line = one_line(autopilot("--instance", "x", "--scenario", str(PAPER_SCENARIO)), 2)
+    assert "--instance" in line, line
