@@ -1,7 +1,314 @@
-"""hexa-gcs: the command-line ground station (issue 5: not built yet)."""
+"""hexa-gcs: the command-line ground station (thin shell over gcs/*.py).
+
+    hexa-gcs [--vehicles 1,2 | --all N] [--host H] [--gcs-port-base P] COMMAND ...
+      upload PLAN.yaml|PLAN.json      mission + envelope + per-vehicle offsets, to every vehicle at once
+      download [--out FILE.yaml|FILE.json]   (several vehicles: FILE-<sysid>.ext)
+      clear | arm | disarm | start | land
+      status [--once] [--wait S]      table per vehicle, refreshed at 2 Hz (--once: one table)
+      params list | get NAME | set NAME VALUE
+      log --out DIR [--listen-port 14550] [--listen-host H] [--duration S]
+      report LOG.tlog... [--json OUT] [--plots DIR]
+
+Vehicle sysid s is reached at HOST:GCS_PORT_BASE + s - 1 (default 127.0.0.1:18570 + s - 1).
+Exit codes: 0 success; 1 a vehicle timed out or rejected (one line per vehicle naming it, the
+MAV_MISSION_RESULT / MAV_RESULT name and the vehicle's STATUSTEXT reason); 2 a user error (bad
+file, key, value or argument); 130 interrupted.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import signal
 import sys
+import time
+from pathlib import Path
+
+from simulator.config_error import ConfigError
+
+PROG = "hexa-gcs"
 
 
-def main() -> int:
-    print("hexa-gcs: not built yet (the ground station lands with issue 5)", file=sys.stderr)
-    return 2
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> None:
+        raise ConfigError(message)
+
+
+def _vehicles(a: argparse.Namespace) -> list[int]:
+    if a.all is not None:
+        if a.all < 1:
+            raise ConfigError(f"--all: expected a vehicle count >= 1, got {a.all}")
+        return list(range(1, a.all + 1))
+    try:
+        ids = [int(s) for s in a.vehicles.split(",") if s.strip()]
+    except ValueError:
+        raise ConfigError(f"--vehicles: expected comma-separated system ids, got {a.vehicles!r}") from None
+    if not ids or any(not 1 <= s <= 255 for s in ids) or len(set(ids)) != len(ids):
+        raise ConfigError(f"--vehicles: expected distinct system ids in 1..255, got {a.vehicles!r}")
+    return ids
+
+
+def parser() -> argparse.ArgumentParser:
+    p = _Parser(prog=PROG, description="Command-line ground station for a hexafleet fleet.")
+    p.add_argument("--vehicles", default="1", help="comma-separated system ids (default 1)")
+    p.add_argument("--all", type=int, metavar="N", help="vehicles 1..N")
+    p.add_argument("--host", default="127.0.0.1", help="vehicles' address (default 127.0.0.1)")
+    p.add_argument("--gcs-port-base", type=int, default=18570, help="vehicle s listens on BASE + s - 1")
+    p.add_argument("--timeout", type=float, default=60.0, help="backstop for one operation [s]")
+    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    up = sub.add_parser("upload", help="upload a mission YAML or items JSON")
+    up.add_argument("plan")
+    dn = sub.add_parser("download", help="download the plan")
+    dn.add_argument("--out", help="FILE.yaml (mission) or FILE.json (items); default: JSON on stdout")
+    for name in ("clear", "arm", "disarm", "start", "land"):
+        sub.add_parser(name)
+    st = sub.add_parser("status", help="live table per vehicle")
+    st.add_argument("--once", action="store_true", help="print one table and exit")
+    st.add_argument("--wait", type=float, default=2.5, help="--once: listen this long at most [s]")
+    pa = sub.add_parser("params", help="parameters")
+    pa.add_argument("action", choices=("list", "get", "set"))
+    pa.add_argument("args", nargs="*")
+    lg = sub.add_parser("log", help="write one .tlog per vehicle")
+    lg.add_argument("--out", required=True, help="directory for vehicle-<sysid>.tlog")
+    lg.add_argument("--listen-port", type=int, default=14550)
+    lg.add_argument("--listen-host", default="127.0.0.1")
+    lg.add_argument("--duration", type=float, help="stop after this many seconds (default: Ctrl-C/SIGTERM)")
+    rp = sub.add_parser("report", help="tables and plots from .tlog files")
+    rp.add_argument("logs", nargs="+")
+    rp.add_argument("--json", help="write the report as JSON here")
+    rp.add_argument("--plots", help="write PNG figures into this directory")
+    return p
+
+
+# ----------------------------------------------------------------------------- vehicle operations
+
+def _fail_lines(results: dict[int, object], sysids: list[int], what: str) -> list[str]:
+    lines = []
+    for s in sysids:
+        r = results.get(s)
+        if r is None:
+            lines.append(f"{PROG}: vehicle {s}: {what} timed out (no answer within the time limit)")
+        elif not r.ok:
+            reason = f": {r.reason}" if r.reason else ""
+            verb = "timed out" if r.result_name == "TIMEOUT" else f"rejected {r.result_name}"
+            lines.append(f"{PROG}: vehicle {s}: {what} {verb}{reason}")
+    return lines
+
+
+def _report(results: dict[int, object], sysids: list[int], what: str) -> int:
+    lines = _fail_lines(results, sysids, what)
+    for line in lines:
+        print(line, file=sys.stderr)
+    return 1 if lines else 0
+
+
+def _link(a: argparse.Namespace, sysids: list[int]):
+    from gcs.link import GcsLink
+    try:
+        return GcsLink(sysids, a.host, a.gcs_port_base)
+    except OSError as err:
+        raise ConfigError(f"--host {a.host}: cannot open a UDP socket ({err.strerror})") from None
+
+
+def _missions(a: argparse.Namespace, sysids: list[int], op: str) -> int:
+    from gcs.link import Session, drive
+    from gcs.mission_client import MissionClient
+    items = []
+    if op == "upload":
+        from gcs.plan_file import load_plan
+        items = load_plan(a.plan)
+    out = getattr(a, "out", None)
+    if out:
+        suffix = Path(out).suffix.lower()
+        if suffix not in (".yaml", ".yml", ".json"):
+            raise ConfigError(f"--out {out}: expected a .yaml, .yml or .json file")
+    sessions = []
+    for s in sysids:
+        c = MissionClient(s)
+        start = {"upload": lambda now, c=c: c.start_upload(items, now),
+                 "download": lambda now, c=c: c.start_download(now),
+                 "clear": lambda now, c=c: c.start_clear(now)}[op]
+        sessions.append(Session(s, c, start))
+    with _link(a, sysids) as link:
+        results = dict(drive(link, sessions, a.timeout))
+    if op == "download":
+        _write_downloads(results, sysids, out)
+    code = _report(results, sysids, op)
+    if code == 0 and op != "download":
+        print(f"{PROG}: {op} accepted by vehicle(s) {','.join(map(str, sysids))}"
+              + (f" ({len(items)} items)" if op == "upload" else ""))
+    return code
+
+
+def _write_downloads(results: dict[int, object], sysids: list[int], out: str | None) -> None:
+    from gcs.plan_file import items_to_json, save_plan
+    for s in sysids:
+        r = results.get(s)
+        if r is None or not r.ok:
+            continue
+        if out is None:
+            sys.stdout.write(items_to_json(r.items) if len(sysids) == 1 else f"vehicle {s}: {len(r.items)} items\n")
+            continue
+        p = Path(out)
+        if len(sysids) > 1:
+            p = p.with_name(f"{p.stem}-{s}{p.suffix}")
+        save_plan(p, r.items)
+        print(f"{PROG}: vehicle {s}: {len(r.items)} items -> {p}")
+
+
+_COMMANDS = {"arm": (400, (1.0,)), "disarm": (400, (0.0,)), "start": (300, (0.0, -1.0)), "land": (21, ())}
+
+
+def _command(a: argparse.Namespace, sysids: list[int]) -> int:
+    from gcs.command_client import CommandClient
+    from gcs.link import Session, drive
+    cmd, params = _COMMANDS[a.command]
+    sessions = []
+    for s in sysids:
+        c = CommandClient(s)
+        sessions.append(Session(s, c, lambda now, c=c: c.start(cmd, params, now)))
+    with _link(a, sysids) as link:
+        results = dict(drive(link, sessions, a.timeout))
+    code = _report(results, sysids, a.command)
+    if code == 0:
+        print(f"{PROG}: {a.command} accepted by vehicle(s) {','.join(map(str, sysids))}")
+    return code
+
+
+def _params(a: argparse.Namespace, sysids: list[int]) -> int:
+    from gcs.link import Session, drive
+    from gcs.param_client import ParamClient
+    want = {"list": 0, "get": 1, "set": 2}[a.action]
+    if len(a.args) != want:
+        raise ConfigError(f"params {a.action}: expected {want} argument(s), got {len(a.args)}")
+    value = 0.0
+    if a.action == "set":
+        try:
+            value = float(a.args[1])
+        except ValueError:
+            raise ConfigError(f"params set {a.args[0]}: value {a.args[1]!r} is not a number") from None
+    if a.args and len(a.args[0].encode("ascii", "replace")) > 16:
+        raise ConfigError(f"params {a.action}: name {a.args[0]!r} longer than 16 characters")
+    sessions = []
+    for s in sysids:
+        c = ParamClient(s)
+        start = {"list": lambda now, c=c: c.start_list(now),
+                 "get": lambda now, c=c: c.start_get(a.args[0], now),
+                 "set": lambda now, c=c: c.start_set(a.args[0], value, now)}[a.action]
+        sessions.append(Session(s, c, start))
+    with _link(a, sysids) as link:
+        results = dict(drive(link, sessions, a.timeout))
+    for s in sysids:
+        r = results.get(s)
+        if r is not None and r.values:
+            for name, v in r.values:
+                print(f"{s}\t{name}\t{v:.9g}")
+    return _report(results, sysids, f"params {a.action}")
+
+
+def _status(a: argparse.Namespace, sysids: list[int]) -> int:
+    from gcs.status_table import VehicleRow, fold, format_table
+    rows = {s: VehicleRow(s) for s in sysids}
+    with _link(a, sysids) as link:
+        start = time.monotonic()
+        next_print = start + 0.5
+        while True:
+            now = time.monotonic()
+            link.heartbeat(now)
+            for msg in link.recv(0.05):
+                s = msg.get_srcSystem()
+                if s in rows and msg.get_srcComponent() == 1:
+                    rows[s] = fold(rows[s], msg)
+            now = time.monotonic()
+            if a.once:
+                complete = all(r.heard and r.mode != "?" and not math.isnan(r.mission_time_s) for r in rows.values())
+                if complete or now - start >= a.wait:
+                    print(format_table([rows[s] for s in sysids]))
+                    silent = [s for s in sysids if not rows[s].heard]
+                    for s in silent:
+                        print(f"{PROG}: vehicle {s}: status timed out (no telemetry within {a.wait:g} s)",
+                              file=sys.stderr)
+                    return 1 if silent else 0
+            elif now >= next_print:
+                next_print = now + 0.5
+                sys.stdout.write("\x1b[H\x1b[2J" + format_table([rows[s] for s in sysids]) + "\n")
+                sys.stdout.flush()
+
+
+def _log(a: argparse.Namespace) -> int:
+    from gcs.logger import FleetLogger
+    try:
+        logger = FleetLogger(a.out, a.listen_host, a.listen_port)
+    except OSError as err:
+        raise ConfigError(f"--listen-port {a.listen_port}: cannot listen on {a.listen_host} ({err.strerror})") from None
+    print(f"{PROG}: logging UDP {a.listen_host}:{a.listen_port} -> {a.out}", file=sys.stderr, flush=True)
+    try:
+        logger.run(a.duration)
+    except KeyboardInterrupt:
+        pass
+    finally:
+        counts = ", ".join(f"vehicle {s}: {v.writer.records} records" for s, v in sorted(logger.vehicles.items()))
+        logger.close()
+        print(f"{PROG}: log closed ({counts or 'no vehicle heard'}; {logger.bad_frames} bad frames)",
+              file=sys.stderr, flush=True)
+    return 0
+
+
+def _report_cmd(a: argparse.Namespace) -> int:
+    from gcs.report import format_report, vehicle_report
+    from gcs.tlog_load import load_vehicle_log
+    logs = []
+    for p in a.logs:
+        if not Path(p).is_file():
+            raise ConfigError(f"{p}: no such log file")
+        logs.append(load_vehicle_log(p))
+    reports = [vehicle_report(log) for log in logs]
+    print(format_report(reports))
+    if a.json:
+        Path(a.json).write_text(json.dumps(reports, indent=1, default=float) + "\n")
+    if a.plots:
+        try:
+            from gcs.report_plots import write_plots
+        except ImportError as err:
+            raise ConfigError(f"--plots needs matplotlib (pip install 'hexafleet[plot]'): {err}") from None
+        for p in write_plots(logs, a.plots):
+            print(f"{PROG}: wrote {p}")
+    return 0
+
+
+def run(argv: list[str] | None) -> int:
+    a = parser().parse_args(argv)
+    if a.command == "log":
+        return _log(a)
+    if a.command == "report":
+        return _report_cmd(a)
+    sysids = _vehicles(a)
+    if a.command in ("upload", "download", "clear"):
+        return _missions(a, sysids, a.command)
+    if a.command in _COMMANDS:
+        return _command(a, sysids)
+    if a.command == "params":
+        return _params(a, sysids)
+    return _status(a, sysids)
+
+
+def _terminate(signum, frame) -> None:
+    raise KeyboardInterrupt
+
+
+def main(argv: list[str] | None = None) -> int:
+    signal.signal(signal.SIGTERM, _terminate)
+    try:
+        return run(argv)
+    except ConfigError as err:
+        print(f"{PROG}: {err}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"{PROG}: interrupted", file=sys.stderr)
+        return 130
+    except BrokenPipeError:
+        return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,170 @@
+"""UDP MAVLink 2 link from the ground station to one or more vehicles (thin shell, wall time).
+
+Vehicle sysid s listens for ground stations at ``host:gcs_port_base + (s - 1)`` (GROUND_LINK.md,
+PX4's 18570 + i) and answers whoever talks to it, so the GCS sends from one ephemeral local
+port. Frames that do not parse (bad CRC, truncated, unknown id) are dropped and counted in
+``bad_frames``. Time is ``time.monotonic()`` [s]: the sans-I/O clients get it as ``now_s``.
+
+``drive`` runs any set of sans-I/O clients (gcs/mission_client.py, command_client.py,
+param_client.py: ``handle(msg, now_s)``, ``tick(now_s)`` -> Step, ``result`` once done)
+concurrently, one per vehicle, until each has a result; the clients' own timeouts and
+retries bound it, and ``limit_s`` is the backstop.
+"""
+from __future__ import annotations
+
+import select
+import socket
+import struct
+import time
+from collections.abc import Callable, Iterable, Mapping
+from dataclasses import dataclass
+from typing import Protocol
+
+from autopilot.ground.dialect import Message, mavlink2
+from autopilot.ground.step import Step
+from gcs.mission_client import GCS_COMPID, GCS_SYSID
+
+DEFAULT_HOST = "127.0.0.1"
+DEFAULT_GCS_PORT_BASE = 18570
+#: GCS heartbeat period [s] (MAVLink: 1 Hz)
+HEARTBEAT_PERIOD_S = 1.0
+
+
+def gcs_heartbeat() -> Message:
+    """A ground station's HEARTBEAT: type GCS (6), autopilot INVALID (8)."""
+    return mavlink2.MAVLink_heartbeat_message(mavlink2.MAV_TYPE_GCS, mavlink2.MAV_AUTOPILOT_INVALID, 0, 0,
+                                              mavlink2.MAV_STATE_ACTIVE, 3)
+
+
+class Client(Protocol):
+    result: object
+
+    def handle(self, msg: Message, now_s: float) -> Step: ...
+
+    def tick(self, now_s: float) -> Step: ...
+
+
+class FrameParser:
+    """Parses datagrams from one peer; counts frames that do not parse."""
+
+    def __init__(self) -> None:
+        self._mav = mavlink2.MAVLink(None)
+        self._mav.robust_parsing = True
+        self.bad_frames = 0
+
+    def parse(self, data: bytes) -> list[Message]:
+        try:
+            msgs = self._mav.parse_buffer(data) or []
+        except (mavlink2.MAVError, struct.error):
+            self.bad_frames += 1
+            return []
+        good = []
+        for m in msgs:
+            kind = m.get_type()
+            if kind == "BAD_DATA" or kind.startswith("UNKNOWN"):
+                self.bad_frames += 1
+            else:
+                good.append(m)
+        return good
+
+
+class GcsLink:
+    """One UDP socket talking to vehicles ``sysids``; replies are matched by MAVLink source."""
+
+    def __init__(self, sysids: Iterable[int], host: str = DEFAULT_HOST,
+                 gcs_port_base: int = DEFAULT_GCS_PORT_BASE, sysid: int = GCS_SYSID,
+                 compid: int = GCS_COMPID) -> None:
+        self.sysids = tuple(sysids)
+        self.addr = {s: (host, gcs_port_base + s - 1) for s in self.sysids}
+        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.sock.bind((host, 0))
+        self.sock.setblocking(False)
+        self._tx = mavlink2.MAVLink(None, srcSystem=sysid, srcComponent=compid)
+        self._parsers: dict[tuple[str, int], FrameParser] = {}
+        self.received = 0
+        self._next_heartbeat_s = 0.0
+
+    @property
+    def bad_frames(self) -> int:
+        return sum(p.bad_frames for p in self._parsers.values())
+
+    def send(self, sysid: int, msgs: Iterable[Message]) -> None:
+        for m in msgs:
+            try:
+                self.sock.sendto(m.pack(self._tx), self.addr[sysid])
+            except OSError:
+                pass          # nobody there (ICMP unreachable): the client's timeout reports it
+
+    def heartbeat(self, now_s: float) -> None:
+        """Send the GCS heartbeat to every vehicle once per HEARTBEAT_PERIOD_S."""
+        if now_s >= self._next_heartbeat_s:
+            self._next_heartbeat_s = now_s + HEARTBEAT_PERIOD_S
+            for s in self.sysids:
+                self.send(s, (gcs_heartbeat(),))
+
+    def recv(self, timeout_s: float) -> list[Message]:
+        """Messages that arrive within ``timeout_s`` [s] (all queued ones after the first)."""
+        out: list[Message] = []
+        ready, _, _ = select.select([self.sock], [], [], max(0.0, timeout_s))
+        if not ready:
+            return out
+        for _ in range(1024):
+            try:
+                data, addr = self.sock.recvfrom(65535)
+            except (BlockingIOError, InterruptedError):
+                break
+            except OSError:       # ICMP port unreachable from a previous send
+                continue
+            parser = self._parsers.setdefault(addr, FrameParser())
+            msgs = parser.parse(data)
+            self.received += len(msgs)
+            out.extend(msgs)
+        return out
+
+    def close(self) -> None:
+        self.sock.close()
+
+    def __enter__(self) -> "GcsLink":
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+@dataclass(frozen=True)
+class Session:
+    """One client driving one vehicle: ``start`` is called with now_s and returns the first Step."""
+
+    sysid: int
+    client: Client
+    start: Callable[[float], Step]
+
+
+def drive(link: GcsLink, sessions: Iterable[Session], limit_s: float = 120.0,
+          on_message: Callable[[Message], None] | None = None) -> Mapping[int, object]:
+    """Run every session until its client has a result; {sysid: result}. After ``limit_s`` [s]
+    the unfinished ones are missing from the answer (the caller reports them as timed out)."""
+    sessions = list(sessions)
+    now = time.monotonic()
+    end = now + limit_s
+    link.heartbeat(now)
+    by_sysid: dict[int, Session] = {s.sysid: s for s in sessions}
+    done: dict[int, object] = {}
+    for s in sessions:
+        link.send(s.sysid, s.start(now).messages)
+    while len(done) < len(sessions) and now < end:
+        for msg in link.recv(0.02):
+            if on_message is not None:
+                on_message(msg)
+            s = by_sysid.get(msg.get_srcSystem())
+            if s is not None and s.sysid not in done:
+                link.send(s.sysid, s.client.handle(msg, time.monotonic()).messages)
+        now = time.monotonic()
+        link.heartbeat(now)
+        for s in sessions:
+            if s.sysid in done:
+                continue
+            link.send(s.sysid, s.client.tick(now).messages)
+            if s.client.result is not None:
+                done[s.sysid] = s.client.result
+    return done

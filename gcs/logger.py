@@ -1,0 +1,140 @@
+"""``hexa-gcs log``: one ``.tlog`` per vehicle from the GCS telemetry port (thin shell, wall time).
+
+Listens on UDP ``listen_host:listen_port`` (default 14550, where every vehicle's GCS link sends,
+GROUND_LINK.md). For each vehicle system id s it writes ``vehicle-<s>.tlog`` (records: stamp +
+raw frame as received, gcs/tlog.py) and ``vehicle-<s>.tlog.wall`` (wall clock per record).
+Stamps are TLOG_EPOCH_US + the vehicle's latest sim time (gcs/tlog_stamps.py).
+
+It answers each vehicle with a 1 Hz GCS heartbeat (so the vehicle keeps streaming to it) and
+downloads the vehicle's plan on its first heartbeat and whenever MISSION_CURRENT's ``total``
+changes, so the plan's MISSION_ITEM_INT frames are in the log for ``hexa-gcs report``. Its
+MAVLink identity is 255/MAV_COMP_ID_LOG (155), not the 255/190 of ``hexa-gcs upload``, so an
+upload running at the same time never takes the logger's answers for its own.
+"""
+from __future__ import annotations
+
+import select
+import socket
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from autopilot.ground.dialect import Message, mavlink2
+from gcs.link import HEARTBEAT_PERIOD_S, FrameParser, gcs_heartbeat
+from gcs.mission_client import GCS_SYSID, ClientState, MissionClient
+from gcs.tlog import TlogWriter
+from gcs.tlog_stamps import Stamper
+
+LOGGER_COMPID = mavlink2.MAV_COMP_ID_LOG
+DEFAULT_LISTEN_PORT = 14550
+
+
+@dataclass
+class _VehicleLog:
+    sysid: int
+    writer: TlogWriter
+    addr: tuple[str, int]
+    stamper: Stamper = field(default_factory=Stamper)
+    client: MissionClient | None = None
+    downloaded_total: int | None = None     # MISSION_CURRENT total of the last started download
+    next_heartbeat_s: float = 0.0
+    downloads: int = 0
+
+
+class FleetLogger:
+    def __init__(self, out_dir: str | Path, listen_host: str = "127.0.0.1",
+                 listen_port: int = DEFAULT_LISTEN_PORT) -> None:
+        self.out_dir = Path(out_dir)
+        self.out_dir.mkdir(parents=True, exist_ok=True)
+        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.sock.bind((listen_host, listen_port))
+        self.sock.setblocking(False)
+        self._tx = mavlink2.MAVLink(None, srcSystem=GCS_SYSID, srcComponent=LOGGER_COMPID)
+        self._parsers: dict[tuple[str, int], FrameParser] = {}
+        self.vehicles: dict[int, _VehicleLog] = {}
+
+    @property
+    def bad_frames(self) -> int:
+        return sum(p.bad_frames for p in self._parsers.values())
+
+    def path(self, sysid: int) -> Path:
+        return self.out_dir / f"vehicle-{sysid}.tlog"
+
+    def _send(self, v: _VehicleLog, msgs) -> None:
+        for m in msgs:
+            try:
+                self.sock.sendto(m.pack(self._tx), v.addr)
+            except OSError:
+                pass
+
+    def _vehicle(self, sysid: int, addr: tuple[str, int]) -> _VehicleLog:
+        v = self.vehicles.get(sysid)
+        if v is None:
+            v = _VehicleLog(sysid, TlogWriter(self.path(sysid)), addr)
+            self.vehicles[sysid] = v
+        v.addr = addr
+        return v
+
+    def _download(self, v: _VehicleLog, now_s: float, total: int | None) -> None:
+        if v.client is not None and v.client.state is not ClientState.IDLE:
+            return                   # one at a time; a later MISSION_CURRENT re-triggers
+        v.client = MissionClient(v.sysid, sysid=GCS_SYSID, compid=LOGGER_COMPID)
+        v.downloaded_total = total
+        v.downloads += 1
+        self._send(v, v.client.start_download(now_s).messages)
+
+    def _on_message(self, v: _VehicleLog, msg: Message, now_s: float) -> None:
+        v.writer.write(v.stamper.stamp(msg), bytes(msg.get_msgbuf()), time.time_ns() // 1000)
+        if msg.get_srcComponent() != 1:
+            return
+        kind = msg.get_type()
+        if kind == "HEARTBEAT" and v.downloads == 0:
+            v.next_heartbeat_s = 0.0
+            self._download(v, now_s, None)
+        elif kind == "MISSION_CURRENT" and getattr(msg, "total", None) is not None \
+                and v.downloaded_total != msg.total:
+            self._download(v, now_s, msg.total)
+        if v.client is not None:
+            self._send(v, v.client.handle(msg, now_s).messages)
+            self._settle(v)
+
+    @staticmethod
+    def _settle(v: _VehicleLog) -> None:
+        """After a download ended: remember the plan size (ok) or force a retry (failed)."""
+        r = v.client.result if v.client is not None else None
+        if r is None:
+            return
+        v.downloaded_total = len(r.items) if r.ok else -1   # -1: the next MISSION_CURRENT tries again
+
+    def step(self, timeout_s: float) -> None:
+        """Receive for up to ``timeout_s`` [s], log, answer heartbeats, drive plan downloads."""
+        ready, _, _ = select.select([self.sock], [], [], max(0.0, timeout_s))
+        now = time.monotonic()
+        if ready:
+            for _ in range(1024):
+                try:
+                    data, addr = self.sock.recvfrom(65535)
+                except (BlockingIOError, InterruptedError):
+                    break
+                except OSError:
+                    continue
+                for msg in self._parsers.setdefault(addr, FrameParser()).parse(data):
+                    self._on_message(self._vehicle(msg.get_srcSystem(), addr), msg, now)
+        for v in self.vehicles.values():
+            if now >= v.next_heartbeat_s:
+                v.next_heartbeat_s = now + HEARTBEAT_PERIOD_S
+                self._send(v, (gcs_heartbeat(),))
+            if v.client is not None:
+                self._send(v, v.client.tick(now).messages)
+                self._settle(v)
+
+    def run(self, duration_s: float | None) -> None:
+        """Log until ``duration_s`` [s] of wall time has passed (None: until interrupted)."""
+        end = None if duration_s is None else time.monotonic() + duration_s
+        while end is None or time.monotonic() < end:
+            self.step(0.05 if end is None else max(0.0, min(0.05, end - time.monotonic())))
+
+    def close(self) -> None:
+        for v in self.vehicles.values():
+            v.writer.close()
+        self.sock.close()

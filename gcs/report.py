@@ -1,0 +1,160 @@
+"""``hexa-gcs report``: figures of merit from logged telemetry alone (pure numpy on VehicleLog).
+
+Per vehicle (sysid s, instance s - 1):
+- mission start: sim time t0 = median(t - T_MIS) over the T_MIS samples with T_MIS > 0;
+  mission time of a sample = t - t0, used on [0, duration] of the logged plan's helix.
+- tracking, from LOCAL_POSITION_NED: e = y - (y_d(t) + delta_s) per axis, RMS and max |e| [m];
+  the vehicle's own ERR_* telemetry (s_{n,1}) summarised alongside.
+- envelope, from the same samples: normalised margin min((k_b - s1)/k_b, (k_a + s1)/k_a) with
+  k_a = y_d - lower, k_b = upper - y_d (autopilot/core/position_blf.py: 1 on the reference, 0 on
+  the barrier, < 0 outside), samples outside (lower, upper) and the first such mission time;
+  plus the vehicle's VIOL_* (last value) and min MRG_*.
+- actuator events per channel (EV_R, EV_P, EV_Y, last values) against TICKS, the
+  time-triggered samples: event rate = events / ticks (Table 1 of the paper in spirit).
+- neighbour messages NB_TX / NB_RX against one per tick.
+- real-time factor = (sim stamp span) / (wall span) over the records (stamps: epoch + sim time;
+  wall: the ``.wall`` side file written by ``hexa-gcs log``); None without a side file.
+"""
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from autopilot.core.mission import AXES, Mission
+from autopilot.ground.mission_items import PlanError, decode_plan
+from gcs.tlog_load import VehicleLog
+
+
+def mission_start_s(log: VehicleLog) -> float | None:
+    """Sim time [s] at which mission time was 0, from T_MIS; None when no mission was flown."""
+    t, v = log.named.get("T_MIS", (np.zeros(0), np.zeros(0)))
+    flying = v > 0
+    if not np.any(flying):
+        return None
+    return float(np.median(t[flying] - v[flying]))
+
+
+def _last(log: VehicleLog, name: str) -> float | None:
+    s = log.named.get(name)
+    return float(s[1][-1]) if s is not None and len(s[1]) else None
+
+
+def _summary(e: np.ndarray) -> dict[str, list[float]]:
+    if e.shape[0] == 0:
+        return {"rms_m": [math.nan] * 3, "max_abs_m": [math.nan] * 3}
+    return {"rms_m": np.sqrt(np.mean(e * e, axis=0)).tolist(), "max_abs_m": np.max(np.abs(e), axis=0).tolist()}
+
+
+def reference_w(mission: Mission, offset: np.ndarray, tm: np.ndarray) -> np.ndarray:
+    """y_d(t) + delta [m] in W for mission times ``tm`` [s] (n, 3)."""
+    return np.array([mission.helix.position(float(t)) for t in tm]).reshape(-1, 3) + offset
+
+
+def bounds_w(mission: Mission, offset: np.ndarray, tm: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(lower, upper) [m] in W per axis for mission times ``tm`` (each (n, 3))."""
+    lo = np.array([[e.lower.value(float(t)) for e in mission.envelope] for t in tm]).reshape(-1, 3) + offset
+    hi = np.array([[e.upper.value(float(t)) for e in mission.envelope] for t in tm]).reshape(-1, 3) + offset
+    return lo, hi
+
+
+def margin_frac(pos: np.ndarray, ref: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """min((k_b - s1)/k_b, (k_a + s1)/k_a) per sample and axis (position_blf.py)."""
+    s1 = pos - ref
+    ka, kb = ref - lo, hi - ref
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.minimum((kb - s1) / kb, (ka + s1) / ka)
+
+
+def decoded_mission(log: VehicleLog) -> tuple[Mission | None, str]:
+    """The logged plan's Mission (or None) and a note on why there is none."""
+    if not log.plan:
+        return None, "no plan in the log"
+    try:
+        mission, _ = decode_plan(log.plan)
+    except PlanError as err:
+        return None, f"logged plan does not decode: {err}"
+    return mission, "" if mission is not None else "logged plan has no helix"
+
+
+def vehicle_window(log: VehicleLog, mission: Mission, t0: float) -> dict[str, np.ndarray]:
+    """Samples of the flown mission: sim t, mission t, position, reference, bounds (arrays)."""
+    t, pos = log.pos_w
+    tm = t - t0
+    keep = (tm >= 0.0) & (tm <= mission.helix.duration_s)
+    k = log.sysid - 1
+    offset = np.array(mission.offsets_m[k] if 0 <= k < len(mission.offsets_m) else (0.0, 0.0, 0.0))
+    ref = reference_w(mission, offset, tm[keep])
+    lo, hi = bounds_w(mission, offset, tm[keep])
+    return {"t_s": t[keep], "tm_s": tm[keep], "pos": pos[keep], "ref": ref, "lo": lo, "hi": hi}
+
+
+def real_time_factor(log: VehicleLog) -> float | None:
+    if len(log.wall_s) < 2:
+        return None
+    dw = log.wall_s[-1] - log.wall_s[0]
+    ds = log.stamp_sim_s[-1] - log.stamp_sim_s[0]
+    return float(ds / dw) if dw > 0 else None
+
+
+def vehicle_report(log: VehicleLog) -> dict[str, Any]:
+    mission, note = decoded_mission(log)
+    t0 = mission_start_s(log)
+    rep: dict[str, Any] = {"sysid": log.sysid, "file": str(log.path), "records": log.records,
+                           "plan_items": len(log.plan), "mission": mission is not None, "note": note,
+                           "mission_start_sim_s": t0, "real_time_factor": real_time_factor(log)}
+    span = log.stamp_sim_s
+    rep["sim_span_s"] = float(span[-1] - span[0]) if len(span) > 1 else None
+    if mission is not None and t0 is not None:
+        w = vehicle_window(log, mission, t0)
+        e = w["pos"] - w["ref"]
+        mrg = margin_frac(w["pos"], w["ref"], w["lo"], w["hi"])
+        outside = (w["pos"] <= w["lo"]) | (w["pos"] >= w["hi"])
+        first = [float(w["tm_s"][np.argmax(outside[:, a])]) if outside[:, a].any() else None for a in range(3)]
+        rep["tracking"] = {"samples": int(e.shape[0]), **_summary(e)}
+        rep["envelope"] = {"min_margin": (np.min(mrg, axis=0).tolist() if mrg.shape[0] else [math.nan] * 3),
+                           "violation_samples": outside.sum(axis=0).astype(int).tolist(),
+                           "first_violation_mission_s": first}
+    err_tel = [log.named.get(f"ERR_{a.upper()}", (np.zeros(0), np.zeros(0)))[1] for a in AXES]
+    n = min(len(x) for x in err_tel)
+    rep["tracking_telemetry"] = {"samples": n, **_summary(np.stack([x[:n] for x in err_tel], axis=1))}
+    mrg_tel = [log.named.get(f"MRG_{a.upper()}") for a in AXES]
+    rep["envelope_telemetry"] = {
+        "min_margin": [float(np.min(m[1])) if m is not None and len(m[1]) else None for m in mrg_tel],
+        "violations": [_last(log, f"VIOL_{a.upper()}") for a in AXES]}
+    ticks = _last(log, "TICKS")
+    ev = {c: _last(log, f"EV_{c}") for c in "RPY"}
+    rep["events"] = {"ticks": ticks, "per_channel": ev,
+                     "rate": {c: (v / ticks if v is not None and ticks else None) for c, v in ev.items()}}
+    tx, rx = _last(log, "NB_TX"), _last(log, "NB_RX")
+    rep["neighbours"] = {"tx": tx, "rx": rx, "tx_per_tick": tx / ticks if tx is not None and ticks else None,
+                         "rx_per_tick": rx / ticks if rx is not None and ticks else None}
+    return rep
+
+
+def _fmt(v: Any, f: str = ".4f") -> str:
+    if v is None or (isinstance(v, float) and math.isnan(v)):
+        return "-"
+    return format(v, f) if isinstance(v, float) else str(v)
+
+
+def format_report(reports: list[dict[str, Any]]) -> str:
+    lines = [f"{'sys':>3} {'records':>8} {'sim_s':>7} {'rtf':>6} {'rms err x/y/z [m]':>26} "
+             f"{'min margin x/y/z':>22} {'viol x/y/z':>11} {'ev/tick r/p/y':>20} {'nb tx/rx per tick':>18}"]
+    for r in reports:
+        tr = r.get("tracking") or r["tracking_telemetry"]
+        env = r.get("envelope")
+        mm = env["min_margin"] if env else r["envelope_telemetry"]["min_margin"]
+        vi = env["violation_samples"] if env else r["envelope_telemetry"]["violations"]
+        rate = r["events"]["rate"]
+        nb = r["neighbours"]
+        lines.append(
+            f"{r['sysid']:>3} {r['records']:>8} {_fmt(r['sim_span_s'], '.1f'):>7} {_fmt(r['real_time_factor'], '.2f'):>6} "
+            f"{'/'.join(_fmt(v) for v in tr['rms_m']):>26} {'/'.join(_fmt(v, '.3f') for v in mm):>22} "
+            f"{'/'.join(_fmt(v if v is None else int(v)) for v in vi):>11} "
+            f"{'/'.join(_fmt(rate[c], '.3f') for c in 'RPY'):>20} "
+            f"{_fmt(nb['tx_per_tick'], '.3f') + '/' + _fmt(nb['rx_per_tick'], '.3f'):>18}")
+        if r["note"]:
+            lines.append(f"    note: {r['note']}")
+    return "\n".join(lines)
