@@ -75,7 +75,7 @@ def run(argv: list[str] | None) -> int:
     routers = a.router or [sitl.router_endpoint]
     expected_mode = "channel" if scenario.mode == "decoupled" else "rotor"
     dt_us = round(scenario.fleet.dt_s * 1e6)
-    recorder = VehicleRecorder(sysid)
+    recorder = VehicleRecorder(sysid, keep=bool(a.record))
     tag = f"hexa-autopilot {sysid}"
     client = LockstepClient(a.instance, host, base_port, connect_timeout_s=a.connect_timeout,
                             recv_timeout_s=max(10.0, a.neighbour_timeout + 5.0))
@@ -138,7 +138,7 @@ def run(argv: list[str] | None) -> int:
             ticks = run_vehicle(client, bus, cfg, graph, mission, broadcast_params(scenario), fleet_size,
                                 recorder, a.neighbour_timeout, link=link, flight=flight)
         except LinkClosed:
-            ticks = len(recorder.time_us)
+            ticks = recorder.ticks
             print(f"{tag}: the simulator ended the run after {ticks} ticks "
                   f"(published {recorder.bus_published}, received {recorder.bus_received} neighbour messages)",
                   file=sys.stderr, flush=True)

@@ -14,16 +14,22 @@ from autopilot.core.vehicle_controller import VehicleControllerOutput
 
 
 class VehicleRecorder:
-    def __init__(self, sysid: int) -> None:
+    """``keep=False`` counts only (a fleet that stays up must not grow without bound)."""
+
+    def __init__(self, sysid: int, keep: bool = True) -> None:
         self.sysid = sysid
+        self.keep = keep
+        self.ticks = 0
         self.time_us: list[int] = []
         self.outputs: list[VehicleControllerOutput] = []
         self.bus_published = 0
         self.bus_received = 0
 
     def add(self, time_us: int, out: VehicleControllerOutput) -> None:
-        self.time_us.append(time_us)
-        self.outputs.append(out)
+        self.ticks += 1
+        if self.keep:
+            self.time_us.append(time_us)
+            self.outputs.append(out)
 
     def save(self, path: str) -> None:
         o = self.outputs

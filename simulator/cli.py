@@ -46,6 +46,7 @@ def _parser() -> argparse.ArgumentParser:
                    help="on a vehicle fault: exit non-zero, or drop it and hold its last command")
     p.add_argument("--connect-timeout", type=float, default=60.0,
                    help="wall seconds for all vehicles to connect (and each to answer tick 0)")
+    p.add_argument("--forever", action="store_true", help="run until stopped, ignoring the scenario's duration")
     p.add_argument("--record", help="write the run record (true states and actuators per tick, .npz) here on exit")
     return p
 
@@ -126,7 +127,7 @@ def run(argv: list[str] | None = None) -> int:
     sim = FleetSimulation(fleet, np.random.default_rng(fleet.seed))
     cfg = ServerConfig(host=a.host, base_port=a.base_port, connect_timeout_s=a.connect_timeout,
                        silent_timeout_s=a.silent_timeout, on_fault=a.on_silent, speed=a.speed,
-                       duration_s=a.duration if a.duration is not None else scenario_duration)
+                       duration_s=None if a.forever else (a.duration if a.duration is not None else scenario_duration))
     recorder = RunRecorder() if a.record else None
     server = LockstepServer(sim.plant, cfg, measure=sim.noise.apply if fleet.noise.enabled else None,
                             advance=sim.step, record=recorder)

@@ -119,16 +119,30 @@ def main(argv: list[str] | None = None) -> int:
     run.add_argument("--run-dir", help="SITL: folder for logs and run records (default: runs/<name>-<time>)")
     run.add_argument("--on-silent", choices=("exit", "drop"), default="exit",
                      help="SITL: a vehicle that stops answering ends the run (default) or is dropped")
-    for name in ("up", "down"):
-        sub.add_parser(name, help="(issue 4) keep a SITL fleet up for a ground station")
+    upp = sub.add_parser("up", help="start a SITL fleet that waits for ground stations (returns when up)")
+    upp.add_argument("scenario", help="scenario YAML (fleet, graph, controller)")
+    upp.add_argument("--run-dir", help="folder for logs (default: runs/<name>-up-<time>)")
+    upp.add_argument("--base-port", type=int, help="lockstep base port (default: the scenario's)")
+    upp.add_argument("--router", help="Zenoh router endpoint to start (default: the scenario's)")
+    upp.add_argument("--gcs-port-base", type=int, default=18570, help="vehicle i's GCS link binds BASE + i")
+    upp.add_argument("--gcs-remote-port", type=int, default=14550, help="where GCS-link telemetry goes")
+    upp.add_argument("--api-port-base", type=int, default=14580, help="vehicle i's API link binds BASE + i")
+    upp.add_argument("--api-remote-port", type=int, default=14540, help="API link telemetry goes to BASE + i")
+    upp.add_argument("--speed", type=float, help="pace sim time to SPEED x wall time (default: as fast as possible)")
+    dn = sub.add_parser("down", help="stop the fleet started by `up`")
+    dn.add_argument("run_dir", nargs="?", help="its run folder (default: runs/current)")
     args = ap.parse_args(argv)
     try:
         if args.cmd == "run":
             if args.duration is not None and not (args.duration > 0 and math.isfinite(args.duration)):
                 raise ConfigError(f"--duration: expected a positive number of seconds, got {args.duration}")
             return _cmd_run(args)
-        print(f"hexa-fleet {args.cmd}: not built yet (the SITL fleet lands with issue 4)", file=sys.stderr)
-        return 2
+        from simulator.fleet.up_down import down, up
+
+        if args.cmd == "up":
+            return up(args.scenario, args.run_dir, args.base_port, args.router, args.gcs_port_base,
+                      args.gcs_remote_port, args.api_port_base, args.api_remote_port, args.speed)
+        return down(args.run_dir)
     except ConfigError as err:
         print(f"hexa-fleet: {err}", file=sys.stderr)
         return 2

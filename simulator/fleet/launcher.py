@@ -31,13 +31,14 @@ class LaunchConfig:
     run_dir: Path
     base_port: int
     router_endpoint: str
-    duration_s: float
+    duration_s: float | None            # None: until stopped (hexa-fleet up)
     strategy: str | None = None
     overrides: tuple[str, ...] = ()  # NAME=VALUE for every autopilot
     on_silent: str = "exit"
     silent_timeout_s: float = 5.0
     speed: float | None = None
     python: str = sys.executable
+    ground: tuple[str, ...] = ()  # autopilot ground-link arguments (hexa-fleet up), e.g. ("--ground", ...)
 
 
 class FleetLauncher:
@@ -50,9 +51,12 @@ class FleetLauncher:
         self.router = Child("zenoh router", [py, "-m", "simulator.fleet.zenoh_router", "--listen",
                                              cfg.router_endpoint], d / "router.log")
         sim_argv = [py, "-m", "simulator.cli", "--scenario", cfg.scenario_path, "--base-port", str(cfg.base_port),
-                    "--host", scenario.sitl.sim_host, "--duration", repr(cfg.duration_s),
-                    "--record", str(d / "sim.npz"), "--on-silent", cfg.on_silent,
+                    "--host", scenario.sitl.sim_host, "--on-silent", cfg.on_silent,
                     "--silent-timeout", repr(cfg.silent_timeout_s)]
+        if cfg.duration_s is not None:
+            sim_argv += ["--duration", repr(cfg.duration_s), "--record", str(d / "sim.npz")]
+        else:
+            sim_argv += ["--forever"]
         if cfg.speed:
             sim_argv += ["--speed", repr(cfg.speed)]
         self.sim = Child("simulator", sim_argv, d / "sim.log")
@@ -60,11 +64,14 @@ class FleetLauncher:
         for i in range(self.n):
             argv = [py, "-m", "autopilot.cli", "--instance", str(i), "--scenario", cfg.scenario_path,
                     "--base-port", str(cfg.base_port), "--sim-host", scenario.sitl.sim_host,
-                    "--router", cfg.router_endpoint, "--record", str(d / f"autopilot-{i + 1}.npz")]
+                    "--router", cfg.router_endpoint]
+            if cfg.duration_s is not None:
+                argv += ["--record", str(d / f"autopilot-{i + 1}.npz")]
             if cfg.strategy:
                 argv += ["--strategy", cfg.strategy]
             for ov in cfg.overrides:
                 argv += ["--set", ov]
+            argv += list(cfg.ground)
             self.autopilots.append(Child(f"autopilot sysid {i + 1}", argv, d / f"autopilot-{i + 1}.log"))
         self._stopping = False
 
