@@ -45,13 +45,14 @@ def drop_neighbour(cfg: VehicleControllerConfig, graph: CommunicationGraph, lost
     """The configuration without the lost in-neighbours (0-based indices), per the module rule."""
     i = cfg.instance
     keep = [(m, w) for m, w in zip(cfg.in_neighbours, cfg.weights) if m not in lost]
-    new = dataclasses.replace(cfg, in_neighbours=tuple(m for m, _ in keep), weights=tuple(w for _, w in keep))
+    leader_gain = cfg.leader_gain
     reachable = graph.reachable_from_leader(removed_vehicles=frozenset(lost))
-    if i not in reachable and cfg.leader_gain == 0.0 or not keep and cfg.leader_gain == 0.0:
-        new = dataclasses.replace(new, leader_gain=1.0)
+    if leader_gain == 0.0 and (i not in reachable or not keep):
+        leader_gain = 1.0
         print(f"hexa-autopilot {i + 1}: no path to the leader left (lost {sorted(m + 1 for m in lost)}); "
               f"flying its own reference (leader gain set to 1)", file=log, flush=True)
-    return new
+    return dataclasses.replace(cfg, in_neighbours=tuple(m for m, _ in keep), weights=tuple(w for _, w in keep),
+                               leader_gain=leader_gain)
 
 
 _IDLE_OUTPUT = VehicleControllerOutput((0.0,) * 6, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0),

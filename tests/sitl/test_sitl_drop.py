@@ -80,9 +80,6 @@ def test_neighbour_reports_the_loss_and_the_run_reaches_its_end(dropped_run):
         assert f"ended the run after {TICKS} ticks" in r["logs"][i], r["logs"][i]
 
 
-@pytest.mark.xfail(strict=True, reason="autopilot/sitl_vehicle.py drop_neighbour: dataclasses.replace with no "
-                   "in-neighbours and leader gain 0 raises ValueError in VehicleControllerConfig.__post_init__ "
-                   "before the leader gain is set to 1 (reported to the lead)")
 def test_vehicle_left_without_a_path_to_the_leader_flies_its_own_reference(dropped_run):
     r = dropped_run
     log3 = r["logs"][2]
