@@ -32,7 +32,8 @@ CAPABILITIES = M.MAV_PROTOCOL_CAPABILITY_MISSION_INT | M.MAV_PROTOCOL_CAPABILITY
 
 @dataclass(frozen=True)
 class VehicleStatus:
-    """What the command machine needs to decide; ``home_enu_m`` in W (z up) [m]."""
+    """What the command machine needs to decide; ``home_enu_m``: home in W (x North, y West,
+    z Up; the name is historical) [m]."""
 
     armed: bool
     landed: bool
@@ -141,9 +142,9 @@ class CommandServer:
                                                    [0] * 8, 0, 0, self.uid)
 
     def home_position(self, status: VehicleStatus) -> Message:
-        # HOME_POSITION x/y/z are local NED [m]; W is taken as ENU (z up): NED = (y, x, -z)
-        e, n, u = status.home_enu_m
-        return M.MAVLink_home_position_message(0, 0, 0, n, e, -u, [1.0, 0.0, 0.0, 0.0], 0.0, 0.0, 0.0)
+        # HOME_POSITION x/y/z are local NED [m]; W is x North, y West, z Up: NED = (x, -y, -z)
+        x, y, z = status.home_enu_m
+        return M.MAVLink_home_position_message(0, 0, 0, x, -y, -z, [1.0, 0.0, 0.0, 0.0], 0.0, 0.0, 0.0)
 
     # ------------------------------------------------------------------ commands
 

@@ -82,10 +82,11 @@ def encode_mission(mission: Mission, first_seq: int = 0) -> list[Item]:
     h = mission.helix
     mission_frame = mavlink2.MAV_FRAME_MISSION
     items = [
-        _item(0, mavlink2.MAV_FRAME_LOCAL_ENU, CMD_HELIX,
+        # centre in local NED: W is x North, y West, z Up, so NED = (x, -y, -z) (exact sign flips)
+        _item(0, mavlink2.MAV_FRAME_LOCAL_NED, CMD_HELIX,
               (h.radius_m, h.angular_rate_rps, h.phase_rad, h.climb_rate_mps),
-              _scaled_xy("helix.centre_m[0]", h.centre_m[0]), _scaled_xy("helix.centre_m[1]", h.centre_m[1]),
-              h.centre_m[2]),
+              _scaled_xy("helix.centre_m[0]", h.centre_m[0]), _scaled_xy("helix.centre_m[1]", -h.centre_m[1]),
+              -h.centre_m[2]),
         _item(0, mission_frame, CMD_HELIX_TIMING, (h.yaw_amplitude_rad, h.yaw_angular_rate_rps, h.duration_s, 0.0)),
     ]
     for axis, env in enumerate(mission.envelope):
@@ -183,7 +184,7 @@ class _Block:
     def _helix(self, it: Item) -> None:
         if self.helix_item is not None:
             raise PlanError(mavlink2.MAV_MISSION_INVALID, it.seq, f"second helix item (first at {self.helix_item.seq})")
-        _frame(it, mavlink2.MAV_FRAME_LOCAL_ENU)
+        _frame(it, mavlink2.MAV_FRAME_LOCAL_NED)
         _finite(it, (1, 2, 3, 4, 7))
         self.helix_item = it
 
@@ -241,7 +242,7 @@ class _Block:
         if missing:
             raise PlanError(mavlink2.MAV_MISSION_INVALID, None, f"envelope bound items missing: {', '.join(missing)}")
         h, t = self.helix_item, self.timing_item
-        helix = Helix(centre_m=(h.x / XY_SCALE, h.y / XY_SCALE, float(h.z)), radius_m=float(h.param1),
+        helix = Helix(centre_m=(h.x / XY_SCALE, -(h.y / XY_SCALE), -float(h.z)), radius_m=float(h.param1),
                       angular_rate_rps=float(h.param2), phase_rad=float(h.param3), climb_rate_mps=float(h.param4),
                       yaw_amplitude_rad=float(t.param1), yaw_angular_rate_rps=float(t.param2),
                       duration_s=float(t.param3))

@@ -60,7 +60,7 @@ def test_helix_item_fields_by_hand():
                 ((0.0, 0.0, 0.0), (1.5, -1.5, 0.25)))
     it = encode_mission(m, first_seq=3)
     h = it[0]
-    assert (h.seq, h.command, h.frame) == (3, 31000, mavlink2.MAV_FRAME_LOCAL_ENU)
+    assert (h.seq, h.command, h.frame) == (3, 31000, mavlink2.MAV_FRAME_LOCAL_NED)
     assert (h.param1, h.param2, h.param3, h.param4) == (0.75, 0.25, 0.5, 0.125)
     assert (h.x, h.y, h.z) == (12345, -20000, 3.25)     # -2.00005 m * 1e4 rounds half to even -> -20000
     t = it[1]
