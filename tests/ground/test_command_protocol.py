@@ -111,7 +111,7 @@ def test_request_message_autopilot_version_and_home():
     assert av.capabilities & 4 and av.capabilities & 8192
     st = s.handle(cmd(512, 242.0), 0.0, GROUND)
     home = wire(st.messages[-1], 1, 1)
-    assert (home.x, home.y, home.z) == (2.0, 1.0, -3.0)            # ENU (1, 2, 3) -> NED (2, 1, -3)
+    assert (home.x, home.y, home.z) == (1.0, -2.0, -3.0)           # W (1, 2, 3), x N y W z U -> NED
     assert wire(s.handle(cmd(410), 0.0, GROUND).messages[-1], 1, 1).get_type() == "HOME_POSITION"
     assert wire(s.handle(cmd(520, 1.0), 0.0, GROUND).messages[-1], 1, 1).get_type() == "AUTOPILOT_VERSION"
     assert ack_of(s.handle(cmd(512, 9999.0), 0.0, GROUND)).result == M.MAV_RESULT_DENIED

@@ -62,7 +62,8 @@ def test_helix_item_fields_by_hand():
     h = it[0]
     assert (h.seq, h.command, h.frame) == (3, 31000, mavlink2.MAV_FRAME_LOCAL_NED)
     assert (h.param1, h.param2, h.param3, h.param4) == (0.75, 0.25, 0.5, 0.125)
-    assert (h.x, h.y, h.z) == (12345, -20000, 3.25)     # -2.00005 m * 1e4 rounds half to even -> -20000
+    # NED centre of W (1.2345, -2.00005, 3.25): east = +2.00005 m; * 1e4 rounds half to even -> 20000
+    assert (h.x, h.y, h.z) == (12345, 20000, -3.25)
     t = it[1]
     assert (t.command, t.frame, t.param1, t.param2, t.param3) == (31013, 2, 0.5, 2.0, 12.0)
     hdr = it[3]   # x upper header: after x lower header (no sines)
