@@ -41,7 +41,11 @@ from typing import NamedTuple, Union
 
 from autopilot.core.dsc import DscParams, DscState, dsc_step
 from autopilot.core.rbf import PAPER_RBF, RbfBasis, psi_from_sums
-from autopilot.core.smd import SmdParams, SmdState, smd_step
+from autopilot.core.smd import SmdParams, SmdState
+
+# Per-tick NamedTuple construction via tuple.__new__: same object as Cls(...), without the
+# generated __new__'s extra Python call (~120 ns each on CPython 3.11).
+_new = tuple.__new__
 
 
 @dataclass(frozen=True, slots=True)
@@ -72,6 +76,10 @@ class BlfAxisParams:
     accel_ff: bool = False
     denom_min_m2: float = 1e-6
     rbf: RbfBasis = PAPER_RBF
+    k_floor_m: float = field(init=False)  # sqrt(denom_min_m2), floor of the margins in c̄ [m]
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "k_floor_m", math.sqrt(self.denom_min_m2))
 
 
 class BlfState(NamedTuple):
@@ -115,10 +123,11 @@ def blf_step(p: BlfAxisParams, st: BlfState, eta1_m: float, eta2_mps: float, yd_
     k = kb if s1 > 0.0 else ka
     denom = k * k - s1 * s1
     violated = k <= 0.0 or abs(s1) >= k
-    if denom < p.denom_min_m2:
-        denom = p.denom_min_m2
+    denom_min = p.denom_min_m2
+    if denom < denom_min:
+        denom = denom_min
     xi = 1.0 / denom
-    k_floor = math.sqrt(p.denom_min_m2)
+    k_floor = p.k_floor_m
     ka_s = ka if ka > k_floor else k_floor
     kb_s = kb if kb > k_floor else k_floor
     margin_frac = min((kb - s1) / kb_s, (ka + s1) / ka_s)
@@ -126,11 +135,15 @@ def blf_step(p: BlfAxisParams, st: BlfState, eta1_m: float, eta2_mps: float, yd_
     rb = kb_dot / kb_s
     cbar = math.sqrt(rb * rb + ra * ra + p.phi)  # (31), square-root form
     # (30): virtual control
-    psi1 = psi_from_sums(p.rbf, 1, eta1_m, eta1_m * eta1_m)
-    t1 = math.tanh(xi * s1 * psi1 / p.varpi1)
-    a1 = yd_dot_mps - (p.c1 + cbar) * s1 - st.theta1 * psi1 * t1
+    rbf = p.rbf
+    theta1 = st.theta1
+    psi1 = psi_from_sums(rbf, 1, eta1_m, eta1_m * eta1_m)
+    xs1 = xi * s1
+    t1 = math.tanh(xs1 * psi1 / p.varpi1)
+    a1 = yd_dot_mps - (p.c1 + cbar) * s1 - theta1 * psi1 * t1
     # (34) or §8: derivative of a1
-    value = a1 - yd_dot_mps if p.accel_ff else a1
+    accel_ff = p.accel_ff
+    value = a1 - yd_dot_mps if accel_ff else a1
     diff = st.diff
     if p.use_dsc:
         if diff is None:
@@ -138,23 +151,38 @@ def blf_step(p: BlfAxisParams, st: BlfState, eta1_m: float, eta2_mps: float, yd_
         a_f = diff.filtered
         rate, diff = dsc_step(p.dsc, diff, value, dt_s)
     else:
+        # SMD, eq. (34) in the spec §2.5 discrete form (inlined for speed; same maths as smd.py)
         if diff is None:
-            diff = SmdState(value, 0.0)
-        rate, diff = smd_step(p.smd, diff, value, dt_s)
-    if p.accel_ff:
+            zeta0, zeta1 = value, 0.0
+        else:
+            zeta0, zeta1 = diff
+        e = zeta0 - value
+        smd = p.smd
+        if e > 0.0:
+            rate = zeta1 - smd.eps0 * math.sqrt(e)
+            zeta1 -= dt_s * smd.eps1
+        elif e < 0.0:
+            rate = zeta1 + smd.eps0 * math.sqrt(-e)
+            zeta1 += dt_s * smd.eps1
+        else:
+            rate = zeta1
+        diff = _new(SmdState, (zeta0 + dt_s * rate, zeta1))
+    if accel_ff:
         rate += yd_ddot_mps2
-    if p.use_dsc and p.dsc_classic_s2:
-        s2 = eta2_mps - (a_f + yd_dot_mps if p.accel_ff else a_f)
+    if p.dsc_classic_s2 and p.use_dsc:
+        s2 = eta2_mps - (a_f + yd_dot_mps if accel_ff else a_f)
     else:
         s2 = eta2_mps - a1
     # (35)
-    psi2 = psi_from_sums(p.rbf, 2, eta1_m + eta2_mps, eta1_m * eta1_m + eta2_mps * eta2_mps)
-    t2 = math.tanh(s2 * psi2 / p.varpi2)
-    td = math.tanh(s2 / p.varpi2)
-    u = -mass_kg * (p.c2 * s2 + 0.5 * s2 - rate + st.d_hat * td + st.theta2 * psi2 * t2 + xi * s1)
+    psi2 = psi_from_sums(rbf, 2, eta1_m + eta2_mps, eta1_m * eta1_m + eta2_mps * eta2_mps)
+    varpi2 = p.varpi2
+    t2 = math.tanh(s2 * psi2 / varpi2)
+    td = math.tanh(s2 / varpi2)
+    d_hat, theta2 = st.d_hat, st.theta2
+    u = -mass_kg * (p.c2 * s2 + 0.5 * s2 - rate + d_hat * td + theta2 * psi2 * t2 + xs1)
     # (32), (36): forward Euler with this sample's values (§5.3)
-    th1 = st.theta1 + dt_s * (p.r1 * xi * s1 * psi1 * t1 - p.sigma1 * st.theta1)
-    dh = st.d_hat + dt_s * (p.rbar * s2 * td - p.sigmabar * st.d_hat)
-    th2 = st.theta2 + dt_s * (p.r2 * s2 * psi2 * t2 - p.sigma2 * st.theta2)
-    return (BlfOutput(u, s1, a1, s2, xi, cbar, rate, margin_frac, violated),
-            BlfState(th1, th2, dh, diff))
+    th1 = theta1 + dt_s * (p.r1 * xi * s1 * psi1 * t1 - p.sigma1 * theta1)
+    dh = d_hat + dt_s * (p.rbar * s2 * td - p.sigmabar * d_hat)
+    th2 = theta2 + dt_s * (p.r2 * s2 * psi2 * t2 - p.sigma2 * theta2)
+    return (_new(BlfOutput, (u, s1, a1, s2, xi, cbar, rate, margin_frac, violated)),
+            _new(BlfState, (th1, th2, dh, diff)))

@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 from typing import Sequence
 
 _EXP_SAFE = 600.0  # |exponent| below which exp() neither overflows nor underflows to 0
+_N_CACHED = 16     # input lengths n whose g-powers are precomputed per basis (per-tick speed)
 
 
 @dataclass(frozen=True, slots=True)
@@ -46,6 +47,7 @@ class RbfBasis:
     _kb: float = field(init=False)    # 4h/den
     _kg: float = field(init=False)    # −2h²/den
     _fast: bool = field(init=False)   # 7 nodes: the 3-exp path applies
+    _gpow: tuple[tuple[float, float, float], ...] = field(init=False)  # (g^n, g^4n, g^9n), n < _N_CACHED
 
     def __post_init__(self) -> None:
         if self.n_nodes < 1 or self.n_nodes % 2 == 0:
@@ -63,6 +65,16 @@ class RbfBasis:
         object.__setattr__(self, "_kb", 4.0 * h / den)
         object.__setattr__(self, "_kg", -2.0 * h * h / den)
         object.__setattr__(self, "_fast", half == 3)
+        object.__setattr__(self, "_gpow", tuple(_g_powers(self._kg, n) for n in range(_N_CACHED)))
+
+
+def _g_powers(kg: float, n: int) -> tuple[float, float, float]:
+    """(g^n, g^{4n}, g^{9n}) with g = exp(kg), kg = −2h²/den (module docstring), in the exact
+    operation order of the uncached path so that cached and computed values are bit-identical."""
+    g1 = math.exp(kg * n)
+    g4 = g1 * g1
+    g4 *= g4
+    return g1, g4, g4 * g4 * g1
 
 
 PAPER_RBF = RbfBasis()
@@ -86,10 +98,8 @@ def psi_from_sums(basis: RbfBasis, n: int, s1: float, s2: float) -> float:
     if a > _EXP_SAFE or b > _EXP_SAFE / 3.0 or b < -_EXP_SAFE / 3.0 or not basis._fast:
         return psi_direct(basis, n, s1, s2)
     exp = math.exp
-    g1 = exp(basis._kg * n)                  # g^n, g = exp(−2h²/den)
-    g4 = g1 * g1
-    g4 *= g4                                 # g^{4n}
-    g9 = g4 * g4 * g1                        # g^{9n}
+    # g^n, g^{4n}, g^{9n} with g = exp(−2h²/den): per-basis constants for n < _N_CACHED
+    g1, g4, g9 = basis._gpow[n] if n < _N_CACHED else _g_powers(basis._kg, n)
     r = exp(b)
     ri = 1.0 / r
     r2 = r * r

@@ -123,4 +123,4 @@ def thrust_attitude(u1_n: float, u2_n: float, u3_n: float, yaw_d_rad: float, mas
     if limits.thrust_min_n > 0.0 and thrust < limits.thrust_min_n:
         thrust = limits.thrust_min_n
         limited = True
-    return ThrustAttitude(thrust, roll, pitch, limited)
+    return tuple.__new__(ThrustAttitude, (thrust, roll, pitch, limited))  # = ThrustAttitude(...), per-tick speed

@@ -107,5 +107,5 @@ def trigger_tick(params: TriggerParams, state: TriggerState, omega: float) -> tu
     """trigger_step plus event counting: returns (ϑ, fired, new state)."""
     held, fired = trigger_step(params, state.held, omega, state.events == 0)
     if fired:
-        return held, True, TriggerState(held, state.events + 1)
+        return held, True, tuple.__new__(TriggerState, (held, state.events + 1))  # = TriggerState(...), per-tick speed
     return held, False, state

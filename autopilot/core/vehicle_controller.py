@@ -30,7 +30,7 @@ Frames: world W z-up, body FLU (controller-spec §1.1); x_{i,q2} is the body rat
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import NamedTuple, Sequence
 
 from autopilot.core.attitude_consensus import (AttitudeChannelState, attitude_channel_commit,
@@ -42,6 +42,10 @@ from autopilot.core.position_blf import BlfState, blf_step
 from autopilot.core.saturation import sat
 from autopilot.core.thrust_attitude import thrust_attitude
 from autopilot.core.trigger import TriggerState, trigger_tick
+
+# Per-tick NamedTuple construction via tuple.__new__: same object as Cls(...), without the
+# generated __new__'s extra Python call (~120 ns each on CPython 3.11).
+_new = tuple.__new__
 
 MODES = ("decoupled", "cascade")
 
@@ -95,6 +99,11 @@ class VehicleControllerConfig:
     weights: tuple[float, ...]
     dt_s: float
     mixer: Mixer | None = None
+    # derived at construction (per-tick constants; dataclasses.replace recomputes them)
+    offset_m: tuple[float, float, float] = field(init=False)  # delta_i = mission.offset(instance) [m]
+    gain_sum: float = field(init=False)                        # d̄_i + b_i [-]
+    dt_outer_s: float = field(init=False)                      # outer-loop step [s]
+    dt_inner_s: float = field(init=False)                      # inner-loop step [s]
 
     def __post_init__(self) -> None:
         if self.mode not in MODES:
@@ -103,15 +112,11 @@ class VehicleControllerConfig:
             raise ValueError("cascade mode needs the airframe's mixer")
         if self.leader_gain + sum(self.weights) <= 0.0:
             raise ValueError(f"vehicle {self.instance + 1} has neither a leader gain nor in-neighbours")
-
-    @property
-    def offset_m(self) -> tuple[float, float, float]:
-        return self.mission.offset(self.instance)
-
-    @property
-    def gain_sum(self) -> float:
-        """d̄_i + b_i."""
-        return self.leader_gain + sum(self.weights)
+        rates = self.params.rates
+        object.__setattr__(self, "offset_m", self.mission.offset(self.instance))
+        object.__setattr__(self, "gain_sum", self.leader_gain + sum(self.weights))
+        object.__setattr__(self, "dt_outer_s", rates.outer_divisor * self.dt_s)
+        object.__setattr__(self, "dt_inner_s", rates.inner_divisor * self.dt_s)
 
 
 class OuterHold(NamedTuple):
@@ -162,22 +167,24 @@ def event_counts(state: VehicleControllerState) -> tuple[int, int, int]:
     return tuple(t.events for t in state.trigger)  # type: ignore[return-value]
 
 
-def _outer(cfg: VehicleControllerConfig, st: VehicleControllerState, meas: Measurement,
+def _outer(cfg: VehicleControllerConfig, sp: tuple[BlfState, BlfState, BlfState], meas: Measurement,
            ref: MissionSample, dt_s: float) -> tuple[OuterHold, tuple[BlfState, BlfState, BlfState]]:
+    """Three BLF axes (eqs. 26-36) and eq. (25) at one outer-loop sample."""
     p = cfg.params
     off = cfg.offset_m
     m = p.vehicle.mass_kg
     pos, vel = meas.pos_w_m, meas.vel_w_mps
     yd, vd, ad, mg = ref.pos_m, ref.vel_mps, ref.acc_mps2, ref.margins
-    pp, sp = p.position, st.position
+    pp = p.position
     ox, bx = blf_step(pp[0], sp[0], pos[0] - off[0], vel[0], yd[0], vd[0], ad[0], mg[0], m, dt_s)
     oy, by = blf_step(pp[1], sp[1], pos[1] - off[1], vel[1], yd[1], vd[1], ad[1], mg[1], m, dt_s)
     oz, bz = blf_step(pp[2], sp[2], pos[2] - off[2], vel[2], yd[2], vd[2], ad[2], mg[2], m, dt_s)
     yaw_d = ref.yaw_rad
-    ta = thrust_attitude(ox.u_n, oy.u_n, oz.u_n, yaw_d, m, p.vehicle.gravity_mps2, p.limits)
-    hold = OuterHold((ox.u_n, oy.u_n, oz.u_n), ta.thrust_n, (ta.roll_d_rad, ta.pitch_d_rad, yaw_d),
-                     (ox.s1_m, oy.s1_m, oz.s1_m), (ox.margin_frac, oy.margin_frac, oz.margin_frac),
-                     (ox.barrier_violated, oy.barrier_violated, oz.barrier_violated))
+    ux, uy, uz = ox[0], oy[0], oz[0]  # BlfOutput.u_n
+    thrust, roll_d, pitch_d, _ = thrust_attitude(ux, uy, uz, yaw_d, m, p.vehicle.gravity_mps2, p.limits)
+    hold = _new(OuterHold, ((ux, uy, uz), thrust, (roll_d, pitch_d, yaw_d),
+                            (ox.s1_m, oy.s1_m, oz.s1_m), (ox.margin_frac, oy.margin_frac, oz.margin_frac),
+                            (ox.barrier_violated, oy.barrier_violated, oz.barrier_violated)))
     return hold, (bx, by, bz)
 
 
@@ -186,71 +193,74 @@ def _wrap_pi(a: float) -> float:
     return (a + math.pi) % (2.0 * math.pi) - math.pi
 
 
+_NOT_FIRED = (False, False, False)
+
+
 def vehicle_step(cfg: VehicleControllerConfig, st: VehicleControllerState, meas: Measurement,
                  ref: MissionSample, neighbours: Sequence[NeighbourState | None]
                  ) -> tuple[VehicleControllerOutput, VehicleControllerState]:
     """One physics tick of the vehicle's controller; ``ref = mission.sample(t)`` at mission time t."""
     p = cfg.params
-    k = st.tick
-    dt = cfg.dt_s
-    inner_div, outer_div = p.rates.inner_divisor, p.rates.outer_divisor
-    position = st.position
-    outer = st.outer
-    if outer is None or k % outer_div == 0:
-        outer, position = _outer(cfg, st, meas, ref, outer_div * dt)
+    k, position, attitude, trigger, outer, _, actuators = st
+    rates = p.rates
+    if outer is None or k % rates.outer_divisor == 0:
+        outer, position = _outer(cfg, position, meas, ref, cfg.dt_outer_s)
     att_ref = outer.att_ref_rad
     y = meas.euler_rad
     e_own = (y[0] - att_ref[0], y[1] - att_ref[1], _wrap_pi(y[2] - att_ref[2]))
-    if k % inner_div != 0:
-        new = st._replace(tick=k + 1, position=position, outer=outer, fired=(False, False, False))
-        return (VehicleControllerOutput(st.actuators, att_ref, e_own,
-                                        tuple(t.held for t in st.trigger), new.fired,  # type: ignore[arg-type]
-                                        outer.thrust_n, outer.s1_m, outer.margin_frac, outer.barrier), new)
-    dt_in = inner_div * dt
+    if k % rates.inner_divisor != 0:
+        new = VehicleControllerState(k + 1, position, attitude, trigger, outer, _NOT_FIRED, actuators)
+        return (VehicleControllerOutput(actuators, att_ref, e_own, (trigger[0].held, trigger[1].held, trigger[2].held),
+                                        _NOT_FIRED, outer.thrust_n, outer.s1_m, outer.margin_frac, outer.barrier), new)
+    dt_in = cfg.dt_inner_s
     b_i = cfg.leader_gain
     gain_sum = cfg.gain_sum
     weights = cfg.weights
     trig_p = p.trigger
+    att_p = p.attitude
+    omega_b = meas.omega_b_rps
+    # in-neighbours that have published, as (a_im, e_m, y_m); a silent one contributes nothing
+    # to z1 and stands in with y_i in Psi1 (module docstring)
+    heard = [(a, nb.error_rad, nb.angle_rad) if nb is not None else None for a, nb in zip(weights, neighbours)]
+    with_ref = b_i > 0.0
     held = [0.0, 0.0, 0.0]
     fired = [False, False, False]
-    pendings = []
-    new_trig = []
+    pendings = [None, None, None]
+    new_trig = [None, None, None]
     for q in range(3):
         e_i = e_own[q]
         y_i = y[q]
         z1 = b_i * e_i
         psi_in = [y_i]
-        for a, nb in zip(weights, neighbours):
-            if nb is None:
+        for h in heard:
+            if h is None:
                 psi_in.append(y_i)
             else:
-                z1 += a * (e_i - nb.error_rad[q])
-                psi_in.append(nb.angle_rad[q])
-        if b_i > 0.0:
+                z1 += h[0] * (e_i - h[1][q])
+                psi_in.append(h[2][q])
+        if with_ref:
             psi_in.append(att_ref[q])
-        out = attitude_channel_step(p.attitude[q], st.attitude[q], z1, psi_in, y_i, meas.omega_b_rps[q],
-                                    gain_sum, dt_in, att_ref[q])
-        theta, f, ts = trigger_tick(trig_p, st.trigger[q], out.omega)
-        held[q] = theta
-        fired[q] = f
-        pendings.append(out.pending)
-        new_trig.append(ts)
+        out = attitude_channel_step(att_p[q], attitude[q], z1, psi_in, y_i, omega_b[q], gain_sum, dt_in, att_ref[q])
+        held[q], fired[q], new_trig[q] = trigger_tick(trig_p, trigger[q], out.omega)
+        pendings[q] = out.pending
     if cfg.mode == "decoupled":
         u = outer.u_w_n
         actuators = (u[0], u[1], u[2], held[0], held[1], held[2])
         applied = held
     else:
         J = p.vehicle.inertia_kgm2
-        ap = p.attitude
+        ap = att_p
         mo = mix(cfg.mixer, outer.thrust_n, J[0] * sat(held[0], ap[0].u_n), J[1] * sat(held[1], ap[1].u_n),
                  J[2] * sat(held[2], ap[2].u_n))
         actuators = mo.command
         # §1.6: the aux system sees the applied channel input when rotor limits bind.
         applied = [held[q] if abs(mo.applied[q + 1] - J[q] * sat(held[q], ap[q].u_n)) <= 1e-12 * (1.0 + abs(held[q]))
                    else mo.applied[q + 1] / J[q] for q in range(3)]
-    attitude = tuple(attitude_channel_commit(p.attitude[q], pendings[q], applied[q], dt_in) for q in range(3))
+    attitude = (attitude_channel_commit(att_p[0], pendings[0], applied[0], dt_in),
+                attitude_channel_commit(att_p[1], pendings[1], applied[1], dt_in),
+                attitude_channel_commit(att_p[2], pendings[2], applied[2], dt_in))
     fired_t = (fired[0], fired[1], fired[2])
-    new = VehicleControllerState(k + 1, position, attitude, (new_trig[0], new_trig[1], new_trig[2]),  # type: ignore[arg-type]
-                                 outer, fired_t, actuators)
-    return (VehicleControllerOutput(actuators, att_ref, e_own, (held[0], held[1], held[2]), fired_t,
-                                    outer.thrust_n, outer.s1_m, outer.margin_frac, outer.barrier), new)
+    new = _new(VehicleControllerState, (k + 1, position, attitude, (new_trig[0], new_trig[1], new_trig[2]),
+                                        outer, fired_t, actuators))
+    return (_new(VehicleControllerOutput, (actuators, att_ref, e_own, (held[0], held[1], held[2]), fired_t,
+                                           outer.thrust_n, outer.s1_m, outer.margin_frac, outer.barrier)), new)
