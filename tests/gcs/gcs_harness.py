@@ -40,6 +40,7 @@ class Vehicle:
     gcs_port: int          # vehicle 1's GCS link socket (= --gcs-port-base for hexa-gcs)
     telemetry_port: int    # where its GCS link sends (hexa-gcs log --listen-port)
     api_port: int
+    api_remote_port: int   # where its API link sends (MAVSDK udpin://127.0.0.1:PORT)
     procs: list
     logs: list
 
@@ -59,7 +60,7 @@ def start_vehicle(tmp: Path) -> Vehicle:
     ap, f2 = _spawn([PY, "-m", "autopilot.cli", "--instance", "0", "--scenario", str(scen), "--base-port", str(lock),
                      "--ground", "--gcs-port", str(g), "--gcs-remote-port", str(tel), "--api-port", str(api),
                      "--api-remote-port", str(api_rem)], tmp / "autopilot.log")
-    return Vehicle(g, tel, api, [ap, sim], [f1, f2])
+    return Vehicle(g, tel, api, api_rem, [ap, sim], [f1, f2])
 
 
 def stop_vehicle(v: Vehicle) -> None:
