@@ -4,7 +4,6 @@ lossy proxy, parameters, arming refused without a mission, and `hexa-gcs log` tl
 from __future__ import annotations
 
 import json
-import math
 import os
 import signal
 import subprocess
@@ -16,7 +15,6 @@ import pytest
 os.environ["MAVLINK20"] = "1"
 from pymavlink import mavutil  # noqa: E402
 
-from autopilot.ground.dialect import mavlink2 as M  # noqa: E402
 from gcs import cli  # noqa: E402
 from gcs.link import GcsLink  # noqa: E402
 from gcs.plan_file import item_to_dict, items_to_json, load_plan  # noqa: E402
