@@ -1,0 +1,185 @@
+"""Flight-mode acceptance study (issue 6): the cascade on the rigid hexa_2kg, JSON out.
+
+    python bench/flight_study.py [--scenario missions/flight_helix.yaml] [--seeds 10]
+        [--duration 30] [--long 120] [--scales 1.0,1.5,2,3] [--set NAME=VALUE ...]
+        [--only acceptance,long,attitude,scale] --json OUT
+
+Runs, all in process (simulator.fleet.in_process.run_strategy, relative trigger):
+  * acceptance: seeds 1..N x ``--duration`` s with the scenario's wind and noise; per seed and
+    vehicle: envelope violations (every 1 ms sample, true state), worst normalised margin,
+    RMS position error after 5 s, actuator event fraction per channel, saturated fraction;
+  * long: one ``--long`` s run (seed 1): diverged or not, violations, worst margin;
+  * attitude: the paper's initial attitude errors (controller-spec §5.1, UAV1..4) on the
+    spawns, seed 1: recovered (no divergence), violations, worst margin, max attitude error
+    after 5 s;
+  * scale (only if the acceptance set has a violation or a divergence): the envelope margins
+    scaled uniformly about each reference, k_a, k_b -> s k_a, s k_b, for each s of ``--scales``
+    in increasing order over all seeds; the first s with zero violations is the tightest
+    uniform scale that holds.
+Costs ~5 s of wall time per 30 s 4-vehicle run on one core.
+"""
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import math
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from autopilot.core.mission import AxisEnvelope, Bound, Mission, SineTerm  # noqa: E402
+from autopilot.mission_file import load_mission  # noqa: E402
+from simulator.fleet.in_process import run_strategy  # noqa: E402
+from simulator.scenario import Scenario, load_scenario  # noqa: E402
+
+#: the paper's initial attitudes (controller-spec §5.1), UAV1..4 [rad]
+PAPER_INITIAL_EULER = ((0.1, 0.2, 0.2), (0.2, 0.1, 0.2), (0.3, 0.4, 0.1), (0.5, 0.1, 0.5))
+
+
+def _reference_bound(mission: Mission, axis: int) -> Bound:
+    """The helix coordinate on ``axis`` written as a Bound (x, y: sines; z: a ramp)."""
+    h = mission.helix
+    if axis == 2:
+        return Bound(h.centre_m[2], h.climb_rate_mps, ())
+    phase = h.phase_rad + (0.5 * math.pi if axis == 1 else 0.0)  # y_d = r cos(.) = r sin(. + pi/2)
+    return Bound(h.centre_m[axis], 0.0, (SineTerm(h.radius_m, h.angular_rate_rps, phase),))
+
+
+def _blend(a: Bound, b: Bound, wa: float, wb: float) -> Bound:
+    """wa·a + wb·b as one Bound (sums of terms)."""
+    return Bound(wa * a.constant_m + wb * b.constant_m, wa * a.rate_mps + wb * b.rate_mps,
+                 tuple(SineTerm(wa * s.amplitude_m, s.angular_rate_rps, s.phase_rad) for s in a.sines)
+                 + tuple(SineTerm(wb * s.amplitude_m, s.angular_rate_rps, s.phase_rad) for s in b.sines))
+
+
+def scale_envelope(mission: Mission, scale: float) -> Mission:
+    """Margins scaled about the reference: bound' = y_d + s (bound − y_d), per axis and side."""
+    env = []
+    for n in range(3):
+        ref = _reference_bound(mission, n)
+        e = mission.envelope[n]
+        env.append(AxisEnvelope(_blend(e.lower, ref, scale, 1.0 - scale), _blend(e.upper, ref, scale, 1.0 - scale)))
+    return dataclasses.replace(mission, envelope=(env[0], env[1], env[2]))
+
+
+def with_seed(scenario: Scenario, seed: int) -> Scenario:
+    return dataclasses.replace(scenario, fleet=dataclasses.replace(scenario.fleet, seed=seed))
+
+
+def with_spawn_attitudes(scenario: Scenario, eulers) -> Scenario:
+    spawns = tuple(dataclasses.replace(s, euler_rad=tuple(e)) for s, e in zip(scenario.fleet.spawns, eulers))
+    return dataclasses.replace(scenario, fleet=dataclasses.replace(scenario.fleet, spawns=spawns))
+
+
+def summarise(report: dict) -> dict:
+    """The figures of one run (worst over vehicles, and per vehicle)."""
+    vs = report["vehicles"]
+    per = [{"sysid": v["sysid"],
+            "violations": sum(v["envelope_violations"].values()),
+            "first_violation_s": v["first_violation_s"],
+            "min_normalised_margin": min(v["min_normalised_margin"].values()),
+            "rms_error_m_after_5s": v["rms_error_m_after_5s"],
+            "event_fraction": v["event_fraction"],
+            "saturated_fraction": v["saturated_fraction"],
+            "attitude_error_max_after_5s_rad": v["attitude_error_rad"]["max_after_5s"]} for v in vs]
+    return {"diverged_at_s": report["diverged_at_s"], "wall_s": report["wall_s"],
+            "violations": sum(p["violations"] for p in per),
+            "worst_margin": min(p["min_normalised_margin"] for p in per),
+            "max_event_fraction": max(max(p["event_fraction"].values()) for p in per),
+            "max_rms_error_m_after_5s": max(max(p["rms_error_m_after_5s"].values()) for p in per),
+            "vehicles": per}
+
+
+def fly(scenario: Scenario, mission: Mission, duration_s: float, overrides: dict[str, float]) -> dict:
+    report, _ = run_strategy(scenario, mission, "relative", duration_s, extra_overrides=overrides)
+    return summarise(report)
+
+
+def _ok(run: dict) -> bool:
+    return run["diverged_at_s"] is None and run["violations"] == 0
+
+
+def _clean(obj):
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    if isinstance(obj, dict):
+        return {k: _clean(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_clean(v) for v in obj]
+    return obj
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--scenario", default=str(ROOT / "missions" / "flight_helix.yaml"))
+    ap.add_argument("--seeds", type=int, default=10)
+    ap.add_argument("--duration", type=float, default=30.0)
+    ap.add_argument("--long", type=float, default=120.0)
+    ap.add_argument("--scales", default="1.25,1.5,2.0,3.0")
+    ap.add_argument("--set", action="append", default=[], metavar="NAME=VALUE")
+    ap.add_argument("--only", default="acceptance,long,attitude,scale")
+    ap.add_argument("--json", required=True)
+    a = ap.parse_args(argv)
+    overrides = {k: float(v) for k, _, v in (s.partition("=") for s in a.set)}
+    parts = set(a.only.split(","))
+    scenario = load_scenario(a.scenario)
+    mission = load_mission(scenario.mission_path)
+    seeds = list(range(1, a.seeds + 1))
+    out: dict = {"scenario": a.scenario, "preset": scenario.controller.preset, "overrides": overrides,
+                 "duration_s": a.duration, "seeds": seeds, "noise": dataclasses.asdict(scenario.fleet.noise),
+                 "wind": dataclasses.asdict(scenario.fleet.wind)}
+    t0 = time.perf_counter()
+    if "acceptance" in parts:
+        runs = []
+        for s in seeds:
+            r = fly(with_seed(scenario, s), mission, a.duration, overrides)
+            runs.append({"seed": s, **r})
+            print(f"seed {s}: diverged {r['diverged_at_s']}, violations {r['violations']}, worst margin "
+                  f"{r['worst_margin']:.3f}, max event fraction {r['max_event_fraction']:.3f}, max RMS after 5 s "
+                  f"{1000 * r['max_rms_error_m_after_5s']:.1f} mm", flush=True)
+        out["acceptance"] = {"runs": runs, "all_hold": all(_ok(r) for r in runs),
+                             "violations": sum(r["violations"] for r in runs),
+                             "worst_margin": min(r["worst_margin"] for r in runs),
+                             "max_event_fraction": max(r["max_event_fraction"] for r in runs),
+                             "max_rms_error_m_after_5s": max(r["max_rms_error_m_after_5s"] for r in runs)}
+    if "long" in parts and a.long > 0:
+        r = fly(with_seed(scenario, 1), mission, a.long, overrides)
+        out["long"] = {"duration_s": a.long, **r}
+        print(f"long {a.long:g} s: diverged {r['diverged_at_s']}, violations {r['violations']}, "
+              f"worst margin {r['worst_margin']:.3f}", flush=True)
+    if "attitude" in parts:
+        sc = with_spawn_attitudes(with_seed(scenario, 1), PAPER_INITIAL_EULER)
+        r = fly(sc, mission, a.duration, overrides)
+        out["initial_attitude_error"] = {"euler_rad": PAPER_INITIAL_EULER, **r}
+        print(f"initial attitude errors: diverged {r['diverged_at_s']}, violations {r['violations']}, "
+              f"worst margin {r['worst_margin']:.3f}", flush=True)
+    acc = out.get("acceptance")
+    if "scale" in parts and acc is not None and not acc["all_hold"]:
+        search = []
+        for scale in sorted(float(x) for x in a.scales.split(",")):
+            m = scale_envelope(mission, scale)
+            runs = [{"seed": s, **fly(with_seed(scenario, s), m, a.duration, overrides)} for s in seeds]
+            holds = all(_ok(r) for r in runs)
+            search.append({"scale": scale, "holds": holds, "violations": sum(r["violations"] for r in runs),
+                           "worst_margin": min(r["worst_margin"] for r in runs),
+                           "failed_seeds": [r["seed"] for r in runs if not _ok(r)]})
+            print(f"scale {scale:g}: holds {holds}, failed seeds {search[-1]['failed_seeds']}", flush=True)
+            if holds:
+                break
+        out["scale_search"] = {"steps": search,
+                               "tightest_holding_scale": next((s["scale"] for s in search if s["holds"]), None)}
+    out["wall_s"] = time.perf_counter() - t0
+    Path(a.json).parent.mkdir(parents=True, exist_ok=True)
+    Path(a.json).write_text(json.dumps(_clean(out), indent=1) + "\n")
+    print(f"report: {a.json}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
