@@ -77,7 +77,7 @@ class GcsLink:
         self.sysids = tuple(sysids)
         self.addr = {s: (host, gcs_port_base + s - 1) for s in self.sysids}
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        self.sock.bind((host, 0))
+        self.sock.bind((host if host.startswith("127.") else "", 0))   # loopback stays loopback
         self.sock.setblocking(False)
         self._tx = mavlink2.MAVLink(None, srcSystem=sysid, srcComponent=compid)
         self._parsers: dict[tuple[str, int], FrameParser] = {}
