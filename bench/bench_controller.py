@@ -76,9 +76,13 @@ def scenario_wall() -> dict:
     sc = load_scenario(SCENARIO)
     mission = load_mission(sc.mission_path)
     t0 = time.perf_counter()
+    c0 = time.process_time()
     report, _ = ip.run_strategy(sc, mission, "relative", 30.0)
     total = time.perf_counter() - t0
+    cpu = time.process_time() - c0
+    # cpu_s: this process's CPU time, the figure that survives a shared, loaded machine
     return {"duration_s": 30.0, "loop_wall_s": round(report["wall_s"], 3), "total_wall_s": round(total, 3),
+            "total_cpu_s": round(cpu, 3), "load_avg_1min": os.getloadavg()[0],
             "real_time_factor": round(30.0 / total, 2),
             "events_v1": report["vehicles"][0]["events"]}
 

@@ -3,7 +3,7 @@
 
 Per-sample order of spec §2.10, split in two calls so that the trigger sits in between:
 
-    out = attitude_channel_step(p, st, z1, psi1_inputs, y, x2, gain_sum, dt)   # … → ω
+    out = attitude_channel_step(p, st, z1, psi1, y, x2, gain_sum, dt)   # … → ω
     theta, fired = trigger.trigger_step(tp, theta, out.omega, first)           # ϑ
     u = saturation.sat(theta, p.u_n)                                           # applied
     st = attitude_channel_commit(p, out.pending, theta_or_applied, dt)         # ħ update
@@ -14,7 +14,7 @@ not depend on ϑ (Θ̂1, Θ̂2, d̂, ζ0, ζ1) already forward-Euler advanced wi
 is exactly "compute ω → trigger → apply → Euler-update everything with this sample's values".
 
 Formulas (z1 is computed by the caller, see ``consensus_error``; G = d̄_i + b_i):
-    Ψ1 = Ψ(psi1_inputs),  T1 = tanh(z1 Ψ1/ϖ1)
+    Ψ1 = Ψ(Z_{i,q1}) (given),  T1 = tanh(z1 Ψ1/ϖ1)
     α1 = −(c1 z1 + Θ̂1 Ψ1 T1)/G − ħ  [+ ŷ̇_{i,0}  if ref_rate_feedforward, spec §9 item 4]   (10)
     η  = SMD output on α1 (eq. 12; ζ0(0) = α1(0), ζ1(0) = 0)
     z2 = x2 − α1 − ħ                                                                     (7)
@@ -34,7 +34,7 @@ import math
 from dataclasses import dataclass
 from typing import NamedTuple, Sequence
 
-from autopilot.core.rbf import PAPER_RBF, RbfBasis, psi, psi_from_sums
+from autopilot.core.rbf import PAPER_RBF, RbfBasis, psi_from_sums
 
 # Per-tick NamedTuple construction via tuple.__new__: same object as Cls(...), without the
 # generated __new__'s extra Python call (~120 ns each on CPython 3.11).
@@ -150,12 +150,13 @@ def consensus_error_paper(a_row: Sequence[float], b_i: float, y_i: float,
 
 
 def attitude_channel_step(p: AttitudeChannelParams, s: AttitudeChannelState, z1: float,
-                          psi1_inputs: Sequence[float], y_rad: float, x2_rps: float,
+                          psi1: float, y_rad: float, x2_rps: float,
                           gain_sum: float, dt_s: float, y_ref_rad: float = 0.0) -> AttitudeChannelOutput:
     """Compute ω for one channel and the pending state (see module docstring).
 
     z1:          consensus error z_{i,q1} (eq. 7 or spec §9) [rad]
-    psi1_inputs: Z_{i,q1}, e.g. [y_i, y_m for in-neighbours, y_{q0} if b_i > 0] (spec §4) [rad]
+    psi1:        Ψ_{i,q1} = Ψ(Z_{i,q1}) = rbf.psi(Z, p.rbf), Z = [y_i, y_m for in-neighbours, y_{q0} if
+                 b_i > 0] (spec §4) [-]; the caller builds Z (it owns the neighbour data)
     y_rad:       own angle x_{i,q1} [rad];  x2_rps: own rate x_{i,q2} [rad/s]
     gain_sum:    d̄_i + b_i > 0 [-]
     dt_s:        controller step [s]
@@ -164,7 +165,6 @@ def attitude_channel_step(p: AttitudeChannelParams, s: AttitudeChannelState, z1:
     tanh = math.tanh
     theta1, theta2, dhat, hbar, zeta0, zeta1, rz0, rz1, started = s
     # Step 1, eq. (10)
-    psi1 = psi(psi1_inputs, p.rbf)
     zp1 = z1 * psi1
     t1 = tanh(zp1 / p.varpi1)
     alpha1 = -(p.c1 * z1 + theta1 * psi1 * t1) / gain_sum - hbar

@@ -23,6 +23,8 @@ from typing import Sequence
 
 _EXP_SAFE = 600.0  # |exponent| below which exp() neither overflows nor underflows to 0
 _N_CACHED = 16     # input lengths n whose g-powers are precomputed per basis (per-tick speed)
+_B_SAFE = _EXP_SAFE / 3.0  # bound on |4h S1/den|: r^3 = exp(3 b) stays finite and nonzero
+_exp, _sqrt = math.exp, math.sqrt  # module-level aliases: one dict lookup fewer per call
 
 
 @dataclass(frozen=True, slots=True)
@@ -95,17 +97,16 @@ def psi_from_sums(basis: RbfBasis, n: int, s1: float, s2: float) -> float:
     """Ψ = ‖φ(Z)‖ + 1 from n = len(Z), s1 = ΣZ_j, s2 = ΣZ_j² (3 exps; see module docstring)."""
     a = basis._ka * s2
     b = basis._kb * s1
-    if a > _EXP_SAFE or b > _EXP_SAFE / 3.0 or b < -_EXP_SAFE / 3.0 or not basis._fast:
+    if a > _EXP_SAFE or b > _B_SAFE or b < -_B_SAFE or not basis._fast:
         return psi_direct(basis, n, s1, s2)
-    exp = math.exp
     # g^n, g^{4n}, g^{9n} with g = exp(−2h²/den): per-basis constants for n < _N_CACHED
     g1, g4, g9 = basis._gpow[n] if n < _N_CACHED else _g_powers(basis._kg, n)
-    r = exp(b)
+    r = _exp(b)
     ri = 1.0 / r
     r2 = r * r
     ri2 = ri * ri
     poly = 1.0 + g1 * (r + ri) + g4 * (r2 + ri2) + g9 * (r2 * r + ri2 * ri)
-    return math.sqrt(exp(-a) * poly) + 1.0
+    return _sqrt(_exp(-a) * poly) + 1.0
 
 
 def psi(z_values: Sequence[float], basis: RbfBasis = PAPER_RBF) -> float:

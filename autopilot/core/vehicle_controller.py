@@ -39,6 +39,7 @@ from autopilot.core.mission import Mission, MissionSample
 from autopilot.core.mixer import Mixer, mix
 from autopilot.core.params import ControllerParams
 from autopilot.core.position_blf import BlfState, blf_step
+from autopilot.core.rbf import psi_from_sums
 from autopilot.core.saturation import sat
 from autopilot.core.thrust_attitude import thrust_attitude
 from autopilot.core.trigger import TriggerState, trigger_tick
@@ -223,6 +224,7 @@ def vehicle_step(cfg: VehicleControllerConfig, st: VehicleControllerState, meas:
     # to z1 and stands in with y_i in Psi1 (module docstring)
     heard = [(a, nb.error_rad, nb.angle_rad) if nb is not None else None for a, nb in zip(weights, neighbours)]
     with_ref = b_i > 0.0
+    n_psi = 1 + len(heard) + with_ref  # |Z_{i,q1}| (spec §4)
     held = [0.0, 0.0, 0.0]
     fired = [False, False, False]
     pendings = [None, None, None]
@@ -231,16 +233,26 @@ def vehicle_step(cfg: VehicleControllerConfig, st: VehicleControllerState, meas:
         e_i = e_own[q]
         y_i = y[q]
         z1 = b_i * e_i
-        psi_in = [y_i]
+        # Psi1 = Psi(Z), Z = [y_i, y_m per in-neighbour, y_{i,0} if b_i > 0] (spec §4), from the sums
+        # S1 = sum Z, S2 = sum Z^2 accumulated in the order of rbf.psi (bit-identical to psi(Z))
+        s1 = y_i
+        s2 = y_i * y_i
         for h in heard:
             if h is None:
-                psi_in.append(y_i)
+                s1 += y_i
+                s2 += y_i * y_i
             else:
                 z1 += h[0] * (e_i - h[1][q])
-                psi_in.append(h[2][q])
+                y_m = h[2][q]
+                s1 += y_m
+                s2 += y_m * y_m
         if with_ref:
-            psi_in.append(att_ref[q])
-        out = attitude_channel_step(att_p[q], attitude[q], z1, psi_in, y_i, omega_b[q], gain_sum, dt_in, att_ref[q])
+            r_q = att_ref[q]
+            s1 += r_q
+            s2 += r_q * r_q
+        ap_q = att_p[q]
+        psi1 = psi_from_sums(ap_q.rbf, n_psi, s1, s2)
+        out = attitude_channel_step(ap_q, attitude[q], z1, psi1, y_i, omega_b[q], gain_sum, dt_in, att_ref[q])
         held[q], fired[q], new_trig[q] = trigger_tick(trig_p, trigger[q], out.omega)
         pendings[q] = out.pending
     if cfg.mode == "decoupled":

@@ -7,6 +7,7 @@ import pytest
 from autopilot.core.attitude_consensus import (
     AttitudeChannelParams, AttitudeChannelState, attitude_channel_commit, attitude_channel_step,
     consensus_error, consensus_error_paper, mu_bar_default)
+from autopilot.core.rbf import psi
 from autopilot.core.saturation import sat
 from autopilot.core.trigger import TriggerParams, trigger_step
 
@@ -41,7 +42,7 @@ def test_one_sample_against_hand_computation():
     # UAV2 hears UAV1 only (spec §6): a = 1, b = 0, G = 1; y2 = 0.2, y1 = 0.15
     y, y_m, x2 = 0.2, 0.15, -0.3
     z1 = 1.0 * (y - y_m)
-    out = attitude_channel_step(p, s, z1, [y, y_m], y, x2, 1.0, DT)
+    out = attitude_channel_step(p, s, z1, psi([y, y_m]), y, x2, 1.0, DT)
     commit_theta = 2.5
     new = attitude_channel_commit(p, out.pending, commit_theta, DT)
 
@@ -79,7 +80,7 @@ def test_one_sample_against_hand_computation():
 
 def test_first_step_initialises_smd_on_alpha1():
     p = paper_params()
-    out = attitude_channel_step(p, AttitudeChannelState(), 0.2, [0.3, 0.1], 0.3, 0.0, 1.0, DT)
+    out = attitude_channel_step(p, AttitudeChannelState(), 0.2, psi([0.3, 0.1]), 0.3, 0.0, 1.0, DT)
     assert out.alpha1 == pytest.approx(-6.0 * 0.2)       # Θ̂1 = ħ = 0
     assert out.eta == 0.0                                # ζ0(0) = α1(0), ζ1(0) = 0
     assert out.pending.zeta0 == pytest.approx(out.alpha1) and out.pending.zeta1 == 0.0
@@ -96,7 +97,7 @@ def test_z2_times_omega_is_never_positive():
         x2 = float(rng.normal(0, 2))
         nbrs = list(rng.normal(0, 0.5, size=int(rng.integers(0, 3))))
         z1 = float(rng.normal(0, 0.5))
-        out = attitude_channel_step(p, s, z1, [y, *nbrs], y, x2, float(rng.uniform(0.5, 3)), DT)
+        out = attitude_channel_step(p, s, z1, psi([y, *nbrs]), y, x2, float(rng.uniform(0.5, 3)), DT)
         assert out.z2 * out.omega <= 0.0
         # and ω is not trivially zero: |ω| ≥ (1+λ) μ̄ tanh(|z2| μ̄/ϖ2)
         assert abs(out.omega) >= (1 + p.lam) * p.mu_bar * math.tanh(abs(out.z2) * p.mu_bar / 0.1) - 1e-12
@@ -110,7 +111,7 @@ def simulate(p, tp, ref, y0, t_end):
     n = int(round(t_end / DT))
     for k in range(n):
         r = ref(k * DT)
-        out = attitude_channel_step(p, s, x1 - r, [x1, r], x1, x2, 1.0, DT, r)
+        out = attitude_channel_step(p, s, x1 - r, psi([x1, r]), x1, x2, 1.0, DT, r)
         theta, fired = trigger_step(tp, theta, out.omega, k == 0)
         events += fired
         u = sat(theta, p.u_n)
@@ -147,8 +148,8 @@ def test_leader_rate_lag_and_feedforward():
 def test_feedforward_off_ignores_the_reference_input():
     p = paper_params()
     s = AttitudeChannelState(0.01, 0.02, 0.03, 0.04, 0.05, 0.06, 0.0, 0.0, True)
-    a = attitude_channel_step(p, s, 0.1, [0.2, 0.1], 0.2, 0.3, 2.0, DT, 0.0)
-    b = attitude_channel_step(p, s, 0.1, [0.2, 0.1], 0.2, 0.3, 2.0, DT, 1.7)
+    a = attitude_channel_step(p, s, 0.1, psi([0.2, 0.1]), 0.2, 0.3, 2.0, DT, 0.0)
+    b = attitude_channel_step(p, s, 0.1, psi([0.2, 0.1]), 0.2, 0.3, 2.0, DT, 1.7)
     assert a == b
 
 
