@@ -102,7 +102,9 @@ def run(argv: list[str] | None) -> int:
 
         try:
             link = GroundLink(GroundLinkConfig(a.instance, a.ground_host, a.gcs_port, a.gcs_remote_port, a.api_port,
-                                               a.api_remote_port), entries, setter)
+                                               a.api_remote_port,
+                                               ground_contact=scenario.fleet.plant.kind == "rigid"),
+                              entries, setter)
         except OSError as err:
             raise ConfigError(err.strerror or str(err)) from None
         flight = FlightManager(mission if a.autostart else None, autostart=a.autostart)

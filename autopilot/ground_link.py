@@ -75,6 +75,8 @@ class GroundLinkConfig:
     home_lat_deg: float = 47.397742
     home_lon_deg: float = 8.545594
     home_alt_m: float = 488.0
+    ground_contact: bool = True   # False for the paper plant, which has no ground
+    takeoff_land: str | None = "take-off and landing segments are not built yet (issue 6)"
 
 
 @dataclass(frozen=True)
@@ -134,7 +136,9 @@ class GroundLink:
         self.snapshot: Snapshot | None = None
         self.missions = MissionServer(self.sysid)
         self.params = ParamServer(self.sysid, params, self._set_param(param_setter))
-        self.commands = CommandServer(self.sysid, UID_BASE + self.sysid, self._arm_check)
+        no_ground = "the decoupled paper plant has no ground to take off from or land on"
+        self.commands = CommandServer(self.sysid, UID_BASE + self.sysid, self._arm_check,
+                                      takeoff_land=cfg.takeoff_land or (None if cfg.ground_contact else no_ground))
         self.intervals = dict(DEFAULT_INTERVALS_S)
         self._next_due = {mid: 0.0 for mid in self.intervals}
         self.dropped_frames = 0
@@ -190,7 +194,9 @@ class GroundLink:
 
     def _status(self) -> VehicleStatus:
         s = self.snapshot
-        return VehicleStatus(armed=bool(s and s.armed), landed=bool(s is None or s.on_ground or not s.armed),
+        # the decoupled paper plant has no ground: a vehicle not flying a mission counts as landed
+        landed = s is None or s.on_ground or not s.armed or (not self.cfg.ground_contact and not s.flying_mission)
+        return VehicleStatus(armed=bool(s and s.armed), landed=bool(landed),
                              mode=s.mode if s else FlightMode.READY,
                              mission_items=len(self.missions.plan(MISSION)),
                              home_enu_m=(0.0, 0.0, 0.0))

@@ -193,7 +193,8 @@ def run_vehicle(client: LockstepClient, bus, cfg: VehicleControllerConfig, graph
         data = b""
         if bus is not None:
             data = bus_seq_frame(pub_seq, client.next_seq(), sysid)
-        data += actuator_frame(tick.time_us, out.actuators, client.next_seq(), sysid, armed=flight.armed)
+        # mode bit 7: the controller drives the actuators (armed and flying); clear while idle
+        data += actuator_frame(tick.time_us, out.actuators, client.next_seq(), sysid, armed=ref is not None)
         client.send_raw(data)
         last_answer = data
         ticks += 1

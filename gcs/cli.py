@@ -65,6 +65,8 @@ def parser() -> argparse.ArgumentParser:
     st = sub.add_parser("status", help="live table per vehicle")
     st.add_argument("--once", action="store_true", help="print one table and exit")
     st.add_argument("--wait", type=float, default=2.5, help="--once: listen this long at most [s]")
+    wt = sub.add_parser("wait", help="show progress until every vehicle's mission is complete")
+    wt.add_argument("--max", type=float, default=600.0, help="give up after this many wall seconds")
     pa = sub.add_parser("params", help="parameters")
     pa.add_argument("action", choices=("list", "get", "set"))
     pa.add_argument("args", nargs="*")
@@ -235,6 +237,36 @@ def _status(a: argparse.Namespace, sysids: list[int]) -> int:
                 sys.stdout.flush()
 
 
+def _wait(a: argparse.Namespace, sysids: list[int]) -> int:
+    from gcs.progress import FleetProgress
+    prog = FleetProgress(sysids)
+    with _link(a, sysids) as link:
+        start = time.monotonic()
+        next_print = start + 1.0
+        sim0 = None
+        while True:
+            now = time.monotonic()
+            link.heartbeat(now)
+            for msg in link.recv(0.05):
+                prog.fold(msg)
+            if sim0 is None:
+                known = [v for v in prog.sim_s.values() if not math.isnan(v)]
+                sim0 = min(known) if len(known) == len(sysids) else None
+                start_sim_wall = now
+            if prog.all_complete:
+                print(prog.line(now - start_sim_wall, sim0), flush=True)
+                print(f"{PROG}: mission complete on vehicles {', '.join(map(str, sysids))}", flush=True)
+                return 0
+            if now >= next_print:
+                next_print = now + 1.0
+                print(prog.line(now - start_sim_wall, sim0), flush=True)
+            if now - start > a.max:
+                late = [s for s, c in prog.complete.items() if not c]
+                print(f"{PROG}: vehicles {', '.join(map(str, late))}: mission not complete after {a.max:g} s",
+                      file=sys.stderr)
+                return 1
+
+
 def _log(a: argparse.Namespace) -> int:
     from gcs.logger import FleetLogger
     try:
@@ -289,6 +321,8 @@ def run(argv: list[str] | None) -> int:
         return _command(a, sysids)
     if a.command == "params":
         return _params(a, sysids)
+    if a.command == "wait":
+        return _wait(a, sysids)
     return _status(a, sysids)
 
 

@@ -102,8 +102,12 @@ def _nan_or(v: float, default: float) -> float:
 
 class CommandServer:
     def __init__(self, sysid: int, uid: int, arm_check: Callable[[], "str | None"],
-                 compid: int = AUTOPILOT_COMPID, flight_sw_version: int = 0x00010000) -> None:
+                 compid: int = AUTOPILOT_COMPID, flight_sw_version: int = 0x00010000,
+                 takeoff_land: "str | None" = None) -> None:
+        """``takeoff_land``: None when the vehicle can take off and land, else the reason it
+        cannot (answered with UNSUPPORTED to NAV_TAKEOFF / NAV_LAND and those modes)."""
         self.sysid, self.compid, self.uid = sysid, compid, uid
+        self.takeoff_land = takeoff_land
         self.arm_check = arm_check
         self.flight_sw_version = flight_sw_version
         self._seen: dict[tuple[int, int, int], _Seen] = {}
@@ -166,12 +170,16 @@ class CommandServer:
         return _Outcome(M.MAV_RESULT_DENIED, f"arm/disarm: param1 must be 0 or 1, got {p[0]}")
 
     def _takeoff(self, p: tuple, s: VehicleStatus) -> _Outcome:
+        if self.takeoff_land is not None:
+            return _Outcome(M.MAV_RESULT_UNSUPPORTED, f"Takeoff: {self.takeoff_land}")
         if not s.armed:
             return _Outcome(M.MAV_RESULT_TEMPORARILY_REJECTED, "Takeoff denied: not armed")
         alt = None if math.isnan(p[6]) else p[6]
         return _Outcome(M.MAV_RESULT_ACCEPTED, events=(TakeoffRequested(alt),))
 
     def _land(self, p: tuple, s: VehicleStatus) -> _Outcome:
+        if self.takeoff_land is not None:
+            return _Outcome(M.MAV_RESULT_UNSUPPORTED, f"Land: {self.takeoff_land}")
         if not s.armed:
             return _Outcome(M.MAV_RESULT_TEMPORARILY_REJECTED, "Land denied: not armed")
         return _Outcome(M.MAV_RESULT_ACCEPTED, events=(LandRequested(),))
@@ -200,6 +208,8 @@ class CommandServer:
             return _Outcome(M.MAV_RESULT_DENIED, f"set mode: mode {p[1]:g}.{p[2]:g} not supported")
         if mode is FlightMode.MISSION:          # MAVSDK's start_mission(): honoured like MISSION_START
             return self._mission_start(p, s)
+        if mode in (FlightMode.TAKEOFF, FlightMode.LAND, FlightMode.RTL) and self.takeoff_land is not None:
+            return _Outcome(M.MAV_RESULT_UNSUPPORTED, f"set mode {mode.name}: {self.takeoff_land}")
         if mode in (FlightMode.TAKEOFF, FlightMode.LAND) and not s.armed:
             return _Outcome(M.MAV_RESULT_TEMPORARILY_REJECTED, f"set mode {mode.name}: not armed")
         return _Outcome(M.MAV_RESULT_ACCEPTED, events=(ModeRequested(mode),))

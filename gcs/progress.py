@@ -1,0 +1,61 @@
+"""``hexa-gcs wait``: follow the fleet until every vehicle's mission is complete (pure fold +
+one-line progress text). Complete = MISSION_CURRENT.mission_state COMPLETE, which the vehicle
+sends when its helix item is reached (autopilot/flight_manager.py)."""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from autopilot.ground.dialect import Message, mavlink2
+
+
+@dataclass
+class FleetProgress:
+    sysids: list[int]
+
+    def __post_init__(self) -> None:
+        self.complete = {s: False for s in self.sysids}
+        self.sim_s = {s: math.nan for s in self.sysids}
+        self.mission_s = {s: math.nan for s in self.sysids}
+        self.events = {s: 0 for s in self.sysids}
+        self.violations = {s: 0 for s in self.sysids}
+        self._parts: dict[tuple[int, str], int] = {}  # latest EV_* / VIOL_* value per (sysid, name)
+
+    def fold(self, msg: Message) -> None:
+        s = msg.get_srcSystem()
+        if s not in self.complete or msg.get_srcComponent() != 1:
+            return
+        kind = msg.get_type()
+        ms = getattr(msg, "time_boot_ms", None)
+        if isinstance(ms, int):
+            self.sim_s[s] = ms / 1000.0
+        if kind == "MISSION_CURRENT" and getattr(msg, "mission_state", 0) == mavlink2.MISSION_STATE_COMPLETE:
+            self.complete[s] = True
+        elif kind in ("NAMED_VALUE_FLOAT", "NAMED_VALUE_INT"):
+            raw = msg.name
+            name = (raw.decode("ascii", "replace") if isinstance(raw, bytes) else str(raw)).split("\x00", 1)[0]
+            if name == "T_MIS":
+                self.mission_s[s] = float(msg.value)
+            elif name.startswith("EV_"):
+                self._acc(self.events, s, name, int(msg.value))
+            elif name.startswith("VIOL_"):
+                self._acc(self.violations, s, name, int(msg.value))
+
+    def _acc(self, table: dict, s: int, name: str, v: int) -> None:
+        self._parts[(s, name)] = v
+        prefix = name.split("_", 1)[0]
+        table[s] = sum(val for (ss, n), val in self._parts.items() if ss == s and n.startswith(prefix + "_"))
+
+    @property
+    def all_complete(self) -> bool:
+        return all(self.complete.values())
+
+    def line(self, wall_s: float, sim0: float | None) -> str:
+        sims = [v for v in self.sim_s.values() if not math.isnan(v)]
+        mis = [v for v in self.mission_s.values() if not math.isnan(v)]
+        sim = min(sims) if sims else math.nan
+        rtf = (sim - sim0) / wall_s if sims and sim0 is not None and wall_s > 0 else math.nan
+        done = sum(self.complete.values())
+        return (f"sim {sim:7.2f} s  mission {min(mis) if mis else math.nan:6.2f} s  real-time x{rtf:4.1f}  "
+                f"events {sum(self.events.values()):6d}  violations {sum(self.violations.values())}  "
+                f"complete {done}/{len(self.sysids)}")

@@ -1,0 +1,33 @@
+#!/usr/bin/env bash
+# The main job: a SITL fleet of 4 flies the paper's mission through the whole stack — real
+# processes, real MAVLink, real Zenoh — and the report is made from the .tlog files alone.
+#   usage: bash missions/fly_paper_mission.sh [SCENARIO] [MISSION]    (hexa-* on the PATH)
+# Every step is an ordinary command a user could type; the run folder keeps every log.
+set -euo pipefail
+SCENARIO=${1:-missions/paper_scenario.yaml}
+MISSION=${2:-missions/paper_helix.yaml}
+RUN=${RUN:-runs/main-$(date +%Y%m%d-%H%M%S)}
+N=$(python3 -c "import yaml,sys; print(len(yaml.safe_load(open(sys.argv[1]))['vehicles']))" "$SCENARIO")
+mkdir -p "$RUN"
+LOGGER=
+cleanup() {
+    if [ -n "$LOGGER" ]; then kill -TERM "$LOGGER" 2>/dev/null || true; wait "$LOGGER" 2>/dev/null || true; fi
+    hexa-fleet down "$RUN/fleet" >/dev/null 2>&1 || true
+}
+trap cleanup EXIT
+echo "== fleet of $N up ($SCENARIO), run folder $RUN"
+hexa-fleet up "$SCENARIO" --run-dir "$RUN/fleet"
+hexa-gcs log --out "$RUN/tlog" > "$RUN/logger.log" 2>&1 &
+LOGGER=$!
+echo "== upload $MISSION, arm, start"
+hexa-gcs --all "$N" upload "$MISSION"
+hexa-gcs --all "$N" arm
+hexa-gcs --all "$N" start
+hexa-gcs --all "$N" wait
+echo "== land, disarm, stop"
+hexa-gcs --all "$N" land || echo "(land: see the line above; the decoupled paper plant has no ground to land on)"
+hexa-gcs --all "$N" disarm
+kill -TERM "$LOGGER"; wait "$LOGGER" || true; LOGGER=
+hexa-fleet down "$RUN/fleet"
+echo "== report from the .tlog files"
+hexa-gcs report "$RUN"/tlog/*.tlog --json "$RUN/report.json" --plots "$RUN/plots"
