@@ -141,8 +141,10 @@ class Mission:
     def sample(self, t_s: float) -> MissionSample:
         """Reference, its derivatives, yaw and the three axes' margins at ``t_s``."""
         h = self.helix
-        return MissionSample(t_s, h.position(t_s), h.velocity(t_s), h.acceleration(t_s), h.yaw(t_s),
-                             (self.margins(0, t_s), self.margins(1, t_s), self.margins(2, t_s)))
+        pos, vel = h.position(t_s), h.velocity(t_s)  # once per tick, shared by the three margins
+        return MissionSample(t_s, pos, vel, h.acceleration(t_s), h.yaw(t_s),
+                             (self._margins(0, t_s, pos[0], vel[0]), self._margins(1, t_s, pos[1], vel[1]),
+                              self._margins(2, t_s, pos[2], vel[2])))
 
     def margins(self, axis: int, t_s: float) -> tuple[float, float, float, float]:
         """(k_a, k_b, dk_a/dt, dk_b/dt) [m, m/s] of controller-spec §3.2 on ``axis``.
@@ -150,8 +152,10 @@ class Mission:
         k_a = y_d - lower (room below the reference), k_b = upper - y_d (room above).
         Offsets cancel: both the reference and the bounds move with the vehicle's offset.
         """
+        return self._margins(axis, t_s, self.helix.position(t_s)[axis], self.helix.velocity(t_s)[axis])
+
+    def _margins(self, axis: int, t_s: float, yd: float, vd: float) -> tuple[float, float, float, float]:
+        """``margins`` given the reference y_d [m] and its rate [m/s] on ``axis`` at ``t_s``."""
         env = self.envelope[axis]
-        yd = self.helix.position(t_s)[axis]
-        vd = self.helix.velocity(t_s)[axis]
-        return (yd - env.lower.value(t_s), env.upper.value(t_s) - yd,
-                vd - env.lower.rate(t_s), env.upper.rate(t_s) - vd)
+        lo, up = env.lower, env.upper
+        return (yd - lo.value(t_s), up.value(t_s) - yd, vd - lo.rate(t_s), up.rate(t_s) - vd)

@@ -11,6 +11,7 @@ Mission time t = 0 is the first tick (the paper's scenario starts on the helix).
 """
 from __future__ import annotations
 
+import gc
 import time
 from dataclasses import dataclass
 
@@ -25,7 +26,6 @@ from autopilot.mission_file import load_mission
 from autopilot.vehicle_setup import broadcast_params, build_vehicle, scenario_graph
 from simulator.fleet.history import RunHistory
 from simulator.fleet.report import vehicle_report
-from simulator.lockstep_codec import quantise_actuators, quantise_state
 from simulator.plant_factory import FleetSimulation
 from simulator.scenario import Scenario
 
@@ -74,7 +74,6 @@ def run_strategy(scenario: Scenario, mission: Mission, strategy: str, duration_s
     since_sent = [0] * n
     sent = [0] * n
     received = [0] * n
-    actuators = np.zeros((n, 6))
     diverged_at = None
     offsets_arr = np.array([mission.offset(i) for i in range(n)], dtype=float)
     # per-tick records kept as Python lists (cheap appends), turned into arrays at the end
@@ -82,44 +81,61 @@ def run_strategy(scenario: Scenario, mission: Mission, strategy: str, duration_s
     rec_true: list[np.ndarray] = []
     rec_act: list[np.ndarray] = []
     configs = [v.config for v in vehicles]
+    in_nbrs = [c.in_neighbours for c in configs]
+    noise = sim.noise
+    f32, f64 = np.float32, np.float64
+    concatenate, isfinite, absolute = np.concatenate, np.isfinite, np.abs
     t0 = time.perf_counter()
     k = 0
-    for k in range(n_ticks):
-        true = sim.true_state()
-        t = mission_time_s(true.time_us)
-        meas = quantise_state(sim.noise.apply(true))
-        rows = np.concatenate([meas.pos_w_m, meas.vel_w_mps, meas.euler_rad, meas.omega_b_rps], axis=1).tolist()
-        ref = mission.sample(t)
-        inbox = list(published)  # what was published up to tick k-1
-        for i in range(n):  # received: neighbour messages that entered this tick's computation
-            for m in configs[i].in_neighbours:
-                if inbox[m] is not prev_inbox[m]:
-                    received[i] += 1
-        prev_inbox = inbox
-        for i in range(n):
-            cfg = configs[i]
-            r = rows[i]
-            meas_i = Measurement((r[0], r[1], r[2]), (r[3], r[4], r[5]), (r[6], r[7], r[8]), (r[9], r[10], r[11]))
-            out, states[i] = vehicle_step(cfg, states[i], meas_i, ref, [inbox[m] for m in cfg.in_neighbours])
-            actuators[i, :] = out.actuators
-            rec_out[i].append(out)
-            # neighbour broadcast (its own trigger; spec §9 item 2, issue 4)
-            e = out.att_error_rad
-            since_sent[i] += 1
-            if broadcast_due(broadcast, last_sent[i], e, since_sent[i]):
-                sent[i] += 1
-                last_sent[i] = e
-                since_sent[i] = 0
-                published[i] = NeighbourState(i + 1, sent[i], meas.time_us, e, (r[6], r[7], r[8]))
-        act = quantise_actuators(actuators)
-        true_rows = np.concatenate([true.pos_w_m, true.euler_rad], axis=1)
-        rec_true.append(true_rows)
-        rec_act.append(act)
-        if not (np.isfinite(act).all() and np.isfinite(true_rows).all()) or \
-                np.abs(true.pos_w_m - np.asarray(ref.pos_m) - offsets_arr).max() > DIVERGENCE_ERROR_M:
-            diverged_at = t
-            break
-        sim.step(act)
+    # The loop creates no reference cycles (tuples, NamedTuples, arrays: freed by refcount), so
+    # the cyclic GC only re-scans the growing per-tick records; off for the loop (~5 % of it).
+    gc_was_enabled = gc.isenabled()
+    gc.disable()
+    try:
+        for k in range(n_ticks):
+            true = sim.true_state()
+            time_us = true.time_us
+            t = mission_time_s(time_us)
+            # the wire's state: noisy (noise model), rounded to float32 = quantise_state, as rows of
+            # 12 Python floats (pos, vel, euler, omega) per vehicle
+            noisy = noise.apply(true)
+            rows = concatenate([noisy.pos_w_m, noisy.vel_w_mps, noisy.euler_rad, noisy.omega_b_rps],
+                               axis=1).astype(f32).tolist()
+            ref = mission.sample(t)
+            inbox = list(published)  # what was published up to tick k-1
+            for i in range(n):  # received: neighbour messages that entered this tick's computation
+                for m in in_nbrs[i]:
+                    if inbox[m] is not prev_inbox[m]:
+                        received[i] += 1
+            prev_inbox = inbox
+            acts = []
+            for i in range(n):
+                r = rows[i]
+                angles = (r[6], r[7], r[8])
+                meas_i = Measurement((r[0], r[1], r[2]), (r[3], r[4], r[5]), angles, (r[9], r[10], r[11]))
+                out, states[i] = vehicle_step(configs[i], states[i], meas_i, ref, [inbox[m] for m in in_nbrs[i]])
+                acts.append(out.actuators)
+                rec_out[i].append(out)
+                # neighbour broadcast (its own trigger; spec §9 item 2, issue 4)
+                e = out.att_error_rad
+                since_sent[i] += 1
+                if broadcast_due(broadcast, last_sent[i], e, since_sent[i]):
+                    sent[i] += 1
+                    last_sent[i] = e
+                    since_sent[i] = 0
+                    published[i] = NeighbourState(i + 1, sent[i], time_us, e, angles)
+            act = np.array(acts, dtype=f32).astype(f64)  # = quantise_actuators: the plant's float32 view
+            true_rows = concatenate([true.pos_w_m, true.euler_rad], axis=1)
+            rec_true.append(true_rows)
+            rec_act.append(act)
+            if not (isfinite(act).all() and isfinite(true_rows).all()) or \
+                    absolute(true.pos_w_m - np.asarray(ref.pos_m) - offsets_arr).max() > DIVERGENCE_ERROR_M:
+                diverged_at = t
+                break
+            sim.step(act)
+    finally:
+        if gc_was_enabled:
+            gc.enable()
     ticks = len(rec_act)
     hist.n_ticks = ticks
     hist.t_s[:ticks] = (np.arange(ticks) * int(round(dt * 1e6))) / 1e6  # = mission_time_s(time_us)
