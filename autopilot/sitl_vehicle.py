@@ -27,6 +27,7 @@ from autopilot.core.mission import Mission
 from autopilot.core.params import with_param
 from autopilot.core.vehicle_controller import (Measurement, NeighbourState, VehicleControllerConfig,
                                                VehicleControllerOutput, initial_state, vehicle_step)
+from autopilot.fleet_bus import NeighbourLost, NeighbourTimeout
 from autopilot.flight_manager import FlightManager
 from autopilot.ground.mission_protocol import PlanAccepted, PlanCleared
 from autopilot.ground_link import ParamChanged, Snapshot
@@ -139,8 +140,8 @@ def run_vehicle(client: LockstepClient, bus, cfg: VehicleControllerConfig, graph
             required = {sysid_of[m]: (seqs[m] if seqs is not None else 0) for m in cfg.in_neighbours}
             try:
                 got = bus.wait_for(required, neighbour_timeout_s)
-            except Exception as err:  # NeighbourLost / NeighbourTimeout from the bus
-                if type(err).__name__ == "NeighbourLost":
+            except NeighbourTimeout as err:  # NeighbourLost is a NeighbourTimeout
+                if isinstance(err, NeighbourLost):
                     gone = {m for m in cfg.in_neighbours if sysid_of[m] in err.missing}
                     print(f"hexa-autopilot {sysid}: {err}; dropping {sorted(s + 1 for s in gone)}",
                           file=log, flush=True)
@@ -148,10 +149,8 @@ def run_vehicle(client: LockstepClient, bus, cfg: VehicleControllerConfig, graph
                     cfg = drop_neighbour(cfg, graph, lost, log)
                     continue_required = {sysid_of[m]: required[sysid_of[m]] for m in cfg.in_neighbours}
                     got = bus.wait_for(continue_required, neighbour_timeout_s)
-                elif type(err).__name__ == "NeighbourTimeout":
-                    raise VehicleRunError(f"tick t={tick.time_us / 1e6:.6f} s: {err}") from None
                 else:
-                    raise
+                    raise VehicleRunError(f"tick t={tick.time_us / 1e6:.6f} s: {err}") from None
             for m in cfg.in_neighbours:
                 s = sysid_of[m]
                 neighbours.append(got[s])
