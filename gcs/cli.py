@@ -248,7 +248,13 @@ def _wait(a: argparse.Namespace, sysids: list[int]) -> int:
             now = time.monotonic()
             link.heartbeat(now)
             for msg in link.recv(0.05):
-                prog.fold(msg)
+                prog.fold(msg, time.monotonic())
+            now = time.monotonic()
+            gone = prog.silent(now, 3.0, start)
+            if gone:
+                print(f"{PROG}: vehicle(s) {', '.join(map(str, gone))}: no telemetry for 3 s (vehicle lost)",
+                      file=sys.stderr)
+                return 1
             if sim0 is None:
                 known = [v for v in prog.sim_s.values() if not math.isnan(v)]
                 sim0 = min(known) if len(known) == len(sysids) else None

@@ -20,11 +20,13 @@ class FleetProgress:
         self.events = {s: 0 for s in self.sysids}
         self.violations = {s: 0 for s in self.sysids}
         self._parts: dict[tuple[int, str], int] = {}  # latest EV_* / VIOL_* value per (sysid, name)
+        self.last_heard: dict[int, float] = {}  # wall time [s] of the last message per vehicle
 
-    def fold(self, msg: Message) -> None:
+    def fold(self, msg: Message, now_s: float = 0.0) -> None:
         s = msg.get_srcSystem()
         if s not in self.complete or msg.get_srcComponent() != 1:
             return
+        self.last_heard[s] = now_s
         kind = msg.get_type()
         ms = getattr(msg, "time_boot_ms", None)
         if isinstance(ms, int):
@@ -45,6 +47,11 @@ class FleetProgress:
         self._parts[(s, name)] = v
         prefix = name.split("_", 1)[0]
         table[s] = sum(val for (ss, n), val in self._parts.items() if ss == s and n.startswith(prefix + "_"))
+
+    def silent(self, now_s: float, after_s: float, since_s: float) -> list[int]:
+        """Vehicles not heard for ``after_s`` (MAVSDK's 3 s connection rule); a vehicle never
+        heard counts from ``since_s``, when the watching began."""
+        return [s for s in self.sysids if now_s - self.last_heard.get(s, since_s) > after_s]
 
     @property
     def all_complete(self) -> bool:

@@ -11,8 +11,13 @@ N=$(python3 -c "import yaml,sys; print(len(yaml.safe_load(open(sys.argv[1]))['ve
 mkdir -p "$RUN"
 LOGGER=
 cleanup() {
+    status=$?
     if [ -n "$LOGGER" ]; then kill -TERM "$LOGGER" 2>/dev/null || true; wait "$LOGGER" 2>/dev/null || true; fi
+    if [ $status -ne 0 ] && [ -f "$RUN/fleet/launcher.log" ]; then
+        echo "main job failed; the fleet says: $(tail -n 1 "$RUN/fleet/launcher.log")" >&2
+    fi
     hexa-fleet down "$RUN/fleet" >/dev/null 2>&1 || true
+    exit $status
 }
 trap cleanup EXIT
 echo "== fleet of $N up ($SCENARIO), run folder $RUN"

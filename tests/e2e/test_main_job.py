@@ -1,0 +1,188 @@
+"""The main job end to end through real processes, real MAVLink and real Zenoh (issue 7):
+`hexa-fleet up`, `hexa-gcs log`, `upload`, `arm`, `start`, `wait`, `disarm`, `hexa-fleet down`,
+`hexa-gcs report` from the .tlog files alone — on free ports, with a short helix so the test
+stays affordable. Also: an independent MAVLink client on the API port sees position and mission
+progress while the fleet flies, and a SIGKILLed autopilot ends the flight with a one-line
+reason and no process left behind."""
+from __future__ import annotations
+
+import json
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import yaml
+
+REPO = Path(__file__).resolve().parents[2]
+N = 4
+_handed: set[int] = set()
+
+
+def _free(n: int, kind: int) -> int:
+    """First of n consecutive ports free for ``kind`` (SOCK_STREAM / SOCK_DGRAM) on loopback."""
+    start = 22000 + (os.getpid() * 97) % 30000
+    for base in range(start, start + 20000, n):
+        block = range(base, base + n)
+        if any(p in _handed for p in block):
+            continue
+        ok = True
+        for p in block:
+            s = socket.socket(socket.AF_INET, kind)
+            try:
+                s.bind(("127.0.0.1", p))
+            except OSError:
+                ok = False
+            finally:
+                s.close()
+            if not ok:
+                break
+        if ok:
+            _handed.update(block)
+            return base
+    raise RuntimeError("no free ports")
+
+
+def _bin(name: str) -> str:
+    return str(Path(sys.executable).parent / name)
+
+
+def _run(*argv, timeout=60, check=True) -> subprocess.CompletedProcess:
+    p = subprocess.run([*argv], capture_output=True, text=True, timeout=timeout, cwd=REPO)
+    if check:
+        assert p.returncode == 0, f"{argv}: exit {p.returncode}\n{p.stdout}\n{p.stderr}"
+    return p
+
+
+def _pid_alive(pid: int) -> bool:
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().split(") ", 1)[1][0] != "Z"
+    except (OSError, IndexError):
+        return False
+
+
+def _descendants(pid: int) -> list[int]:
+    out, todo = [], [pid]
+    while todo:
+        p = todo.pop()
+        for t in Path(f"/proc/{p}/task").glob("*"):
+            try:
+                kids = (t / "children").read_text().split()
+            except OSError:
+                continue
+            for k in kids:
+                out.append(int(k))
+                todo.append(int(k))
+    return out
+
+
+@pytest.fixture
+def fleet(tmp_path):
+    """Ports, a short mission and a scenario; yields a dict; always brings the fleet down."""
+    lock = _free(N + 1, socket.SOCK_STREAM)
+    gcs, api, api_remote = (_free(N, socket.SOCK_DGRAM) for _ in range(3))
+    listen = _free(1, socket.SOCK_DGRAM)
+    mission = yaml.safe_load((REPO / "missions" / "paper_helix.yaml").read_text())
+    mission["helix"]["duration_s"] = 2.0
+    (tmp_path / "mission.yaml").write_text(yaml.safe_dump(mission))
+    scen = yaml.safe_load((REPO / "missions" / "paper_scenario.yaml").read_text())
+    scen["mission"] = str(tmp_path / "mission.yaml")
+    (tmp_path / "scenario.yaml").write_text(yaml.safe_dump(scen))
+    f = {"dir": tmp_path, "run": tmp_path / "fleet", "tlog": tmp_path / "tlog", "lock": lock,
+         "router": f"tcp/127.0.0.1:{lock + N}", "gcs": gcs, "api": api, "api_remote": api_remote, "listen": listen,
+         "mission": str(tmp_path / "mission.yaml"), "scenario": str(tmp_path / "scenario.yaml")}
+    f["gcs_args"] = ["--all", str(N), "--gcs-port-base", str(gcs)]
+    yield f
+    _run(_bin("hexa-fleet"), "down", str(f["run"]), check=False)
+
+
+def _up(f) -> int:
+    _run(_bin("hexa-fleet"), "up", f["scenario"], "--run-dir", str(f["run"]), "--base-port", str(f["lock"]),
+         "--router", f["router"], "--gcs-port-base", str(f["gcs"]), "--gcs-remote-port", str(f["listen"]),
+         "--api-port-base", str(f["api"]), "--api-remote-port", str(f["api_remote"]), timeout=90)
+    return int(json.loads((f["run"] / "fleet.json").read_text())["pid"])
+
+
+def test_main_job_flies_and_reports_from_tlogs_alone(fleet):
+    f = fleet
+    launcher = _up(f)
+    children = _descendants(launcher)
+    assert len(children) == N + 2  # router, simulator, N autopilots
+    logger = subprocess.Popen([_bin("hexa-gcs"), "log", "--out", str(f["tlog"]), "--listen-port", str(f["listen"])],
+                              stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, cwd=REPO)
+    os.environ["MAVLINK20"] = "1"
+    from pymavlink import mavutil
+    observer = mavutil.mavlink_connection(f"udpin:127.0.0.1:{f['api_remote']}", source_system=200)
+    try:
+        gcs = [_bin("hexa-gcs"), *f["gcs_args"]]
+        _run(*gcs, "upload", f["mission"])
+        _run(*gcs, "arm")
+        _run(*gcs, "start")
+        # an independent client on vehicle 1's API link sees position and mission progress
+        seen = set()
+        deadline = time.monotonic() + 20
+        while time.monotonic() < deadline and not {"LOCAL_POSITION_NED", "MISSION_CURRENT", "GLOBAL_POSITION_INT"} <= seen:
+            m = observer.recv_match(blocking=True, timeout=1)
+            if m is not None and m.get_srcSystem() == 1:
+                seen.add(m.get_type())
+        assert {"LOCAL_POSITION_NED", "MISSION_CURRENT", "GLOBAL_POSITION_INT"} <= seen
+        w = _run(*gcs, "wait", "--max", "120", timeout=150)
+        assert "mission complete on vehicles 1, 2, 3, 4" in w.stdout
+        _run(*gcs, "disarm")
+    finally:
+        observer.close()
+        logger.send_signal(signal.SIGTERM)
+        logger.wait(15)
+    down = _run(_bin("hexa-fleet"), "down", str(f["run"]))
+    assert "fleet stopped" in down.stdout
+    assert not _pid_alive(launcher) and not any(_pid_alive(p) for p in children)
+    tlogs = sorted(f["tlog"].glob("vehicle-*.tlog"))
+    assert [p.name for p in tlogs] == [f"vehicle-{s}.tlog" for s in range(1, N + 1)]
+    # the tlog reads back with pymavlink, and holds the plan the logger downloaded
+    log = mavutil.mavlink_connection(str(tlogs[0]))
+    kinds = set()
+    while (m := log.recv_match()) is not None:
+        kinds.add(m.get_type())
+    assert {"HEARTBEAT", "LOCAL_POSITION_NED", "MISSION_ITEM_INT", "NAMED_VALUE_INT"} <= kinds
+    out = f["dir"] / "report.json"
+    _run(_bin("hexa-gcs"), "report", *map(str, tlogs), "--json", str(out))
+    rep = json.loads(out.read_text())
+    vehicles = rep["vehicles"] if isinstance(rep, dict) and "vehicles" in rep else rep
+    assert len(vehicles) == N
+    for v in vehicles:
+        # the vehicle's own per-sample count (VIOL_*) and the check of the logged positions
+        assert v["envelope_telemetry"]["violations"] == [0, 0, 0], v["envelope_telemetry"]
+        assert v["envelope"]["violation_samples"] == [0, 0, 0], v["envelope"]
+        assert v["tracking"]["samples"] > 20 and max(v["tracking"]["rms_m"]) < 0.05
+        assert v["events"]["ticks"] >= 2000
+
+
+def test_killed_autopilot_ends_the_flight_with_a_reason_and_no_orphans(fleet):
+    f = fleet
+    launcher = _up(f)
+    children = _descendants(launcher)
+    gcs = [_bin("hexa-gcs"), *f["gcs_args"]]
+    long_mission = yaml.safe_load(Path(f["mission"]).read_text())
+    long_mission["helix"]["duration_s"] = 30.0
+    Path(f["mission"]).write_text(yaml.safe_dump(long_mission))
+    _run(*gcs, "upload", f["mission"])
+    _run(*gcs, "arm")
+    _run(*gcs, "start")
+    victim = next(p for p in children if "--instance" in Path(f"/proc/{p}/cmdline").read_text().replace("\0", " ")
+                  and " --instance 2 " in Path(f"/proc/{p}/cmdline").read_text().replace("\0", " ") + " ")
+    os.kill(victim, signal.SIGKILL)
+    t0 = time.monotonic()
+    w = _run(*gcs, "wait", "--max", "60", timeout=90, check=False)
+    assert w.returncode == 1 and "no telemetry for 3 s" in w.stderr and w.stderr.strip().count("\n") == 0
+    assert time.monotonic() - t0 < 15
+    # the launcher named the dead autopilot, stopped everything and exited
+    deadline = time.monotonic() + 15
+    while time.monotonic() < deadline and (_pid_alive(launcher) or any(_pid_alive(p) for p in children)):
+        time.sleep(0.1)
+    assert not _pid_alive(launcher) and not any(_pid_alive(p) for p in children)
+    text = (f["run"] / "launcher.log").read_text()
+    assert "autopilot sysid 3" in text and "killed by SIGKILL" in text
