@@ -42,7 +42,8 @@ class BarePlant:
     def time_us(self) -> int:
         return self._t
 
-    def step(self, actuators: np.ndarray) -> None:
+    def step(self, actuators: np.ndarray, wind_w_mps: np.ndarray | None = None,
+             armed: np.ndarray | None = None) -> None:
         self._t += round(self.dt_s * 1e6)
 
     def true_state(self) -> FleetState:
