@@ -23,7 +23,7 @@ from autopilot.core.mission_check import vehicle_inside_envelope
 from autopilot.ground.command_protocol import (CommandServer, MessageIntervalRequested, MissionCurrentRequested,
                                                VehicleStatus)
 from autopilot.ground.dialect import mavlink2 as M
-from autopilot.ground.mission_protocol import MISSION, MissionServer, PlanAccepted, PlanCleared
+from autopilot.ground.mission_protocol import MISSION, MissionServer
 from autopilot.ground.modes import FlightMode, heartbeat
 from autopilot.ground.param_protocol import ParamEntry, ParamServer
 from autopilot.ground.step import Step, statustext

@@ -17,7 +17,10 @@ from typing import Any
 from autopilot.core.mission import AXES, AxisEnvelope, Bound, Helix, Mission, SineTerm
 from autopilot.core.mission_check import check_mission
 from simulator.config_error import ConfigError
-from simulator.scenario import _check_keys, _num, _vec3, load_yaml_mapping
+from simulator.config_values import check_keys as _check_keys
+from simulator.config_values import load_yaml_mapping
+from simulator.config_values import number as _num
+from simulator.config_values import vec3 as _vec3
 
 _HELIX_KEYS = {"centre_m", "radius_m", "angular_rate_rps", "phase_rad", "climb_rate_mps",
                "yaw_amplitude_rad", "yaw_angular_rate_rps", "duration_s"}

@@ -33,12 +33,13 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
 from simulator.config_error import ConfigError
-from simulator.scenario import load_yaml_mapping
+from simulator.config_values import load_yaml_mapping
+from simulator.config_values import number as _num
+from simulator.config_values import vec3 as _vec3
 
 AIRFRAME_DIR = Path(__file__).resolve().parent / "airframes"
 
@@ -135,23 +136,6 @@ _KEYS = {"name", "mass_kg", "inertia_kgm2", "rotors", "lift_constant_n_per_radps
          "damping_torque_coeff_nmsprad", "channel_input_limit_radps2", "gravity_mps2"}
 _REQUIRED = _KEYS - {"gravity_mps2", "name"}
 _ROTOR_KEYS = {"azimuth_deg", "arm_m", "spin"}
-
-
-def _num(where: str, v: Any, *, positive: bool = False, nonneg: bool = False) -> float:
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(float(v)):
-        raise ConfigError(f"{where}: expected a finite number, got {v!r}")
-    v = float(v)
-    if positive and v <= 0.0:
-        raise ConfigError(f"{where}: must be > 0, got {v}")
-    if nonneg and v < 0.0:
-        raise ConfigError(f"{where}: must be >= 0, got {v}")
-    return v
-
-
-def _vec3(where: str, v: Any, **kw: bool) -> tuple[float, float, float]:
-    if not isinstance(v, (list, tuple)) or len(v) != 3:
-        raise ConfigError(f"{where}: expected a list of 3 numbers, got {v!r}")
-    return tuple(_num(f"{where}[{k}]", x, **kw) for k, x in enumerate(v))  # type: ignore[return-value]
 
 
 def parse_airframe(data: dict, where: str = "<airframe>") -> Airframe:

@@ -40,9 +40,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import yaml
-
 from simulator.config_error import ConfigError
+from simulator.config_values import check_keys as _check_keys
+from simulator.config_values import load_yaml_mapping
+from simulator.config_values import number as _num
+from simulator.config_values import vec3 as _vec3
 
 
 @dataclass(frozen=True)
@@ -152,49 +154,6 @@ class Scenario:
 
 _TOP_KEYS = {"name", "mission", "mode", "duration_s", "dt_s", "seed", "plant", "wind", "noise",
              "graph", "controller", "vehicles", "broadcast", "sitl"}
-
-
-def _check_keys(where: str, d: Any, allowed: set[str]) -> dict:
-    if not isinstance(d, dict):
-        raise ConfigError(f"{where}: expected a mapping, got {type(d).__name__}")
-    unknown = sorted(set(d) - allowed)
-    if unknown:
-        raise ConfigError(f"{where}: unknown key '{unknown[0]}' (allowed: {', '.join(sorted(allowed))})")
-    return d
-
-
-def _num(where: str, v: Any, *, positive: bool = False, nonneg: bool = False) -> float:
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(float(v)):
-        raise ConfigError(f"{where}: expected a finite number, got {v!r}")
-    v = float(v)
-    if positive and v <= 0.0:
-        raise ConfigError(f"{where}: must be > 0, got {v}")
-    if nonneg and v < 0.0:
-        raise ConfigError(f"{where}: must be >= 0, got {v}")
-    return v
-
-
-def _vec3(where: str, v: Any) -> tuple[float, float, float]:
-    if not isinstance(v, (list, tuple)) or len(v) != 3:
-        raise ConfigError(f"{where}: expected a list of 3 numbers, got {v!r}")
-    return tuple(_num(f"{where}[{k}]", x) for k, x in enumerate(v))  # type: ignore[return-value]
-
-
-def load_yaml_mapping(path: Path) -> dict:
-    """Read a YAML file that must hold a mapping; errors name the file."""
-    try:
-        text = path.read_text()
-    except OSError as err:
-        raise ConfigError(f"{path}: cannot read ({err.strerror})") from None
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as err:
-        mark = getattr(err, "problem_mark", None)
-        at = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
-        raise ConfigError(f"{path}: invalid YAML{at}: {getattr(err, 'problem', err)}") from None
-    if not isinstance(data, dict):
-        raise ConfigError(f"{path}: expected a mapping at the top level")
-    return data
 
 
 def parse_scenario(data: dict, path: str = "<scenario>") -> Scenario:

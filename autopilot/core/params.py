@@ -18,12 +18,10 @@ m_sw = TRIG_MSW_K·(λ·D + μ).
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Mapping
 
-import yaml
 
 from autopilot.core.attitude_consensus import AttitudeChannelParams
 from autopilot.core.dsc import DscParams
@@ -33,6 +31,8 @@ from autopilot.core.smd import SmdParams
 from autopilot.core.thrust_attitude import ThrustAttitudeLimits
 from autopilot.core.trigger import STRATEGIES, TriggerParams
 from simulator.config_error import ConfigError
+from simulator.config_values import number as _num
+from simulator.config_values import read_yaml as _read_yaml
 
 PARAMS_DIR = Path(__file__).resolve().parent.parent / "params"
 TABLE_PATH = PARAMS_DIR / "params.yaml"
@@ -99,25 +99,6 @@ class ControllerParams:
             if k == name:
                 return v
         raise KeyError(name)
-
-
-def _num(where: str, v: Any) -> float:
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(float(v)):
-        raise ConfigError(f"{where}: expected a finite number, got {v!r}")
-    return float(v)
-
-
-def _read_yaml(path: Path) -> Any:
-    try:
-        text = path.read_text()
-    except OSError as err:
-        raise ConfigError(f"{path}: cannot read ({err.strerror})") from None
-    try:
-        return yaml.safe_load(text)
-    except yaml.YAMLError as err:
-        mark = getattr(err, "problem_mark", None)
-        at = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
-        raise ConfigError(f"{path}: invalid YAML{at}: {getattr(err, 'problem', err)}") from None
 
 
 def load_table(path: Path = TABLE_PATH) -> dict[str, ParamMeta]:

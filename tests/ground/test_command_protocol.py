@@ -3,7 +3,6 @@ from __future__ import annotations
 
 import math
 
-import pytest
 from ground_wire import wire
 
 from autopilot.ground.command_protocol import (ArmRequested, CommandServer, LandRequested, MessageIntervalRequested,

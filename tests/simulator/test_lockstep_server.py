@@ -1,20 +1,19 @@
 """The lockstep server over real TCP: barrier, time stamps, anomalies, faults, determinism."""
 from __future__ import annotations
 
-import threading
 import time
 
 import numpy as np
 import pytest
 
-from simulator.lockstep_client import LockstepClient
+
 from simulator.lockstep_codec import quantise_state
 from simulator.lockstep_server import LockstepServer, ServerConfig
 from simulator.plant_factory import FleetSimulation
 from simulator.ports import free_base_port
 from simulator.scenario import FleetConfig, NoiseConfig, PlantConfig, Spawn
 
-from lockstep_harness import REPO, ScriptedClient, SimProcess, answer, wait_for
+from lockstep_harness import REPO, ScriptedClient, SimProcess, answer
 
 
 @pytest.fixture
