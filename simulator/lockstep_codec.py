@@ -69,6 +69,8 @@ _ODOM_TAIL = _ODOM_TAIL_FMT.pack(*([_NAN] + [0.0] * 20), *([_NAN] + [0.0] * 20),
                                  MAV_FRAME_LOCAL_NED, MAV_FRAME_LOCAL_NED, 0, 0, 0)
 _ACT = struct.Struct("<QQ16fB")  # time_usec, flags, controls[16], mode
 _ACT_ZERO_TAIL = bytes(4 * (16 - N_ACTUATORS))
+_ACT_HEAD = struct.Struct("<QQ")  # time_usec, flags
+_ACT_CTL = struct.Struct(f"<{N_ACTUATORS}f")  # controls[0..5]: struct's float32 = numpy's astype("<f4")
 _ESS = struct.Struct("<BB")  # vtol_state, landed_state
 _ATT = struct.Struct("<I6f")  # time_boot_ms, roll pitch yaw, rollspeed pitchspeed yawspeed
 _DVEC = struct.Struct("<Q3f10s")  # time_usec, x y z, name
@@ -176,12 +178,20 @@ def announcement_frames(sysid: int, actuator_mode: ActuatorMode, dt_us: int, n_v
 def actuator_frame(time_us: int, controls: np.ndarray | tuple[float, ...], seq: int, sysid: int,
                    armed: bool = True, lockstep: bool = True) -> bytes:
     """HIL_ACTUATOR_CONTROLS answering tick ``time_us``; controls[0..5] as given, 6..15 zero."""
-    c = np.asarray(controls, dtype=np.float64)
-    if c.shape != (N_ACTUATORS,):
-        raise ValueError(f"expected {N_ACTUATORS} actuator values, got shape {c.shape}")
-    payload = (struct.pack("<QQ", time_us, HIL_ACTUATOR_CONTROLS_FLAGS_LOCKSTEP if lockstep else 0)
-               + c.astype("<f4").tobytes() + _ACT_ZERO_TAIL
-               + bytes((MAV_MODE_FLAG_SAFETY_ARMED if armed else 0,)))
+    ctl = None
+    if type(controls) is tuple and len(controls) == N_ACTUATORS:
+        # per-tick fast path (the controller's tuple of floats); the same float32 rounding
+        try:
+            ctl = _ACT_CTL.pack(*controls)
+        except (OverflowError, struct.error):  # |v| beyond float32 (numpy makes it inf), not floats
+            ctl = None
+    if ctl is None:
+        c = np.asarray(controls, dtype=np.float64)
+        if c.shape != (N_ACTUATORS,):
+            raise ValueError(f"expected {N_ACTUATORS} actuator values, got shape {c.shape}")
+        ctl = c.astype("<f4").tobytes()
+    payload = (_ACT_HEAD.pack(time_us, HIL_ACTUATOR_CONTROLS_FLAGS_LOCKSTEP if lockstep else 0)
+               + ctl + _ACT_ZERO_TAIL + bytes((MAV_MODE_FLAG_SAFETY_ARMED if armed else 0,)))
     return encode_frame(MSG_HIL_ACTUATOR_CONTROLS, payload, seq, sysid, AUTOPILOT_COMPID)
 
 

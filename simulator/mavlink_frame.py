@@ -24,6 +24,7 @@ from __future__ import annotations
 import binascii
 import struct
 from dataclasses import dataclass
+from typing import NamedTuple
 
 from pymavlink.dialects.v20 import common as _mavlink
 
@@ -37,6 +38,9 @@ INCOMPAT_SIGNED = 0x01
 CRC_EXTRA: dict[int, int] = {msg_id: cls.crc_extra for msg_id, cls in _mavlink.mavlink_map.items()}
 
 _REV8 = bytes(int(f"{i:08b}"[::-1], 2) for i in range(256))
+# CRC_EXTRA as one bit-reversed byte, ready to continue a crc_hqx (per-frame speed)
+_EXTRA_REV: dict[int, bytes] = {m: bytes((_REV8[e],)) for m, e in CRC_EXTRA.items()}
+_crc_hqx = binascii.crc_hqx
 _HEADER = struct.Struct("<BBBBBBBHB")  # magic, len, incompat, compat, seq, sysid, compid, msgid lo16, msgid hi8
 
 
@@ -49,18 +53,24 @@ def x25_crc(data: bytes, crc: int = 0xFFFF) -> int:
     return _rev16(binascii.crc_hqx(data.translate(_REV8), _rev16(crc)))
 
 
+def _frame_crc(covered: bytes | bytearray, msg_id: int) -> int:
+    """x25_crc(covered + CRC_EXTRA[msg_id]) without building the concatenation
+    (rev16(0xFFFF) = 0xFFFF: the initial value needs no reversal)."""
+    return _rev16(_crc_hqx(_EXTRA_REV[msg_id], _crc_hqx(covered.translate(_REV8), 0xFFFF)))
+
+
 def encode_frame(msg_id: int, payload: bytes, seq: int, sysid: int, compid: int) -> bytes:
     """One unsigned MAVLink 2 frame of an already packed (full-length) payload."""
     body = payload.rstrip(b"\x00") or payload[:1]
     head = _HEADER.pack(MAGIC_V2, len(body), 0, 0, seq & 0xFF, sysid, compid,
                         msg_id & 0xFFFF, msg_id >> 16)
-    crc = x25_crc(head[1:] + body + bytes((CRC_EXTRA[msg_id],)))
-    return head + body + crc.to_bytes(2, "little")
+    frame = head + body
+    return frame + _frame_crc(frame[1:], msg_id).to_bytes(2, "little")
 
 
-@dataclass(frozen=True)
-class Frame:
-    """A received, CRC-checked MAVLink 2 frame. ``payload`` is as sent (possibly truncated)."""
+class Frame(NamedTuple):
+    """A received, CRC-checked MAVLink 2 frame. ``payload`` is as sent (possibly truncated).
+    (An immutable NamedTuple rather than a frozen dataclass: built per received frame.)"""
 
     msg_id: int
     sysid: int
@@ -115,14 +125,12 @@ class FrameParser:
             if n - pos < flen:
                 break
             msg_id = buf[pos + 7] | (buf[pos + 8] << 8) | (buf[pos + 9] << 16)
-            extra = CRC_EXTRA.get(msg_id)
-            if extra is None:
+            if msg_id not in CRC_EXTRA:
                 out.append(FrameError(f"unknown message id {msg_id}", flen))
                 pos += flen
                 continue
             end_payload = pos + HEADER_LEN + plen
-            crc = x25_crc(bytes(buf[pos + 1:end_payload]) + bytes((extra,)))
-            if crc != (buf[end_payload] | (buf[end_payload + 1] << 8)):
+            if _frame_crc(buf[pos + 1:end_payload], msg_id) != (buf[end_payload] | (buf[end_payload + 1] << 8)):
                 # resynchronise on the next magic byte; the skipped bytes belong to this error
                 nxt = buf.find(MAGIC_V2, pos + 1)
                 end = n if nxt < 0 else nxt
