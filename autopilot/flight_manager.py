@@ -1,14 +1,31 @@
 """Arming, flight mode and mission progress of one vehicle, on sim time (pure).
 
 The ground link (wall time, its own thread) turns MAVLink into events; the lockstep loop hands
-them to ``FlightManager.apply`` once per tick, then asks ``reference`` what to fly. Rules:
+them to ``FlightManager.apply`` once per tick, then asks ``reference`` what to fly, giving the
+vehicle's measured pose (position, yaw, on the ground). What is flown is a ``FlightPlan``
+(autopilot/core/flight_plan.py): smooth segments joined C2 with their margins. Rules:
   * disarmed: the controller is idle (actuators zero: rotors stopped, channel inputs zero) and its
-    state is reset, so every mission starts from the controller's initial state;
+    state is reset, so every flight starts from the controller's initial state;
   * armed, not started (READY): idle as well, motors at their minimum speed in rotor mode;
-  * MISSION (MISSION_START, or DO_SET_MODE AUTO.MISSION): mission time t = 0 at the tick the
-    start is applied; the helix is flown for its duration, then MISSION_ITEM_REACHED for the
-    helix item and the mode becomes HOLD: the reference freezes at the helix end (zero
-    derivatives) with the envelope margins frozen at their end values;
+  * MISSION (MISSION_START, or DO_SET_MODE AUTO.MISSION), planned at the first tick after the
+    start from the vehicle's pose then:
+      - ordinary items (NAV_TAKEOFF, NAV_WAYPOINT, DO_CHANGE_SPEED, NAV_LAND, NAV_RETURN_TO_LAUNCH,
+        with the helix block at its seq if the plan has one) are flown in seq order;
+      - a hexafleet plan (helix only) from the ground: take-off -> helix -> landing
+        (``takeoff`` / ``land`` switch either end off); plan time t = 0 at the helix start,
+        so the take-off runs at negative mission time;
+      - a hexafleet plan in the air (the vehicle already at the helix start, or the paper plant,
+        which has no ground): the helix from t = 0 at the start tick, then HOLD frozen at the
+        helix end (zero derivatives, margins frozen at their end values), as before;
+    MISSION_ITEM_REACHED for each item when the reference completes it (waypoints after their
+    hold time, the helix at its end, a landing when the reference comes to rest);
+  * a plan that lands ends when the vehicle has been on the ground for ``TOUCHDOWN_CONFIRM_S``
+    after its reference reached the ground: the vehicle disarms (and waits disarmed);
+  * TAKEOFF (NAV_TAKEOFF or the mode): from the ground, climb to the altitude (or
+    ``options.takeoff_alt_m``) and hold; LAND (NAV_LAND or the mode): stop, descend, touch down,
+    disarm; RTL: stop, return over the launch point, land; HOLD: stop. "Stop" is a quintic from
+    the current reference state (p, v, a, yaw, rate, acceleration) to rest, its margins blended
+    from the current ones into the transit envelope, so nothing jumps;
   * a new plan replaces the mission only while not flying one (the ground link answers DENIED
     to uploads meanwhile); disarming in flight needs force (the command machine asks for it).
 ``autostart`` (used by ``hexa-fleet run``) arms and starts the mission at the first tick, which
@@ -17,10 +34,27 @@ is what the in-process runner does.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import NamedTuple, Sequence
 
+from autopilot.core.flight_plan import FlightPlan, FlightPlanError, RefState, Vec3
+from autopilot.core.flight_plan_build import (LandStep, PlanOptions, ReturnStep, Step, TakeoffStep, build_plan,
+                                              helix_only_plan, hexafleet_steps, stop_plan)
 from autopilot.core.mission import Mission, MissionSample, mission_time_s
-from autopilot.ground.command_protocol import ArmRequested, MissionStartRequested, ModeRequested
+from autopilot.core.nav_plan import GeoHome, steps_from_items
+from autopilot.ground.command_protocol import (ArmRequested, LandRequested, MissionStartRequested, ModeRequested,
+                                               TakeoffRequested)
 from autopilot.ground.modes import FlightMode
+
+#: on the ground this long after the landing reference reached it = landed [s]
+TOUCHDOWN_CONFIRM_S = 0.5
+
+
+class VehiclePose(NamedTuple):
+    """The measured pose the manager plans from: W position [m], yaw [rad], ground contact."""
+
+    pos_w_m: Vec3
+    yaw_rad: float
+    on_ground: bool
 
 
 @dataclass
@@ -28,78 +62,167 @@ class FlightManager:
     mission: Mission | None
     autostart: bool = False
     helix_seq: int = 0
+    nav_items: tuple = ()
+    options: PlanOptions = field(default_factory=PlanOptions)
+    takeoff: bool = True
+    land: bool = True
+    home: GeoHome = field(default_factory=GeoHome)
+    offset_m: Vec3 = (0.0, 0.0, 0.0)   # the controller's offset delta_i (plans are built without it)
     armed: bool = False
     mode: FlightMode = FlightMode.READY
     started_us: int | None = None
     done: bool = False
+    landed: bool = False
+    plan: FlightPlan | None = None
     notes: list[str] = field(default_factory=list)   # one-line reports for STATUSTEXT / the log
     reached: list[int] = field(default_factory=list)  # MISSION_ITEM_REACHED seqs to announce
-    _frozen: MissionSample | None = None
+    _pending: list = field(default_factory=list)      # requests that need the pose (planned next tick)
+    _next_reached: int = 0
+    _ground_us: int | None = None
+    _launch_w: Vec3 | None = None
     _first_tick: bool = True
 
     @property
     def flying_mission(self) -> bool:
-        return self.mode is FlightMode.MISSION and self.started_us is not None and not self.done
+        return self.mode is FlightMode.MISSION and self.plan is not None and not self.done
 
-    def set_plan(self, mission: Mission | None, helix_seq: int = 0) -> None:
+    def set_plan(self, mission: Mission | None, helix_seq: int = 0, nav_items: Sequence = ()) -> None:
         if self.flying_mission:
             self.notes.append("plan change ignored while flying a mission")
             return
         self.mission = mission
         self.helix_seq = helix_seq
+        self.nav_items = tuple(nav_items)
 
     def apply(self, event: object, time_us: int) -> None:
         if isinstance(event, ArmRequested):
             self.armed = event.arm
             if not event.arm:
-                self.mode, self.started_us, self.done, self._frozen = FlightMode.READY, None, False, None
+                self._idle()
             self.notes.append("armed" if event.arm else "disarmed")
         elif isinstance(event, MissionStartRequested) or (
                 isinstance(event, ModeRequested) and event.mode is FlightMode.MISSION):
-            self._start(time_us)
+            if self.mission is None and not self.nav_items:
+                self.notes.append("mission start ignored: no mission")
+                return
+            self.armed = True  # MISSION_START on a disarmed vehicle is refused by the command machine
+            self._pending.append(FlightMode.MISSION)
+        elif isinstance(event, TakeoffRequested):
+            self._pending.append((FlightMode.TAKEOFF, event.altitude_m))
+        elif isinstance(event, LandRequested):
+            self._pending.append(FlightMode.LAND)
         elif isinstance(event, ModeRequested):
-            if event.mode is FlightMode.HOLD and self.started_us is not None:
-                self._freeze(time_us)
-            self.mode = event.mode
-            self.notes.append(f"mode {event.mode.name}")
+            if event.mode is FlightMode.TAKEOFF:
+                self._pending.append((FlightMode.TAKEOFF, None))
+            elif event.mode in (FlightMode.LAND, FlightMode.RTL, FlightMode.HOLD):
+                self._pending.append(event.mode)
+            else:
+                self.mode = event.mode
+                self.notes.append(f"mode {event.mode.name}")
 
-    def _start(self, time_us: int) -> None:
-        if self.mission is None:
+    # ------------------------------------------------------------------ planning
+
+    def _idle(self) -> None:
+        self.mode, self.started_us, self.done, self.plan = FlightMode.READY, None, False, None
+        self._pending.clear()
+        self._ground_us = None
+
+    def _fly(self, plan: FlightPlan, mode: FlightMode, time_us: int, note: str) -> None:
+        self.plan, self.mode, self.started_us, self.done, self.landed = plan, mode, time_us, False, False
+        self._next_reached = 0
+        self._ground_us = None
+        self.notes.append(note)
+
+    def _current(self, time_us: int) -> RefState | None:
+        if self.plan is None or self.started_us is None:
+            return None
+        return self.plan.state(self._plan_t(time_us))
+
+    def _plan_t(self, time_us: int) -> float:
+        assert self.plan is not None and self.started_us is not None
+        return mission_time_s(time_us, self.started_us) + self.plan.begin_s
+
+    def _handle(self, req, time_us: int, pose: VehiclePose) -> None:
+        if self._launch_w is None:
+            self._launch_w = pose.pos_w_m
+        try:
+            if req is FlightMode.MISSION:
+                self._start_mission(time_us, pose)
+                return
+            cur = self._current(time_us)
+            cur_margins = self.plan.sample(self._plan_t(time_us)).margins if cur is not None else None
+            if isinstance(req, tuple):  # take-off
+                if not self.armed or not pose.on_ground or cur is not None and not self.landed:
+                    self.notes.append("take-off ignored: " + ("not armed" if not self.armed else "not on the ground"))
+                    return
+                self._launch_w = pose.pos_w_m
+                plan = build_plan([TakeoffStep(req[1])], pose.pos_w_m, pose.yaw_rad, self.options, self.offset_m)
+                self._fly(plan, FlightMode.TAKEOFF, time_us, "taking off")
+                return
+            if cur is None or self.landed:
+                self.notes.append(f"{req.name} ignored: not flying")
+                return
+            steps: list[Step] = {FlightMode.LAND: [LandStep()], FlightMode.RTL: [ReturnStep()],
+                                 FlightMode.HOLD: []}[req]
+            launch = self._launch_w or pose.pos_w_m
+            plan = stop_plan(steps, cur, cur_margins, self.options, self.offset_m, launch)
+            self._fly(plan, req, time_us, f"mode {req.name}")
+        except FlightPlanError as err:
+            self.notes.append(f"{getattr(req, 'name', 'TAKEOFF')} refused: {err}")
+
+    def _start_mission(self, time_us: int, pose: VehiclePose) -> None:
+        if self.nav_items:
+            steps = steps_from_items(self.nav_items, self.home, self.mission, self.helix_seq)
+            plan = build_plan(steps, pose.pos_w_m, pose.yaw_rad, self.options, self.offset_m)
+        elif self.mission is not None and pose.on_ground and (self.takeoff or self.land):
+            steps = hexafleet_steps(self.mission, self.helix_seq, self.takeoff, self.land)
+            plan = build_plan(steps, pose.pos_w_m, pose.yaw_rad, self.options, self.offset_m)
+        elif self.mission is not None:
+            plan = helix_only_plan(self.mission, self.helix_seq)
+        else:
             self.notes.append("mission start ignored: no mission")
             return
-        if not self.armed:
-            self.armed = True  # MISSION_START on a disarmed vehicle is refused by the command machine
-        self.mode, self.started_us, self.done, self._frozen = FlightMode.MISSION, time_us, False, None
-        self.notes.append(f"mission started at t_sim = {time_us / 1e6:.3f} s")
+        self._launch_w = pose.pos_w_m
+        self._fly(plan, FlightMode.MISSION, time_us, f"mission started at t_sim = {time_us / 1e6:.3f} s "
+                                                     f"(plan t = {plan.begin_s:.3f} .. {plan.end_s:.3f} s)")
 
-    def _freeze(self, time_us: int) -> None:
-        t = mission_time_s(time_us, self.started_us)
-        if self.mission is not None:
-            t = min(t, self.mission.helix.duration_s)
-            s = self.mission.sample(t)
-            self._frozen = MissionSample(s.t_s, s.pos_m, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), s.yaw_rad,
-                                         tuple((m[0], m[1], 0.0, 0.0) for m in s.margins))
+    # ------------------------------------------------------------------ per tick
 
-    def reference(self, time_us: int) -> MissionSample | None:
-        """The sample to fly at ``time_us``, or None when the controller must be idle."""
+    def reference(self, time_us: int, pose: VehiclePose | None = None) -> MissionSample | None:
+        """The sample to fly at ``time_us``, or None when the controller must be idle.
+        ``pose``: the measured pose (None: in the air at the origin, level)."""
+        pose = pose or VehiclePose((0.0, 0.0, 0.0), 0.0, False)
         if self._first_tick:
             self._first_tick = False
-            if self.autostart:
+            if self.autostart and (self.mission is not None or self.nav_items):
                 self.armed = True
-                self._start(time_us)
-        if not self.armed or self.started_us is None or self.mission is None:
+                self._pending.append(FlightMode.MISSION)
+        while self._pending:
+            self._handle(self._pending.pop(0), time_us, pose)
+        if not self.armed or self.plan is None or self.started_us is None:
             return None
-        if self._frozen is not None:
-            return self._frozen
-        t = mission_time_s(time_us, self.started_us)
-        if t >= self.mission.helix.duration_s and not self.done:
+        plan = self.plan
+        t = mission_time_s(time_us, self.started_us) + plan.begin_s
+        while self._next_reached < len(plan.reached) and t >= plan.reached[self._next_reached][0]:
+            self.reached.append(plan.reached[self._next_reached][1])
+            self._next_reached += 1
+        if plan.touchdown_s is not None and t >= plan.touchdown_s - 1.0 and pose.on_ground:
+            if self._ground_us is None:
+                self._ground_us = time_us
+            elif (time_us - self._ground_us) / 1e6 >= TOUCHDOWN_CONFIRM_S:
+                self.reached.extend(q for _, q in plan.reached[self._next_reached:])
+                self.notes.append(f"landed at t_sim = {time_us / 1e6:.3f} s: disarmed")
+                self.armed, self.landed = False, True
+                self._idle()
+                return None
+        else:
+            self._ground_us = None
+        if t >= plan.end_s and not self.done:
             self.done = True
-            self.reached.append(self.helix_seq)
-            self.mode = FlightMode.HOLD
-            self.notes.append(f"helix complete after {self.mission.helix.duration_s:g} s: holding")
-            self._freeze(time_us)
-            return self._frozen
-        return self.mission.sample(t)
+            if plan.touchdown_s is None:
+                self.notes.append(f"{self.mode.name.lower()} complete at plan t = {plan.end_s:g} s: holding")
+                self.mode = FlightMode.HOLD
+        return plan.sample(t)
 
     def mission_time_s(self, time_us: int) -> float:
-        return 0.0 if self.started_us is None else mission_time_s(time_us, self.started_us)
+        return 0.0 if self.plan is None or self.started_us is None else self._plan_t(time_us)

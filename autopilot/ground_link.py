@@ -76,7 +76,7 @@ class GroundLinkConfig:
     home_lon_deg: float = 8.545594
     home_alt_m: float = 488.0
     ground_contact: bool = True   # False for the paper plant, which has no ground
-    takeoff_land: str | None = "take-off and landing segments are not built yet (issue 6)"
+    takeoff_land: str | None = None  # None: NAV_TAKEOFF / NAV_LAND / LAND / RTL flown (flight plans)
 
 
 @dataclass(frozen=True)
@@ -179,17 +179,20 @@ class GroundLink:
 
     def _arm_check(self) -> str | None:
         decoded = self.missions.decoded(MISSION)
-        mission = decoded[0] if decoded else None
-        if mission is None:
-            return "no mission with a helix and its envelope loaded"
+        mission, nav = (decoded[0], decoded[1]) if decoded else (None, [])
+        if mission is None and not nav:
+            return "no mission loaded (a helix with its envelope, or ordinary items)"
         s = self.snapshot
         if s is None:
             return "no state from the simulator yet"
         if not s.link_ok:
             return "the lockstep link to the simulator is down"
-        probs = vehicle_inside_envelope(mission, self.cfg.instance, s.pos_w_m, 0.0)
-        if probs:
-            return str(probs[0])
+        # a vehicle on the ground that can take off flies into its envelope (flight plan): no check
+        takes_off = s.on_ground and self.cfg.ground_contact and self.cfg.takeoff_land is None
+        if mission is not None and not takes_off and not nav:
+            probs = vehicle_inside_envelope(mission, self.cfg.instance, s.pos_w_m, 0.0)
+            if probs:
+                return str(probs[0])
         return None
 
     def _status(self) -> VehicleStatus:

@@ -28,7 +28,7 @@ from autopilot.core.params import with_param
 from autopilot.core.vehicle_controller import (Measurement, NeighbourState, VehicleControllerConfig,
                                                VehicleControllerOutput, initial_state, vehicle_step)
 from autopilot.fleet_bus import NeighbourLost, NeighbourTimeout
-from autopilot.flight_manager import FlightManager
+from autopilot.flight_manager import FlightManager, VehiclePose
 from autopilot.ground.mission_protocol import PlanAccepted, PlanCleared
 from autopilot.ground_link import ParamChanged, Snapshot
 from autopilot.vehicle_record import VehicleRecorder
@@ -77,7 +77,7 @@ def _apply_link_events(link, flight: FlightManager, cfg: VehicleControllerConfig
             if ev.mission_type != 0:
                 continue
             mission = ev.decoded[0] if ev.decoded else None
-            flight.set_plan(mission, _helix_seq(ev.items))
+            flight.set_plan(mission, _helix_seq(ev.items), ev.decoded[1] if ev.decoded else ())
             if mission is not None and not flight.flying_mission:
                 cfg = dataclasses.replace(cfg, mission=mission)
         elif isinstance(ev, PlanCleared):
@@ -158,7 +158,8 @@ def run_vehicle(client: LockstepClient, bus, cfg: VehicleControllerConfig, graph
                     recorder.bus_received += 1
                     prev_used[s] = got[s].seq
         meas = Measurement(tick.pos_w_m, tick.vel_w_mps, tick.euler_rad, tick.omega_b_rps)
-        ref = flight.reference(tick.time_us)
+        flight.offset_m = cfg.offset_m  # plans are built without the controller's offset
+        ref = flight.reference(tick.time_us, VehiclePose(tick.pos_w_m, tick.euler_rad[2], tick.on_ground))
         if ref is None:  # idle: disarmed or not started; the next mission starts from scratch
             out, st = _IDLE_OUTPUT, initial_state()
         else:

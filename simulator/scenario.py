@@ -32,6 +32,17 @@ Schema (units in the key names; frames: world z up, controller-spec §1.1)::
       fleet_name: hexafleet         # Zenoh key namespace hexafleet/<fleet_name>/<sysid>/...
     vehicles:
       - {position_m: [0.1, 0.4, 0.0], euler_rad: [0.1, 0.2, 0.2]}
+    flight:                         # optional: fly a whole flight (autopilot/core/flight_plan*.py)
+      takeoff: true                 # vehicles resting on the ground take off to the helix entry
+      land: true                    # after the helix: exit to rest, descend, touch down, disarm
+      transit_margin_m: 0.5         # transit envelope k_a = k_b outside the helix (> 0)
+      cruise_mps: 1.0               # transit speed; climb_mps, descent_mps, touchdown_mps,
+      accel_mps2: 0.5               # accel_mps2, entry_s, spinup_s likewise (PlanOptions)
+      settle_s: 10.0                # the run ends when every vehicle has landed and disarmed,
+                                    # or settle_s after the longest plan's end
+  Without ``flight`` the run starts at mission time t = 0 on the helix (as before). With it,
+  vehicles spawned at z = 0 rest on the ground; mission time t = 0 is the helix start (the
+  take-off runs at t < 0) and the report's helix figures cover 0 <= t < duration only.
 """
 from __future__ import annotations
 
@@ -150,9 +161,45 @@ class Scenario:
     controller: ControllerConfig
     broadcast: BroadcastConfig = field(default_factory=BroadcastConfig)
     sitl: SitlConfig = field(default_factory=SitlConfig)
+    flight: "FlightConfig | None" = None
 
 
-_TOP_KEYS = {"name", "mission", "mode", "duration_s", "dt_s", "seed", "plant", "wind", "noise",
+@dataclass(frozen=True)
+class FlightConfig:
+    """The scenario's ``flight`` section (schema above); speeds [m/s], times [s], margin [m]."""
+
+    takeoff: bool = True
+    land: bool = True
+    transit_margin_m: float = 0.5
+    cruise_mps: float = 1.0
+    climb_mps: float = 0.5
+    descent_mps: float = 0.5
+    touchdown_mps: float = 0.2
+    accel_mps2: float = 0.5
+    entry_s: float = 4.0
+    spinup_s: float = 1.0
+    settle_s: float = 10.0
+
+
+def _flight(f: str, d: Any) -> FlightConfig | None:
+    if d is None:
+        return None
+    keys = {k for k in FlightConfig.__dataclass_fields__}
+    _check_keys(f"{f}: flight", d, keys)
+    vals: dict[str, Any] = {}
+    for k in ("takeoff", "land"):
+        if k in d:
+            if not isinstance(d[k], bool):
+                raise ConfigError(f"{f}: flight.{k}: expected true or false, got {d[k]!r}")
+            vals[k] = d[k]
+    for k in keys - {"takeoff", "land"}:
+        if k in d:
+            vals[k] = _num(f"{f}: flight.{k}", d[k], nonneg=k in ("spinup_s", "settle_s"),
+                           positive=k not in ("spinup_s", "settle_s"))
+    return FlightConfig(**vals)
+
+
+_TOP_KEYS = {"name", "mission", "mode", "duration_s", "dt_s", "seed", "plant", "wind", "noise", "flight",
              "graph", "controller", "vehicles", "broadcast", "sitl"}
 
 
@@ -268,9 +315,11 @@ def parse_scenario(data: dict, path: str = "<scenario>") -> Scenario:
     mission_path = mission if Path(mission).is_absolute() else str((Path(path).parent / mission).resolve())
 
     fleet = FleetConfig(plant=plant, spawns=tuple(spawns), dt_s=dt_s, seed=seed, wind=wind, noise=noise)
+    if data.get("flight") is not None and kind != "rigid":
+        raise ConfigError(f"{f}: flight: take-off and landing need plant.kind 'rigid' (the paper plant has no ground)")
     return Scenario(path=path, name=str(data.get("name", Path(path).stem)), mode=mode,
                     mission_path=mission_path, duration_s=duration, fleet=fleet, graph=graph,
-                    controller=controller, broadcast=broadcast, sitl=sitl)
+                    controller=controller, broadcast=broadcast, sitl=sitl, flight=_flight(f, data.get("flight")))
 
 
 def load_scenario(path: str | Path) -> Scenario:

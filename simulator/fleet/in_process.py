@@ -7,7 +7,9 @@ It applies exactly the SITL's rules, so that the two agree sample for sample:
     actuator values rounded to float32 (``quantise_actuators``);
   * neighbour data published at tick k is used from tick k+1 (``NeighbourState``);
   * a vehicle publishes when its broadcast trigger fires (every tick by default).
-Mission time t = 0 is the first tick (the paper's scenario starts on the helix).
+Mission time t = 0 is the first tick (the paper's scenario starts on the helix). With the
+scenario's ``flight`` section the run is a whole flight instead (take-off -> helix -> landing,
+mission time t = 0 at the helix start; rules and report: simulator/fleet/in_process_flight.py).
 """
 from __future__ import annotations
 
@@ -25,6 +27,7 @@ from autopilot.core.vehicle_controller import (Measurement, NeighbourState, Vehi
 from autopilot.mission_file import load_mission
 from autopilot.vehicle_setup import broadcast_params, build_vehicle, scenario_graph
 from simulator.fleet.history import RunHistory
+from simulator.fleet.in_process_flight import IDLE_OUTPUT, FleetFlight
 from simulator.fleet.report import vehicle_report
 from simulator.plant_factory import FleetSimulation
 from simulator.scenario import Scenario
@@ -85,6 +88,9 @@ def run_strategy(scenario: Scenario, mission: Mission, strategy: str, duration_s
     noise = sim.noise
     f32, f64 = np.float32, np.float64
     concatenate, isfinite, absolute = np.concatenate, np.isfinite, np.abs
+    flight = None
+    if scenario.flight is not None:  # a whole flight (in_process_flight.py), planned at tick 0
+        n_ticks = 1 << 40                 # ends when all have landed, or at FleetFlight.max_ticks
     t0 = time.perf_counter()
     k = 0
     # The loop creates no reference cycles (tuples, NamedTuples, arrays: freed by refcount), so
@@ -101,7 +107,18 @@ def run_strategy(scenario: Scenario, mission: Mission, strategy: str, duration_s
             noisy = noise.apply(true)
             rows = concatenate([noisy.pos_w_m, noisy.vel_w_mps, noisy.euler_rad, noisy.omega_b_rps],
                                axis=1).astype(f32).tolist()
-            ref = mission.sample(t)
+            if scenario.flight is None:
+                ref = mission.sample(t)
+            else:
+                if flight is None:  # from the wire's tick-0 state, as each vehicle's manager plans
+                    flight = FleetFlight(scenario.flight, mission, configs, rows, true.on_ground, dt)
+                    hist = RunHistory.allocate(flight.max_ticks, n)
+                if k >= flight.max_ticks:
+                    break
+                refs = flight.refs(time_us, rows, true.on_ground)
+                if flight.finished:
+                    flight.rec_t.pop(), flight.rec_ref.pop(), flight.rec_margin.pop(), flight.rec_armed.pop()
+                    break
             inbox = list(published)  # what was published up to tick k-1
             for i in range(n):  # received: neighbour messages that entered this tick's computation
                 for m in in_nbrs[i]:
@@ -113,7 +130,13 @@ def run_strategy(scenario: Scenario, mission: Mission, strategy: str, duration_s
                 r = rows[i]
                 angles = (r[6], r[7], r[8])
                 meas_i = Measurement((r[0], r[1], r[2]), (r[3], r[4], r[5]), angles, (r[9], r[10], r[11]))
-                out, states[i] = vehicle_step(configs[i], states[i], meas_i, ref, [inbox[m] for m in in_nbrs[i]])
+                if flight is None:
+                    out, states[i] = vehicle_step(configs[i], states[i], meas_i, ref, [inbox[m] for m in in_nbrs[i]])
+                elif refs[i] is None:  # idle (disarmed): rotors stopped, controller reset
+                    out, states[i] = IDLE_OUTPUT, initial_state()
+                else:
+                    out, states[i] = vehicle_step(configs[i], states[i], meas_i, refs[i],
+                                                  [inbox[m] for m in in_nbrs[i]])
                 acts.append(out.actuators)
                 rec_out[i].append(out)
                 # neighbour broadcast (its own trigger; spec §9 item 2, issue 4)
@@ -128,9 +151,10 @@ def run_strategy(scenario: Scenario, mission: Mission, strategy: str, duration_s
             true_rows = concatenate([true.pos_w_m, true.euler_rad], axis=1)
             rec_true.append(true_rows)
             rec_act.append(act)
+            ref_w = (np.asarray(ref.pos_m) + offsets_arr) if flight is None else flight.ref_positions(refs, true.pos_w_m)
             if not (isfinite(act).all() and isfinite(true_rows).all()) or \
-                    absolute(true.pos_w_m - np.asarray(ref.pos_m) - offsets_arr).max() > DIVERGENCE_ERROR_M:
-                diverged_at = t
+                    absolute(true.pos_w_m - ref_w).max() > DIVERGENCE_ERROR_M:
+                diverged_at = t if flight is None else flight.rec_t[-1]
                 break
             sim.step(act)
     finally:
@@ -150,17 +174,24 @@ def run_strategy(scenario: Scenario, mission: Mission, strategy: str, duration_s
             hist.held_cmd[:ticks, i] = [x.held_cmd for x in o]
             hist.events[:ticks, i] = [x.fired for x in o]
             hist.barrier[:ticks, i] = [x.barrier for x in o]
-        pos_ref = np.array([mission.helix.position(tk) for tk in hist.t_s[:ticks]])
-        hist.ref_w_m[:ticks] = pos_ref[:, None, :] + offsets_arr[None, :, :]
+        if flight is None:
+            pos_ref = np.array([mission.helix.position(tk) for tk in hist.t_s[:ticks]])
+            hist.ref_w_m[:ticks] = pos_ref[:, None, :] + offsets_arr[None, :, :]
+        else:
+            flight.fill(hist, ticks)
     wall = time.perf_counter() - t0
     h = hist.trimmed()
+    hv = h if flight is None else flight.helix_window(h)  # helix figures: 0 <= t < duration
     u_limit = vehicles[0].params.attitude[0].u_n
     report = {
         "strategy": strategy,
         "diverged_at_s": diverged_at,
         "wall_s": wall,
-        "vehicles": [vehicle_report(h, mission, i, u_limit, sent[i], received[i]) for i in range(n)],
+        "vehicles": [vehicle_report(hv, mission, i, u_limit, sent[i], received[i]) for i in range(n)],
     }
+    if flight is not None:
+        report["flight"] = flight.report(h, sim.true_state())
+        return report, h
     for i in range(n):
         assert tuple(report["vehicles"][i]["events"].values()) == event_counts(states[i])
     return report, h

@@ -1,0 +1,49 @@
+# A whole flight (issues 5, 6): four rigid hexa_2kg vehicles resting on the ground take off,
+# enter the paper's helix C2 (its p, v, a and yaw rate matched), fly one revolution, leave it
+# C2, descend, touch down at 0.2 m/s and disarm. Mission time t = 0 is the helix start.
+# Segments and envelopes: autopilot/core/flight_plan.py, flight_plan_build.py; in-process rules
+# and report: simulator/fleet/in_process_flight.py. Gains: the `flight` preset (cascade).
+name: flight-full
+mission: flight_full_mission.yaml
+mode: cascade
+dt_s: 0.001
+seed: 1
+plant:
+  kind: rigid
+  airframe: hexa_2kg
+wind:                          # light breeze with turbulence (as missions/flight_helix.yaml)
+  mean_w_mps: [1.5, 0.5, 0.0]
+  gust_std_mps: 0.4
+  gust_time_constant_s: 2.0
+noise:                         # as missions/flight_helix.yaml (RTK/EKF-class position and velocity, AHRS, gyro)
+  position_std_m: 0.002
+  velocity_std_mps: 0.02
+  angle_std_rad: 0.001
+  rate_std_rps: 0.003
+graph:                         # spec §6 adjacency; b_i = 3 for the followers (docs/flight_tuning.md step 6)
+  leader_gains: [1, 3, 3, 3]
+  adjacency:
+    - [0, 0, 0, 0]
+    - [1, 0, 0, 0]
+    - [0, 1, 0, 0]
+    - [1, 0, 1, 0]
+controller:
+  preset: flight
+  strategy: relative
+flight:
+  takeoff: true
+  land: true
+  transit_margin_m: 0.5        # transit envelope about the reference outside the helix
+  cruise_mps: 1.0
+  climb_mps: 1.0
+  descent_mps: 1.0
+  touchdown_mps: 0.2
+  accel_mps2: 0.5
+  entry_s: 3.0                 # helix entry/exit quintics and their margin blends
+  spinup_s: 1.0
+  settle_s: 5.0
+vehicles:                      # resting on the ground (z = 0) under each helix start (0, 0.5) + offset
+  - {position_m: [0.0, 0.5, 0.0], euler_rad: [0.0, 0.0, 0.0]}
+  - {position_m: [2.5, 0.5, 0.0], euler_rad: [0.0, 0.0, 0.0]}
+  - {position_m: [0.0, 3.0, 0.0], euler_rad: [0.0, 0.0, 0.0]}
+  - {position_m: [2.5, 3.0, 0.0], euler_rad: [0.0, 0.0, 0.0]}

@@ -1,0 +1,173 @@
+"""Whole flights in the in-process runner: the scenario's ``flight`` section (take-off ->
+helix -> landing), one ``FlightManager`` per vehicle exactly as the SITL autopilot runs it.
+
+Rules (the same as autopilot/flight_manager.py, which decides everything):
+  * every vehicle autostarts its mission at tick 0 and plans from its measured pose (the wire's
+    float32 state) and ground contact; a vehicle resting on the ground takes off;
+  * the fleet shares one mission clock: a vehicle whose plan is shorter before the helix gets a
+    longer spin-up hold, so every helix starts at the same tick (mission time t = 0);
+  * a vehicle that has landed disarms: its controller is idle (rotors stopped) and reset;
+  * the run ends when every vehicle has landed and disarmed, or ``settle_s`` after the longest
+    plan's end.
+Report: the standard per-vehicle figures (``vehicles``) cover the helix only, 0 <= t < duration,
+against the helix envelope; ``flight`` reports the whole flight per vehicle: plan-envelope
+violations and margins (transit + helix envelope, i.e. the margins the controller flew), errors,
+events, MISSION_ITEM_REACHED order, landing time and final state.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from autopilot.core.flight_plan_build import PlanOptions, build_plan, hexafleet_steps
+from autopilot.core.mission import Mission, MissionSample, mission_time_s
+from autopilot.core.vehicle_controller import VehicleControllerConfig, VehicleControllerOutput
+from autopilot.flight_manager import FlightManager, VehiclePose
+from simulator.fleet.history import RunHistory
+from simulator.scenario import FlightConfig
+
+#: what a disarmed (idle) vehicle outputs: rotors stopped / channel inputs zero
+IDLE_OUTPUT = VehicleControllerOutput((0.0,) * 6, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0),
+                                      (False, False, False), 0.0, (0.0, 0.0, 0.0), (1.0, 1.0, 1.0),
+                                      (False, False, False))
+
+
+def plan_options(fc: FlightConfig) -> PlanOptions:
+    return PlanOptions(cruise_mps=fc.cruise_mps, climb_mps=fc.climb_mps, descent_mps=fc.descent_mps,
+                       touchdown_mps=fc.touchdown_mps, accel_mps2=fc.accel_mps2, transit_margin_m=fc.transit_margin_m,
+                       entry_s=fc.entry_s, spinup_s=fc.spinup_s)
+
+
+def _pose(row, on_ground: bool) -> VehiclePose:
+    return VehiclePose((row[0], row[1], row[2]), row[8], bool(on_ground))
+
+
+class FleetFlight:
+    """Per-vehicle flight managers of one in-process run, and their record."""
+
+    def __init__(self, fc: FlightConfig, mission: Mission, configs: list[VehicleControllerConfig],
+                 rows0: list, on_ground0, dt_s: float) -> None:
+        self.fc = fc
+        self.mission = mission
+        base = plan_options(fc)
+        n = len(configs)
+        # pad the spin-up so that every helix starts at the same tick (module rule)
+        begins = []
+        for i, c in enumerate(configs):
+            if on_ground0[i]:
+                p = build_plan(hexafleet_steps(mission, 0, fc.takeoff, fc.land), tuple(rows0[i][0:3]), rows0[i][8],
+                               base, c.offset_m)
+                begins.append(p.begin_s)
+            else:
+                begins.append(0.0)
+        first = min(begins)
+        self.begin_s = first   # mission time of tick 0 (every ground vehicle's plan begins there)
+        self.start_us: int | None = None
+        self.managers = []
+        for i, c in enumerate(configs):
+            opt = base if not on_ground0[i] else dataclasses.replace(base, spinup_s=base.spinup_s + begins[i] - first)
+            self.managers.append(FlightManager(mission, autostart=True, options=opt, takeoff=fc.takeoff, land=fc.land,
+                                               offset_m=c.offset_m))
+        self.offsets = np.array([c.offset_m for c in configs], dtype=float)
+        span = max(p_end - b for p_end, b in zip(self._plan_ends(configs, rows0, on_ground0, base, begins, first),
+                                                 begins))
+        self.max_ticks = int(math.ceil((span + fc.settle_s) / dt_s))
+        self.n = n
+        self.rec_t: list[float] = []
+        self.rec_ref: list[list] = []
+        self.rec_margin: list[list] = []
+        self.rec_armed: list[list[bool]] = []
+        self.landed_at: list[float | None] = [None] * n
+        self.reached: list[list[int]] = [[] for _ in range(n)]
+
+    def _plan_ends(self, configs, rows0, on_ground0, base, begins, first):
+        ends = []
+        for i, c in enumerate(configs):
+            if on_ground0[i]:
+                opt = dataclasses.replace(base, spinup_s=base.spinup_s + begins[i] - first)
+                ends.append(build_plan(hexafleet_steps(self.mission, 0, self.fc.takeoff, self.fc.land),
+                                       tuple(rows0[i][0:3]), rows0[i][8], opt, c.offset_m).end_s)
+            else:
+                ends.append(self.mission.helix.duration_s)
+        return ends
+
+    @property
+    def finished(self) -> bool:
+        """Every vehicle has landed and disarmed."""
+        return all(m.landed and not m.armed for m in self.managers)
+
+    def refs(self, time_us: int, rows: list, on_ground) -> list[MissionSample | None]:
+        """Each vehicle's reference at ``time_us`` (None: idle), recorded for the report."""
+        if self.start_us is None:
+            self.start_us = time_us
+        t = mission_time_s(time_us, self.start_us) + self.begin_s
+        out = []
+        for i, m in enumerate(self.managers):
+            r = m.reference(time_us, _pose(rows[i], on_ground[i]))
+            m.notes.clear()
+            if m.reached:
+                self.reached[i].extend(m.reached)
+                m.reached.clear()
+            if m.landed and self.landed_at[i] is None:
+                self.landed_at[i] = t
+            out.append(r)
+        self.rec_t.append(t)
+        self.rec_ref.append([r.pos_m if r is not None else (math.nan,) * 3 for r in out])
+        self.rec_margin.append([tuple((g[0], g[1]) for g in r.margins) if r is not None else ((math.nan,) * 2,) * 3
+                                for r in out])
+        self.rec_armed.append([r is not None for r in out])
+        return out
+
+    def ref_positions(self, refs: list[MissionSample | None], true_pos: np.ndarray) -> np.ndarray:
+        """(N, 3) references with offsets; an idle vehicle counts as on its reference."""
+        return np.array([np.asarray(r.pos_m) + self.offsets[i] if r is not None else true_pos[i]
+                         for i, r in enumerate(refs)])
+
+    def fill(self, hist: RunHistory, ticks: int) -> None:
+        """Mission time and references (with offsets; NaN while idle) into the history."""
+        hist.t_s[:ticks] = self.rec_t[:ticks]
+        hist.ref_w_m[:ticks] = np.asarray(self.rec_ref[:ticks]) + self.offsets[None, :, :]
+
+    def helix_window(self, h: RunHistory) -> RunHistory:
+        """The samples of the helix, 0 <= t < duration (what the helix figures cover)."""
+        k = np.flatnonzero((h.t_s >= 0.0) & (h.t_s < self.mission.helix.duration_s))
+        a, b = (int(k[0]), int(k[-1]) + 1) if len(k) else (0, 0)
+        return RunHistory(h.t_s[a:b], h.pos_w_m[a:b], h.ref_w_m[a:b], h.euler_rad[a:b], h.att_ref_rad[a:b],
+                          h.held_cmd[a:b], h.events[a:b], h.actuators[a:b], h.barrier[a:b], b - a)
+
+    def report(self, h: RunHistory, final_state) -> dict:
+        """The whole-flight figures per vehicle (module docstring)."""
+        T = h.n_ticks
+        margins = np.asarray(self.rec_margin[:T], dtype=float)     # (T, N, 3, 2): k_a, k_b
+        armed = np.asarray(self.rec_armed[:T], dtype=bool)          # (T, N)
+        s = h.pos_w_m - h.ref_w_m                                   # (T, N, 3)
+        out = []
+        for i in range(self.n):
+            a = armed[:, i]
+            si, ka, kb = s[a, i, :], margins[a, i, :, 0], margins[a, i, :, 1]
+            with np.errstate(divide="ignore", invalid="ignore"):
+                frac = np.where(si > 0.0, 1.0 - si / kb, 1.0 + si / ka)
+            viol = ((si <= -ka) | (si >= kb)).sum(axis=0) if a.any() else np.zeros(3)
+            m = self.managers[i]
+            out.append({
+                "sysid": i + 1,
+                "armed_samples": int(a.sum()),
+                "plan_envelope_violations": {ax: int(viol[n]) for n, ax in enumerate("xyz")},
+                "min_plan_margin": {ax: float(frac[:, n].min()) if a.any() else None for n, ax in enumerate("xyz")},
+                "max_abs_error_m": {ax: float(np.abs(si[:, n]).max()) if a.any() else None
+                                    for n, ax in enumerate("xyz")},
+                "events": {c: int(h.events[:, i, q].sum()) for q, c in enumerate(("roll", "pitch", "yaw"))},
+                "reached": list(self.reached[i]),
+                "landed": bool(m.landed),
+                "landed_at_s": self.landed_at[i],
+                "armed_at_end": bool(m.armed),
+                "final_on_ground": bool(final_state.on_ground[i]),
+                "final_pos_w_m": [float(v) for v in final_state.pos_w_m[i]],
+                "final_speed_mps": float(np.linalg.norm(final_state.vel_w_mps[i])),
+            })
+        return {"helix_figures": "0 <= t < helix duration; take-off and landing in 'flight'",
+                "mission_time_begin_s": float(h.t_s[0]) if T else None,
+                "mission_time_end_s": float(h.t_s[-1]) if T else None,
+                "all_landed": self.finished, "vehicles": out}
