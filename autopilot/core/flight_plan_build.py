@@ -35,6 +35,10 @@ from autopilot.core.flight_plan import (BlendMargin, FlightPlan, FlightPlanError
 from autopilot.core.mission import Mission
 
 
+#: a take-off starting this close to the ground starts with the spin-up hold [m]
+ON_GROUND_M = 0.1
+
+
 @dataclass(frozen=True)
 class PlanOptions:
     """Speeds [m/s], acceleration [m/s^2], heights [m], times [s] of the segments built here.
@@ -199,7 +203,7 @@ class _Builder:
     # ----------------------------------------------------------------------- steps
 
     def takeoff(self, st: TakeoffStep, nxt: Step | None) -> None:
-        if self.cur.pos_m[2] <= self.ground + 1e-6:
+        if self.cur.pos_m[2] <= self.ground + ON_GROUND_M:  # measured on the ground (noise: cm)
             self.hold("spin-up", self.opt.spinup_s)
         if st.altitude_m is not None:
             z = st.altitude_m - self.off[2]

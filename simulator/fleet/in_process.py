@@ -113,12 +113,9 @@ def run_strategy(scenario: Scenario, mission: Mission, strategy: str, duration_s
                 if flight is None:  # from the wire's tick-0 state, as each vehicle's manager plans
                     flight = FleetFlight(scenario.flight, mission, configs, rows, true.on_ground, dt)
                     hist = RunHistory.allocate(flight.max_ticks, n)
-                if k >= flight.max_ticks:
+                if k >= flight.max_ticks or flight.finished:  # the tick after the last disarm is not flown
                     break
                 refs = flight.refs(time_us, rows, true.on_ground)
-                if flight.finished:
-                    flight.rec_t.pop(), flight.rec_ref.pop(), flight.rec_margin.pop(), flight.rec_armed.pop()
-                    break
             inbox = list(published)  # what was published up to tick k-1
             for i in range(n):  # received: neighbour messages that entered this tick's computation
                 for m in in_nbrs[i]:

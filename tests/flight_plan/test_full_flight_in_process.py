@@ -1,0 +1,88 @@
+"""A whole flight in process (missions/flight_full.yaml): four rigid hexa_2kg vehicles resting on
+the ground take off, fly one helix revolution, land and disarm.
+
+Truths: the paper's envelope re-derived here from its formulas (controller-spec §5.4) about each
+offset, on the plant's true positions, over the helix (0 <= t < D); the transit envelope (0.5 m
+about the reference) outside it; the ground plane z = 0 of the rigid plant.
+"""
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from autopilot.mission_file import load_mission
+from simulator.fleet.in_process import run_strategy
+from simulator.scenario import load_scenario
+
+ROOT = Path(__file__).resolve().parents[2]
+SCENARIO = ROOT / "missions" / "flight_full.yaml"
+
+
+@pytest.fixture(scope="module")
+def flown():
+    sc = load_scenario(SCENARIO)
+    mission = load_mission(sc.mission_path)
+    report, hist = run_strategy(sc, mission, "relative", 1.0)   # duration: the flight decides
+    return sc, mission, report, hist
+
+
+def test_starts_resting_on_the_ground_and_t0_is_the_helix_start(flown):
+    sc, mission, report, h = flown
+    assert sc.fleet.noise.enabled and sc.fleet.wind.gust_std_mps > 0.0
+    np.testing.assert_array_equal(h.pos_w_m[0, :, 2], 0.0)
+    assert h.t_s[0] < -5.0                         # the take-off runs at negative mission time
+    k0 = int(np.argmin(np.abs(h.t_s)))
+    assert abs(h.t_s[k0]) < 1e-3
+    off = np.asarray(mission.offsets_m)
+    np.testing.assert_allclose(h.ref_w_m[k0], off + (0.0, 0.5, 0.0), atol=1e-3)  # y_d(0) = (0, r, 0)
+
+
+def test_helix_holds_the_paper_envelope_and_really_flies_it(flown):
+    sc, mission, report, h = flown
+    D = mission.helix.duration_s
+    on = (h.t_s >= 0.0) & (h.t_s < D)
+    t = h.t_s[on][:, None]
+    off = np.asarray(mission.offsets_m)[None]
+    x, y, z = (h.pos_w_m[on][:, :, n] - off[:, :, n] for n in range(3))
+    inside = ((0.4 * np.sin(t) - 0.5 < x) & (x < 0.6 + 0.1 * np.cos(t)) & (0.4 * np.cos(t) - 0.5 < y)
+              & (y < 0.6 + 0.1 * np.sin(t)) & (0.5 * t - 0.8 < z) & (z < 0.5 * t + 0.8))
+    assert inside.all()
+    assert report["diverged_at_s"] is None
+    for v in report["vehicles"]:
+        assert v["samples"] == on.sum() and v["envelope_violations"] == {"x": 0, "y": 0, "z": 0}
+    r = np.hypot(x, y)
+    assert np.abs(r - 0.5).max() < 0.1
+    assert z[-1] == pytest.approx(0.5 * D, abs=0.15)
+
+
+def test_transit_envelope_holds_outside_the_helix(flown):
+    sc, mission, report, h = flown
+    D = mission.helix.duration_s
+    armed = np.isfinite(h.ref_w_m[:, :, 0])
+    out = ((h.t_s < 0.0) | (h.t_s >= D))[:, None] & armed
+    err = np.abs(h.pos_w_m - h.ref_w_m)[out]
+    assert err.max() < sc.flight.transit_margin_m     # the margin the controller flew outside the helix
+    for v in report["flight"]["vehicles"]:
+        assert v["plan_envelope_violations"] == {"x": 0, "y": 0, "z": 0}
+        assert min(v["min_plan_margin"].values()) > 0.5
+
+
+def test_ends_with_every_vehicle_resting_on_the_ground_disarmed(flown):
+    sc, mission, report, h = flown
+    f = report["flight"]
+    assert f["all_landed"]
+    for v in f["vehicles"]:
+        assert v["landed"] and not v["armed_at_end"] and v["final_on_ground"]
+        assert v["final_pos_w_m"][2] == 0.0 and v["final_speed_mps"] == 0.0
+        assert v["reached"] == [0]                          # the helix item (seq 0)
+    # near the launch pads (the landing is under the helix exit) and never below the ground
+    assert (h.pos_w_m[:, :, 2] >= 0.0).all()
+    end = h.pos_w_m[-1]
+    pads = np.array([s.position_m for s in sc.fleet.spawns])
+    assert np.hypot(*(end - pads)[:, :2].T).max() < 2.0
+    # disarmed after the touchdown: idle actuators (rotors stopped) from then on, resting at z = 0
+    for i, v in enumerate(f["vehicles"]):
+        after = h.t_s >= v["landed_at_s"]
+        assert after.sum() >= 1 and v["landed_at_s"] > mission.helix.duration_s
+        np.testing.assert_array_equal(h.actuators[after, i], 0.0)
+        np.testing.assert_array_equal(h.pos_w_m[after, i, 2], 0.0)
