@@ -121,7 +121,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seeds", type=int, default=10)
     ap.add_argument("--duration", type=float, default=30.0)
     ap.add_argument("--long", type=float, default=120.0)
-    ap.add_argument("--scales", default="1.25,1.5,2.0,3.0")
+    ap.add_argument("--scales", default="1.1,1.25,1.5,2.0,3.0")
     ap.add_argument("--set", action="append", default=[], metavar="NAME=VALUE")
     ap.add_argument("--only", default="acceptance,long,attitude,scale")
     ap.add_argument("--json", required=True)

@@ -22,13 +22,13 @@ noise:                         # white, per 1 ms sample, on the state sent to th
   velocity_std_mps: 0.02       # cm/s: EKF velocity with RTK / optical flow (PX4 EKF2 ~0.02-0.05)
   angle_std_rad: 0.001         # mrad: roll/pitch of a tactical-grade AHRS / EKF (~0.05 deg)
   rate_std_rps: 0.003          # ~0.17 deg/s: MEMS gyro (BMI088 0.014 deg/s/rtHz) after the 80 Hz LPF
-graph:                         # spec §6 adjacency; leader gains raised (docs/flight_tuning.md step 6)
-  leader_gains: [1, 3, 3, 3]   # b_i > 0 for all (spec §9 item 5): anchors each vehicle to its own reference
-  adjacency:
-    - [0, 0, 0, 0]
-    - [1, 0, 0, 0]
-    - [0, 1, 0, 0]
-    - [1, 0, 1, 0]
+graph:                         # spec §6 spanning tree, weights 0.1 (docs/flight_tuning.md, phase 2 step P2)
+  leader_gains: [1, 1, 1, 1]   # b_i > 0 for all (spec §9 item 5): anchors each vehicle to its own reference
+  adjacency:                   # a_im = 0.1: with 1 (phase 1: b 1/3/3/3) followers diverge on 6 of 10 seeds
+    - [0.0, 0.0, 0.0, 0.0]
+    - [0.1, 0.0, 0.0, 0.0]
+    - [0.0, 0.1, 0.0, 0.0]
+    - [0.1, 0.0, 0.1, 0.0]
 controller:
   preset: flight
   strategy: relative

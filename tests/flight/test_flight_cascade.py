@@ -1,4 +1,4 @@
-"""Flight mode (issue 6, phase 1): the cascade on the rigid hexa_2kg with wind and noise.
+"""Flight mode (issue 6, phases 1-2): the cascade on the rigid hexa_2kg with wind and noise.
 
 Envelopes are re-derived here from the paper's formulas (controller-spec §5.4) plus each
 vehicle's offset, and checked on the plant's true positions at every 1 ms sample; the
@@ -45,7 +45,9 @@ def _paper_envelope_holds(hist, offsets) -> np.ndarray:
             & (0.5 * t - 0.8 < z) & (z < 0.5 * t + 0.8))
 
 
-@pytest.mark.parametrize("seed", [1, 3])
+# seeds 2 and 6 diverged at 6.7 s and 4.7 s with phase 1's graph (b = 1/3/3/3, a = 1): the 8 s
+# flights fail if the coupling regresses (docs/flight_tuning.md, phase 2)
+@pytest.mark.parametrize("seed", [2, 6])
 def test_cascade_flight_holds_the_paper_envelope_with_wind_and_noise(seed):
     sc, mission, report, hist = _fly(seed)
     assert sc.fleet.noise.enabled and sc.fleet.wind.gust_std_mps > 0.0  # the disturbances are on
@@ -69,9 +71,6 @@ def test_cascade_flight_holds_the_paper_envelope_with_wind_and_noise(seed):
             assert d.min() > 1.5
 
 
-@pytest.mark.xfail(strict=True, reason="known weakness (docs/flight_tuning.md, open problems): with the paper's "
-                   "initial attitude errors a follower's attitude loop enters a growing limit cycle and the run "
-                   "diverges at ~4.5 s (seed 1); strict, so this flags the day it passes")
 def test_paper_initial_attitude_errors_are_recovered():
     sc, mission, report, hist = _fly(1, eulers=PAPER_EULER)
     np.testing.assert_allclose(hist.euler_rad[0], np.array(PAPER_EULER), atol=1e-6)  # spawned tilted
@@ -79,8 +78,14 @@ def test_paper_initial_attitude_errors_are_recovered():
     err = hist.euler_rad - hist.att_ref_rad
     err[..., 2] = (err[..., 2] + math.pi) % (2 * math.pi) - math.pi
     late = hist.t_s > 3.0
-    assert np.abs(err[late, :, :2]).max() < 0.15  # roll/pitch back on their references
-    assert _paper_envelope_holds(hist, mission.offsets_m)[late].all()
+    # roll/pitch back on their references: spawned 0.1-0.5 rad off, after 3 s the RMS error is that of
+    # a level start (0.03-0.05 rad, mostly the 50 Hz reference's noise steps, which also give single
+    # samples of ~0.2 rad in a level start; measured, docs/flight_tuning.md phase 2)
+    assert np.sqrt((err[late, :, :2] ** 2).mean(axis=0)).max() < 0.06
+    assert np.abs(err[late, :, :2]).max() < 0.3
+    # phase 2 (docs/flight_tuning.md): the tilted start no longer leaves the envelope at all
+    inside = _paper_envelope_holds(hist, mission.offsets_m)
+    assert inside.all(), f"first violation at t = {hist.t_s[np.argmin(inside.all(axis=1))]:.3f} s"
 
 
 def test_flight_preset_matches_the_airframe_limits():
