@@ -1,0 +1,77 @@
+"""FlightManager (autopilot/flight_manager.py) on sim time, driven with hand-made poses."""
+import dataclasses
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from autopilot.core.flight_plan_build import PlanOptions
+from autopilot.flight_manager import TOUCHDOWN_CONFIRM_S, FlightManager, VehiclePose
+from autopilot.ground.command_protocol import ArmRequested, LandRequested, ModeRequested, TakeoffRequested
+from autopilot.ground.modes import FlightMode
+from autopilot.mission_file import load_mission
+
+ROOT = Path(__file__).resolve().parents[2]
+MISSION = load_mission(ROOT / "missions" / "flight_full_mission.yaml")
+OFF = MISSION.offset(0)
+AIR = VehiclePose((0.0, 0.5, 1.5), 0.0, False)
+GROUND = VehiclePose((0.0, 0.5, 0.0), 0.0, True)
+
+
+def test_in_the_air_the_helix_is_flown_bit_identically_then_hold():
+    fm = FlightManager(MISSION, autostart=True, helix_seq=4, offset_m=OFF)
+    for k, us in enumerate((1_000_000, 1_001_000, 3_500_000)):
+        ref = fm.reference(us, AIR)
+        assert ref == MISSION.sample((us - 1_000_000) / 1e6)
+    D = MISSION.helix.duration_s
+    end_us = 1_000_000 + int(D * 1e6)
+    ref = fm.reference(end_us, AIR)
+    assert fm.reached == [4] and fm.mode is FlightMode.HOLD
+    s = MISSION.sample(D)
+    assert ref.pos_m == s.pos_m and ref.vel_mps == (0.0, 0.0, 0.0)
+
+
+def test_from_the_ground_takeoff_helix_landing_then_disarm():
+    fm = FlightManager(MISSION, autostart=True, helix_seq=0, offset_m=OFF)
+    ref = fm.reference(0, GROUND)
+    plan = fm.plan
+    assert plan.begin_s < -5.0 and fm.mission_time_s(0) == plan.begin_s
+    np.testing.assert_allclose(ref.pos_m, np.subtract(GROUND.pos_w_m, OFF), atol=1e-12)
+    to_us = lambda t: int(round((t - plan.begin_s) * 1e6))
+    assert fm.reference(to_us(0.0), AIR).pos_m == pytest.approx(MISSION.sample(0.0).pos_m, abs=1e-6)  # t on whole us
+    fm.reference(to_us(MISSION.helix.duration_s + 0.01), AIR)
+    assert fm.reached == [0] and fm.armed
+    td = plan.touchdown_s
+    fm.reference(to_us(td), GROUND)              # on the ground: the confirmation timer starts
+    assert fm.armed
+    assert fm.reference(to_us(td + TOUCHDOWN_CONFIRM_S + 0.001), GROUND) is None
+    assert not fm.armed and fm.landed and fm.mode is FlightMode.READY
+    assert fm.reference(to_us(td + 5.0), GROUND) is None  # waits disarmed
+
+
+def test_land_mid_helix_is_continuous_and_ends_disarmed():
+    fm = FlightManager(MISSION, autostart=True, offset_m=OFF)
+    fm.reference(0, AIR)
+    before = fm.reference(2_000_000, AIR)
+    fm.apply(LandRequested(), 2_001_000)
+    after = fm.reference(2_001_000, AIR)
+    assert fm.mode is FlightMode.LAND
+    # one tick later: position moved by about v dt, velocity and margins continuous
+    np.testing.assert_allclose(after.pos_m, np.add(before.pos_m, np.multiply(before.vel_mps, 1e-3)), atol=1e-5)
+    np.testing.assert_allclose(after.vel_mps, before.vel_mps, atol=1e-3)
+    np.testing.assert_allclose(np.array(after.margins)[:, :2], np.array(before.margins)[:, :2], atol=1e-3)
+    td_us = 2_001_000 + int(fm.plan.touchdown_s * 1e6)
+    fm.reference(td_us, GROUND)
+    assert fm.reference(td_us + 600_000, GROUND) is None and fm.landed
+
+
+def test_takeoff_command_climbs_and_holds_and_needs_ground_and_arming():
+    fm = FlightManager(MISSION, options=PlanOptions(takeoff_alt_m=3.0), offset_m=OFF)
+    fm.apply(TakeoffRequested(None), 0)
+    assert fm.reference(0, GROUND) is None and "not armed" in fm.notes[-1]
+    fm.apply(ArmRequested(True, False), 1000)
+    fm.apply(ModeRequested(FlightMode.TAKEOFF), 1000)
+    fm.reference(1000, GROUND)
+    assert fm.mode is FlightMode.TAKEOFF
+    end = fm.reference(1000 + int(fm.plan.end_s * 1e6) + 1, AIR)
+    assert end.pos_m[2] + OFF[2] == pytest.approx(3.0, abs=1e-9) and fm.mode is FlightMode.HOLD
