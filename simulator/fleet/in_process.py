@@ -179,12 +179,12 @@ def run_strategy(scenario: Scenario, mission: Mission, strategy: str, duration_s
     wall = time.perf_counter() - t0
     h = hist.trimmed()
     hv = h if flight is None else flight.helix_window(h)  # helix figures: 0 <= t < duration
-    u_limit = vehicles[0].params.attitude[0].u_n
     report = {
         "strategy": strategy,
         "diverged_at_s": diverged_at,
         "wall_s": wall,
-        "vehicles": [vehicle_report(hv, mission, i, u_limit, sent[i], received[i]) for i in range(n)],
+        "vehicles": [vehicle_report(hv, mission, i, tuple(a.u_n for a in vehicles[i].params.attitude),
+                                   sent[i], received[i]) for i in range(n)],
     }
     if flight is not None:
         report["flight"] = flight.report(h, sim.true_state())

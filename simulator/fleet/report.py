@@ -11,7 +11,7 @@ JSON schema (one entry of ``runs``; all figures over the recorded samples)::
         "min_normalised_margin": {"x": m, ...},                # min over t of 1 - |chi|, chi = s/k_b (s>0) or s/k_a
         "max_abs_error_m": {...}, "rms_error_m": {...}, "rms_error_m_after_5s": {...},
         "attitude_error_rad": {"max_after_5s": {...}, "rms_after_5s": {...}},   # y_i - y_{i,0}
-        "saturated_fraction": {"roll": f, ...},                # |theta| >= u_N
+        "saturated_fraction": {"roll": f, ...},                # |theta| >= u_N of that vehicle and channel
         "barrier_guard_samples": {"x": n, ...},
         "neighbour_messages": {"sent": n, "received": n}}]}
 """
@@ -58,7 +58,7 @@ def _per_channel(values) -> dict:
     return {CHANNELS[q]: float(values[q]) for q in range(3)}
 
 
-def vehicle_report(h: RunHistory, mission: Mission, i: int, u_limit: float,
+def vehicle_report(h: RunHistory, mission: Mission, i: int, u_limit: tuple[float, float, float],
                    neighbour_sent: int, neighbour_received: int) -> dict:
     t = h.t_s
     T = len(t)
@@ -97,7 +97,7 @@ def vehicle_report(h: RunHistory, mission: Mission, i: int, u_limit: float,
         "rms_error_m_after_5s": _per_axis(rms(s[late])),
         "attitude_error_rad": {"max_after_5s": _per_channel(mx(np.abs(att_err[late]))),
                                "rms_after_5s": _per_channel(rms(att_err[late]))},
-        "saturated_fraction": _per_channel((np.abs(h.held_cmd[:, i, :]) >= u_limit).mean(axis=0)
+        "saturated_fraction": _per_channel((np.abs(h.held_cmd[:, i, :]) >= np.asarray(u_limit)).mean(axis=0)
                                            if T else np.zeros(3)),
         "barrier_guard_samples": {AXES[n]: int(h.barrier[:, i, n].sum()) for n in range(3)},
         "neighbour_messages": {"sent": int(neighbour_sent), "received": int(neighbour_received)},

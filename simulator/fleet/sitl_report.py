@@ -47,9 +47,10 @@ def history_from_records(run_dir: Path, mission: Mission, n_vehicles: int) -> tu
     return h, counts
 
 
-def sitl_run_report(run_dir: Path, mission: Mission, n_vehicles: int, strategy: str, u_limit: float,
+def sitl_run_report(run_dir: Path, mission: Mission, n_vehicles: int, strategy: str,
+                    u_limits: list[tuple[float, float, float]],
                     wall_s: float) -> tuple[dict, RunHistory]:
     h, counts = history_from_records(run_dir, mission, n_vehicles)
     return ({"strategy": strategy, "diverged_at_s": None, "wall_s": wall_s, "run_dir": str(run_dir),
              "real_time_factor": (h.n_ticks * (h.t_s[1] - h.t_s[0]) / wall_s) if h.n_ticks > 1 and wall_s > 0 else None,
-             "vehicles": [vehicle_report(h, mission, i, u_limit, *counts[i]) for i in range(n_vehicles)]}, h)
+             "vehicles": [vehicle_report(h, mission, i, u_limits[i], *counts[i]) for i in range(n_vehicles)]}, h)

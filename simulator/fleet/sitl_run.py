@@ -27,7 +27,8 @@ def run_sitl(scenario: Scenario, scenario_path: str, strategies: list[str], dura
     check_ports(base, n)
     endpoint = router or scenario.sitl.router_endpoint
     root = Path(run_dir) if run_dir else Path("runs") / f"{scenario.name}-{time.strftime('%Y%m%d-%H%M%S')}"
-    u_limit = build_vehicle(scenario, mission, 0, strategies[0], None, graph).params.attitude[0].u_n
+    u_limits = [tuple(a.u_n for a in build_vehicle(scenario, mission, i, strategies[0], None, graph).params.attitude)
+                for i in range(n)]
     runs, hists = [], {}
     t0 = time.perf_counter()
     for s in strategies:
@@ -39,7 +40,7 @@ def run_sitl(scenario: Scenario, scenario_path: str, strategies: list[str], dura
               file=sys.stderr, flush=True)
         w0 = time.perf_counter()
         FleetLauncher(scenario, cfg).run()
-        report, h = sitl_run_report(d, mission, n, s, u_limit, time.perf_counter() - w0)
+        report, h = sitl_run_report(d, mission, n, s, u_limits, time.perf_counter() - w0)
         runs.append(report)
         hists[s] = h
     return ({"scenario": scenario.path, "mode": scenario.mode, "runner": "sitl", "duration_s": duration,
