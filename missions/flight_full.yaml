@@ -7,8 +7,7 @@ name: flight-full
 mission: flight_full_mission.yaml
 mode: cascade
 dt_s: 0.001
-seed: 3                        # seeds 3, 4 fly the whole flight clean; 1, 2: UAV4 diverges in the helix
-                               # (the follower limit cycle of docs/flight_tuning.md, not the take-off or landing)
+seed: 1                        # seeds 1-6 measured: all land clean (no envelope violation)
 plant:
   kind: rigid
   airframe: hexa_2kg
@@ -21,13 +20,13 @@ noise:                         # as missions/flight_helix.yaml (RTK/EKF-class po
   velocity_std_mps: 0.02
   angle_std_rad: 0.001
   rate_std_rps: 0.003
-graph:                         # spec §6 adjacency; b_i = 3 for the followers (docs/flight_tuning.md step 6)
-  leader_gains: [1, 3, 3, 3]
+graph:                         # spec §6 spanning tree, weights 0.1, b_i = 1 (docs/flight_tuning.md phase 2)
+  leader_gains: [1, 1, 1, 1]   # with phase 1's b 1/3/3/3, a 1: seeds 1, 2 had UAV4 diverge in the helix
   adjacency:
-    - [0, 0, 0, 0]
-    - [1, 0, 0, 0]
-    - [0, 1, 0, 0]
-    - [1, 0, 1, 0]
+    - [0.0, 0.0, 0.0, 0.0]
+    - [0.1, 0.0, 0.0, 0.0]
+    - [0.0, 0.1, 0.0, 0.0]
+    - [0.1, 0.0, 0.1, 0.0]
 controller:
   preset: flight
   strategy: relative
