@@ -1,12 +1,14 @@
 """hexa-autopilot: one vehicle's autopilot process (MAVLink system id = instance + 1).
 
     hexa-autopilot --instance I --scenario SCENARIO.yaml [--sim-host H] [--base-port P]
-                   [--router tcp/127.0.0.1:7447] [--record OUT.npz] [--strategy S] [--set NAME=V]
+                   [--router tcp/127.0.0.1:7447] [--bus-mode peer|client] [--bus-listen ENDPOINT]
+                   [--record OUT.npz] [--strategy S] [--set NAME=V]
 
 Connects to the simulator's TCP base_port + I (retrying for --connect-timeout), checks that the
 simulator's plant matches the scenario (rotor vs channel actuators, physics step), joins the
-Zenoh fleet bus through the router, and runs one controller tick per lockstep state until the
-simulator ends the run. Exit codes: 0 the simulator ended the run; 1 a fault (link lost, a
+Zenoh fleet bus (client: all data through the router; peer: direct links to the other vehicles,
+listening on --bus-listen, default an ephemeral loopback port, tcp/127.0.0.1:0), and runs one
+controller tick per lockstep state until the simulator ends the run. Exit codes: 0 the simulator ended the run; 1 a fault (link lost, a
 neighbour's message missing, no router); 2 a user error (bad file, key or value); 130 interrupted.
 """
 from __future__ import annotations
@@ -17,6 +19,8 @@ import signal
 import sys
 
 from simulator.config_error import ConfigError
+
+DEFAULT_PEER_LISTEN = "tcp/127.0.0.1:0"  # peer mode without --bus-listen: an ephemeral loopback port
 
 
 class _Parser(argparse.ArgumentParser):
@@ -31,6 +35,10 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--sim-host", help="lockstep server address (default: the scenario's sitl.sim_host)")
     p.add_argument("--base-port", type=int, help="lockstep base port; this vehicle uses BASE_PORT + i")
     p.add_argument("--router", action="append", help="Zenoh router endpoint (repeatable; default: the scenario's)")
+    p.add_argument("--bus-mode", choices=("peer", "client"),
+                   help="fleet-bus session mode (default: the scenario's sitl.bus_mode)")
+    p.add_argument("--bus-listen", action="append", metavar="ENDPOINT",
+                   help="peer mode: own listen endpoint (repeatable; default tcp/127.0.0.1:0)")
     p.add_argument("--strategy", choices=("fixed", "switching", "relative"), help="actuator trigger strategy")
     p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE", help="parameter override")
     p.add_argument("--record", help="write this vehicle's per-tick record (.npz) here at the end")
@@ -47,6 +55,9 @@ def _parser() -> argparse.ArgumentParser:
     g.add_argument("--gcs-remote-port", type=int, default=14550, help="where the GCS link sends")
     g.add_argument("--api-port", type=int, default=14580, help="API link socket base (vehicle i binds BASE + i)")
     g.add_argument("--api-remote-port", type=int, default=14540, help="API link sends to BASE + i")
+    g.add_argument("--home-lat", type=float, default=47.397742, help="home latitude [deg] (GLOBAL_POSITION_INT)")
+    g.add_argument("--home-lon", type=float, default=8.545594, help="home longitude [deg]")
+    g.add_argument("--home-alt", type=float, default=488.0, help="home altitude AMSL [m]")
     return p
 
 
@@ -73,6 +84,10 @@ def run(argv: list[str] | None) -> int:
     host = a.sim_host or sitl.sim_host
     base_port = a.base_port if a.base_port is not None else sitl.base_port
     routers = a.router or [sitl.router_endpoint]
+    bus_mode = a.bus_mode or sitl.bus_mode
+    if a.bus_listen and bus_mode != "peer":
+        raise ConfigError("--bus-listen: needs bus mode 'peer' (a client only connects to the router)")
+    bus_listen = (a.bus_listen or [DEFAULT_PEER_LISTEN]) if bus_mode == "peer" else []
     expected_mode = "channel" if scenario.mode == "decoupled" else "rotor"
     dt_us = round(scenario.fleet.dt_s * 1e6)
     recorder = VehicleRecorder(sysid, keep=bool(a.record))
@@ -102,12 +117,19 @@ def run(argv: list[str] | None) -> int:
 
         try:
             link = GroundLink(GroundLinkConfig(a.instance, a.ground_host, a.gcs_port, a.gcs_remote_port, a.api_port,
-                                               a.api_remote_port,
+                                               a.api_remote_port, a.home_lat, a.home_lon, a.home_alt,
                                                ground_contact=scenario.fleet.plant.kind == "rigid"),
                               entries, setter)
         except OSError as err:
             raise ConfigError(err.strerror or str(err)) from None
-        flight = FlightManager(mission if a.autostart else None, autostart=a.autostart)
+        from autopilot.core.nav_plan import GeoHome
+        from simulator.fleet.in_process_flight import plan_options
+
+        fc = scenario.flight
+        extra = {} if fc is None else {"options": plan_options(fc), "takeoff": fc.takeoff, "land": fc.land}
+        flight = FlightManager(mission if a.autostart else None, autostart=a.autostart, offset_m=cfg.offset_m,
+                               home=GeoHome(a.home_lat, a.home_lon, a.home_alt), start_quantum_us=1_000_000,
+                               **extra)
         if not a.autostart:
             cfg = dataclasses.replace(cfg, mission=mission)  # replaced by the uploaded plan
         link.start()
@@ -130,12 +152,13 @@ def run(argv: list[str] | None) -> int:
         if talks:
             from autopilot.fleet_bus import BusError, FleetBus
             try:
-                bus = FleetBus(sitl.fleet_name, sysid, [m + 1 for m in cfg.in_neighbours], routers)
+                bus = FleetBus(sitl.fleet_name, sysid, [m + 1 for m in cfg.in_neighbours], routers, bus_listen,
+                               mode=bus_mode)
             except BusError as err:
                 print(f"{tag}: {err}", file=sys.stderr)
                 return 1
         print(f"{tag}: flying ({scenario.mode}, {ann.actuator_mode} actuators, in-neighbours "
-              f"{[m + 1 for m in cfg.in_neighbours]}, bus {'on' if bus else 'off'})", file=sys.stderr, flush=True)
+              f"{[m + 1 for m in cfg.in_neighbours]}, bus {bus_mode if bus else 'off'})", file=sys.stderr, flush=True)
         try:
             ticks = run_vehicle(client, bus, cfg, graph, mission, broadcast_params(scenario), fleet_size,
                                 recorder, a.neighbour_timeout, link=link, flight=flight)

@@ -68,6 +68,9 @@ class FlightManager:
     land: bool = True
     home: GeoHome = field(default_factory=GeoHome)
     offset_m: Vec3 = (0.0, 0.0, 0.0)   # the controller's offset delta_i (plans are built without it)
+    # a mission start waits for the next multiple of this sim time [us] (0: at once), so that a
+    # fleet started by one ground-station command begins its plans on the same tick
+    start_quantum_us: int = 0
     armed: bool = False
     mode: FlightMode = FlightMode.READY
     started_us: int | None = None
@@ -198,6 +201,8 @@ class FlightManager:
                 self.armed = True
                 self._pending.append(FlightMode.MISSION)
         while self._pending:
+            if self._pending[0] is FlightMode.MISSION and self.start_quantum_us and time_us % self.start_quantum_us:
+                break  # held until the next whole quantum of sim time
             self._handle(self._pending.pop(0), time_us, pose)
         if not self.armed or self.plan is None or self.started_us is None:
             return None

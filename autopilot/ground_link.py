@@ -165,7 +165,13 @@ class GroundLink:
         self.events_out.append(("text", text, severity))
 
     def item_reached(self, seq: int) -> None:
+        """MISSION_ITEM_REACHED(seq), and MISSION_CURRENT moves on to the next item."""
         self.events_out.append(("reached", seq))
+
+    def mission_state(self, state: int) -> None:
+        """MISSION_CURRENT.mission_state: ACTIVE while flying a mission, COMPLETE when it is done
+        (the helix flown, or landed and disarmed after it)."""
+        self.events_out.append(("state", state))
 
     # ------------------------------------------------------------------ machines' callbacks
 
@@ -305,7 +311,10 @@ class GroundLink:
                 self._emit(Step(statustext(item[1], item[2])), None, None)
             elif item[0] == "reached":
                 self._emit(self.missions.item_reached(item[1]), None, None)
-                self._emit(self.missions.set_mission_state(M.MISSION_STATE_COMPLETE), None, None)
+                if item[1] + 1 < len(self.missions.plan(MISSION)):
+                    self._emit(self.missions.set_current(item[1] + 1), None, None)
+            elif item[0] == "state":
+                self._emit(self.missions.set_mission_state(item[1]), None, None)
 
     # ------------------------------------------------------------------ telemetry
 

@@ -80,6 +80,7 @@ def _apply_link_events(link, flight: FlightManager, cfg: VehicleControllerConfig
             flight.set_plan(mission, _helix_seq(ev.items), ev.decoded[1] if ev.decoded else ())
             if mission is not None and not flight.flying_mission:
                 cfg = dataclasses.replace(cfg, mission=mission)
+                flight.offset_m = cfg.offset_m  # the plan carries every vehicle's offset
         elif isinstance(ev, PlanCleared):
             if ev.mission_type in (0, 255):
                 flight.set_plan(None)
@@ -88,6 +89,17 @@ def _apply_link_events(link, flight: FlightManager, cfg: VehicleControllerConfig
         else:
             flight.apply(ev, time_us)
     return cfg
+
+
+def _mission_state(flight: FlightManager) -> int:
+    """MISSION_CURRENT.mission_state of the flight: NO_MISSION, NOT_STARTED, ACTIVE, COMPLETE."""
+    if flight.mission is None and not flight.nav_items:
+        return 1   # MISSION_STATE_NO_MISSION
+    if flight.flying_mission:
+        return 3   # MISSION_STATE_ACTIVE
+    if flight.done or flight.landed:
+        return 5   # MISSION_STATE_COMPLETE
+    return 2       # MISSION_STATE_NOT_STARTED
 
 
 def run_vehicle(client: LockstepClient, bus, cfg: VehicleControllerConfig, graph: CommunicationGraph,
@@ -104,6 +116,7 @@ def run_vehicle(client: LockstepClient, bus, cfg: VehicleControllerConfig, graph
     flight = flight or FlightManager(mission, autostart=True)
     events = [0, 0, 0]
     violations = [0, 0, 0]
+    announced_state = None
     st = initial_state()
     last_sent = None
     since_sent = 0
@@ -177,6 +190,10 @@ def run_vehicle(client: LockstepClient, bus, cfg: VehicleControllerConfig, graph
                 link.announce(note)
             while flight.reached:
                 link.item_reached(flight.reached.pop(0))
+            state = _mission_state(flight)
+            if state != announced_state:
+                link.mission_state(state)
+                announced_state = state
             link.missions.uploads_denied = "flying a mission" if flight.flying_mission else None
             link.snapshot = Snapshot(tick.time_us, tick.pos_w_m, tick.vel_w_mps, tick.euler_rad, tick.omega_b_rps,
                                      tick.on_ground, flight.armed, flight.mode, flight.mission_time_s(tick.time_us),
