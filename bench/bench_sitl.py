@@ -3,7 +3,8 @@ hexa-sim, N hexa-autopilots on the fleet bus), as fast as possible, for N vehicl
 neighbour-broadcast modes; peak RSS of every autopilot.
 
     /work/venv/bin/python bench/bench_sitl.py [--sizes 1,4,8,16] [--modes every_tick,relative]
-                                              [--duration 2] [--repeats 3] [--json OUT]
+                                              [--bus-modes peer,client] [--duration 2]
+                                              [--repeats 3] [--json OUT]
 
 Fleets of N vehicles are generated into a temp dir: the paper scenario (decoupled plant,
 relative actuator trigger) with a binary-tree graph (leader -> UAV1; UAV i+1 receives from
@@ -11,7 +12,8 @@ UAV (i-1)//2 + 1: a spanning tree from the leader), the paper's four spawn attit
 paper preset's four instance gain sets repeated cyclically (a generated preset file), and the
 paper helix with N zero offsets. Each run uses the real launcher (simulator.fleet.launcher).
 
-Figures per (N, mode), medians over the repeats:
+--bus-modes: fleet-bus session modes to compare (LaunchConfig.bus_mode; default: the scenario's,
+i.e. the launcher's default). Figures per (N, mode[, bus mode]), medians over the repeats:
   rtf_sim:      sim seconds / wall seconds as hexa-sim measures it (tick 0 to the last tick;
                 excludes process start-up) — the lockstep throughput
   rtf_end2end:  sim seconds / wall seconds of the whole launch (start-up and teardown included)
@@ -93,7 +95,7 @@ def write_fleet(d: Path, n: int, mode: str) -> Path:
     return path
 
 
-def one_run(d: Path, scenario_path: Path, duration_s: float, python: Path) -> dict:
+def one_run(d: Path, scenario_path: Path, duration_s: float, python: Path, bus_mode: str | None = None) -> dict:
     scenario = load_scenario(scenario_path)
     n = scenario.fleet.n_vehicles
     base = free_base_port(n + 1)
@@ -102,7 +104,8 @@ def one_run(d: Path, scenario_path: Path, duration_s: float, python: Path) -> di
     rss_dir.mkdir(parents=True)
     os.environ["BENCH_RSS_DIR"] = str(rss_dir)
     cfg = LaunchConfig(scenario_path=str(scenario_path), run_dir=run_dir, base_port=base,
-                       router_endpoint=f"tcp/127.0.0.1:{base + n}", duration_s=duration_s, python=str(python))
+                       router_endpoint=f"tcp/127.0.0.1:{base + n}", duration_s=duration_s, python=str(python),
+                       bus_mode=bus_mode)
     t0 = time.perf_counter()
     FleetLauncher(scenario, cfg).run()
     wall = time.perf_counter() - t0
@@ -123,10 +126,23 @@ def one_run(d: Path, scenario_path: Path, duration_s: float, python: Path) -> di
             "published_per_vehicle": statistics.mean(published), "rss_mib": list(rss.values())}
 
 
+def _row(n: int, mode: str, bus_mode: str | None, a: argparse.Namespace, runs: list[dict]) -> dict:
+    rss = [r for run in runs for r in run["rss_mib"]]
+    return {"n_vehicles": n, "broadcast": mode, "bus_mode": bus_mode or "default", "repeats": a.repeats,
+            "sim_s": a.duration,
+            "rtf_sim": round(statistics.median(r["rtf_sim"] for r in runs), 3),
+            "rtf_sim_all": [round(r["rtf_sim"], 3) for r in runs],
+            "rtf_end2end": round(statistics.median(r["rtf_end2end"] for r in runs), 3),
+            "published_per_vehicle": round(statistics.median(r["published_per_vehicle"] for r in runs), 1),
+            "ticks": round(a.duration / 0.001),
+            "rss_autopilot_mib": {"median": round(statistics.median(rss), 1), "max": round(max(rss), 1)}}
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--sizes", default="1,4,8,16")
     ap.add_argument("--modes", default="every_tick,relative")
+    ap.add_argument("--bus-modes", default="", help="e.g. peer,client (default: the launcher's default)")
     ap.add_argument("--duration", type=float, default=2.0, help="sim seconds per run")
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--json", help="also write the JSON here")
@@ -140,17 +156,15 @@ def main() -> int:
         for n in (int(x) for x in a.sizes.split(",")):
             for mode in a.modes.split(","):
                 scen = write_fleet(d, n, mode)
-                runs = [one_run(d, scen, a.duration, python) for _ in range(a.repeats)]
-                rss = [r for run in runs for r in run["rss_mib"]]
-                row = {"n_vehicles": n, "broadcast": mode, "repeats": a.repeats, "sim_s": a.duration,
-                       "rtf_sim": round(statistics.median(r["rtf_sim"] for r in runs), 3),
-                       "rtf_sim_all": [round(r["rtf_sim"], 3) for r in runs],
-                       "rtf_end2end": round(statistics.median(r["rtf_end2end"] for r in runs), 3),
-                       "published_per_vehicle": round(statistics.median(r["published_per_vehicle"] for r in runs), 1),
-                       "ticks": round(a.duration / 0.001),
-                       "rss_autopilot_mib": {"median": round(statistics.median(rss), 1), "max": round(max(rss), 1)}}
-                print(json.dumps(row), file=sys.stderr, flush=True)
-                results.append(row)
+                bus_modes = a.bus_modes.split(",") if a.bus_modes else [None]
+                # bus modes interleaved run by run: an A/B back to back on a shared, noisy machine
+                runs = {b: [] for b in bus_modes}
+                for _ in range(a.repeats):
+                    for b in bus_modes:
+                        runs[b].append(one_run(d, scen, a.duration, python, b))
+                for b in bus_modes:
+                    results.append(_row(n, mode, b, a, runs[b]))
+                    print(json.dumps(results[-1]), file=sys.stderr, flush=True)
     out = {"bench": "bench_sitl", "cpu_count": os.cpu_count(), "rss_source": "VmHWM at exit (atexit hook)",
            "results": results}
     text = json.dumps(out, indent=1)

@@ -1,6 +1,7 @@
 """Where the SITL tick goes: CPU seconds per process per tick, and optional cProfile dumps.
 
     /work/venv/bin/python bench/profile_sitl.py [--durations 1 4] [--profile-dir D] [--scenario S]
+                                                [--bus-mode peer|client]
 
 Starts the same processes as ``hexa-fleet run`` (zenoh router, hexa-sim, N hexa-autopilot; argv
 as simulator/fleet/launcher.py) for each duration, reaps each child with os.wait4 to read its
@@ -34,7 +35,8 @@ def _cpu_of(proc: subprocess.Popen) -> float:
     return ru.ru_utime + ru.ru_stime
 
 
-def run(duration_s: float, n: int, run_dir: Path, profile_dir: Path | None, scenario: str = SCENARIO) -> dict:
+def run(duration_s: float, n: int, run_dir: Path, profile_dir: Path | None, scenario: str = SCENARIO,
+        bus_mode: str = "client") -> dict:
     base = free_base_port(n)
     router_port = free_base_port(1)
     router_ep = f"tcp/127.0.0.1:{router_port}"
@@ -59,8 +61,10 @@ def run(duration_s: float, n: int, run_dir: Path, profile_dir: Path | None, scen
     time.sleep(0.5)
     sim = start("sim", [PY, "-m", "simulator.cli", "--scenario", scenario, "--base-port", str(base),
                         "--duration", repr(duration_s)], "sim.prof")
+    bus = ["--bus-mode", bus_mode] + (["--bus-listen", "tcp/127.0.0.1:0"] if bus_mode == "peer" else [])
     aps = [start(f"ap{i + 1}", [PY, "-m", "autopilot.cli", "--instance", str(i), "--scenario", scenario,
-                                 "--base-port", str(base), "--router", router_ep], {0: "ap1.prof", 3: "ap4.prof"}.get(i))
+                                 "--base-port", str(base), "--router", router_ep, *bus],
+                 {0: "ap1.prof", 3: "ap4.prof"}.get(i))
            for i in range(n)]
     cpu = {"sim": _cpu_of(sim)}
     for i, p in enumerate(aps):
@@ -79,14 +83,15 @@ def main() -> int:
     p.add_argument("--n", type=int, default=4)
     p.add_argument("--profile-dir", type=Path)
     p.add_argument("--scenario", default=SCENARIO)
+    p.add_argument("--bus-mode", choices=("peer", "client"), default="client")
     a = p.parse_args()
     runs = []
     for d in a.durations:
         with tempfile.TemporaryDirectory() as td:
-            runs.append(run(d, a.n, Path(td), a.profile_dir, a.scenario))
+            runs.append(run(d, a.n, Path(td), a.profile_dir, a.scenario, a.bus_mode))
     ticks = (a.durations[1] - a.durations[0]) * 1000.0
     per_tick = {k: round(1e6 * (runs[1]["cpu_s"][k] - runs[0]["cpu_s"][k]) / ticks, 1) for k in runs[0]["cpu_s"]}
-    print(json.dumps({"bench": "profile_sitl", "n_vehicles": a.n, "load_avg_1min": os.getloadavg()[0],
+    print(json.dumps({"bench": "profile_sitl", "n_vehicles": a.n, "bus_mode": a.bus_mode, "load_avg_1min": os.getloadavg()[0],
                       "cpu_us_per_tick": per_tick, "cpu_us_per_tick_total": round(sum(per_tick.values()), 1),
                       "runs": runs}, indent=1))
     return 0

@@ -30,6 +30,9 @@ Schema (units in the key names; frames: world z up, controller-spec §1.1)::
       base_port: 4560
       router_endpoint: tcp/127.0.0.1:7447   # Zenoh router the autopilots connect to
       fleet_name: hexafleet         # Zenoh key namespace hexafleet/<fleet_name>/<sysid>/...
+      bus_mode: client              # peer: autopilots exchange over direct links (each listens;
+                                    # the router only introduces them) | client: all data through
+                                    # the router (across machines, through routers elsewhere)
     vehicles:
       - {position_m: [0.1, 0.4, 0.0], euler_rad: [0.1, 0.2, 0.2]}
     flight:                         # optional: fly a whole flight (autopilot/core/flight_plan*.py)
@@ -147,6 +150,7 @@ class SitlConfig:
     base_port: int = 4560
     router_endpoint: str = "tcp/127.0.0.1:7447"
     fleet_name: str = "hexafleet"
+    bus_mode: str = "client"  # fleet-bus session mode: "peer" | "client" (autopilot/fleet_bus.py)
 
 
 @dataclass(frozen=True)
@@ -296,7 +300,8 @@ def parse_scenario(data: dict, path: str = "<scenario>") -> Scenario:
     if isinstance(silence, bool) or not isinstance(silence, int) or silence < 0:
         raise ConfigError(f"{f}: broadcast.max_silence_ticks: expected a non-negative integer, got {silence!r}")
     broadcast = BroadcastConfig(bmode, lam, _num(f"{f}: broadcast.mu", b.get("mu", 1e-3), positive=True), silence)
-    si = _check_keys(f"{f}: sitl", data.get("sitl", {}), {"sim_host", "base_port", "router_endpoint", "fleet_name"})
+    si = _check_keys(f"{f}: sitl", data.get("sitl", {}), {"sim_host", "base_port", "router_endpoint",
+                                                                "fleet_name", "bus_mode"})
     port = si.get("base_port", 4560)
     if isinstance(port, bool) or not isinstance(port, int) or not 1 <= port <= 65535 - nv:
         raise ConfigError(f"{f}: sitl.base_port: expected a TCP port with room for {nv} vehicles, got {port!r}")
@@ -306,8 +311,11 @@ def parse_scenario(data: dict, path: str = "<scenario>") -> Scenario:
     fleet_name = si.get("fleet_name", "hexafleet")
     if not fleet_name.replace("_", "").replace("-", "").isalnum():
         raise ConfigError(f"{f}: sitl.fleet_name: use letters, digits, '-' and '_' only (a Zenoh key chunk)")
+    bus_mode = si.get("bus_mode", "client")
+    if bus_mode not in ("peer", "client"):
+        raise ConfigError(f"{f}: sitl.bus_mode: expected 'peer' or 'client', got {bus_mode!r}")
     sitl = SitlConfig(si.get("sim_host", "127.0.0.1"), port, si.get("router_endpoint", "tcp/127.0.0.1:7447"),
-                      fleet_name)
+                      fleet_name, bus_mode)
 
     mission = data["mission"]
     if not isinstance(mission, str):

@@ -5,10 +5,16 @@ Run folder: every process's log (``router.log``, ``sim.log``, ``autopilot-<sysid
 run records (``sim.npz``, ``autopilot-<sysid>.npz``) from which the report is built. If any
 child dies before the simulator ends the run, the launcher names it and its exit status,
 stops the rest and fails. Ctrl-C and SIGTERM stop everything the same way.
+
+Fleet bus: ``LaunchConfig.bus_mode`` (default: the scenario's ``sitl.bus_mode``). In peer mode
+the launcher gives each autopilot its own free loopback listen port (``--bus-listen``) and the
+vehicles exchange over direct links (the router only introduces them); in client mode every
+message crosses the router process.
 """
 from __future__ import annotations
 
 import signal
+import socket
 import sys
 import time
 from dataclasses import dataclass
@@ -39,6 +45,7 @@ class LaunchConfig:
     speed: float | None = None
     python: str = sys.executable
     ground: tuple[str, ...] = ()  # autopilot ground-link arguments (hexa-fleet up), e.g. ("--ground", ...)
+    bus_mode: str | None = None   # "peer" | "client"; None: the scenario's sitl.bus_mode
 
 
 class FleetLauncher:
@@ -60,11 +67,18 @@ class FleetLauncher:
         if cfg.speed:
             sim_argv += ["--speed", repr(cfg.speed)]
         self.sim = Child("simulator", sim_argv, d / "sim.log")
+        self.bus_mode = cfg.bus_mode or scenario.sitl.bus_mode
+        if self.bus_mode not in ("peer", "client"):
+            raise ConfigError(f"bus mode {self.bus_mode!r}: expected 'peer' or 'client'")
+        taken = set(range(cfg.base_port, cfg.base_port + self.n)) | {_endpoint_port(cfg.router_endpoint)}
+        listen = free_listen_ports(self.n, taken) if self.bus_mode == "peer" else []
         self.autopilots = []
         for i in range(self.n):
             argv = [py, "-m", "autopilot.cli", "--instance", str(i), "--scenario", cfg.scenario_path,
                     "--base-port", str(cfg.base_port), "--sim-host", scenario.sitl.sim_host,
-                    "--router", cfg.router_endpoint]
+                    "--router", cfg.router_endpoint, "--bus-mode", self.bus_mode]
+            if listen:
+                argv += ["--bus-listen", f"tcp/127.0.0.1:{listen[i]}"]
             if cfg.duration_s is not None:
                 argv += ["--record", str(d / f"autopilot-{i + 1}.npz")]
             if cfg.strategy:
@@ -152,3 +166,29 @@ def _raise_interrupt(signum, frame) -> None:
 def check_ports(base_port: int, n: int) -> None:
     if not 1 <= base_port <= 65535 - n:
         raise ConfigError(f"--base-port {base_port}: no room for {n} vehicles below 65536")
+
+
+def _endpoint_port(endpoint: str) -> int | None:
+    tail = endpoint.rsplit(":", 1)[-1]
+    return int(tail) if tail.isdigit() else None
+
+
+def free_listen_ports(n: int, taken: set[int | None], host: str = "127.0.0.1") -> list[int]:
+    """n distinct loopback TCP ports free now (ephemeral ports the OS hands out, none in
+    ``taken``: the simulator's and the router's ports, not bound yet when this runs)."""
+    socks: list[socket.socket] = []
+    ports: list[int] = []
+    try:
+        while len(ports) < n:
+            s = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
+            socks.append(s)
+            s.bind((host, 0))
+            port = s.getsockname()[1]
+            if port not in taken:
+                ports.append(port)
+            if len(socks) > n + 64:
+                raise ConfigError(f"no {n} free loopback TCP ports for the fleet bus")
+    finally:
+        for s in socks:
+            s.close()
+    return ports
