@@ -2,10 +2,11 @@
 # The main job: a SITL fleet of 4 flies the paper's mission through the whole stack — real
 # processes, real MAVLink, real Zenoh — and the report is made from the .tlog files alone.
 #   usage: bash missions/fly_paper_mission.sh [SCENARIO] [MISSION]    (hexa-* on the PATH)
+#   the paper's own decoupled run instead: ... missions/paper_scenario.yaml missions/paper_helix.yaml
 # Every step is an ordinary command a user could type; the run folder keeps every log.
 set -euo pipefail
-SCENARIO=${1:-missions/paper_scenario.yaml}
-MISSION=${2:-missions/paper_helix.yaml}
+SCENARIO=${1:-missions/fleet_flight.yaml}      # 4 rigid six-rotors resting on the ground
+MISSION=${2:-missions/paper_helix_fleet.yaml}   # the paper's helix and envelope, per-vehicle offsets
 RUN=${RUN:-runs/main-$(date +%Y%m%d-%H%M%S)}
 N=$(python3 -c "import yaml,sys; print(len(yaml.safe_load(open(sys.argv[1]))['vehicles']))" "$SCENARIO")
 mkdir -p "$RUN"
@@ -28,10 +29,9 @@ echo "== upload $MISSION, arm, start"
 hexa-gcs --all "$N" upload "$MISSION"
 hexa-gcs --all "$N" arm
 hexa-gcs --all "$N" start
-hexa-gcs --all "$N" wait
-echo "== land, disarm, stop"
-hexa-gcs --all "$N" land || echo "(land: see the line above; the decoupled paper plant has no ground to land on)"
-hexa-gcs --all "$N" disarm
+hexa-gcs --all "$N" wait      # take-off, helix, landing: the mission ends resting on the ground
+echo "== disarm, stop"
+hexa-gcs --all "$N" disarm    # already disarmed after touchdown: accepted at once
 kill -TERM "$LOGGER"; wait "$LOGGER" || true; LOGGER=
 hexa-fleet down "$RUN/fleet"
 echo "== report from the .tlog files"

@@ -80,22 +80,35 @@ def _descendants(pid: int) -> list[int]:
     return out
 
 
-@pytest.fixture
-def fleet(tmp_path):
-    """Ports, a short mission and a scenario; yields a dict; always brings the fleet down."""
+def _make_fleet(tmp_path, scenario: str, mission_file: str, helix_s: float):
     lock = _free(N + 1, socket.SOCK_STREAM)
     gcs, api, api_remote = (_free(N, socket.SOCK_DGRAM) for _ in range(3))
     listen = _free(1, socket.SOCK_DGRAM)
-    mission = yaml.safe_load((REPO / "missions" / "paper_helix.yaml").read_text())
-    mission["helix"]["duration_s"] = 2.0
+    mission = yaml.safe_load((REPO / "missions" / mission_file).read_text())
+    mission["helix"]["duration_s"] = helix_s
     (tmp_path / "mission.yaml").write_text(yaml.safe_dump(mission))
-    scen = yaml.safe_load((REPO / "missions" / "paper_scenario.yaml").read_text())
+    scen = yaml.safe_load((REPO / "missions" / scenario).read_text())
     scen["mission"] = str(tmp_path / "mission.yaml")
     (tmp_path / "scenario.yaml").write_text(yaml.safe_dump(scen))
     f = {"dir": tmp_path, "run": tmp_path / "fleet", "tlog": tmp_path / "tlog", "lock": lock,
          "router": f"tcp/127.0.0.1:{lock + N}", "gcs": gcs, "api": api, "api_remote": api_remote, "listen": listen,
          "mission": str(tmp_path / "mission.yaml"), "scenario": str(tmp_path / "scenario.yaml")}
     f["gcs_args"] = ["--all", str(N), "--gcs-port-base", str(gcs)]
+    return f
+
+
+@pytest.fixture
+def fleet(tmp_path):
+    """The paper's decoupled fleet, a 2 s helix; always brought down."""
+    f = _make_fleet(tmp_path, "paper_scenario.yaml", "paper_helix.yaml", 2.0)
+    yield f
+    _run(_bin("hexa-fleet"), "down", str(f["run"]), check=False)
+
+
+@pytest.fixture
+def rigid_fleet(tmp_path):
+    """Four rigid six-rotors resting on the ground, the paper's helix (3 s) about their offsets."""
+    f = _make_fleet(tmp_path, "fleet_flight.yaml", "paper_helix_fleet.yaml", 3.0)
     yield f
     _run(_bin("hexa-fleet"), "down", str(f["run"]), check=False)
 
@@ -159,6 +172,38 @@ def test_main_job_flies_and_reports_from_tlogs_alone(fleet):
         assert v["envelope"]["violation_samples"] == [0, 0, 0], v["envelope"]
         assert v["tracking"]["samples"] > 20 and max(v["tracking"]["rms_m"]) < 0.05
         assert v["events"]["ticks"] >= 2000
+
+
+def test_rigid_fleet_takes_off_flies_the_helix_lands_and_disarms(rigid_fleet):
+    f = rigid_fleet
+    launcher = _up(f)
+    logger = subprocess.Popen([_bin("hexa-gcs"), "log", "--out", str(f["tlog"]), "--listen-port", str(f["listen"])],
+                              stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, cwd=REPO)
+    try:
+        gcs = [_bin("hexa-gcs"), *f["gcs_args"]]
+        _run(*gcs, "upload", f["mission"])
+        _run(*gcs, "arm")
+        _run(*gcs, "start")
+        _run(*gcs, "wait", "--max", "240", timeout=300)
+        st = _run(*gcs, "status", "--once")
+        assert st.stdout.count("READY") == N and " yes " not in st.stdout.lower(), st.stdout  # landed, disarmed
+    finally:
+        logger.send_signal(signal.SIGTERM)
+        logger.wait(15)
+    _run(_bin("hexa-fleet"), "down", str(f["run"]))
+    assert not _pid_alive(launcher)
+    for s in range(1, N + 1):
+        text = (f["run"] / f"autopilot-{s}.log").read_text()
+        assert "taking off" in text or "mission started" in text
+        assert "landed at" in text and "disarmed" in text, text
+    out = f["dir"] / "report.json"
+    _run(_bin("hexa-gcs"), "report", *map(str, sorted(f["tlog"].glob("vehicle-*.tlog"))), "--json", str(out))
+    rep = json.loads(out.read_text())
+    vehicles = rep["vehicles"] if isinstance(rep, dict) else rep
+    assert len(vehicles) == N
+    for v in vehicles:
+        assert v["envelope_telemetry"]["violations"] == [0, 0, 0], v["envelope_telemetry"]
+        assert v["envelope"]["violation_samples"] == [0, 0, 0], v["envelope"]
 
 
 def test_killed_autopilot_ends_the_flight_with_a_reason_and_no_orphans(fleet):

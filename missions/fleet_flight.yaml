@@ -1,0 +1,51 @@
+# The main job's fleet (issue 7): four rigid hexa_2kg vehicles resting on the ground under
+# their helix starts take off, enter the paper's helix C2, fly its 30 s, leave it C2, descend,
+# touch down at 0.2 m/s and disarm. Mission time t = 0 is the helix start. Flown by
+# missions/fly_paper_mission.sh through hexa-fleet up and hexa-gcs (mission uploaded from
+# missions/paper_helix_fleet.yaml; the file named below is used by --in-process runs).
+# Segments and envelopes: autopilot/core/flight_plan.py, flight_plan_build.py; in-process rules
+# and report: simulator/fleet/in_process_flight.py. Gains: the `flight` preset (cascade).
+name: fleet-flight
+mission: paper_helix_fleet.yaml
+mode: cascade
+dt_s: 0.001
+seed: 1
+plant:
+  kind: rigid
+  airframe: hexa_2kg
+wind:                          # light breeze with turbulence (as missions/flight_helix.yaml)
+  mean_w_mps: [1.5, 0.5, 0.0]
+  gust_std_mps: 0.4
+  gust_time_constant_s: 2.0
+noise:                         # as missions/flight_helix.yaml (RTK/EKF-class position and velocity, AHRS, gyro)
+  position_std_m: 0.002
+  velocity_std_mps: 0.02
+  angle_std_rad: 0.001
+  rate_std_rps: 0.003
+graph:                         # spec §6 spanning tree, weights 0.1, b_i = 1 (docs/flight_tuning.md phase 2)
+  leader_gains: [1, 1, 1, 1]   # with phase 1's b 1/3/3/3, a 1: seeds 1, 2 had UAV4 diverge in the helix
+  adjacency:
+    - [0.0, 0.0, 0.0, 0.0]
+    - [0.1, 0.0, 0.0, 0.0]
+    - [0.0, 0.1, 0.0, 0.0]
+    - [0.1, 0.0, 0.1, 0.0]
+controller:
+  preset: flight
+  strategy: relative
+flight:
+  takeoff: true
+  land: true
+  transit_margin_m: 0.5        # transit envelope about the reference outside the helix
+  cruise_mps: 1.0
+  climb_mps: 1.0
+  descent_mps: 1.0
+  touchdown_mps: 0.2
+  accel_mps2: 0.5
+  entry_s: 3.0                 # helix entry/exit quintics and their margin blends
+  spinup_s: 1.0
+  settle_s: 5.0
+vehicles:                      # resting on the ground (z = 0) under each helix start (0, 0.5) + offset
+  - {position_m: [0.0, 0.5, 0.0], euler_rad: [0.0, 0.0, 0.0]}
+  - {position_m: [2.5, 0.5, 0.0], euler_rad: [0.0, 0.0, 0.0]}
+  - {position_m: [0.0, 3.0, 0.0], euler_rad: [0.0, 0.0, 0.0]}
+  - {position_m: [2.5, 3.0, 0.0], euler_rad: [0.0, 0.0, 0.0]}
