@@ -1,7 +1,8 @@
 """Fleet-bus latency and throughput: two FleetBus vehicles in separate processes through a
-router subprocess (client mode, loopback TCP, 72-byte neighbour-message payloads).
+router subprocess (client mode, loopback TCP, 72-byte neighbour-message payloads), or with
+``--peer`` over a direct link between them (peer mode; the router only introduces them).
 
-    /work/venv/bin/python bench/bench_bus.py [--rtt 5000] [--burst 50000]
+    /work/venv/bin/python bench/bench_bus.py [--rtt 5000] [--burst 50000] [--peer]
 
 Round trip: vehicle 1 publishes seq k and blocks in wait_for until vehicle 2 (which waits for
 seq k, then publishes its own seq k) answers — the full path the autopilot uses: encode, zenoh
@@ -29,9 +30,15 @@ FLEET = "bench"
 VALUES = ((0.01, -0.02, 0.03), (0.1, 0.2, 0.3))
 
 
-def echo(endpoint: str, n_rtt: int, n_burst: int) -> int:
+def _bus(sysid: int, endpoint: str, peer: bool) -> FleetBus:
+    if peer:
+        return FleetBus(FLEET, sysid, [3 - sysid], [endpoint], ["tcp/127.0.0.1:0"], mode="peer")
+    return FleetBus(FLEET, sysid, [3 - sysid], [endpoint])
+
+
+def echo(endpoint: str, n_rtt: int, n_burst: int, peer: bool = False) -> int:
     """Vehicle 2: answer each of the n_rtt messages, then acknowledge the end of the burst."""
-    with FleetBus(FLEET, 2, [1], [endpoint]) as bus:
+    with _bus(2, endpoint, peer) as bus:
         for k in range(1, n_rtt + 1):
             st = bus.wait_for({1: k}, 10.0)[1]
             bus.publish(NeighbourState(2, k, st.time_us, *VALUES))
@@ -53,17 +60,18 @@ def main() -> int:
     p = argparse.ArgumentParser()
     p.add_argument("--rtt", type=int, default=5000, help="round trips measured (after 200 warm-up)")
     p.add_argument("--burst", type=int, default=50000, help="one-way messages for throughput")
+    p.add_argument("--peer", action="store_true", help="peer mode: a direct link between the two vehicles")
     p.add_argument("--echo", nargs=3, metavar=("ENDPOINT", "N_RTT", "N_BURST"), help=argparse.SUPPRESS)
     a = p.parse_args()
     if a.echo:
-        return echo(a.echo[0], int(a.echo[1]), int(a.echo[2]))
+        return echo(a.echo[0], int(a.echo[1]), int(a.echo[2]), a.peer)
     warm = 200
     n_rtt = a.rtt + warm
     with RouterProcess() as router:
         child = subprocess.Popen([sys.executable, str(Path(__file__).resolve()), "--echo", router.endpoint,
-                                  str(n_rtt), str(a.burst)])
+                                  str(n_rtt), str(a.burst), *(["--peer"] if a.peer else [])])
         try:
-            with FleetBus(FLEET, 1, [2], [router.endpoint]) as bus:
+            with _bus(1, router.endpoint, a.peer) as bus:
                 deadline = time.monotonic() + 20
                 while 2 not in bus.alive_neighbours():
                     if time.monotonic() > deadline or child.poll() is not None:
@@ -89,7 +97,7 @@ def main() -> int:
                 child.kill()
                 child.wait()
     result = {
-        "bench": "bus", "cpu_count": os.cpu_count(), "payload_bytes": SIZE_BYTES, "mode": "client via router",
+        "bench": "bus", "cpu_count": os.cpu_count(), "payload_bytes": SIZE_BYTES, "mode": "peer (direct link)" if a.peer else "client via router",
         "round_trip_us": {"n": len(rtt_us), "median": round(statistics.median(rtt_us), 1),
                           "p99": round(percentile(rtt_us, 0.99), 1), "min": round(rtt_us[0], 1),
                           "max": round(rtt_us[-1], 1)},
