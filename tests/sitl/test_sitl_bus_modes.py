@@ -94,3 +94,16 @@ def test_scenario_bus_mode_is_checked():
         parse_scenario(data, "x.yaml")
     data["sitl"] = {"bus_mode": "peer"}
     assert parse_scenario(data, "x.yaml").sitl.bus_mode == "peer"
+
+
+def test_autopilot_refuses_a_listen_endpoint_in_client_mode():
+    import subprocess
+
+    from sitl_harness import PAPER_SCENARIO, PY, REPO
+
+    r = subprocess.run([PY, "-m", "autopilot.cli", "--instance", "0", "--scenario", str(PAPER_SCENARIO),
+                        "--bus-mode", "client", "--bus-listen", "tcp/127.0.0.1:0"], cwd=REPO,
+                       capture_output=True, text=True, timeout=30, stdin=subprocess.DEVNULL)
+    assert r.returncode == 2, r.stderr
+    assert r.stderr.strip() == ("hexa-autopilot: --bus-listen: needs bus mode 'peer' "
+                                "(a client only connects to the router)")
