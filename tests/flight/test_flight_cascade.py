@@ -1,8 +1,9 @@
-"""Flight mode (issue 6, phases 1-2): the cascade on the rigid hexa_2kg with wind and noise.
+"""Flight mode (issue 6, phases 1-3): the cascade on the rigid hexa_2kg with wind and noise.
 
 Envelopes are re-derived here from the paper's formulas (controller-spec §5.4) plus each
 vehicle's offset, and checked on the plant's true positions at every 1 ms sample; the
-actuator limits are re-derived from the airframe's rotor table with numpy.
+actuator limits are re-derived from the airframe's rotor table with numpy. Actuator events are
+recounted from the held commands (an event is the only thing that changes ϑ, spec §2.8).
 """
 import dataclasses
 import math
@@ -21,6 +22,7 @@ ROOT = Path(__file__).resolve().parents[2]
 SCENARIO = ROOT / "missions" / "flight_helix.yaml"
 PAPER_EULER = ((0.1, 0.2, 0.2), (0.2, 0.1, 0.2), (0.3, 0.4, 0.1), (0.5, 0.1, 0.5))  # spec §5.1
 DURATION_S = 8.0
+EVENT_TARGET = 0.10   # issue 6: events <= 10 % of the 1 ms samples per channel (docs/flight_tuning.md phase 3)
 
 
 def _fly(seed: int, eulers=None, duration_s: float = DURATION_S):
@@ -69,6 +71,25 @@ def test_cascade_flight_holds_the_paper_envelope_with_wind_and_noise(seed):
         for j in range(i + 1, len(mission.offsets_m)):
             d = np.linalg.norm(hist.pos_w_m[:, i] - hist.pos_w_m[:, j], axis=1)
             assert d.min() > 1.5
+    _check_events(report, hist, load_params("flight", 0).rates.inner_divisor)
+
+
+def _check_events(report, hist, inner_div: int) -> None:
+    """Events recounted from the held commands ϑ: the first sample, then every tick where ϑ
+    changes; only on attitude-loop ticks; <= EVENT_TARGET of the 1 ms ticks per channel."""
+    held = hist.held_cmd
+    changed = np.zeros(held.shape, dtype=bool)
+    changed[0] = True
+    changed[1:] = held[1:] != held[:-1]
+    np.testing.assert_array_equal(changed, hist.events)
+    ticks = np.nonzero(changed.any(axis=(1, 2)))[0]
+    assert (ticks % inner_div == 0).all()           # the trigger is only checked on inner-loop samples
+    frac = changed.sum(axis=0) / hist.n_ticks        # (N, 3) events / 1 ms tick
+    for i, v in enumerate(report["vehicles"]):
+        assert list(v["events"].values()) == changed[:, i].sum(axis=0).tolist()
+        assert v["samples"] == hist.n_ticks
+    assert frac.max() <= EVENT_TARGET, frac
+    assert frac.min() > 0.002                        # it still updates (not a frozen command)
 
 
 def test_paper_initial_attitude_errors_are_recovered():
@@ -86,6 +107,7 @@ def test_paper_initial_attitude_errors_are_recovered():
     # phase 2 (docs/flight_tuning.md): the tilted start no longer leaves the envelope at all
     inside = _paper_envelope_holds(hist, mission.offsets_m)
     assert inside.all(), f"first violation at t = {hist.t_s[np.argmin(inside.all(axis=1))]:.3f} s"
+    _check_events(report, hist, load_params("flight", 0).rates.inner_divisor)
 
 
 def test_flight_preset_matches_the_airframe_limits():

@@ -40,7 +40,10 @@ common:
   ATT_W1_Y: 0.1
   ATT_W2_R: 0.1
   ATT_W2_P: 0.1
-  ATT_W2_Y: 0.1
+  # yaw: varpi_2 0.3 (eq. 15): with 0.1 the mu-bar relay's linear zone |z2| < varpi_2/mubar = 0.04 rad/s
+  # flips +-(1+lambda)mubar = 3.6 rad/s^2 (60 % of u_N) -> yaw events 12-13 % of ticks; 0.3: 6.2-6.6 %
+  # (docs/flight_tuning.md phase 3)
+  ATT_W2_Y: 0.3
   ATT_E0_R: 0.2
   ATT_E0_P: 0.2
   ATT_E0_Y: 0.2
