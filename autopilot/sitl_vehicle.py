@@ -200,6 +200,9 @@ def run_vehicle(client: LockstepClient, bus, cfg: VehicleControllerConfig, graph
                                      out.margin_frac, out.s1_m, (events[0], events[1], events[2]), pub_seq,
                                      recorder.bus_received, ticks + 1, (violations[0], violations[1], violations[2]),
                                      flight.flying_mission)
+            if ticks == 0:
+                print(f"hexa-autopilot {sysid}: ground link ready (first state at t_sim = {tick.time_us / 1e6:.3f} s)",
+                      file=log, flush=True)
         since_sent += 1
         if ref is not None and bus is not None and broadcast_due(broadcast, last_sent, out.att_error_rad, since_sent):
             pub_seq += 1

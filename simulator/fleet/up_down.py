@@ -3,7 +3,7 @@
 ``up SCENARIO`` starts a detached launcher (its own session, so it outlives the shell command)
 that runs the Zenoh router, the simulator (until stopped) and N autopilots with their MAVLink
 ground links, waiting disarmed for a ground station. It returns once every vehicle's ground
-link is up, after writing ``RUN_DIR/fleet.json`` (pid, ports, scenario) and pointing
+link is up and has the vehicle's first state (so it can be armed at once), after writing ``RUN_DIR/fleet.json`` (pid, ports, scenario) and pointing
 ``runs/current`` at the run folder. ``down [RUN_DIR]`` sends SIGTERM to that launcher, which
 stops the autopilots, the simulator and the router in that order, and waits for it to exit.
 """
@@ -71,7 +71,8 @@ def up(scenario_path: str, run_dir: str | None, base_port: int | None, router: s
         if proc.poll() is not None:
             tail = (d / "launcher.log").read_text(errors="replace").strip().splitlines()[-1:] or ["no output"]
             raise FleetFailure(f"the fleet did not come up: {tail[0]} (logs in {d})")
-        if all(p.exists() and "flying" in p.read_text(errors="replace") for p in logs):
+        # ready = every vehicle's ground link has its first state from the simulator (it can be armed)
+        if all(p.exists() and "ground link ready" in p.read_text(errors="replace") for p in logs):
             break
         time.sleep(0.05)
     else:
