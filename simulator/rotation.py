@@ -25,7 +25,6 @@ rotation matrices (..., 3, 3).
 from __future__ import annotations
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 FLIP = np.diag([1.0, -1.0, -1.0])  # F: W <-> NED and FLU <-> FRD
 
@@ -101,6 +100,8 @@ def quat_to_rotmat(quat_wb: np.ndarray) -> np.ndarray:
 def rotmat_to_quat(r: np.ndarray) -> np.ndarray:
     """(…, 3, 3) rotation matrix -> (…, 4) unit quaternion (w, x, y, z), w ≥ 0.
     Uses scipy's robust (Shepperd-type) extraction, valid at |pitch| = π/2 too."""
+    from scipy.spatial.transform import Rotation  # here, not at import: autopilots never need scipy
+
     r = np.asarray(r, dtype=float)
     xyzw = Rotation.from_matrix(r.reshape(-1, 3, 3)).as_quat()
     q = np.concatenate([xyzw[:, 3:], xyzw[:, :3]], axis=1).reshape(r.shape[:-2] + (4,))
