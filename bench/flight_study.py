@@ -35,7 +35,6 @@ import sys
 import time
 from pathlib import Path
 
-import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
@@ -44,6 +43,7 @@ from autopilot.core.mission import AxisEnvelope, Bound, Mission, SineTerm  # noq
 from autopilot.core.params import load_params  # noqa: E402
 from autopilot.core.trigger import STRATEGIES  # noqa: E402
 from autopilot.mission_file import load_mission  # noqa: E402
+from simulator.fleet.cli import json_safe
 from simulator.fleet.in_process import run_strategy  # noqa: E402
 from simulator.scenario import Scenario, load_scenario  # noqa: E402
 
@@ -134,16 +134,6 @@ def _ok(run: dict) -> bool:
     return run["diverged_at_s"] is None and run["violations"] == 0
 
 
-def _clean(obj):
-    if isinstance(obj, float) and not math.isfinite(obj):
-        return None
-    if isinstance(obj, dict):
-        return {k: _clean(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_clean(v) for v in obj]
-    return obj
-
-
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--scenario", default=str(ROOT / "missions" / "flight_helix.yaml"))
@@ -222,7 +212,7 @@ def main(argv: list[str] | None = None) -> int:
                                "tightest_holding_scale": next((s["scale"] for s in search if s["holds"]), None)}
     out["wall_s"] = time.perf_counter() - t0
     Path(a.json).parent.mkdir(parents=True, exist_ok=True)
-    Path(a.json).write_text(json.dumps(_clean(out), indent=1) + "\n")
+    Path(a.json).write_text(json.dumps(json_safe(out), indent=1) + "\n")
     print(f"report: {a.json}")
     return 0
 

@@ -64,3 +64,21 @@ class FleetPlant(Protocol):
     def step(self, actuators: np.ndarray) -> None: ...
 
     def true_state(self) -> FleetState: ...
+
+
+def checked_step_inputs(n_vehicles: int, actuators: np.ndarray, wind_w_mps: np.ndarray | None,
+                        calm: np.ndarray, what: str) -> tuple[np.ndarray, np.ndarray]:
+    """The (N, 6) actuator rows and (N, 3) wind of one plant step, as float arrays; ``calm``
+    stands in for ``None`` wind. A wrong shape or a non-finite value is a ValueError (a plant
+    must never integrate garbage); ``what`` names the actuator kind in the message."""
+    u = np.asarray(actuators, dtype=float)
+    if u.shape != (n_vehicles, 6):
+        raise ValueError(f"actuators: expected shape ({n_vehicles}, 6), got {u.shape}")
+    if not np.all(np.isfinite(u)):
+        raise ValueError(f"actuators: non-finite {what}")
+    if wind_w_mps is None:
+        return u, calm
+    wind = np.asarray(wind_w_mps, dtype=float)
+    if wind.shape != (n_vehicles, 3) or not np.all(np.isfinite(wind)):
+        raise ValueError(f"wind_w_mps: expected finite shape ({n_vehicles}, 3), got {wind.shape}")
+    return u, wind

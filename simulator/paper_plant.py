@@ -37,7 +37,7 @@ import numpy as np
 
 from simulator.airframe import Airframe
 from simulator.config_error import ConfigError
-from simulator.fleet_state import ActuatorMode, FleetState
+from simulator.fleet_state import ActuatorMode, FleetState, checked_step_inputs
 from simulator.rigid_plant import dt_to_us
 from simulator.scenario import Spawn
 
@@ -190,17 +190,7 @@ class PaperFleetPlant:
 
         ``armed`` (N,) bool, None = all: a disarmed vehicle holds its state (the paper's model
         has no ground to rest on, so "at rest" means not integrated); time still advances."""
-        u = np.asarray(actuators, dtype=float)
-        if u.shape != (self.n_vehicles, 6):
-            raise ValueError(f"actuators: expected shape ({self.n_vehicles}, 6), got {u.shape}")
-        if not np.all(np.isfinite(u)):
-            raise ValueError("actuators: non-finite channel input")
-        if wind_w_mps is None:
-            wind = self._zero_wind
-        else:
-            wind = np.asarray(wind_w_mps, dtype=float)
-            if wind.shape != (self.n_vehicles, 3) or not np.all(np.isfinite(wind)):
-                raise ValueError(f"wind_w_mps: expected finite shape ({self.n_vehicles}, 3), got {wind.shape}")
+        u, wind = checked_step_inputs(self.n_vehicles, actuators, wind_w_mps, self._zero_wind, "channel input")
         held = None
         if armed is not None and not np.all(armed):
             idle = ~np.asarray(armed, dtype=bool)

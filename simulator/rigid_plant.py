@@ -44,7 +44,7 @@ import numpy as np
 
 from simulator.airframe import Airframe
 from simulator.config_error import ConfigError
-from simulator.fleet_state import ActuatorMode, FleetState
+from simulator.fleet_state import ActuatorMode, FleetState, checked_step_inputs
 from simulator.rotation import body_rates_to_euler_rates, euler_to_quat, quat_to_euler
 from simulator.scenario import Spawn
 
@@ -237,17 +237,7 @@ class RigidFleetPlant:
         """Advance the fleet by dt with the rotor commands (N, 6) ∈ [0, 1] and the wind
         (N, 3) [m/s] in W (None = calm) held over the step. ``armed`` is accepted for the
         protocol: a disarmed vehicle's commands are zero (rotors at their minimum speed)."""
-        cmd = np.asarray(actuators, dtype=float)
-        if cmd.shape != (self.n_vehicles, 6):
-            raise ValueError(f"actuators: expected shape ({self.n_vehicles}, 6), got {cmd.shape}")
-        if not np.all(np.isfinite(cmd)):
-            raise ValueError("actuators: non-finite rotor command")
-        if wind_w_mps is None:
-            wind = self._zero_wind
-        else:
-            wind = np.asarray(wind_w_mps, dtype=float)
-            if wind.shape != (self.n_vehicles, 3) or not np.all(np.isfinite(wind)):
-                raise ValueError(f"wind_w_mps: expected finite shape ({self.n_vehicles}, 3), got {wind.shape}")
+        cmd, wind = checked_step_inputs(self.n_vehicles, actuators, wind_w_mps, self._zero_wind, "rotor command")
         if armed is not None and not np.all(armed):
             cmd = np.where(np.asarray(armed, dtype=bool)[:, None], cmd, 0.0)
         rk4_fleet_step(self._state, self.command_to_speed_radps(cmd), wind, self._on_ground,

@@ -19,14 +19,14 @@ from simulator.config_error import ConfigError
 STRATEGIES = ("fixed", "switching", "relative")
 
 
-def _clean(obj):
+def json_safe(obj):
     """JSON has no NaN/Infinity: write them as null."""
     if isinstance(obj, float) and not math.isfinite(obj):
         return None
     if isinstance(obj, dict):
-        return {k: _clean(v) for k, v in obj.items()}
+        return {k: json_safe(v) for k, v in obj.items()}
     if isinstance(obj, (list, tuple)):
-        return [_clean(v) for v in obj]
+        return [json_safe(v) for v in obj]
     return obj
 
 
@@ -82,7 +82,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     if args.json:
         out = Path(args.json)
         out.parent.mkdir(parents=True, exist_ok=True)
-        out.write_text(json.dumps(_clean(report), indent=1) + "\n")
+        out.write_text(json.dumps(json_safe(report), indent=1) + "\n")
         print(f"report: {out}")
     if args.markdown:
         Path(args.markdown).parent.mkdir(parents=True, exist_ok=True)
