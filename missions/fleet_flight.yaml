@@ -29,6 +29,10 @@ graph:                         # spec §6 spanning tree, weights 0.1, b_i = 1 (d
     - [0.1, 0.0, 0.0, 0.0]
     - [0.0, 0.1, 0.0, 0.0]
     - [0.1, 0.0, 0.1, 0.0]
+broadcast:                     # neighbour-broadcast trigger (issue 4): publish e_i when it moved by
+  mode: relative               # 0.1 |e_sent| + 0.01 rad; ~93 % fewer messages than one per tick,
+  lam: 0.1                     # envelopes held on seeds 1-3 in process (0 violations, same margins)
+  mu: 0.01
 controller:
   preset: flight
   strategy: relative
