@@ -52,18 +52,33 @@ def write_plots(logs: list[VehicleLog], out_dir: str | Path) -> list[Path]:
         ax.legend(fontsize=7)
         save(fig, "helix_3d.png")
 
+        # the paper's Figs. 5-7: one vehicle's position inside its time-varying bounds
         fig, axes = plt.subplots(3, 1, figsize=(8, 8), sharex=True)
+        log, mission, t0, w = flown[0]
         for a, name in enumerate(AXES):
-            log, mission, t0, w = flown[0]
             axes[a].plot(w["tm_s"], w["lo"][:, a], "r", lw=0.8, label="bounds")
             axes[a].plot(w["tm_s"], w["hi"][:, a], "r", lw=0.8)
             axes[a].plot(w["tm_s"], w["ref"][:, a], "k--", lw=0.8, label="reference")
-            for log, mission, t0, w in flown:
-                axes[a].plot(w["tm_s"], w["pos"][:, a], lw=0.9, label=f"vehicle {log.sysid}")
+            axes[a].plot(w["tm_s"], w["pos"][:, a], lw=0.9, label=f"vehicle {log.sysid}")
             axes[a].set_ylabel(f"{name} [m]")
         axes[0].legend(fontsize=7, ncol=3)
         axes[-1].set_xlabel("mission time [s]")
         save(fig, "tracking_axes.png")
+
+        # every vehicle's tracking error s = y - y_d inside the margin band (-k_a, k_b), which
+        # does not depend on the offsets: the constraint at its true scale (9 cm on x, y)
+        fig, axes = plt.subplots(3, 1, figsize=(8, 8), sharex=True)
+        for a, name in enumerate(AXES):
+            log, mission, t0, w = flown[0]
+            axes[a].plot(w["tm_s"], w["lo"][:, a] - w["ref"][:, a], "r", lw=0.8, label="-k_a, k_b")
+            axes[a].plot(w["tm_s"], w["hi"][:, a] - w["ref"][:, a], "r", lw=0.8)
+            for log, mission, t0, w in flown:
+                axes[a].plot(w["tm_s"], w["pos"][:, a] - w["ref"][:, a], lw=0.8, label=f"vehicle {log.sysid}")
+            axes[a].axhline(0.0, color="k", lw=0.5)
+            axes[a].set_ylabel(f"s_{name} [m]")
+        axes[0].legend(fontsize=7, ncol=3)
+        axes[-1].set_xlabel("mission time [s]")
+        save(fig, "tracking_errors.png")
 
         fig, axes = plt.subplots(3, 1, figsize=(8, 7), sharex=True)
         for log, mission, t0, w in flown:
