@@ -243,6 +243,8 @@ class GroundLink:
                 self.flood_dropped += 1
                 continue
             self._bucket -= 1.0
+            # a fresh parser per datagram: a truncated or garbled datagram cannot leave bytes in
+            # a parser buffer that would corrupt the next, well-formed one (UDP carries whole frames)
             parser = M.MAVLink(None)
             parser.robust_parsing = True
             try:
@@ -281,12 +283,10 @@ class GroundLink:
                                                                list(nak)), addr)
 
     def _emit(self, step: Step, port: _Port | None, addr) -> None:
-        for m in step.messages:
-            if port is None:
+        for m in step.messages:  # replies go to the requester; unsolicited output to every peer
+            if port is None or addr is None:
                 for p in self.ports:
                     p.broadcast(m)
-            elif m.get_type() == "STATUSTEXT" or addr is None:
-                port.send(m, addr) if addr else port.broadcast(m)
             else:
                 port.send(m, addr)
         for ev in step.events:

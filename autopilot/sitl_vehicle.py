@@ -29,6 +29,7 @@ from autopilot.core.vehicle_controller import (Measurement, NeighbourState, Vehi
                                                VehicleControllerOutput, initial_state, vehicle_step)
 from autopilot.fleet_bus import NeighbourLost, NeighbourTimeout
 from autopilot.flight_manager import FlightManager, VehiclePose
+from autopilot.ground.dialect import mavlink2 as M
 from autopilot.ground.mission_protocol import PlanAccepted, PlanCleared
 from autopilot.ground_link import ParamChanged, Snapshot
 from autopilot.vehicle_record import VehicleRecorder
@@ -94,12 +95,12 @@ def _apply_link_events(link, flight: FlightManager, cfg: VehicleControllerConfig
 def _mission_state(flight: FlightManager) -> int:
     """MISSION_CURRENT.mission_state of the flight: NO_MISSION, NOT_STARTED, ACTIVE, COMPLETE."""
     if flight.mission is None and not flight.nav_items:
-        return 1   # MISSION_STATE_NO_MISSION
+        return M.MISSION_STATE_NO_MISSION
     if flight.flying_mission:
-        return 3   # MISSION_STATE_ACTIVE
+        return M.MISSION_STATE_ACTIVE
     if flight.done or flight.landed:
-        return 5   # MISSION_STATE_COMPLETE
-    return 2       # MISSION_STATE_NOT_STARTED
+        return M.MISSION_STATE_COMPLETE
+    return M.MISSION_STATE_NOT_STARTED
 
 
 def run_vehicle(client: LockstepClient, bus, cfg: VehicleControllerConfig, graph: CommunicationGraph,

@@ -15,13 +15,11 @@ from __future__ import annotations
 
 import gc
 import time
-from dataclasses import dataclass
 
 import numpy as np
 
 from autopilot.core.broadcast_trigger import BroadcastTriggerParams, broadcast_due
 from autopilot.core.mission import Mission, mission_time_s
-from autopilot.core.params import ControllerParams
 from autopilot.core.vehicle_controller import (Measurement, NeighbourState, VehicleControllerConfig,
                                                event_counts, initial_state, vehicle_step)
 from autopilot.mission_file import load_mission
@@ -36,26 +34,12 @@ from simulator.scenario import Scenario
 DIVERGENCE_ERROR_M = 5.0
 
 
-@dataclass(frozen=True)
-class VehicleSetup:
-    config: VehicleControllerConfig
-    params: ControllerParams
-
-
 def build_vehicles(scenario: Scenario, mission: Mission, strategy: str,
-                   extra_overrides: dict[str, float] | None = None) -> list[VehicleSetup]:
+                   extra_overrides: dict[str, float] | None = None) -> list[VehicleControllerConfig]:
+    """Every vehicle's validated controller configuration (one graph check for the fleet)."""
     graph = scenario_graph(scenario)
-    out = []
-    for i in range(scenario.fleet.n_vehicles):
-        cfg = build_vehicle(scenario, mission, i, strategy, extra_overrides, graph)
-        out.append(VehicleSetup(cfg, cfg.params))
-    return out
-
-
-def _measurement(state, i: int) -> Measurement:
-    p, v, e, w = state.pos_w_m[i], state.vel_w_mps[i], state.euler_rad[i], state.omega_b_rps[i]
-    return Measurement((float(p[0]), float(p[1]), float(p[2])), (float(v[0]), float(v[1]), float(v[2])),
-                       (float(e[0]), float(e[1]), float(e[2])), (float(w[0]), float(w[1]), float(w[2])))
+    return [build_vehicle(scenario, mission, i, strategy, extra_overrides, graph)
+            for i in range(scenario.fleet.n_vehicles)]
 
 
 def run_strategy(scenario: Scenario, mission: Mission, strategy: str, duration_s: float,
@@ -64,7 +48,7 @@ def run_strategy(scenario: Scenario, mission: Mission, strategy: str, duration_s
     """Fly ``scenario`` with one triggering strategy; returns (run report, history)."""
     fleet = scenario.fleet
     n = fleet.n_vehicles
-    vehicles = build_vehicles(scenario, mission, strategy, extra_overrides)
+    configs = build_vehicles(scenario, mission, strategy, extra_overrides)
     broadcast = broadcast or broadcast_params(scenario)
     sim = FleetSimulation(fleet, np.random.default_rng(fleet.seed))
     dt = fleet.dt_s
@@ -83,7 +67,6 @@ def run_strategy(scenario: Scenario, mission: Mission, strategy: str, duration_s
     rec_out: list[list] = [[] for _ in range(n)]
     rec_true: list[np.ndarray] = []
     rec_act: list[np.ndarray] = []
-    configs = [v.config for v in vehicles]
     in_nbrs = [c.in_neighbours for c in configs]
     noise = sim.noise
     f32, f64 = np.float32, np.float64
@@ -183,7 +166,7 @@ def run_strategy(scenario: Scenario, mission: Mission, strategy: str, duration_s
         "strategy": strategy,
         "diverged_at_s": diverged_at,
         "wall_s": wall,
-        "vehicles": [vehicle_report(hv, mission, i, tuple(a.u_n for a in vehicles[i].params.attitude),
+        "vehicles": [vehicle_report(hv, mission, i, tuple(a.u_n for a in configs[i].params.attitude),
                                    sent[i], received[i]) for i in range(n)],
     }
     if flight is not None:

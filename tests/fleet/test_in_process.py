@@ -10,7 +10,7 @@ import pytest
 
 from autopilot.mission_file import load_mission
 from simulator.fleet.in_process import run_scenario, run_strategy
-from simulator.fleet.report import PAPER_TABLE_1
+from simulator.fleet.report import PAPER_TABLE_1, table1_markdown
 from simulator.scenario import NoiseConfig, load_scenario
 
 MISSIONS = Path(__file__).resolve().parents[2] / "missions"
@@ -47,8 +47,17 @@ def test_event_ordering_of_table_1(paper_runs):
         assert fixed > sw >= rel, (i + 1, fixed, sw, rel)
         for q in ("roll", "pitch", "yaw"):
             assert runs["relative"]["vehicles"][i]["events"][q] <= 3000  # <= 10 % of 30000 samples
-    # every count is far below time-triggered control, as in the paper (<< 30000)
-    assert max(PAPER_TABLE_1["fixed"]) < 30000
+    # every strategy's count is far below time-triggered control (30000 samples), as in the paper
+    for s in ("fixed", "switching", "relative"):
+        for v in runs[s]["vehicles"]:
+            assert max(v["events"].values()) < 0.1 * v["samples"], (s, v["sysid"], v["events"])
+    # the Markdown table puts each measured roll count beside Table 1's figure
+    md = table1_markdown(list(runs.values()))
+    for s in ("fixed", "switching", "relative"):
+        row = next(line for line in md.splitlines() if line.startswith(f"| {s} |"))
+        cells = [c.strip() for c in row.strip("|").split("|")][1:]
+        for i, c in enumerate(cells):
+            assert c == f"{runs[s]['vehicles'][i]['events']['roll']} ({PAPER_TABLE_1[s][i]})", (s, c)
 
 
 def test_tracking_after_transient_is_centimetric(paper_runs):
