@@ -71,14 +71,14 @@ def run(argv: list[str] | None) -> int:
     from autopilot.sitl_vehicle import VehicleRunError, run_vehicle
     from autopilot.vehicle_record import VehicleRecorder
     from autopilot.vehicle_setup import broadcast_params, build_vehicle, scenario_graph
-    from simulator.fleet.cli import _parse_sets
+    from autopilot.core.params import parse_overrides
     from simulator.lockstep_client import LinkClosed, LockstepClient, LockstepClientError
     from simulator.scenario import load_scenario
 
     scenario = load_scenario(a.scenario)
     mission = load_mission(scenario.mission_path)
     graph = scenario_graph(scenario)
-    cfg = build_vehicle(scenario, mission, a.instance, a.strategy, _parse_sets(a.set), graph)
+    cfg = build_vehicle(scenario, mission, a.instance, a.strategy, parse_overrides(a.set), graph)
     sysid = a.instance + 1
     sitl = scenario.sitl
     host = a.sim_host or sitl.sim_host

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import signal
 import sys
 
@@ -73,7 +74,6 @@ class RunRecorder:
         np.savez(tmp, time_us=np.array(self.time_us, dtype=np.int64), pos_w_m=rows[:, :, 0:3],
                  euler_rad=rows[:, :, 3:6],
                  actuators=np.stack(self.actuators) if self.actuators else np.zeros((0, 0, 6)))
-        import os
         os.replace(tmp, path)
 
 

@@ -253,3 +253,18 @@ def with_param(params: ControllerParams, name: str, value: float) -> ControllerP
     v = dict(params.values)
     v[name] = _check_value(meta, value, name)
     return _build(v, params.source, params.instance)
+
+
+def parse_overrides(items: list[str]) -> dict[str, float]:
+    """``NAME=VALUE`` command-line overrides (``--set``) as a mapping; bounds are checked later,
+    by ``load_params``, like any other value."""
+    out = {}
+    for item in items:
+        name, sep, value = item.partition("=")
+        try:
+            if not sep:
+                raise ValueError
+            out[name.strip()] = float(value)
+        except ValueError:
+            raise ConfigError(f"--set {item!r}: expected NAME=NUMBER, e.g. POS_DIFF=1") from None
+    return out

@@ -14,6 +14,7 @@ import math
 import sys
 from pathlib import Path
 
+from autopilot.core.params import parse_overrides
 from simulator.config_error import ConfigError
 
 STRATEGIES = ("fixed", "switching", "relative")
@@ -44,19 +45,6 @@ def _summary_lines(report: dict) -> list[str]:
     return lines
 
 
-def _parse_sets(items: list[str]) -> dict[str, float]:
-    out = {}
-    for item in items:
-        name, sep, value = item.partition("=")
-        try:
-            if not sep:
-                raise ValueError
-            out[name.strip()] = float(value)
-        except ValueError:
-            raise ConfigError(f"--set {item!r}: expected NAME=NUMBER, e.g. POS_DIFF=1") from None
-    return out
-
-
 def _cmd_run(args: argparse.Namespace) -> int:
     from simulator.scenario import load_scenario
 
@@ -67,7 +55,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     if args.in_process:
         from simulator.fleet.in_process import run_scenario
 
-        report, hists = run_scenario(scenario, strategies, args.duration, overrides=_parse_sets(args.set))
+        report, hists = run_scenario(scenario, strategies, args.duration, overrides=parse_overrides(args.set))
     else:
         from simulator.fleet.sitl_run import run_sitl
 
