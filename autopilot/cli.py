@@ -2,7 +2,7 @@
 
     hexa-autopilot --instance I --scenario SCENARIO.yaml [--sim-host H] [--base-port P]
                    [--router tcp/127.0.0.1:7447] [--bus-mode peer|client] [--bus-listen ENDPOINT]
-                   [--record OUT.npz] [--strategy S] [--set NAME=V]
+                   [--record OUT.npz] [--strategy S] [--set NAME=V] [--sched batch|normal]
 
 Connects to the simulator's TCP base_port + I (retrying for --connect-timeout), checks that the
 simulator's plant matches the scenario (rotor vs channel actuators, physics step), joins the
@@ -10,11 +10,18 @@ Zenoh fleet bus (client: all data through the router; peer: direct links to the 
 listening on --bus-listen, default an ephemeral loopback port, tcp/127.0.0.1:0), and runs one
 controller tick per lockstep state until the simulator ends the run. Exit codes: 0 the simulator ended the run; 1 a fault (link lost, a
 neighbour's message missing, no router); 2 a user error (bad file, key or value); 130 interrupted.
+
+--sched batch (the default) puts the process and every thread it starts (zenoh's included) under
+Linux SCHED_BATCH: a woken autopilot then does not pre-empt the running simulator. The simulator
+wakes every autopilot in turn each tick; under SCHED_OTHER the first woken autopilot takes the
+simulator's core in the middle of that burst (seen with py-spy: 17 % of the simulator's wall
+time inside send). Measured in bench/README.md; ``normal`` keeps the default policy.
 """
 from __future__ import annotations
 
 import argparse
 import dataclasses
+import os
 import signal
 import sys
 
@@ -42,6 +49,8 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--strategy", choices=("fixed", "switching", "relative"), help="actuator trigger strategy")
     p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE", help="parameter override")
     p.add_argument("--record", help="write this vehicle's per-tick record (.npz) here at the end")
+    p.add_argument("--sched", choices=("batch", "normal"), default="batch",
+                   help="CPU scheduling policy of this process (default batch: never pre-empts the simulator)")
     p.add_argument("--connect-timeout", type=float, default=30.0, help="wall seconds to reach the simulator")
     p.add_argument("--neighbour-timeout", type=float, default=5.0,
                    help="wall seconds to wait for a neighbour's announced message")
@@ -61,12 +70,21 @@ def _parser() -> argparse.ArgumentParser:
     return p
 
 
+def set_batch_scheduling() -> None:
+    """SCHED_BATCH for this thread and the threads it starts later (Linux; a no-op elsewhere).
+    Lowering one's own policy needs no privilege."""
+    if hasattr(os, "sched_setscheduler") and hasattr(os, "SCHED_BATCH"):
+        os.sched_setscheduler(0, os.SCHED_BATCH, os.sched_param(0))
+
+
 def _terminate(signum, frame) -> None:
     raise KeyboardInterrupt
 
 
 def run(argv: list[str] | None) -> int:
     a = _parser().parse_args(argv)
+    if a.sched == "batch":
+        set_batch_scheduling()  # before numpy's and zenoh's threads exist: they inherit it
     from autopilot.mission_file import load_mission
     from autopilot.sitl_vehicle import VehicleRunError, run_vehicle
     from autopilot.vehicle_record import VehicleRecorder

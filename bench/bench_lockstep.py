@@ -78,12 +78,14 @@ def run_once(n: int, ticks: int, bare: bool, decode: bool) -> dict:
             except subprocess.TimeoutExpired:
                 p.kill()
                 p.wait()
-    # the summary's wall time includes the free-wheel start (clients importing); measure the
-    # steady state from the tick rate of the whole run minus nothing: report both.
+    # the summary's wall time includes the free-wheel start (clients importing): the tick rate
+    # is taken after every client answered tick 0
+    steady_wall = summary.wall_time_s - summary.startup_wall_s
     return {"n_vehicles": n, "plant": "bare" if bare else "rigid", "client_decodes_state": decode,
             "ticks": summary.ticks, "wall_s": round(summary.wall_time_s, 4),
-            "ticks_per_s": round(summary.ticks / summary.wall_time_s, 1),
-            "wall_us_per_tick": round(1e6 * summary.wall_time_s / summary.ticks, 1),
+            "startup_wall_s": round(summary.startup_wall_s, 4),
+            "ticks_per_s": round((summary.ticks - 1) / steady_wall, 1),
+            "wall_us_per_tick": round(1e6 * steady_wall / (summary.ticks - 1), 1),
             "server_cpu_us_per_tick": round(1e6 * cpu / summary.ticks, 1),
             "anomalies": summary.anomalies}
 

@@ -3,7 +3,8 @@ hexa-sim, N hexa-autopilots on the fleet bus), as fast as possible, for N vehicl
 neighbour-broadcast modes; peak RSS of every autopilot.
 
     /work/venv/bin/python bench/bench_sitl.py [--sizes 1,4,8,16] [--modes every_tick,relative]
-                                              [--bus-modes peer,client] [--duration 2]
+                                              [--bus-modes peer,client] [--scheds batch,normal]
+                                              [--duration 2]
                                               [--repeats 3] [--json OUT]
 
 Fleets of N vehicles are generated into a temp dir: the paper scenario (decoupled plant,
@@ -13,9 +14,11 @@ paper preset's four instance gain sets repeated cyclically (a generated preset f
 paper helix with N zero offsets. Each run uses the real launcher (simulator.fleet.launcher).
 
 --bus-modes: fleet-bus session modes to compare (LaunchConfig.bus_mode; default: the scenario's,
-i.e. the launcher's default). Figures per (N, mode[, bus mode]), medians over the repeats:
-  rtf_sim:      sim seconds / wall seconds as hexa-sim measures it (tick 0 to the last tick;
-                excludes process start-up) — the lockstep throughput
+i.e. the launcher's default). --scheds: autopilot scheduling policies to compare (hexa-autopilot
+--sched; default: its default, batch). Every combination is interleaved run by run. Figures per (N, mode[, bus mode]), medians over the repeats:
+  rtf_sim:      the real-time factor hexa-sim reports: sim seconds per wall second from the
+                moment every vehicle answered tick 0 to the last tick (excludes process
+                start-up) — the lockstep throughput
   rtf_end2end:  sim seconds / wall seconds of the whole launch (start-up and teardown included)
   published_per_vehicle: neighbour messages published per vehicle (mean over vehicles)
   rss_autopilot_mib: peak RSS (VmHWM of /proc/self/status) of each autopilot, read by the
@@ -95,7 +98,8 @@ def write_fleet(d: Path, n: int, mode: str) -> Path:
     return path
 
 
-def one_run(d: Path, scenario_path: Path, duration_s: float, python: Path, bus_mode: str | None = None) -> dict:
+def one_run(d: Path, scenario_path: Path, duration_s: float, python: Path, bus_mode: str | None = None,
+            sched: str | None = None) -> dict:
     scenario = load_scenario(scenario_path)
     n = scenario.fleet.n_vehicles
     base = free_base_port(n + 1)
@@ -105,12 +109,12 @@ def one_run(d: Path, scenario_path: Path, duration_s: float, python: Path, bus_m
     os.environ["BENCH_RSS_DIR"] = str(rss_dir)
     cfg = LaunchConfig(scenario_path=str(scenario_path), run_dir=run_dir, base_port=base,
                        router_endpoint=f"tcp/127.0.0.1:{base + n}", duration_s=duration_s, python=str(python),
-                       bus_mode=bus_mode)
+                       bus_mode=bus_mode, autopilot_args=("--sched", sched) if sched else ())
     t0 = time.perf_counter()
     FleetLauncher(scenario, cfg).run()
     wall = time.perf_counter() - t0
     sim_log = (run_dir / "sim.log").read_text()
-    m = re.search(r"sim ([0-9.]+) s, wall ([0-9.]+) s", sim_log)
+    m = re.search(r"real-time factor ([0-9.]+)", sim_log)
     if not m:
         raise RuntimeError(f"{run_dir / 'sim.log'}: no summary line")
     published = [int(re.search(r"published (\d+)", (run_dir / f"autopilot-{i + 1}.log").read_text()).group(1))
@@ -122,13 +126,16 @@ def one_run(d: Path, scenario_path: Path, duration_s: float, python: Path, bus_m
             rss[argv[argv.index("--instance") + 1]] = int(kb) / 1024
     if len(rss) != n:
         raise RuntimeError(f"{rss_dir}: VmHWM of {len(rss)} autopilots, expected {n}")
-    return {"rtf_sim": float(m.group(1)) / float(m.group(2)), "rtf_end2end": duration_s / wall,
+    return {"rtf_sim": float(m.group(1)), "rtf_end2end": duration_s / wall,
             "published_per_vehicle": statistics.mean(published), "rss_mib": list(rss.values())}
 
 
-def _row(n: int, mode: str, bus_mode: str | None, a: argparse.Namespace, runs: list[dict]) -> dict:
+def _row(n: int, mode: str, variant: tuple[str | None, str | None], a: argparse.Namespace,
+         runs: list[dict]) -> dict:
     rss = [r for run in runs for r in run["rss_mib"]]
-    return {"n_vehicles": n, "broadcast": mode, "bus_mode": bus_mode or "default", "repeats": a.repeats,
+    bus_mode, sched = variant
+    return {"n_vehicles": n, "broadcast": mode, "bus_mode": bus_mode or "default",
+            "sched": sched or "default", "repeats": a.repeats,
             "sim_s": a.duration,
             "rtf_sim": round(statistics.median(r["rtf_sim"] for r in runs), 3),
             "rtf_sim_all": [round(r["rtf_sim"], 3) for r in runs],
@@ -143,6 +150,7 @@ def main() -> int:
     ap.add_argument("--sizes", default="1,4,8,16")
     ap.add_argument("--modes", default="every_tick,relative")
     ap.add_argument("--bus-modes", default="", help="e.g. peer,client (default: the launcher's default)")
+    ap.add_argument("--scheds", default="", help="e.g. batch,normal (default: hexa-autopilot's default)")
     ap.add_argument("--duration", type=float, default=2.0, help="sim seconds per run")
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--json", help="also write the JSON here")
@@ -156,14 +164,15 @@ def main() -> int:
         for n in (int(x) for x in a.sizes.split(",")):
             for mode in a.modes.split(","):
                 scen = write_fleet(d, n, mode)
-                bus_modes = a.bus_modes.split(",") if a.bus_modes else [None]
-                # bus modes interleaved run by run: an A/B back to back on a shared, noisy machine
-                runs = {b: [] for b in bus_modes}
+                variants = [(b, s) for b in (a.bus_modes.split(",") if a.bus_modes else [None])
+                            for s in (a.scheds.split(",") if a.scheds else [None])]
+                # variants interleaved run by run: an A/B back to back on a shared, noisy machine
+                runs = {v: [] for v in variants}
                 for _ in range(a.repeats):
-                    for b in bus_modes:
-                        runs[b].append(one_run(d, scen, a.duration, python, b))
-                for b in bus_modes:
-                    results.append(_row(n, mode, b, a, runs[b]))
+                    for v in variants:
+                        runs[v].append(one_run(d, scen, a.duration, python, *v))
+                for v in variants:
+                    results.append(_row(n, mode, v, a, runs[v]))
                     print(json.dumps(results[-1]), file=sys.stderr, flush=True)
     out = {"bench": "bench_sitl", "cpu_count": os.cpu_count(), "rss_source": "VmHWM at exit (atexit hook)",
            "results": results}

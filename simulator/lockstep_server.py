@@ -66,21 +66,29 @@ class ServerConfig:
 
 @dataclass(frozen=True)
 class RunSummary:
+    """wall_time_s: from the first tick-0 send to the end; startup_wall_s: the part of it until
+    every vehicle had answered tick 0 (autopilot start-up, free-wheel)."""
+
     ticks: int
     sim_time_s: float
     wall_time_s: float
     anomalies: dict[str, int]
     dropped_sysids: tuple[int, ...]
+    startup_wall_s: float = 0.0
 
     @property
     def real_time_factor(self) -> float:
-        return self.sim_time_s / self.wall_time_s if self.wall_time_s > 0 else float("inf")
+        """Lockstep throughput after start-up: sim seconds of ticks 1.. per wall second."""
+        wall = self.wall_time_s - self.startup_wall_s
+        steady_sim = self.sim_time_s * (self.ticks - 1) / self.ticks if self.ticks > 1 else self.sim_time_s
+        return steady_sim / wall if wall > 0 else float("inf")
 
     def line(self) -> str:
         anomalies = ", ".join(f"{k} {v}" for k, v in sorted(self.anomalies.items())) or "none"
         dropped = ",".join(map(str, self.dropped_sysids)) or "none"
         return (f"hexa-sim: done: {self.ticks} ticks, sim {self.sim_time_s:.3f} s, wall "
-                f"{self.wall_time_s:.3f} s, real-time factor {self.real_time_factor:.2f}, "
+                f"{self.wall_time_s:.3f} s ({self.startup_wall_s:.3f} s until every vehicle answered tick 0), "
+                f"real-time factor {self.real_time_factor:.2f} (after tick 0), "
                 f"anomalies: {anomalies}, dropped sysids: {dropped}")
 
 
@@ -439,8 +447,9 @@ class LockstepServer:
                 self.tick += 1
                 if self.cfg.speed is not None:
                     self._pace(wall0, start_us)
-            wall = time.monotonic() - wall_start
-            return RunSummary(self.tick, (self._tick_us - start_us) * 1e-6, wall, dict(self.anomalies),
-                              tuple(link.sysid for link in self._links if link.dropped))
+            end = time.monotonic()
+            return RunSummary(self.tick, (self._tick_us - start_us) * 1e-6, end - wall_start, dict(self.anomalies),
+                              tuple(link.sysid for link in self._links if link.dropped),
+                              startup_wall_s=(wall0 - wall_start) if self.tick > 0 else end - wall_start)
         finally:
             self.close()

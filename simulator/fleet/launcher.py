@@ -44,7 +44,7 @@ class LaunchConfig:
     silent_timeout_s: float = 5.0
     speed: float | None = None
     python: str = sys.executable
-    ground: tuple[str, ...] = ()  # autopilot ground-link arguments (hexa-fleet up), e.g. ("--ground", ...)
+    autopilot_args: tuple[str, ...] = ()  # appended to every hexa-autopilot argv, e.g. ("--ground", ...)
     bus_mode: str | None = None   # "peer" | "client"; None: the scenario's sitl.bus_mode
 
 
@@ -85,7 +85,7 @@ class FleetLauncher:
                 argv += ["--strategy", cfg.strategy]
             for ov in cfg.overrides:
                 argv += ["--set", ov]
-            argv += list(cfg.ground)
+            argv += list(cfg.autopilot_args)
             self.autopilots.append(Child(f"autopilot sysid {i + 1}", argv, d / f"autopilot-{i + 1}.log"))
         self._stopping = False
 

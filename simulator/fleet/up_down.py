@@ -36,7 +36,7 @@ def serve(args: dict) -> int:
     scenario = load_scenario(args["scenario"])
     cfg = LaunchConfig(scenario_path=args["scenario"], run_dir=Path(args["run_dir"]), base_port=args["base_port"],
                        router_endpoint=args["router"], duration_s=None, speed=args.get("speed"),
-                       ground=tuple(args["ground"]))
+                       autopilot_args=tuple(args["ground"]))
     launcher = FleetLauncher(scenario, cfg)
     try:
         launcher.run()

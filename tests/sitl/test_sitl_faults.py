@@ -99,3 +99,16 @@ def test_sigkill_of_launcher_leaves_no_orphan(fleet_run):
     assert run.launcher.wait(5) == -signal.SIGKILL
     # the children got SIGTERM from the kernel (PR_SET_PDEATHSIG) and stop on their own
     wait_for(lambda: not run.running(), 8.0, f"every child gone, still running: {run.running()}")
+
+
+def test_autopilots_run_under_sched_batch_and_the_simulator_does_not(fleet_run):
+    """hexa-autopilot --sched batch (the default): every thread of every autopilot, zenoh's
+    included, is SCHED_BATCH, so a woken autopilot never pre-empts the simulator mid-burst;
+    the simulator and the router keep the normal policy."""
+    run = fleet_run()
+    for role, pid in run.pids.items():
+        tids = [int(t) for t in os.listdir(f"/proc/{pid}/task")]
+        assert len(tids) > 1 or role == "simulator", (role, tids)  # zenoh's threads exist
+        policies = {os.sched_getscheduler(t) for t in tids}
+        expected = os.SCHED_BATCH if role.startswith("autopilot") else os.SCHED_OTHER
+        assert policies == {expected}, (role, policies)
