@@ -43,6 +43,13 @@ class FleetState:
     def n_vehicles(self) -> int:
         return int(self.pos_w_m.shape[0])
 
+    def vehicle(self, i: int) -> "FleetState":
+        """Vehicle i alone: a one-row FleetState (views, not copies)."""
+        return FleetState(time_us=self.time_us, pos_w_m=self.pos_w_m[i:i + 1], vel_w_mps=self.vel_w_mps[i:i + 1],
+                          euler_rad=self.euler_rad[i:i + 1], quat_wb=self.quat_wb[i:i + 1],
+                          omega_b_rps=self.omega_b_rps[i:i + 1], euler_rate_rps=self.euler_rate_rps[i:i + 1],
+                          on_ground=np.asarray(self.on_ground)[i:i + 1])
+
 
 class FleetPlant(Protocol):
     """What the lockstep server and the in-process runner need of a plant.

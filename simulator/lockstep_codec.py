@@ -27,8 +27,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from simulator.bundle_kernel import FRAME_OVERHEAD, encode_bundles
 from simulator.fleet_state import ActuatorMode, FleetState
-from simulator.mavlink_frame import Frame, encode_frame
+from simulator.mavlink_frame import CRC_EXTRA, Frame, encode_frame
 from simulator.rotation import euler_w_to_ned, quat_w_to_ned, vec_flu_to_frd, vec_w_to_ned
 
 # Message ids (pymavlink 2.4.50 common.xml).
@@ -91,6 +92,16 @@ _BUS_SEQ_RAW = BUS_SEQ_NAME.encode("ascii").ljust(10, b"\x00")
 BUS_RELAY_MAX_VEHICLES = 58
 BUS_SEQ_MAX = 1 << 24  # float32 carries every integer below 2^24 exactly
 
+# Constants of the bundle kernel, all from the layouts above and pymavlink's dialect.
+_BUNDLE_MSG_IDS = np.array([MSG_EXTENDED_SYS_STATE, MSG_ATTITUDE, MSG_DEBUG_VECT, MSG_DEBUG_FLOAT_ARRAY,
+                            MSG_ODOMETRY], dtype=np.int64)
+_BUNDLE_CRC_EXTRAS = np.array([CRC_EXTRA[m] for m in _BUNDLE_MSG_IDS], dtype=np.int64)
+_EUL_RATE_U8 = np.frombuffer(_EUL_RATE_RAW, dtype=np.uint8)
+_BUS_SEQ_U8 = np.frombuffer(_BUS_SEQ_RAW, dtype=np.uint8)
+_ODOM_TAIL_U8 = np.frombuffer(_ODOM_TAIL, dtype=np.uint8)
+_NO_RELAY = np.zeros(0, dtype=np.uint8)
+BUNDLE_MAX_LEN = (5 * FRAME_OVERHEAD + _ESS.size + _ATT.size + _DVEC.size + _DFA.size + ODOMETRY_LEN)
+
 
 # ----------------------------------------------------------------------------- frames
 
@@ -103,14 +114,6 @@ def ned_wire_values(state: FleetState) -> np.ndarray:
     out = np.concatenate((state.pos_w_m, state.quat_wb, state.vel_w_mps, state.omega_b_rps,
                           state.euler_rad, state.euler_rate_rps), axis=1) * _WIRE_SIGNS
     return out.astype("<f4")
-
-
-def bus_seqs_frame(time_us: int, bus_seqs: list[int], seq: int, sysid: int) -> bytes:
-    """DEBUG_FLOAT_ARRAY "BUS_SEQ": data[m] = last published bus sequence number of vehicle m."""
-    if len(bus_seqs) > BUS_RELAY_MAX_VEHICLES:
-        raise ValueError(f"the bus relay carries at most {BUS_RELAY_MAX_VEHICLES} vehicles")
-    data = list(bus_seqs) + [0.0] * (BUS_RELAY_MAX_VEHICLES - len(bus_seqs))
-    return encode_frame(MSG_DEBUG_FLOAT_ARRAY, _DFA.pack(time_us, 0, _BUS_SEQ_RAW, *data), seq, sysid, SIM_COMPID)
 
 
 def decode_bus_seqs(frame: Frame, n_vehicles: int) -> tuple[int, tuple[int, ...]]:
@@ -128,27 +131,46 @@ def bus_seq_frame(published_seq: int, seq: int, sysid: int) -> bytes:
     return named_value_int_frame(seq, sysid, AUTOPILOT_COMPID, BUS_SEQ_NAME, published_seq)
 
 
+class BundleEncoder:
+    """Every vehicle's tick bundle in one compiled call (``simulator.bundle_kernel``), with the
+    per-vehicle frame sequence numbers it advances. ``encode`` returns (out, lens): bundle i is
+    ``out[i, :lens[i]]`` (the array is reused by the next call)."""
+
+    def __init__(self, n_vehicles: int, first_sysid: int = 1) -> None:
+        self.seqs = np.zeros(n_vehicles, dtype=np.int64)
+        self.first_sysid = first_sysid
+        self._out = np.zeros((n_vehicles, BUNDLE_MAX_LEN), dtype=np.uint8)
+        self._lens = np.zeros(n_vehicles, dtype=np.int64)
+
+    def encode(self, state: FleetState, wire: np.ndarray,
+               relay: list[int] | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """``wire``: ``ned_wire_values`` rows of these vehicles; ``relay``: the fleet's bus
+        sequence numbers of the previous tick (None: no bus in use)."""
+        if relay is None:
+            relay_u8 = _NO_RELAY
+        else:
+            if len(relay) > BUS_RELAY_MAX_VEHICLES:
+                raise ValueError(f"the bus relay carries at most {BUS_RELAY_MAX_VEHICLES} vehicles")
+            data = np.zeros(BUS_RELAY_MAX_VEHICLES, dtype="<f4")
+            data[:len(relay)] = relay
+            relay_u8 = data.view(np.uint8)
+        landed = np.where(np.asarray(state.on_ground, dtype=bool), MAV_LANDED_STATE_ON_GROUND,
+                          MAV_LANDED_STATE_IN_AIR).astype(np.uint8)
+        encode_bundles(np.ascontiguousarray(wire, dtype="<f4").view(np.uint8), landed, int(state.time_us),
+                       self.seqs, self.first_sysid, SIM_COMPID, _BUNDLE_MSG_IDS, _BUNDLE_CRC_EXTRAS,
+                       _EUL_RATE_U8, _BUS_SEQ_U8, relay_u8, _ODOM_TAIL_U8, self._out, self._lens)
+        return self._out, self._lens
+
+
 def tick_bundle(state: FleetState, wire: np.ndarray, i: int, seq: int,
                 relay: list[int] | None = None) -> tuple[bytes, int]:
     """The tick bundle of vehicle i (sysid i+1) from ``ned_wire_values``; returns (bytes, next seq).
-    ``relay``: the fleet's bus sequence numbers of the previous tick (None: no bus in use)."""
-    landed = MAV_LANDED_STATE_ON_GROUND if state.on_ground[i] else MAV_LANDED_STATE_IN_AIR
-    sysid = i + 1
-    t = state.time_us
-    row = wire[i]
-    f = row.tolist()
-    ess = encode_frame(MSG_EXTENDED_SYS_STATE, _ESS.pack(0, landed), seq, sysid, SIM_COMPID)
-    att = encode_frame(MSG_ATTITUDE, _ATT.pack((t // 1000) & 0xFFFFFFFF, *f[13:16], *f[10:13]),
-                       (seq + 1) & 0xFF, sysid, SIM_COMPID)
-    dvec = encode_frame(MSG_DEBUG_VECT, _DVEC.pack(t, *f[16:19], _EUL_RATE_RAW), (seq + 2) & 0xFF,
-                        sysid, SIM_COMPID)
-    extra = b""
-    if relay is not None:
-        extra = bus_seqs_frame(t, relay, (seq + 3) & 0xFF, sysid)
-        seq += 1
-    odo = encode_frame(MSG_ODOMETRY, struct.pack("<Q", t) + row[:13].tobytes() + _ODOM_TAIL,
-                       (seq + 3) & 0xFF, sysid, SIM_COMPID)
-    return ess + att + dvec + extra + odo, (seq + 4) & 0xFF
+    ``relay``: the fleet's bus sequence numbers of the previous tick (None: no bus in use).
+    (One vehicle of ``BundleEncoder``: the same kernel.)"""
+    enc = BundleEncoder(1, first_sysid=i + 1)
+    enc.seqs[0] = seq & 0xFF
+    out, lens = enc.encode(state.vehicle(i), wire[i:i + 1], relay)
+    return out[0, :lens[0]].tobytes(), int(enc.seqs[0])
 
 
 def heartbeat_frame(seq: int, sysid: int, compid: int, mav_type: int, autopilot: int,

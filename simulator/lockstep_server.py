@@ -32,8 +32,8 @@ from simulator.fleet_state import FleetPlant, FleetState
 from simulator.lockstep_answers import AnswerTracker, Verdict
 from simulator.lockstep_codec import (BUS_RELAY_MAX_VEHICLES, BUS_SEQ_NAME, MSG_HEARTBEAT,
                                       MSG_HIL_ACTUATOR_CONTROLS, MSG_NAMED_VALUE_INT, N_ACTUATORS,
-                                      announcement_frames, decode_actuators, decode_named_value_int,
-                                      ned_wire_values, tick_bundle)
+                                      BundleEncoder, announcement_frames, decode_actuators,
+                                      decode_named_value_int, ned_wire_values, tick_bundle)
 from simulator.mavlink_frame import Frame, FrameError, FrameParser
 
 _RECV_BYTES = 65536
@@ -99,7 +99,6 @@ class _Link:
     sock: socket.socket | None = None
     parser: FrameParser = field(default_factory=FrameParser)
     tracker: AnswerTracker | None = None
-    seq_out: int = 0
     seq_in: int | None = None
     waiting_since: float = 0.0  # wall time the current tick's state was sent
     last_send: float = 0.0
@@ -153,6 +152,7 @@ class LockstepServer:
         self._armed = np.ones(self.n, dtype=bool)  # from each answer's mode flag (SAFETY_ARMED)
         # bus relay: last published bus sequence number per vehicle (None until a vehicle uses it)
         self._bus_seqs: list[int] | None = None
+        self._encoder = BundleEncoder(self.n)  # owns each link's outgoing frame sequence number
 
     # ------------------------------------------------------------------ setup
 
@@ -265,7 +265,7 @@ class LockstepServer:
         link.connected_at = time.monotonic()
         self._sel.register(conn, selectors.EVENT_READ, ("link", i))
         self._send(link, announcement_frames(link.sysid, self.plant.actuator_mode, self.dt_us, self.n))
-        link.seq_out = 5
+        self._encoder.seqs[i] = 5
 
     def _receive(self, link: _Link) -> None:
         try:
@@ -365,16 +365,21 @@ class LockstepServer:
             self._poll(remaining)
 
     def _send_tick(self, state: FleetState) -> None:
-        wire = ned_wire_values(state)
+        """Every bundle is encoded first (one kernel call), then sent in one burst."""
+        out, lens = self._encoder.encode(state, ned_wire_values(state), self._bus_seqs)
         now = time.monotonic()
-        relay = None if self._bus_seqs is None else list(self._bus_seqs)
         for link in self._links:
             if link.dropped:
                 continue
-            data, link.seq_out = tick_bundle(state, wire, link.index, link.seq_out, relay)
-            self._send(link, data)
+            self._send(link, out[link.index, :lens[link.index]].tobytes())
             link.waiting_since = now
             link.last_send = now
+
+    def _send_tick_to(self, link: _Link, state: FleetState) -> None:
+        """Vehicle ``link``'s bundle of ``state`` again (free-wheel at tick 0: no relay yet)."""
+        data, self._encoder.seqs[link.index] = tick_bundle(state, ned_wire_values(state), link.index,
+                                                           int(self._encoder.seqs[link.index]))
+        self._send(link, data)
 
     def _await_answers(self, state: FleetState, first: bool) -> None:
         """The barrier: return when every active vehicle answered the current tick.
@@ -400,9 +405,7 @@ class LockstepServer:
                     next_check = min(next_check, start + bound)
                     if first and before_first:
                         if now - link.last_send >= free_wheel:  # free-wheel: resend the tick-0 state
-                            data, link.seq_out = tick_bundle(state, ned_wire_values(state), link.index,
-                                                             link.seq_out)
-                            self._send(link, data)
+                            self._send_tick_to(link, state)
                             link.tracker.t0_sent += 1
                             link.last_send = now
                         next_check = min(next_check, link.last_send + free_wheel)

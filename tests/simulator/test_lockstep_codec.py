@@ -140,3 +140,36 @@ def test_quantise_actuators_matches_wire():
     wire = np.array([codec.decode_actuators(f).controls for f in frames])
     assert wire.tobytes() == codec.quantise_actuators(a).tobytes()
     assert not np.array_equal(wire, a)  # the rounding is real
+
+
+def test_fleet_bundles_with_relay_parse_with_pymavlink_in_order_with_running_seqs():
+    """BundleEncoder: every vehicle's bundle in one call; pymavlink (independent) parses each,
+    the bus relay frame sits right before ODOMETRY with data[m] = vehicle m's number, sequence
+    numbers run on per vehicle across ticks (wrapping at 256), zero fields are truncated away."""
+    rng = np.random.default_rng(11)
+    st = random_state(rng, n=5)
+    st.omega_b_rps[3] = (0.25, -0.0, -0.0)  # FRD pitch/yaw rates +0.0: ATTITUDE's payload is truncated
+    wire = codec.ned_wire_values(st)
+    enc = codec.BundleEncoder(5)
+    enc.seqs[:] = [0, 100, 254, 255, 7]
+    relay = [3, 0, 16_777_215, 42, 9]
+    for tick in range(2):
+        out, lens = enc.encode(st, wire, relay)
+        for i in range(5):
+            msgs = mav.MAVLink(None).parse_buffer(out[i, :lens[i]].tobytes())
+            names = [x.get_type() for x in msgs]
+            assert names == ["EXTENDED_SYS_STATE", "ATTITUDE", "DEBUG_VECT", "DEBUG_FLOAT_ARRAY", "ODOMETRY"]
+            start = [0, 100, 254, 255, 7][i] + 5 * tick
+            assert [x.get_seq() for x in msgs] == [(start + k) & 0xFF for k in range(5)]
+            assert {x.get_srcSystem() for x in msgs} == {i + 1} and {x.get_srcComponent() for x in msgs} == {25}
+            dfa, odo, att = msgs[3], msgs[4], msgs[1]
+            assert dfa.name == "BUS_SEQ" and dfa.time_usec == st.time_us
+            assert [int(v) for v in dfa.data[:5]] == relay and not any(dfa.data[5:])
+            assert odo.x == float(np.float32(st.pos_w_m[i, 0])) and odo.time_usec == st.time_us
+            assert att.yawspeed == float(np.float32(-st.omega_b_rps[i, 2]))
+        assert list(enc.seqs) == [(s + 5 * (tick + 1)) & 0xFF for s in (0, 100, 254, 255, 7)]
+    # the truncated ATTITUDE of vehicle 4 is shorter than the others' on the wire
+    assert lens[3] < lens[2]
+    with pytest.raises(ValueError, match="at most 58"):
+        codec.BundleEncoder(59).encode(random_state(rng, n=59), codec.ned_wire_values(random_state(rng, n=59)),
+                                       list(range(59)))
