@@ -14,6 +14,7 @@ Contract: simulator/README.md.
 from __future__ import annotations
 
 import socket
+import struct
 import time
 from dataclasses import dataclass
 from typing import NamedTuple
@@ -26,7 +27,7 @@ from simulator.lockstep_codec import (ACT_MODE_CODE, AUTOPILOT_COMPID, EULER_RAT
                                       MSG_DEBUG_VECT, MSG_EXTENDED_SYS_STATE, MSG_HEARTBEAT, MSG_NAMED_VALUE_INT,
                                       MSG_ODOMETRY, actuator_frame, decode_attitude, decode_debug_vect,
                                       decode_landed, decode_named_value_int, decode_odometry,
-                                      heartbeat_frame, vehicle_state_from_wire)
+                                      decode_vehicle_bundle, heartbeat_frame, vehicle_state_from_wire)
 from simulator.mavlink_frame import Frame, FrameError, FrameParser
 
 _MODE_BY_CODE = {v: k for k, v in ACT_MODE_CODE.items()}
@@ -106,7 +107,14 @@ class LockstepClient:
                                               f"{self.connect_timeout_s} s ({err.strerror or err})") from None
                 time.sleep(0.02)  # shell-side retry back-off (wall time; not core code)
         sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
-        sock.settimeout(self.recv_timeout_s)
+        # Blocking socket with kernel time-outs (SO_RCVTIMEO / SO_SNDTIMEO) instead of a Python
+        # time-out: the latter costs a poll() before every recv and every send, two extra
+        # system calls per lockstep tick. An expired kernel time-out raises BlockingIOError.
+        sock.settimeout(None)
+        whole = int(self.recv_timeout_s)
+        bound = struct.pack("ll", whole, int((self.recv_timeout_s - whole) * 1e6))
+        sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVTIMEO, bound)
+        sock.setsockopt(socket.SOL_SOCKET, socket.SO_SNDTIMEO, bound)
         self._sock = sock
         self.send_raw(heartbeat_frame(self._next_seq(), self.sysid, AUTOPILOT_COMPID,
                                       MAV_TYPE_HEXAROTOR, MAV_AUTOPILOT_GENERIC, MAV_MODE_FLAG_SAFETY_ARMED))
@@ -137,20 +145,26 @@ class LockstepClient:
 
     # ------------------------------------------------------------------ receive
 
+    def _recv(self) -> bytes:
+        try:
+            data = self._sock.recv(65536)
+        except (BlockingIOError, socket.timeout):
+            raise LockstepClientError(f"no data from the simulator for {self.recv_timeout_s} s") from None
+        except OSError as err:
+            raise LockstepClientError(f"lockstep link failed: {err.strerror or err}") from None
+        if not data:
+            raise LinkClosed("the simulator closed the lockstep link")
+        return data
+
+    def _feed(self, data: bytes) -> None:
+        for item in self._parser.feed(data):
+            if isinstance(item, FrameError):
+                raise LockstepClientError(f"malformed frame from the simulator: {item.reason}")
+            self._frames.append(item)
+
     def _next_frame(self) -> Frame:
         while not self._frames:
-            try:
-                data = self._sock.recv(65536)
-            except socket.timeout:
-                raise LockstepClientError(f"no data from the simulator for {self.recv_timeout_s} s") from None
-            except OSError as err:
-                raise LockstepClientError(f"lockstep link failed: {err.strerror or err}") from None
-            if not data:
-                raise LinkClosed("the simulator closed the lockstep link")
-            for item in self._parser.feed(data):
-                if isinstance(item, FrameError):
-                    raise LockstepClientError(f"malformed frame from the simulator: {item.reason}")
-                self._frames.append(item)
+            self._feed(self._recv())
         return self._frames.pop(0)
 
     def _next_bundle(self) -> tuple[Frame, dict[int, Frame], list[Frame]]:
@@ -188,7 +202,17 @@ class LockstepClient:
         return TickState(t, state, tuple(extras))
 
     def recv_vehicle(self) -> VehicleTick:
-        """Next tick bundle as ``VehicleTick`` (no numpy; for the per-tick loop)."""
+        """Next tick bundle as ``VehicleTick`` (no numpy; for the per-tick loop). Fast path: one
+        recv that is exactly one well-formed bundle (the lockstep's steady state); anything else
+        goes through the generic parser, which reports what is wrong."""
+        if not self._frames and not self._parser.buffered:
+            data = self._recv()
+            fast = decode_vehicle_bundle(data)
+            if fast is not None:
+                t, o, (r, p, y), on_ground, extras = fast
+                return VehicleTick(t, (o[0], -o[1], -o[2]), (o[7], -o[8], -o[9]), (r, -p, -y),
+                                   (o[10], -o[11], -o[12]), on_ground, extras)
+            self._feed(data)
         odo, parts, extras = self._next_bundle()
         att = parts.get(MSG_ATTITUDE)
         if att is None or MSG_EXTENDED_SYS_STATE not in parts:
@@ -209,6 +233,8 @@ class LockstepClient:
     def send_raw(self, data: bytes) -> None:
         try:
             self._sock.sendall(data)
+        except (BlockingIOError, socket.timeout):
+            raise LockstepClientError(f"the simulator took no data for {self.recv_timeout_s} s") from None
         except OSError as err:
             raise LockstepClientError(f"lockstep link failed on send: {err.strerror or err}") from None
 

@@ -29,7 +29,7 @@ import numpy as np
 
 from simulator.bundle_kernel import FRAME_OVERHEAD, encode_bundles
 from simulator.fleet_state import ActuatorMode, FleetState
-from simulator.mavlink_frame import CRC_EXTRA, Frame, encode_frame
+from simulator.mavlink_frame import CRC_EXTRA, HEADER_LEN, MAGIC_V2, Frame, encode_frame, frame_crc
 from simulator.rotation import euler_w_to_ned, quat_w_to_ned, vec_flu_to_frd, vec_w_to_ned
 
 # Message ids (pymavlink 2.4.50 common.xml).
@@ -241,6 +241,58 @@ def decode_actuators(frame: Frame) -> ActuatorAnswer:
     t, flags, *ctl = _ACT.unpack(frame.padded(_ACT.size))
     mode = ctl.pop()
     return ActuatorAnswer(t, tuple(ctl[:N_ACTUATORS]), mode, flags)
+
+
+_BUNDLE_HEAD = (MSG_EXTENDED_SYS_STATE, MSG_ATTITUDE, MSG_DEBUG_VECT)
+
+
+def decode_vehicle_bundle(data: bytes) -> tuple[int, tuple[float, ...], tuple[float, float, float], bool,
+                                                 tuple[Frame, ...]] | None:
+    """The autopilot's per-tick fast path: ``data`` exactly one well-formed tick bundle
+    (EXTENDED_SYS_STATE, ATTITUDE, DEBUG_VECT, [DEBUG_FLOAT_ARRAY], ODOMETRY; unsigned, CRCs
+    right) -> (time_usec, ODOMETRY's 13 floats, ATTITUDE's roll pitch yaw, on ground, the
+    DEBUG_FLOAT_ARRAY frame as extras); anything else -> None, for the generic parser to
+    report. The values are those of the per-frame decoders (the same structs)."""
+    pos = 0
+    n = len(data)
+    k = 0
+    ess = att = odo = None
+    extras: tuple[Frame, ...] = ()
+    while pos + HEADER_LEN <= n:
+        plen = data[pos + 1]
+        end = pos + HEADER_LEN + plen
+        if data[pos] != MAGIC_V2 or data[pos + 2] != 0 or end + 2 > n:
+            return None
+        msg_id = data[pos + 7] | (data[pos + 8] << 8) | (data[pos + 9] << 16)
+        if k < 3:
+            if msg_id != _BUNDLE_HEAD[k]:
+                return None
+        elif msg_id not in (MSG_DEBUG_FLOAT_ARRAY, MSG_ODOMETRY) or (msg_id == MSG_DEBUG_FLOAT_ARRAY and extras):
+            return None
+        if frame_crc(data[pos + 1:end], msg_id) != data[end] | (data[end + 1] << 8):
+            return None
+        payload = data[pos + HEADER_LEN:end]
+        if k == 0:
+            ess = payload
+        elif k == 1:
+            att = payload
+        elif msg_id == MSG_DEBUG_FLOAT_ARRAY:
+            extras = (Frame(msg_id, data[pos + 5], data[pos + 6], data[pos + 4], payload),)
+        elif msg_id == MSG_ODOMETRY:
+            odo = payload
+        pos = end + 2
+        k += 1
+        if odo is not None:
+            break
+    if odo is None or pos != n:
+        return None
+    if len(odo) < ODOMETRY_LEN:
+        odo += bytes(ODOMETRY_LEN - len(odo))
+    if len(att) < _ATT.size:
+        att += bytes(_ATT.size - len(att))
+    vals = _ODOM_HEAD.unpack_from(odo)
+    on_ground = len(ess) > 1 and ess[1] == MAV_LANDED_STATE_ON_GROUND
+    return vals[0], vals[1:14], _ATT.unpack_from(att)[1:4], on_ground, extras
 
 
 def decode_odometry(frame: Frame) -> tuple[int, tuple[float, ...]]:

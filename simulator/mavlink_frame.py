@@ -53,7 +53,7 @@ def x25_crc(data: bytes, crc: int = 0xFFFF) -> int:
     return _rev16(binascii.crc_hqx(data.translate(_REV8), _rev16(crc)))
 
 
-def _frame_crc(covered: bytes | bytearray, msg_id: int) -> int:
+def frame_crc(covered: bytes | bytearray, msg_id: int) -> int:
     """x25_crc(covered + CRC_EXTRA[msg_id]) without building the concatenation
     (rev16(0xFFFF) = 0xFFFF: the initial value needs no reversal)."""
     return _rev16(_crc_hqx(_EXTRA_REV[msg_id], _crc_hqx(covered.translate(_REV8), 0xFFFF)))
@@ -65,7 +65,7 @@ def encode_frame(msg_id: int, payload: bytes, seq: int, sysid: int, compid: int)
     head = _HEADER.pack(MAGIC_V2, len(body), 0, 0, seq & 0xFF, sysid, compid,
                         msg_id & 0xFFFF, msg_id >> 16)
     frame = head + body
-    return frame + _frame_crc(frame[1:], msg_id).to_bytes(2, "little")
+    return frame + frame_crc(frame[1:], msg_id).to_bytes(2, "little")
 
 
 class Frame(NamedTuple):
@@ -103,6 +103,11 @@ class FrameParser:
     def __init__(self) -> None:
         self._buf = bytearray()
 
+    @property
+    def buffered(self) -> int:
+        """Bytes held back (an incomplete frame) until the next ``feed``."""
+        return len(self._buf)
+
     def feed(self, data: bytes) -> list[Frame | FrameError]:
         buf = self._buf
         buf += data
@@ -130,7 +135,7 @@ class FrameParser:
                 pos += flen
                 continue
             end_payload = pos + HEADER_LEN + plen
-            if _frame_crc(buf[pos + 1:end_payload], msg_id) != (buf[end_payload] | (buf[end_payload + 1] << 8)):
+            if frame_crc(buf[pos + 1:end_payload], msg_id) != (buf[end_payload] | (buf[end_payload + 1] << 8)):
                 # resynchronise on the next magic byte; the skipped bytes belong to this error
                 nxt = buf.find(MAGIC_V2, pos + 1)
                 end = n if nxt < 0 else nxt

@@ -192,7 +192,7 @@ class PaperFleetPlant:
         has no ground to rest on, so "at rest" means not integrated); time still advances."""
         u, wind = checked_step_inputs(self.n_vehicles, actuators, wind_w_mps, self._zero_wind, "channel input")
         held = None
-        if armed is not None and not np.all(armed):
+        if armed is not None and not np.asarray(armed).all():
             idle = ~np.asarray(armed, dtype=bool)
             held = (idle, self._state[idle].copy())
         rk4_paper_step(self._state, u, wind, self._pinv, self._spin, self._prm, self.dt_s)

@@ -238,7 +238,7 @@ class RigidFleetPlant:
         (N, 3) [m/s] in W (None = calm) held over the step. ``armed`` is accepted for the
         protocol: a disarmed vehicle's commands are zero (rotors at their minimum speed)."""
         cmd, wind = checked_step_inputs(self.n_vehicles, actuators, wind_w_mps, self._zero_wind, "rotor command")
-        if armed is not None and not np.all(armed):
+        if armed is not None and not np.asarray(armed).all():
             cmd = np.where(np.asarray(armed, dtype=bool)[:, None], cmd, 0.0)
         rk4_fleet_step(self._state, self.command_to_speed_radps(cmd), wind, self._on_ground,
                        self._mix, self._spin, self._prm, self._om_lim, self.dt_s)

@@ -2,7 +2,7 @@
 
 * ``actuator_frame`` packs a tuple of 6 floats with ``struct``; the reference is the numpy path
   (an array argument), and pymavlink's decoder reads the frame back.
-* ``mavlink_frame._frame_crc`` continues the CRC over CRC_EXTRA; the reference is ``x25_crc``
+* ``mavlink_frame.frame_crc`` continues the CRC over CRC_EXTRA; the reference is ``x25_crc``
   of the concatenation and pymavlink's own x25crc.
 """
 from __future__ import annotations
@@ -17,7 +17,7 @@ from pymavlink import mavutil
 from pymavlink.dialects.v20 import common as mavlink
 
 from simulator import lockstep_codec as codec
-from simulator.mavlink_frame import CRC_EXTRA, _frame_crc, x25_crc
+from simulator.mavlink_frame import CRC_EXTRA, frame_crc, x25_crc
 
 SPECIAL = [0.0, -0.0, 1e-46, -1e-46, 3.4028235e38, 3.4028236e38, 1e39, -1e39, math.inf, -math.inf, math.nan,
            1.0000000596046448, 1.0 / 3.0]
@@ -60,11 +60,81 @@ def test_frame_crc_equals_x25_of_the_concatenation_and_pymavlink():
         full = data + bytes((CRC_EXTRA[m],))
         expect = mavutil.x25crc(full).crc
         assert x25_crc(full) == expect
-        assert _frame_crc(data, m) == expect
-        assert _frame_crc(bytearray(data), m) == expect
+        assert frame_crc(data, m) == expect
+        assert frame_crc(bytearray(data), m) == expect
 
 
 def test_struct_float32_rounding_matches_numpy_on_ties():
     # halfway cases between float32 neighbours round to even in both
     for x in (1.0 + 2.0 ** -24, 1.0 + 3 * 2.0 ** -24, -(1.0 + 2.0 ** -24)):
         assert struct.pack("<f", x) == np.float32(x).tobytes()
+
+
+def _bundles(n: int, relay: bool, seed: int = 3):
+    from simulator.fleet_state import FleetState
+    from simulator.rotation import euler_to_quat
+    rng = np.random.default_rng(seed)
+    e = rng.uniform(-1.2, 1.2, (n, 3))
+    st = FleetState(time_us=int(rng.integers(0, 2 ** 40)), pos_w_m=rng.normal(0, 30, (n, 3)),
+                    vel_w_mps=rng.normal(0, 3, (n, 3)), euler_rad=e, quat_wb=euler_to_quat(e),
+                    omega_b_rps=rng.normal(0, 2, (n, 3)) * (rng.random((n, 3)) < 0.5),
+                    euler_rate_rps=rng.normal(0, 2, (n, 3)), on_ground=rng.random(n) < 0.5)
+    st.omega_b_rps[0] = (0.5, -0.0, -0.0)  # a truncated ATTITUDE payload
+    out, lens = codec.BundleEncoder(n).encode(st, codec.ned_wire_values(st), list(range(n)) if relay else None)
+    return st, [out[i, :lens[i]].tobytes() for i in range(n)]
+
+
+@pytest.mark.parametrize("relay", [False, True])
+def test_vehicle_bundle_fast_path_equals_the_per_frame_decoders(relay):
+    from simulator.mavlink_frame import FrameParser
+    st, bundles = _bundles(6, relay)
+    for i, data in enumerate(bundles):
+        fast = codec.decode_vehicle_bundle(data)
+        assert fast is not None
+        ess, att, dv, *rest = FrameParser().feed(data)
+        odo = rest[-1]
+        t, o = codec.decode_odometry(odo)
+        assert fast[0] == t == st.time_us and fast[1] == o
+        assert fast[2] == codec.decode_attitude(att) and fast[3] == codec.decode_landed(ess) == bool(st.on_ground[i])
+        assert [f.payload for f in fast[4]] == [f.payload for f in rest[:-1]]
+        if relay:
+            assert codec.decode_bus_seqs(fast[4][0], 6) == (st.time_us, tuple(range(6)))
+
+
+def test_vehicle_bundle_fast_path_declines_everything_but_one_clean_bundle():
+    _, (a, b) = _bundles(2, relay=True)
+    hb = codec.heartbeat_frame(0, 1, 25, 0, 8)
+    bad_crc = bytearray(a)
+    bad_crc[20] ^= 0x01
+    signed = bytearray(a)
+    signed[2] = 0x01
+    for data in (a[:-1], a + b, hb + a, a + hb, bytes(bad_crc), bytes(signed), a[:30], b"", b"\x00" * len(a)):
+        assert codec.decode_vehicle_bundle(data) is None
+
+
+class _ChunkSock:
+    """recv() hands out the given byte chunks one per call (what TCP may deliver)."""
+
+    def __init__(self, chunks):
+        self.chunks = list(chunks)
+
+    def recv(self, n):
+        return self.chunks.pop(0)
+
+
+def test_recv_vehicle_takes_coalesced_split_and_padded_streams_through_the_generic_parser():
+    from simulator.lockstep_client import LockstepClient, LockstepClientError
+    st, (a, b, c) = _bundles(3, relay=False)
+    hb = codec.heartbeat_frame(0, 1, 25, 0, 8)
+    client = LockstepClient(0)
+    client._sock = _ChunkSock([a, b + hb + c[:17], c[17:], a])
+    ticks = [client.recv_vehicle() for _ in range(4)]
+    reference = [codec.decode_vehicle_bundle(x) for x in (a, b, c, a)]
+    for tick, ref in zip(ticks, reference):
+        assert tick.time_us == ref[0] and tick.pos_w_m == (ref[1][0], -ref[1][1], -ref[1][2])
+        assert tick.euler_rad == (ref[2][0], -ref[2][1], -ref[2][2]) and tick.on_ground == ref[3]
+    bad = bytearray(a)
+    bad[20] ^= 0x01
+    client._sock = _ChunkSock([bytes(bad)])
+    with pytest.raises(LockstepClientError, match="CRC mismatch"):
+        client.recv_vehicle()

@@ -1,0 +1,66 @@
+"""LockstepClient's bounds on a real loopback socket: a simulator that announces itself and
+then goes silent ends recv with one line after recv_timeout_s (the kernel's SO_RCVTIMEO on a
+blocking socket), not a hang; a simulator that closes gives LinkClosed."""
+from __future__ import annotations
+
+import socket
+import threading
+import time
+
+import pytest
+
+from simulator.lockstep_client import LinkClosed, LockstepClient, LockstepClientError
+from simulator.lockstep_codec import announcement_frames
+
+
+def _silent_simulator(close_after_announce: bool):
+    lis = socket.socket()
+    lis.bind(("127.0.0.1", 0))
+    lis.listen(1)
+    held = []
+
+    def serve():
+        conn, _ = lis.accept()
+        conn.recv(1024)  # the client's HEARTBEAT (unread data would turn the close into a reset)
+        conn.sendall(announcement_frames(1, "channel", 1000, 1))
+        if close_after_announce:
+            conn.close()
+        else:
+            held.append(conn)  # open and silent
+
+    t = threading.Thread(target=serve, daemon=True)
+    t.start()
+    return lis, held, t
+
+
+@pytest.mark.parametrize("bound_s", [0.3, 1.25])
+def test_silent_simulator_ends_recv_after_the_bound(bound_s):
+    lis, held, t = _silent_simulator(close_after_announce=False)
+    client = LockstepClient(0, base_port=lis.getsockname()[1], connect_timeout_s=5.0, recv_timeout_s=bound_s)
+    try:
+        ann = client.connect()
+        assert (ann.actuator_mode, ann.dt_us, ann.n_vehicles) == ("channel", 1000, 1)
+        t0 = time.monotonic()
+        with pytest.raises(LockstepClientError, match=f"no data from the simulator for {bound_s} s"):
+            client.recv_vehicle()
+        took = time.monotonic() - t0
+        assert bound_s * 0.9 <= took < bound_s + 1.0, took
+    finally:
+        client.close()
+        t.join(5)
+        for c in held:
+            c.close()
+        lis.close()
+
+
+def test_simulator_closing_the_link_is_link_closed():
+    lis, held, t = _silent_simulator(close_after_announce=True)
+    client = LockstepClient(0, base_port=lis.getsockname()[1], connect_timeout_s=5.0, recv_timeout_s=5.0)
+    try:
+        client.connect()
+        with pytest.raises(LinkClosed):
+            client.recv_vehicle()
+    finally:
+        client.close()
+        t.join(5)
+        lis.close()
