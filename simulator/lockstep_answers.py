@@ -65,7 +65,9 @@ class AnswerTracker:
                 return Verdict.ECHO
         if not answer.lockstep:
             return Verdict.NO_LOCKSTEP
-        if not all(math.isfinite(c) for c in answer.controls):
+        # the controls are float32 values: six of them cannot sum past float64's range, so the
+        # sum is finite exactly when every control is
+        if not math.isfinite(sum(answer.controls)):
             return Verdict.NON_FINITE
         if self.last_answered_us is not None:
             if t == self.last_answered_us:

@@ -295,6 +295,54 @@ def decode_vehicle_bundle(data: bytes) -> tuple[int, tuple[float, ...], tuple[fl
     return vals[0], vals[1:14], _ATT.unpack_from(att)[1:4], on_ground, extras
 
 
+_ACT_LEN = _ACT.size
+_NVI_LEN = _NVI.size
+
+
+def decode_answer(data: bytes) -> tuple[int, int, int | None, ActuatorAnswer] | None:
+    """The simulator's per-answer fast path: ``data`` exactly [NAMED_VALUE_INT "BUS_SEQ"] +
+    HIL_ACTUATOR_CONTROLS, unsigned, CRCs right, one system id, consecutive sequence numbers
+    -> (sysid, last frame seq, BUS_SEQ value or None, the answer); anything else -> None, for
+    the generic parser and its reports. Values are those of ``decode_actuators`` (same struct)."""
+    n = len(data)
+    pos = 0
+    bus_seq = None
+    seqs = []
+    sysid = -1
+    while pos + HEADER_LEN <= n:
+        plen = data[pos + 1]
+        end = pos + HEADER_LEN + plen
+        if data[pos] != MAGIC_V2 or data[pos + 2] != 0 or end + 2 > n:
+            return None
+        msg_id = data[pos + 7] | (data[pos + 8] << 8) | (data[pos + 9] << 16)
+        if frame_crc(data[pos + 1:end], msg_id) != data[end] | (data[end + 1] << 8):
+            return None
+        if sysid < 0:
+            sysid = data[pos + 5]
+        elif data[pos + 5] != sysid:
+            return None
+        seqs.append(data[pos + 4])
+        payload = data[pos + HEADER_LEN:end]
+        pos = end + 2
+        if msg_id == MSG_NAMED_VALUE_INT and bus_seq is None and len(seqs) == 1:
+            if len(payload) < _NVI_LEN:
+                payload += bytes(_NVI_LEN - len(payload))
+            _, value, name = _NVI.unpack(payload)
+            if name != _BUS_SEQ_RAW:
+                return None
+            bus_seq = value
+        elif msg_id == MSG_HIL_ACTUATOR_CONTROLS and pos == n:
+            if len(payload) < _ACT_LEN:
+                payload += bytes(_ACT_LEN - len(payload))
+            t, flags, *ctl = _ACT.unpack(payload)
+            if len(seqs) == 2 and seqs[1] != (seqs[0] + 1) & 0xFF:
+                return None
+            return sysid, seqs[-1], bus_seq, ActuatorAnswer(t, tuple(ctl[:N_ACTUATORS]), ctl[-1], flags)
+        else:
+            return None
+    return None
+
+
 def decode_odometry(frame: Frame) -> tuple[int, tuple[float, ...]]:
     """(time_usec, the 13 float fields as Python floats) of an ODOMETRY frame."""
     vals = _ODOM_HEAD.unpack(frame.padded(ODOMETRY_LEN)[:_ODOM_HEAD.size])

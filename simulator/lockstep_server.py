@@ -32,8 +32,8 @@ from simulator.fleet_state import FleetPlant, FleetState
 from simulator.lockstep_answers import AnswerTracker, Verdict
 from simulator.lockstep_codec import (BUS_RELAY_MAX_VEHICLES, BUS_SEQ_NAME, MSG_HEARTBEAT,
                                       MSG_HIL_ACTUATOR_CONTROLS, MSG_NAMED_VALUE_INT, N_ACTUATORS,
-                                      BundleEncoder, announcement_frames, decode_actuators,
-                                      decode_named_value_int, ned_wire_values, tick_bundle)
+                                      ActuatorAnswer, BundleEncoder, announcement_frames, decode_actuators,
+                                      decode_answer, decode_named_value_int, ned_wire_values, tick_bundle)
 from simulator.mavlink_frame import Frame, FrameError, FrameParser
 
 _RECV_BYTES = 65536
@@ -278,6 +278,8 @@ class LockstepServer:
         if not data:
             self._closed(link, "EOF")
             return
+        if not link.parser.buffered and self._fast_answer(link, data):
+            return
         for item in link.parser.feed(data):
             if link.dropped:
                 return
@@ -285,6 +287,26 @@ class LockstepServer:
                 self._report("malformed frame", link, item.reason)
             else:
                 self._on_frame(link, item)
+
+    def _fast_answer(self, link: _Link, data: bytes) -> bool:
+        """The steady state in one step: ``data`` is exactly this vehicle's next [BUS_SEQ] +
+        answer with nothing to report about the framing. Returns False, having changed
+        nothing, for anything else (the generic path then parses and reports it)."""
+        fast = decode_answer(data)
+        if fast is None:
+            return False
+        sysid, last_seq, bus_seq, answer = fast
+        first_seq = (last_seq - (0 if bus_seq is None else 1)) & 0xFF
+        if sysid != link.sysid or (link.seq_in is not None and first_seq != (link.seq_in + 1) & 0xFF):
+            return False
+        if bus_seq is not None and (self.n > BUS_RELAY_MAX_VEHICLES or bus_seq < 0 or (
+                self._bus_seqs is not None and bus_seq < self._bus_seqs[link.index])):
+            return False
+        link.seq_in = last_seq
+        if bus_seq is not None:
+            link.pending_bus_seq = bus_seq
+        self._on_answer(link, answer)
+        return True
 
     def _on_frame(self, link: _Link, frame: Frame) -> None:
         if link.seq_in is not None and frame.seq != (link.seq_in + 1) & 0xFF:
@@ -295,7 +317,7 @@ class LockstepServer:
                               f"{frame.sysid}, expected {link.sysid}")
             return
         if frame.msg_id == MSG_HIL_ACTUATOR_CONTROLS:
-            self._on_answer(link, frame)
+            self._on_answer(link, decode_actuators(frame))
         elif frame.msg_id == MSG_NAMED_VALUE_INT:
             name, value = decode_named_value_int(frame)
             if name != BUS_SEQ_NAME:
@@ -310,11 +332,10 @@ class LockstepServer:
         elif frame.msg_id != MSG_HEARTBEAT:
             self._report("unexpected message", link, f"message id {frame.msg_id} ignored")
 
-    def _on_answer(self, link: _Link, frame: Frame) -> None:
+    def _on_answer(self, link: _Link, answer: ActuatorAnswer) -> None:
         if link.tracker is None:  # before tick 0 was sent
             self._report("answer before any state", link, "ignored")
             return
-        answer = decode_actuators(frame)
         verdict = link.tracker.classify(answer, self._tick_us)
         if verdict is Verdict.ACCEPT:
             self._actuators[link.index] = answer.controls

@@ -232,3 +232,51 @@ def test_quantise_state_equals_what_the_client_decodes(tmp_path):
             assert got.time_us == s.time_us == 1000 * k
             for f in fields:
                 assert getattr(got, f)[0].tobytes() == getattr(q, f)[i].tobytes(), (k, i, f)
+
+
+def test_framing_anomalies_on_answers_are_reported_and_the_run_goes_on(sims):
+    """What the answer fast path must hand to the generic parser: a skipped sequence number,
+    a BUS_SEQ that goes back, an unexpected NAMED_VALUE_INT, an extra HEARTBEAT, two frames
+    split over two writes. Each is reported once, in one line; the run completes."""
+    from simulator.lockstep_codec import actuator_frame, bus_seq_frame, heartbeat_frame, named_value_int_frame
+
+    def odd(client, k, ts):
+        sysid = client.sysid
+        bus = 10 + k
+        if k == 3:
+            client.next_seq()  # a frame "lost": the answer's seq skips one
+        if k == 6:
+            bus = 2  # back from 15
+        pre = bus_seq_frame(bus, client.next_seq(), sysid)
+        if k == 8:
+            pre += named_value_int_frame(client.next_seq(), sysid, 1, "FOO", 7)
+        if k == 10:
+            pre += heartbeat_frame(client.next_seq(), sysid, 1, 13, 0)
+        ans = actuator_frame(ts.time_us, (0.0,) * 6, client.next_seq(), sysid)
+        if k == 12:
+            client.send_raw(pre + ans[:9])
+            time.sleep(0.01)
+            client.send_raw(ans[9:])
+        else:
+            client.send_raw(pre + ans)
+        return True
+
+    sim, _ = sims(2, "--duration", "0.02", scripts=[answer(), odd])
+    assert sim.wait(30) == 0, sim.stderr
+    err = sim.stderr
+    assert err.count("sequence gap:") == 1 and "sysid 2 at tick 3 (t=0.003000 s): sequence gap" in err, err
+    assert "bus sequence went back: BUS_SEQ 2 ignored" in err
+    assert "unexpected message: NAMED_VALUE_INT 'FOO' ignored" in err
+    assert "done: 20 ticks" in err and "sequence gap 1" in err and "malformed" not in err
+
+
+def test_answer_with_another_system_id_is_a_fault(sims):
+    from simulator.lockstep_codec import actuator_frame
+
+    def impostor(client, k, ts):
+        client.send_raw(actuator_frame(ts.time_us, (0.0,) * 6, client.next_seq(), 7 if k == 4 else client.sysid))
+        return True
+
+    sim, _ = sims(2, "--duration", "0.02", scripts=[answer(), impostor])
+    assert sim.wait(30) == 1
+    assert "sent system id 7, expected 2" in sim.stderr.strip().splitlines()[-1]

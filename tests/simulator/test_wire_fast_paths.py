@@ -138,3 +138,28 @@ def test_recv_vehicle_takes_coalesced_split_and_padded_streams_through_the_gener
     client._sock = _ChunkSock([bytes(bad)])
     with pytest.raises(LockstepClientError, match="CRC mismatch"):
         client.recv_vehicle()
+
+
+def test_answer_fast_path_equals_the_per_frame_decoders_and_declines_the_rest():
+    from simulator.mavlink_frame import FrameParser
+    rng = np.random.default_rng(2)
+    for _ in range(200):
+        ctl = tuple(float(v) for v in rng.normal(0, 1, 6) * (rng.random(6) < 0.7))
+        t, seq, sysid, bus = int(rng.integers(0, 2 ** 40)), int(rng.integers(0, 256)), int(rng.integers(1, 255)), \
+            int(rng.integers(0, 2 ** 24))
+        armed = bool(rng.random() < 0.5)
+        ans = codec.actuator_frame(t, ctl, (seq + 1) & 0xFF, sysid, armed=armed)
+        with_bus = codec.bus_seq_frame(bus, seq, sysid) + ans
+        for data, expect_bus, last in ((ans, None, (seq + 1) & 0xFF), (with_bus, bus, (seq + 1) & 0xFF)):
+            got = codec.decode_answer(data)
+            ref = codec.decode_actuators(FrameParser().feed(data)[-1])
+            assert got == (sysid, last, expect_bus, ref)
+    ans = codec.actuator_frame(5, (0.1,) * 6, 1, 2)
+    bus = codec.bus_seq_frame(3, 0, 2)
+    hb = codec.heartbeat_frame(1, 2, 1, 13, 0)
+    other = codec.named_value_int_frame(0, 2, 1, "FOO", 3)
+    bad = bytearray(ans)
+    bad[15] ^= 0x10
+    for data in (ans + ans, hb + ans, ans + hb, other + ans, codec.bus_seq_frame(3, 0, 9) + ans,
+                 codec.bus_seq_frame(3, 5, 2) + ans, bus + bus + ans, bytes(bad), ans[:-1], bus, b""):
+        assert codec.decode_answer(data) is None
