@@ -45,7 +45,7 @@ import numpy as np
 from simulator.airframe import Airframe
 from simulator.config_error import ConfigError
 from simulator.fleet_state import ActuatorMode, FleetState, checked_step_inputs
-from simulator.rotation import body_rates_to_euler_rates, euler_to_quat, quat_to_euler
+from simulator.rotation import euler_to_quat
 from simulator.scenario import Spawn
 
 N_STATE = 19  # p(3) v(3) q(4) ω(3) Ω(6)
@@ -60,6 +60,28 @@ def dt_to_us(dt_s: float) -> int:
     if dt_us < 1 or abs(dt_us - dt_s * 1e6) > 1e-6:
         raise ConfigError(f"dt_s: {dt_s} s is not a whole number of microseconds")
     return int(dt_us)
+
+
+@numba.njit(cache=True)
+def euler_and_rates(state, out):
+    """Per vehicle: roll, pitch, yaw [rad] of q and their rates T(Θ)·ω [rad/s] into out (N, 6),
+    with the operations of ``rotation.quat_to_euler`` and ``body_rates_to_euler_rates`` in
+    their order (one compiled call per tick instead of ~30 small numpy operations)."""
+    for i in range(state.shape[0]):
+        w, x, y, z = state[i, _Q], state[i, _Q + 1], state[i, _Q + 2], state[i, _Q + 3]
+        roll = math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
+        sp = 2.0 * (w * y - z * x)
+        pitch = math.asin(min(max(sp, -1.0), 1.0))
+        yaw = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+        p, q, r = state[i, _W], state[i, _W + 1], state[i, _W + 2]
+        cf, sf = math.cos(roll), math.sin(roll)
+        ct, tt = math.cos(pitch), math.tan(pitch)
+        out[i, 0] = roll
+        out[i, 1] = pitch
+        out[i, 2] = yaw
+        out[i, 3] = 1.0 * p + sf * tt * q + cf * tt * r
+        out[i, 4] = 0.0 * p + cf * q + -sf * r
+        out[i, 5] = 0.0 * p + sf / ct * q + cf / ct * r
 
 
 @numba.njit(cache=True)
@@ -269,10 +291,9 @@ class RigidFleetPlant:
     def true_state(self) -> FleetState:
         """Exact state at ``time_us`` (copies; Euler angles and rates derived from q, ω)."""
         s = self._state
-        quat = s[:, _Q:_Q + 4].copy()
-        omega = s[:, _W:_W + 3].copy()
-        euler = quat_to_euler(quat)
+        er = np.empty((self.n_vehicles, 6))
+        euler_and_rates(s, er)
         return FleetState(time_us=self.time_us, pos_w_m=s[:, _P:_P + 3].copy(),
-                          vel_w_mps=s[:, _V:_V + 3].copy(), euler_rad=euler, quat_wb=quat,
-                          omega_b_rps=omega, euler_rate_rps=body_rates_to_euler_rates(euler, omega),
+                          vel_w_mps=s[:, _V:_V + 3].copy(), euler_rad=er[:, 0:3], quat_wb=s[:, _Q:_Q + 4].copy(),
+                          omega_b_rps=s[:, _W:_W + 3].copy(), euler_rate_rps=er[:, 3:6],
                           on_ground=self._on_ground.copy())

@@ -331,3 +331,24 @@ def test_motor_lag_is_first_order_and_commands_clip():
     expect = 1000.0 - 900.0 * math.exp(-0.03 / a.motor_time_constant_s)
     np.testing.assert_allclose(om, expect, rtol=0, atol=1e-5)
     assert np.array_equal(om[0], om[1])
+
+
+def test_true_state_euler_angles_and_rates_match_scipy_and_the_numpy_reference():
+    """true_state derives Euler angles and rates in one compiled call: the angles are scipy's
+    (independent) roll-pitch-yaw of q and the spawn's, the rates T(Θ)·ω of the numpy reference,
+    both to rounding (numpy's SIMD atan2 and libm's differ in the last bit)."""
+    rng = np.random.default_rng(4)
+    n = 64
+    euler = np.column_stack([rng.uniform(-3.0, 3.0, n), rng.uniform(-1.4, 1.4, n), rng.uniform(-3.0, 3.0, n)])
+    omega = rng.normal(0.0, 3.0, (n, 3))
+    plant = RigidFleetPlant(load_airframe("hexa_2kg"), [Spawn(position_m=(0.0, 0.0, 5.0)) for _ in range(n)], 0.001)
+    for i in range(n):
+        plant.set_state(i, euler_rad=euler[i], omega_b_rps=omega[i], on_ground=False)
+    st = plant.true_state()
+    scipy_rpy = Rotation.from_quat(st.quat_wb[:, [1, 2, 3, 0]]).as_euler("ZYX")[:, ::-1]
+    np.testing.assert_allclose(st.euler_rad, scipy_rpy, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(st.euler_rad, euler, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(st.euler_rad, quat_to_euler(st.quat_wb), rtol=0, atol=1e-15)
+    np.testing.assert_allclose(st.euler_rate_rps, body_rates_to_euler_rates(st.euler_rad, st.omega_b_rps),
+                               rtol=1e-13, atol=1e-13)
+    assert np.array_equal(st.omega_b_rps, omega)
