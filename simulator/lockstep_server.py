@@ -450,27 +450,35 @@ class LockstepServer:
             n_ticks = None if self.cfg.duration_s is None else round(self.cfg.duration_s * 1e6 / self.dt_us)
             wall_start = time.monotonic()
             wall0 = wall_start
-            while n_ticks is None or self.tick < n_ticks:
-                # write: the state at t_k (after measurement noise)
-                truth = self.plant.true_state()
-                state = self._measure(truth) if self._measure else truth
-                self._answered = [link.dropped for link in self._links]
-                self._send_tick(state)
-                # read: the fleet-wide barrier
-                self._await_answers(state, first=self.tick == 0)
-                if self.tick == 0:
-                    wall0 = time.monotonic()
-                if self._record is not None:
-                    self._record(self.tick, truth, self._actuators.copy())
-                # compute: integrate every vehicle to t_{k+1}
-                self._advance(self._actuators.copy(), self._armed.copy())
-                expect = self._tick_us + self.dt_us
-                if self.plant.time_us != expect:
-                    raise RuntimeError(f"plant time {self.plant.time_us} us after a step, expected {expect} us")
-                self._tick_us = expect
-                self.tick += 1
-                if self.cfg.speed is not None:
-                    self._pace(wall0, start_us)
+            pending = None  # tick k's record, written once tick k+1 is on its way (off the barrier's path)
+            try:
+                while n_ticks is None or self.tick < n_ticks:
+                    # write: the state at t_k (after measurement noise)
+                    truth = self.plant.true_state()
+                    state = self._measure(truth) if self._measure else truth
+                    self._answered = [link.dropped for link in self._links]
+                    self._send_tick(state)
+                    if pending is not None:  # the vehicles compute meanwhile
+                        self._record(*pending)
+                        pending = None
+                    # read: the fleet-wide barrier
+                    self._await_answers(state, first=self.tick == 0)
+                    if self.tick == 0:
+                        wall0 = time.monotonic()
+                    if self._record is not None:
+                        pending = (self.tick, truth, self._actuators.copy())
+                    # compute: integrate every vehicle to t_{k+1}
+                    self._advance(self._actuators.copy(), self._armed.copy())
+                    expect = self._tick_us + self.dt_us
+                    if self.plant.time_us != expect:
+                        raise RuntimeError(f"plant time {self.plant.time_us} us after a step, expected {expect} us")
+                    self._tick_us = expect
+                    self.tick += 1
+                    if self.cfg.speed is not None:
+                        self._pace(wall0, start_us)
+            finally:
+                if pending is not None:
+                    self._record(*pending)
             end = time.monotonic()
             return RunSummary(self.tick, (self._tick_us - start_us) * 1e-6, end - wall_start, dict(self.anomalies),
                               tuple(link.sysid for link in self._links if link.dropped),
