@@ -37,6 +37,9 @@ def _summary_lines(report: dict) -> list[str]:
         div = f", DIVERGED at t = {run['diverged_at_s']:.3f} s" if run["diverged_at_s"] is not None else ""
         lines.append(f"{run['strategy']}: wall {run['wall_s']:.2f} s{div}")
         for v in run["vehicles"]:
+            if "lost" in v:
+                lines.append(f"  UAV{v['sysid']}: LOST ({v['lost']})")
+                continue
             ev = v["events"]
             viol = sum(v["envelope_violations"].values())
             mm = min(v["min_normalised_margin"].values())
@@ -106,7 +109,8 @@ def main(argv: list[str] | None = None) -> int:
     run.add_argument("--router", help="SITL: Zenoh router endpoint to start (default: the scenario's)")
     run.add_argument("--run-dir", help="SITL: folder for logs and run records (default: runs/<name>-<time>)")
     run.add_argument("--on-silent", choices=("exit", "drop"), default="exit",
-                     help="SITL: a vehicle that stops answering ends the run (default) or is dropped")
+                     help="SITL: a vehicle that stops answering or dies ends the run (default) or is dropped "
+                          "and the rest fly on (simulator/README.md)")
     upp = sub.add_parser("up", help="start a SITL fleet that waits for ground stations (returns when up)")
     upp.add_argument("scenario", help="scenario YAML (fleet, graph, controller)")
     upp.add_argument("--run-dir", help="folder for logs (default: runs/<name>-up-<time>)")

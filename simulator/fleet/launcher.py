@@ -13,6 +13,7 @@ message crosses the router process.
 """
 from __future__ import annotations
 
+import re
 import signal
 import socket
 import sys
@@ -88,6 +89,8 @@ class FleetLauncher:
             argv += list(cfg.autopilot_args)
             self.autopilots.append(Child(f"autopilot sysid {i + 1}", argv, d / f"autopilot-{i + 1}.log"))
         self._stopping = False
+        # --on-silent drop: autopilots that died while the simulator flew on without them
+        self.lost: dict[int, str] = {}  # sysid -> what happened, one line
 
     def _children(self) -> list[Child]:
         return [self.router, self.sim, *self.autopilots]
@@ -118,10 +121,15 @@ class FleetLauncher:
         while True:
             code = self.sim.poll()
             # an autopilot that died is the cause even if the simulator noticed it first
-            for a in self.autopilots:
+            for i, a in enumerate(self.autopilots):
                 ac = a.poll()
-                if ac is not None and ac != 0:
-                    raise FleetFailure(f"{a.name} (pid {a.pid}) died: {exit_description(ac)}: {a.log_tail()}")
+                if ac is not None and ac != 0 and i + 1 not in self.lost:
+                    what = f"{a.name} (pid {a.pid}) died: {exit_description(ac)}: {a.log_tail()}"
+                    if self.cfg.on_silent != "drop":
+                        raise FleetFailure(what)
+                    self.lost[i + 1] = what
+                    print(f"hexa-fleet: {what}; --on-silent drop: the simulator holds its last command "
+                          f"and the rest of the fleet flies on", file=sys.stderr, flush=True)
             if code is not None:
                 if code != 0:
                     raise FleetFailure(f"simulator (pid {self.sim.pid}) failed: {exit_description(code)}: "
@@ -135,8 +143,14 @@ class FleetLauncher:
         if not wait_until(lambda: all(a.poll() is not None for a in self.autopilots), 15.0):
             slow = [a.name for a in self.autopilots if a.poll() is None]
             raise FleetFailure(f"{', '.join(slow)} did not exit after the simulator ended the run")
-        for a in self.autopilots:
-            if a.poll() != 0:
+        if self.lost:  # every death excused by --on-silent drop must be one the simulator dropped
+            m = re.search(r"dropped sysids: ([0-9,]+|none)", self.sim.log_tail(1))
+            dropped = set() if not m or m.group(1) == "none" else {int(x) for x in m.group(1).split(",")}
+            undropped = sorted(set(self.lost) - dropped)
+            if undropped:
+                raise FleetFailure(f"{self.lost[undropped[0]]} (the simulator did not drop it: it died after the run)")
+        for i, a in enumerate(self.autopilots):
+            if a.poll() != 0 and i + 1 not in self.lost:
                 raise FleetFailure(f"{a.name} (pid {a.pid}) failed: {exit_description(a.poll())}: {a.log_tail()}")
 
     def stop(self) -> None:

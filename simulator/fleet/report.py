@@ -117,6 +117,6 @@ def table1_markdown(runs: list[dict]) -> str:
         cells = []
         for i, v in enumerate(run["vehicles"]):
             p = f" ({paper[i]})" if i < len(paper) else ""
-            cells.append(f"{v['events']['roll']}{p}")
+            cells.append(f"lost{p}" if "lost" in v else f"{v['events']['roll']}{p}")
         rows.append(f"| {run['strategy']} | " + " | ".join(cells) + " |")
     return "\n".join(rows) + "\n"

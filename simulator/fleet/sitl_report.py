@@ -19,7 +19,10 @@ class RecordError(RuntimeError):
     pass
 
 
-def history_from_records(run_dir: Path, mission: Mission, n_vehicles: int) -> tuple[RunHistory, list[tuple[int, int]]]:
+def history_from_records(run_dir: Path, mission: Mission, n_vehicles: int,
+                         lost: frozenset[int] = frozenset()) -> tuple[RunHistory, list[tuple[int, int]]]:
+    """``lost``: sysids whose autopilot died under ``--on-silent drop``; their controller-side
+    arrays stay zero (the plant side is the simulator's record: it held their last command)."""
     sim = np.load(run_dir / "sim.npz")
     t_us = sim["time_us"]
     T = len(t_us)
@@ -32,6 +35,10 @@ def history_from_records(run_dir: Path, mission: Mission, n_vehicles: int) -> tu
     ref = np.array([mission.helix.position(t) for t in h.t_s]).reshape(T, 3)
     counts = []
     for i in range(n_vehicles):
+        h.ref_w_m[:, i] = ref + np.asarray(mission.offset(i))
+        if i + 1 in lost:
+            counts.append((0, 0))
+            continue
         path = run_dir / f"autopilot-{i + 1}.npz"
         if not path.exists():
             raise RecordError(f"{path}: missing (autopilot sysid {i + 1} wrote no record)")
@@ -42,15 +49,19 @@ def history_from_records(run_dir: Path, mission: Mission, n_vehicles: int) -> tu
         h.held_cmd[:, i] = a["held_cmd"][:T]
         h.events[:, i] = a["events"][:T]
         h.barrier[:, i] = a["barrier"][:T]
-        h.ref_w_m[:, i] = ref + np.asarray(mission.offset(i))
         counts.append((int(a["bus_published"]), int(a["bus_received"])))
     return h, counts
 
 
 def sitl_run_report(run_dir: Path, mission: Mission, n_vehicles: int, strategy: str,
-                    u_limits: list[tuple[float, float, float]],
-                    wall_s: float) -> tuple[dict, RunHistory]:
-    h, counts = history_from_records(run_dir, mission, n_vehicles)
+                    u_limits: list[tuple[float, float, float]], wall_s: float,
+                    lost: dict[int, str] | None = None) -> tuple[dict, RunHistory]:
+    """``lost``: sysid -> why, for autopilots that died under ``--on-silent drop``: such a
+    vehicle's entry is ``{"sysid", "lost"}`` only (its controller figures do not exist)."""
+    lost = lost or {}
+    h, counts = history_from_records(run_dir, mission, n_vehicles, frozenset(lost))
+    vehicles = [{"sysid": i + 1, "lost": lost[i + 1]} if i + 1 in lost
+                else vehicle_report(h, mission, i, u_limits[i], *counts[i]) for i in range(n_vehicles)]
     return ({"strategy": strategy, "diverged_at_s": None, "wall_s": wall_s, "run_dir": str(run_dir),
              "real_time_factor": (h.n_ticks * (h.t_s[1] - h.t_s[0]) / wall_s) if h.n_ticks > 1 and wall_s > 0 else None,
-             "vehicles": [vehicle_report(h, mission, i, u_limits[i], *counts[i]) for i in range(n_vehicles)]}, h)
+             "lost_vehicles": sorted(lost), "vehicles": vehicles}, h)

@@ -39,8 +39,9 @@ def run_sitl(scenario: Scenario, scenario_path: str, strategies: list[str], dura
         print(f"hexa-fleet: {s}: router {endpoint}, simulator ports {base}..{base + n - 1}, logs in {d}",
               file=sys.stderr, flush=True)
         w0 = time.perf_counter()
-        FleetLauncher(scenario, cfg).run()
-        report, h = sitl_run_report(d, mission, n, s, u_limits, time.perf_counter() - w0)
+        launcher = FleetLauncher(scenario, cfg)
+        launcher.run()
+        report, h = sitl_run_report(d, mission, n, s, u_limits, time.perf_counter() - w0, launcher.lost)
         runs.append(report)
         hists[s] = h
     return ({"scenario": scenario.path, "mode": scenario.mode, "runner": "sitl", "duration_s": duration,
