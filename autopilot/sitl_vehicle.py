@@ -183,6 +183,21 @@ def run_vehicle(client: LockstepClient, bus, cfg: VehicleControllerConfig, graph
                     events[q] += 1
                 if out.margin_frac[q] <= 0.0:
                     violations[q] += 1
+        since_sent += 1
+        if ref is not None and bus is not None and broadcast_due(broadcast, last_sent, out.att_error_rad, since_sent):
+            pub_seq += 1
+            bus.publish(NeighbourState(sysid, pub_seq, tick.time_us, out.att_error_rad, tick.euler_rad))
+            last_sent = out.att_error_rad
+            since_sent = 0
+            recorder.bus_published = pub_seq
+        data = b""
+        if bus is not None:
+            data = bus_seq_frame(pub_seq, client.next_seq(), sysid)
+        # mode bit 7: the controller drives the actuators (armed and flying); clear while idle
+        data += actuator_frame(tick.time_us, out.actuators, client.next_seq(), sysid, armed=ref is not None)
+        client.send_raw(data)
+        last_answer = data
+        # bookkeeping after the answer is on its way: the simulator steps the fleet meanwhile
         recorder.add(tick.time_us, out)
         if link is not None:
             while flight.notes:
@@ -204,20 +219,6 @@ def run_vehicle(client: LockstepClient, bus, cfg: VehicleControllerConfig, graph
             if ticks == 0:
                 print(f"hexa-autopilot {sysid}: ground link ready (first state at t_sim = {tick.time_us / 1e6:.3f} s)",
                       file=log, flush=True)
-        since_sent += 1
-        if ref is not None and bus is not None and broadcast_due(broadcast, last_sent, out.att_error_rad, since_sent):
-            pub_seq += 1
-            bus.publish(NeighbourState(sysid, pub_seq, tick.time_us, out.att_error_rad, tick.euler_rad))
-            last_sent = out.att_error_rad
-            since_sent = 0
-            recorder.bus_published = pub_seq
-        data = b""
-        if bus is not None:
-            data = bus_seq_frame(pub_seq, client.next_seq(), sysid)
-        # mode bit 7: the controller drives the actuators (armed and flying); clear while idle
-        data += actuator_frame(tick.time_us, out.actuators, client.next_seq(), sysid, armed=ref is not None)
-        client.send_raw(data)
-        last_answer = data
         ticks += 1
     return ticks
 
