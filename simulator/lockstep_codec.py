@@ -27,9 +27,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from simulator.bundle_kernel import FRAME_OVERHEAD, encode_bundles
 from simulator.fleet_state import ActuatorMode, FleetState
-from simulator.mavlink_frame import CRC_EXTRA, HEADER_LEN, MAGIC_V2, Frame, encode_frame, frame_crc
+from simulator.mavlink_frame import HEADER_LEN, MAGIC_V2, Frame, encode_frame, frame_crc
 from simulator.rotation import euler_w_to_ned, quat_w_to_ned, vec_flu_to_frd, vec_w_to_ned
 
 # Message ids (pymavlink 2.4.50 common.xml).
@@ -92,15 +91,14 @@ _BUS_SEQ_RAW = BUS_SEQ_NAME.encode("ascii").ljust(10, b"\x00")
 BUS_RELAY_MAX_VEHICLES = 58
 BUS_SEQ_MAX = 1 << 24  # float32 carries every integer below 2^24 exactly
 
-# Constants of the bundle kernel, all from the layouts above and pymavlink's dialect.
-_BUNDLE_MSG_IDS = np.array([MSG_EXTENDED_SYS_STATE, MSG_ATTITUDE, MSG_DEBUG_VECT, MSG_DEBUG_FLOAT_ARRAY,
-                            MSG_ODOMETRY], dtype=np.int64)
-_BUNDLE_CRC_EXTRAS = np.array([CRC_EXTRA[m] for m in _BUNDLE_MSG_IDS], dtype=np.int64)
-_EUL_RATE_U8 = np.frombuffer(_EUL_RATE_RAW, dtype=np.uint8)
-_BUS_SEQ_U8 = np.frombuffer(_BUS_SEQ_RAW, dtype=np.uint8)
-_ODOM_TAIL_U8 = np.frombuffer(_ODOM_TAIL, dtype=np.uint8)
-_NO_RELAY = np.zeros(0, dtype=np.uint8)
-BUNDLE_MAX_LEN = (5 * FRAME_OVERHEAD + _ESS.size + _ATT.size + _DVEC.size + _DFA.size + ODOMETRY_LEN)
+# What the simulator's bundle encoder (simulator/bundle_encoder.py) lays out: full payload sizes
+# and the constant bytes of the layouts above.
+BUNDLE_PAYLOAD_LEN = {MSG_EXTENDED_SYS_STATE: _ESS.size, MSG_ATTITUDE: _ATT.size, MSG_DEBUG_VECT: _DVEC.size,
+                      MSG_DEBUG_FLOAT_ARRAY: _DFA.size, MSG_ODOMETRY: ODOMETRY_LEN}
+EULER_RATE_NAME_RAW = _EUL_RATE_RAW
+BUS_SEQ_NAME_RAW = _BUS_SEQ_RAW
+ODOMETRY_TAIL = _ODOM_TAIL  # covariances unknown, frame ids, reset counter, estimator, quality
+
 
 
 # ----------------------------------------------------------------------------- frames
@@ -129,48 +127,6 @@ def bus_seq_frame(published_seq: int, seq: int, sysid: int) -> bytes:
     if not 0 <= published_seq < BUS_SEQ_MAX:
         raise ValueError(f"bus sequence number {published_seq} outside [0, 2^24)")
     return named_value_int_frame(seq, sysid, AUTOPILOT_COMPID, BUS_SEQ_NAME, published_seq)
-
-
-class BundleEncoder:
-    """Every vehicle's tick bundle in one compiled call (``simulator.bundle_kernel``), with the
-    per-vehicle frame sequence numbers it advances. ``encode`` returns (out, lens): bundle i is
-    ``out[i, :lens[i]]`` (the array is reused by the next call)."""
-
-    def __init__(self, n_vehicles: int, first_sysid: int = 1) -> None:
-        self.seqs = np.zeros(n_vehicles, dtype=np.int64)
-        self.first_sysid = first_sysid
-        self._out = np.zeros((n_vehicles, BUNDLE_MAX_LEN), dtype=np.uint8)
-        self._lens = np.zeros(n_vehicles, dtype=np.int64)
-
-    def encode(self, state: FleetState, wire: np.ndarray,
-               relay: list[int] | None = None) -> tuple[np.ndarray, np.ndarray]:
-        """``wire``: ``ned_wire_values`` rows of these vehicles; ``relay``: the fleet's bus
-        sequence numbers of the previous tick (None: no bus in use)."""
-        if relay is None:
-            relay_u8 = _NO_RELAY
-        else:
-            if len(relay) > BUS_RELAY_MAX_VEHICLES:
-                raise ValueError(f"the bus relay carries at most {BUS_RELAY_MAX_VEHICLES} vehicles")
-            data = np.zeros(BUS_RELAY_MAX_VEHICLES, dtype="<f4")
-            data[:len(relay)] = relay
-            relay_u8 = data.view(np.uint8)
-        landed = np.where(np.asarray(state.on_ground, dtype=bool), MAV_LANDED_STATE_ON_GROUND,
-                          MAV_LANDED_STATE_IN_AIR).astype(np.uint8)
-        encode_bundles(np.ascontiguousarray(wire, dtype="<f4").view(np.uint8), landed, int(state.time_us),
-                       self.seqs, self.first_sysid, SIM_COMPID, _BUNDLE_MSG_IDS, _BUNDLE_CRC_EXTRAS,
-                       _EUL_RATE_U8, _BUS_SEQ_U8, relay_u8, _ODOM_TAIL_U8, self._out, self._lens)
-        return self._out, self._lens
-
-
-def tick_bundle(state: FleetState, wire: np.ndarray, i: int, seq: int,
-                relay: list[int] | None = None) -> tuple[bytes, int]:
-    """The tick bundle of vehicle i (sysid i+1) from ``ned_wire_values``; returns (bytes, next seq).
-    ``relay``: the fleet's bus sequence numbers of the previous tick (None: no bus in use).
-    (One vehicle of ``BundleEncoder``: the same kernel.)"""
-    enc = BundleEncoder(1, first_sysid=i + 1)
-    enc.seqs[0] = seq & 0xFF
-    out, lens = enc.encode(state.vehicle(i), wire[i:i + 1], relay)
-    return out[0, :lens[0]].tobytes(), int(enc.seqs[0])
 
 
 def heartbeat_frame(seq: int, sysid: int, compid: int, mav_type: int, autopilot: int,

@@ -13,6 +13,7 @@ import pytest  # noqa: E402
 from pymavlink.dialects.v20 import common as mav  # noqa: E402
 from pymavlink.generator.mavcrc import x25crc_slow  # noqa: E402
 
+from simulator import bundle_encoder as bundles  # noqa: E402
 from simulator import lockstep_codec as codec  # noqa: E402
 from simulator.fleet_state import FleetState  # noqa: E402
 from simulator.mavlink_frame import Frame, FrameError, FrameParser, x25_crc  # noqa: E402
@@ -37,7 +38,7 @@ def test_tick_bundle_parses_with_pymavlink_with_ned_frd_values():
     rng = np.random.default_rng(1)
     st = random_state(rng)
     wire = codec.ned_wire_values(st)
-    data, nxt = codec.tick_bundle(st, wire, 2, 250)
+    data, nxt = bundles.tick_bundle(st, wire, 2, 250)
     assert nxt == (250 + 4) & 0xFF
     m = mav.MAVLink(None)
     msgs = m.parse_buffer(data)
@@ -124,7 +125,7 @@ def test_decoded_bundle_equals_quantise_state_bit_for_bit():
     wire = codec.ned_wire_values(st)
     q = codec.quantise_state(st)
     for i in range(4):
-        frames = FrameParser().feed(codec.tick_bundle(st, wire, i, 0)[0])
+        frames = FrameParser().feed(bundles.tick_bundle(st, wire, i, 0)[0])
         ess, att, dv, odo = frames
         t, odom = codec.decode_odometry(odo)
         row = codec.vehicle_state_from_wire(t, odom, codec.decode_attitude(att), codec.decode_debug_vect(dv)[2],
@@ -150,7 +151,7 @@ def test_fleet_bundles_with_relay_parse_with_pymavlink_in_order_with_running_seq
     st = random_state(rng, n=5)
     st.omega_b_rps[3] = (0.25, -0.0, -0.0)  # FRD pitch/yaw rates +0.0: ATTITUDE's payload is truncated
     wire = codec.ned_wire_values(st)
-    enc = codec.BundleEncoder(5)
+    enc = bundles.BundleEncoder(5)
     enc.seqs[:] = [0, 100, 254, 255, 7]
     relay = [3, 0, 16_777_215, 42, 9]
     for tick in range(2):
@@ -171,5 +172,5 @@ def test_fleet_bundles_with_relay_parse_with_pymavlink_in_order_with_running_seq
     # the truncated ATTITUDE of vehicle 4 is shorter than the others' on the wire
     assert lens[3] < lens[2]
     with pytest.raises(ValueError, match="at most 58"):
-        codec.BundleEncoder(59).encode(random_state(rng, n=59), codec.ned_wire_values(random_state(rng, n=59)),
+        bundles.BundleEncoder(59).encode(random_state(rng, n=59), codec.ned_wire_values(random_state(rng, n=59)),
                                        list(range(59)))

@@ -16,6 +16,7 @@ import pytest
 from pymavlink import mavutil
 from pymavlink.dialects.v20 import common as mavlink
 
+from simulator import bundle_encoder as bundles
 from simulator import lockstep_codec as codec
 from simulator.mavlink_frame import CRC_EXTRA, frame_crc, x25_crc
 
@@ -80,7 +81,7 @@ def _bundles(n: int, relay: bool, seed: int = 3):
                     omega_b_rps=rng.normal(0, 2, (n, 3)) * (rng.random((n, 3)) < 0.5),
                     euler_rate_rps=rng.normal(0, 2, (n, 3)), on_ground=rng.random(n) < 0.5)
     st.omega_b_rps[0] = (0.5, -0.0, -0.0)  # a truncated ATTITUDE payload
-    out, lens = codec.BundleEncoder(n).encode(st, codec.ned_wire_values(st), list(range(n)) if relay else None)
+    out, lens = bundles.BundleEncoder(n).encode(st, codec.ned_wire_values(st), list(range(n)) if relay else None)
     return st, [out[i, :lens[i]].tobytes() for i in range(n)]
 
 
