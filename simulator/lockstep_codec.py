@@ -28,7 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from simulator.fleet_state import ActuatorMode, FleetState
-from simulator.mavlink_frame import HEADER_LEN, MAGIC_V2, Frame, encode_frame, frame_crc
+from simulator.mavlink_frame import Frame, clean_frames, encode_frame
 from simulator.rotation import euler_w_to_ned, quat_w_to_ned, vec_flu_to_frd, vec_w_to_ned
 
 # Message ids (pymavlink 2.4.50 common.xml).
@@ -204,99 +204,47 @@ _BUNDLE_HEAD = (MSG_EXTENDED_SYS_STATE, MSG_ATTITUDE, MSG_DEBUG_VECT)
 
 def decode_vehicle_bundle(data: bytes) -> tuple[int, tuple[float, ...], tuple[float, float, float], bool,
                                                  tuple[Frame, ...]] | None:
-    """The autopilot's per-tick fast path: ``data`` exactly one well-formed tick bundle
-    (EXTENDED_SYS_STATE, ATTITUDE, DEBUG_VECT, [DEBUG_FLOAT_ARRAY], ODOMETRY; unsigned, CRCs
-    right) -> (time_usec, ODOMETRY's 13 floats, ATTITUDE's roll pitch yaw, on ground, the
-    DEBUG_FLOAT_ARRAY frame as extras); anything else -> None, for the generic parser to
-    report. The values are those of the per-frame decoders (the same structs)."""
-    pos = 0
-    n = len(data)
-    k = 0
-    ess = att = odo = None
-    extras: tuple[Frame, ...] = ()
-    while pos + HEADER_LEN <= n:
-        plen = data[pos + 1]
-        end = pos + HEADER_LEN + plen
-        if data[pos] != MAGIC_V2 or data[pos + 2] != 0 or end + 2 > n:
-            return None
-        msg_id = data[pos + 7] | (data[pos + 8] << 8) | (data[pos + 9] << 16)
-        if k < 3:
-            if msg_id != _BUNDLE_HEAD[k]:
-                return None
-        elif msg_id not in (MSG_DEBUG_FLOAT_ARRAY, MSG_ODOMETRY) or (msg_id == MSG_DEBUG_FLOAT_ARRAY and extras):
-            return None
-        if frame_crc(data[pos + 1:end], msg_id) != data[end] | (data[end + 1] << 8):
-            return None
-        payload = data[pos + HEADER_LEN:end]
-        if k == 0:
-            ess = payload
-        elif k == 1:
-            att = payload
-        elif msg_id == MSG_DEBUG_FLOAT_ARRAY:
-            extras = (Frame(msg_id, data[pos + 5], data[pos + 6], data[pos + 4], payload),)
-        elif msg_id == MSG_ODOMETRY:
-            odo = payload
-        pos = end + 2
-        k += 1
-        if odo is not None:
-            break
-    if odo is None or pos != n:
+    """The autopilot's per-tick fast path: ``data`` exactly one clean tick bundle
+    (EXTENDED_SYS_STATE, ATTITUDE, DEBUG_VECT, [DEBUG_FLOAT_ARRAY], ODOMETRY) -> (time_usec,
+    ODOMETRY's 13 floats, ATTITUDE's roll pitch yaw, on ground, the DEBUG_FLOAT_ARRAY frame as
+    extras); anything else -> None, for the generic parser to report. The values are those of
+    the per-frame decoders (the same structs)."""
+    frames = clean_frames(data)
+    if frames is None or len(frames) not in (4, 5) or frames[-1].msg_id != MSG_ODOMETRY:
         return None
-    if len(odo) < ODOMETRY_LEN:
-        odo += bytes(ODOMETRY_LEN - len(odo))
-    if len(att) < _ATT.size:
-        att += bytes(_ATT.size - len(att))
-    vals = _ODOM_HEAD.unpack_from(odo)
-    on_ground = len(ess) > 1 and ess[1] == MAV_LANDED_STATE_ON_GROUND
-    return vals[0], vals[1:14], _ATT.unpack_from(att)[1:4], on_ground, extras
-
-
-_ACT_LEN = _ACT.size
-_NVI_LEN = _NVI.size
+    ess, att, dvec, *extras, odo = frames
+    if (ess.msg_id, att.msg_id, dvec.msg_id) != _BUNDLE_HEAD or (extras and extras[0].msg_id != MSG_DEBUG_FLOAT_ARRAY):
+        return None
+    o = odo.payload
+    if len(o) < ODOMETRY_LEN:
+        o += bytes(ODOMETRY_LEN - len(o))
+    a = att.payload
+    if len(a) < _ATT.size:
+        a += bytes(_ATT.size - len(a))
+    vals = _ODOM_HEAD.unpack_from(o)
+    on_ground = len(ess.payload) > 1 and ess.payload[1] == MAV_LANDED_STATE_ON_GROUND
+    return vals[0], vals[1:14], _ATT.unpack_from(a)[1:4], on_ground, tuple(extras)
 
 
 def decode_answer(data: bytes) -> tuple[int, int, int | None, ActuatorAnswer] | None:
     """The simulator's per-answer fast path: ``data`` exactly [NAMED_VALUE_INT "BUS_SEQ"] +
-    HIL_ACTUATOR_CONTROLS, unsigned, CRCs right, one system id, consecutive sequence numbers
-    -> (sysid, last frame seq, BUS_SEQ value or None, the answer); anything else -> None, for
-    the generic parser and its reports. Values are those of ``decode_actuators`` (same struct)."""
-    n = len(data)
-    pos = 0
+    HIL_ACTUATOR_CONTROLS, clean, one system id, consecutive sequence numbers -> (sysid, last
+    frame seq, BUS_SEQ value or None, the answer); anything else -> None, for the generic
+    parser and its reports. Values are those of ``decode_actuators`` (same struct)."""
+    frames = clean_frames(data)
+    if frames is None or not 1 <= len(frames) <= 2 or frames[-1].msg_id != MSG_HIL_ACTUATOR_CONTROLS:
+        return None
+    act = frames[-1]
     bus_seq = None
-    seqs = []
-    sysid = -1
-    while pos + HEADER_LEN <= n:
-        plen = data[pos + 1]
-        end = pos + HEADER_LEN + plen
-        if data[pos] != MAGIC_V2 or data[pos + 2] != 0 or end + 2 > n:
+    if len(frames) == 2:
+        nvi = frames[0]
+        if nvi.msg_id != MSG_NAMED_VALUE_INT or nvi.sysid != act.sysid or act.seq != (nvi.seq + 1) & 0xFF:
             return None
-        msg_id = data[pos + 7] | (data[pos + 8] << 8) | (data[pos + 9] << 16)
-        if frame_crc(data[pos + 1:end], msg_id) != data[end] | (data[end + 1] << 8):
+        _, bus_seq, name = _NVI.unpack(nvi.padded(_NVI.size))
+        if name != _BUS_SEQ_RAW:
             return None
-        if sysid < 0:
-            sysid = data[pos + 5]
-        elif data[pos + 5] != sysid:
-            return None
-        seqs.append(data[pos + 4])
-        payload = data[pos + HEADER_LEN:end]
-        pos = end + 2
-        if msg_id == MSG_NAMED_VALUE_INT and bus_seq is None and len(seqs) == 1:
-            if len(payload) < _NVI_LEN:
-                payload += bytes(_NVI_LEN - len(payload))
-            _, value, name = _NVI.unpack(payload)
-            if name != _BUS_SEQ_RAW:
-                return None
-            bus_seq = value
-        elif msg_id == MSG_HIL_ACTUATOR_CONTROLS and pos == n:
-            if len(payload) < _ACT_LEN:
-                payload += bytes(_ACT_LEN - len(payload))
-            t, flags, *ctl = _ACT.unpack(payload)
-            if len(seqs) == 2 and seqs[1] != (seqs[0] + 1) & 0xFF:
-                return None
-            return sysid, seqs[-1], bus_seq, ActuatorAnswer(t, tuple(ctl[:N_ACTUATORS]), ctl[-1], flags)
-        else:
-            return None
-    return None
+    t, flags, *ctl = _ACT.unpack(act.padded(_ACT.size))
+    return act.sysid, act.seq, bus_seq, ActuatorAnswer(t, tuple(ctl[:N_ACTUATORS]), ctl[-1], flags)
 
 
 def decode_odometry(frame: Frame) -> tuple[int, tuple[float, ...]]:

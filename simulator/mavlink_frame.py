@@ -92,6 +92,27 @@ class FrameError:
     n_bytes: int
 
 
+def clean_frames(data: bytes) -> list[Frame] | None:
+    """``data`` as whole, unsigned, CRC-correct MAVLink 2 frames of known ids and nothing else,
+    or None (then the caller's ``FrameParser`` finds and reports what is wrong). The per-tick
+    fast paths of the lockstep start here."""
+    out = []
+    pos = 0
+    n = len(data)
+    while pos < n:
+        if n - pos < HEADER_LEN or data[pos] != MAGIC_V2 or data[pos + 2] != 0:
+            return None
+        end = pos + HEADER_LEN + data[pos + 1]
+        if end + CRC_LEN > n:
+            return None
+        msg_id = data[pos + 7] | (data[pos + 8] << 8) | (data[pos + 9] << 16)
+        if msg_id not in _EXTRA_REV or frame_crc(data[pos + 1:end], msg_id) != data[end] | (data[end + 1] << 8):
+            return None
+        out.append(Frame(msg_id, data[pos + 5], data[pos + 6], data[pos + 4], data[pos + HEADER_LEN:end]))
+        pos = end + CRC_LEN
+    return out
+
+
 class FrameParser:
     """Incremental MAVLink 2 parser: ``feed(bytes)`` returns the frames and errors completed.
 
