@@ -300,14 +300,17 @@ class LockstepServer:
         first_seq = (last_seq - (0 if bus_seq is None else 1)) & 0xFF
         if sysid != link.sysid or (link.seq_in is not None and first_seq != (link.seq_in + 1) & 0xFF):
             return False
-        if bus_seq is not None and (self.n > BUS_RELAY_MAX_VEHICLES or bus_seq < 0 or (
-                self._bus_seqs is not None and bus_seq < self._bus_seqs[link.index])):
+        if bus_seq is not None and (self.n > BUS_RELAY_MAX_VEHICLES or not self._bus_seq_ok(link, bus_seq)):
             return False
         link.seq_in = last_seq
         if bus_seq is not None:
             link.pending_bus_seq = bus_seq
         self._on_answer(link, answer)
         return True
+
+    def _bus_seq_ok(self, link: _Link, value: int) -> bool:
+        """A vehicle's announced bus sequence number never goes back (delivery rule)."""
+        return value >= 0 and (self._bus_seqs is None or value >= self._bus_seqs[link.index])
 
     def _on_frame(self, link: _Link, frame: Frame) -> None:
         if link.seq_in is not None and frame.seq != (link.seq_in + 1) & 0xFF:
@@ -326,7 +329,7 @@ class LockstepServer:
             elif self.n > BUS_RELAY_MAX_VEHICLES:
                 self._fault(link, f"the neighbour-bus relay carries at most {BUS_RELAY_MAX_VEHICLES} "
                                   f"vehicles, this fleet has {self.n}")
-            elif value < 0 or (self._bus_seqs is not None and value < self._bus_seqs[link.index]):
+            elif not self._bus_seq_ok(link, value):
                 self._report("bus sequence went back", link, f"BUS_SEQ {value} ignored")
             else:
                 link.pending_bus_seq = value
