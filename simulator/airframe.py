@@ -37,7 +37,7 @@ from pathlib import Path
 import numpy as np
 
 from simulator.config_error import ConfigError
-from simulator.config_values import load_yaml_mapping
+from simulator.config_values import check_keys, load_yaml_mapping
 from simulator.config_values import number as _num
 from simulator.config_values import vec3 as _vec3
 
@@ -140,11 +140,7 @@ _ROTOR_KEYS = {"azimuth_deg", "arm_m", "spin"}
 
 def parse_airframe(data: dict, where: str = "<airframe>") -> Airframe:
     """Validate a parsed airframe mapping; every error names ``where``, the key and why."""
-    if not isinstance(data, dict):
-        raise ConfigError(f"{where}: expected a mapping at the top level")
-    unknown = sorted(set(data) - _KEYS)
-    if unknown:
-        raise ConfigError(f"{where}: unknown key '{unknown[0]}' (allowed: {', '.join(sorted(_KEYS))})")
+    check_keys(where, data, _KEYS)
     missing = sorted(_REQUIRED - set(data))
     if missing:
         raise ConfigError(f"{where}: missing key '{missing[0]}'")
@@ -163,11 +159,7 @@ def parse_airframe(data: dict, where: str = "<airframe>") -> Airframe:
     rotors = []
     for k, r in enumerate(rotors_raw):
         w = f"{where}: rotors[{k}]"
-        if not isinstance(r, dict):
-            raise ConfigError(f"{w}: expected a mapping with {sorted(_ROTOR_KEYS)}")
-        bad = sorted(set(r) - _ROTOR_KEYS)
-        if bad:
-            raise ConfigError(f"{w}: unknown key '{bad[0]}' (allowed: {', '.join(sorted(_ROTOR_KEYS))})")
+        check_keys(w, r, _ROTOR_KEYS)
         miss = sorted(_ROTOR_KEYS - set(r))
         if miss:
             raise ConfigError(f"{w}: missing key '{miss[0]}'")
