@@ -25,6 +25,7 @@ _EUL_RATE_U8 = np.frombuffer(EULER_RATE_NAME_RAW, dtype=np.uint8)
 _BUS_SEQ_U8 = np.frombuffer(BUS_SEQ_NAME_RAW, dtype=np.uint8)
 _ODOM_TAIL_U8 = np.frombuffer(ODOMETRY_TAIL, dtype=np.uint8)
 _NO_RELAY = np.zeros(0, dtype=np.uint8)
+_LANDED_CODES = np.array([MAV_LANDED_STATE_IN_AIR, MAV_LANDED_STATE_ON_GROUND], dtype=np.uint8)
 BUNDLE_MAX_LEN = 5 * FRAME_OVERHEAD + sum(BUNDLE_PAYLOAD_LEN.values())
 
 
@@ -38,6 +39,7 @@ class BundleEncoder:
         self.first_sysid = first_sysid
         self._out = np.zeros((n_vehicles, BUNDLE_MAX_LEN), dtype=np.uint8)
         self._lens = np.zeros(n_vehicles, dtype=np.int64)
+        self._relay = np.zeros(BUS_RELAY_MAX_VEHICLES, dtype="<f4")
 
     def encode(self, state: FleetState, wire: np.ndarray,
                relay: list[int] | None = None) -> tuple[np.ndarray, np.ndarray]:
@@ -48,12 +50,12 @@ class BundleEncoder:
         else:
             if len(relay) > BUS_RELAY_MAX_VEHICLES:
                 raise ValueError(f"the bus relay carries at most {BUS_RELAY_MAX_VEHICLES} vehicles")
-            data = np.zeros(BUS_RELAY_MAX_VEHICLES, dtype="<f4")
-            data[:len(relay)] = relay
-            relay_u8 = data.view(np.uint8)
-        landed = np.where(np.asarray(state.on_ground, dtype=bool), MAV_LANDED_STATE_ON_GROUND,
-                          MAV_LANDED_STATE_IN_AIR).astype(np.uint8)
-        encode_bundles(np.ascontiguousarray(wire, dtype="<f4").view(np.uint8), landed, int(state.time_us),
+            self._relay[:len(relay)] = relay
+            self._relay[len(relay):] = 0.0
+            relay_u8 = self._relay.view(np.uint8)
+        on_ground = np.ascontiguousarray(state.on_ground, dtype=bool).view(np.uint8)
+        encode_bundles(np.ascontiguousarray(wire, dtype="<f4").view(np.uint8), on_ground, _LANDED_CODES,
+                       int(state.time_us),
                        self.seqs, self.first_sysid, SIM_COMPID, _BUNDLE_MSG_IDS, _BUNDLE_CRC_EXTRAS,
                        _EUL_RATE_U8, _BUS_SEQ_U8, relay_u8, _ODOM_TAIL_U8, self._out, self._lens)
         return self._out, self._lens

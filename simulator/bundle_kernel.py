@@ -23,13 +23,11 @@ FRAME_OVERHEAD = 12  # 10 header + 2 CRC
 
 
 @numba.njit(cache=True)
-def _crc_accumulate(buf, start, end, crc):
-    """CRC-16/MCRF4XX (MAVLink's X.25) of buf[start:end], continuing from ``crc``."""
-    for k in range(start, end):
-        tmp = (buf[k] ^ (crc & 0xFF)) & 0xFF
-        tmp = (tmp ^ (tmp << 4)) & 0xFF
-        crc = ((crc >> 8) ^ (tmp << 8) ^ (tmp << 3) ^ (tmp >> 4)) & 0xFFFF
-    return crc
+def _crc_byte(crc, byte):
+    """One byte into CRC-16/MCRF4XX (MAVLink's X.25)."""
+    tmp = (byte ^ (crc & 0xFF)) & 0xFF
+    tmp = (tmp ^ (tmp << 4)) & 0xFF
+    return ((crc >> 8) ^ (tmp << 8) ^ (tmp << 3) ^ (tmp >> 4)) & 0xFFFF
 
 
 @numba.njit(cache=True)
@@ -50,10 +48,10 @@ def _put_frame(out, o, msg_id, crc_extra, payload, plen, seq, sysid, compid):
     out[o + 9] = (msg_id >> 16) & 0xFF
     for k in range(n):
         out[o + 10 + k] = payload[k]
-    crc = _crc_accumulate(out, o + 1, o + 10 + n, 0xFFFF)
-    tmp = (crc_extra ^ (crc & 0xFF)) & 0xFF
-    tmp = (tmp ^ (tmp << 4)) & 0xFF
-    crc = ((crc >> 8) ^ (tmp << 8) ^ (tmp << 3) ^ (tmp >> 4)) & 0xFFFF
+    crc = 0xFFFF
+    for k in range(o + 1, o + 10 + n):  # the header after the magic byte, and the payload
+        crc = _crc_byte(crc, out[k])
+    crc = _crc_byte(crc, crc_extra)
     out[o + 10 + n] = crc & 0xFF
     out[o + 11 + n] = crc >> 8
     return o + FRAME_OVERHEAD + n
@@ -73,11 +71,11 @@ def _put_floats(buf, o, wire_row_u8, first, count):
 
 
 @numba.njit(cache=True)
-def encode_bundles(wire_u8, landed, time_us, seqs, first_sysid, compid, msg_ids, crc_extras,
+def encode_bundles(wire_u8, on_ground, landed_codes, time_us, seqs, first_sysid, compid, msg_ids, crc_extras,
                    eul_rate_name, bus_seq_name, relay_u8, odom_tail, out, lens):
     """Bundles of every row of ``wire_u8`` ((N, 76) bytes of the (N, 19) float32 wire values).
 
-    landed (N,) 1 = MAV_LANDED_STATE_ON_GROUND; seqs (N,) int64: each vehicle's next frame
+    on_ground (N,) 0/1; landed_codes: (MAV_LANDED_STATE_IN_AIR, ..._ON_GROUND); seqs (N,) int64: each vehicle's next frame
     sequence number, advanced in place; relay_u8: 58 float32 as bytes, or empty (no relay frame);
     out (N, >= max bundle) uint8, lens (N,) int64: bundle i is out[i, :lens[i]]."""
     scratch = np.zeros(256, dtype=np.uint8)
@@ -89,7 +87,7 @@ def encode_bundles(wire_u8, landed, time_us, seqs, first_sysid, compid, msg_ids,
         o = 0
         # EXTENDED_SYS_STATE: vtol_state, landed_state
         scratch[0] = 0
-        scratch[1] = landed[i]
+        scratch[1] = landed_codes[on_ground[i]]
         o = _put_frame(out[i], o, msg_ids[SLOT_ESS], crc_extras[SLOT_ESS], scratch, 2, seq, sysid, compid)
         seq += 1
         # ATTITUDE: time_boot_ms, roll pitch yaw (wire 13..15), rollspeed pitchspeed yawspeed (wire 10..12)

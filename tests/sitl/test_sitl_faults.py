@@ -108,7 +108,8 @@ def test_autopilots_run_under_sched_batch_and_the_simulator_does_not(fleet_run):
     run = fleet_run()
     for role, pid in run.pids.items():
         tids = [int(t) for t in os.listdir(f"/proc/{pid}/task")]
-        assert len(tids) > 1 or role == "simulator", (role, tids)  # zenoh's threads exist
         policies = {os.sched_getscheduler(t) for t in tids}
+        if role.startswith("autopilot"):
+            assert len(tids) > 1, (role, tids)  # zenoh's threads are among those checked
         expected = os.SCHED_BATCH if role.startswith("autopilot") else os.SCHED_OTHER
         assert policies == {expected}, (role, policies)
