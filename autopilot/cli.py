@@ -25,7 +25,7 @@ import os
 import signal
 import sys
 
-from simulator.config_error import ConfigError
+from contracts.config_error import ConfigError
 
 DEFAULT_PEER_LISTEN = "tcp/127.0.0.1:0"  # peer mode without --bus-listen: an ephemeral loopback port
 
@@ -85,13 +85,13 @@ def run(argv: list[str] | None) -> int:
     a = _parser().parse_args(argv)
     if a.sched == "batch":
         set_batch_scheduling()  # before numpy's and zenoh's threads exist: they inherit it
-    from autopilot.mission_file import load_mission
+    from contracts.mission_file import load_mission
     from autopilot.sitl_vehicle import VehicleRunError, run_vehicle
     from autopilot.vehicle_record import VehicleRecorder
     from autopilot.vehicle_setup import broadcast_params, build_vehicle, scenario_graph
     from autopilot.core.params import parse_overrides
-    from simulator.lockstep_client import LinkClosed, LockstepClient, LockstepClientError
-    from simulator.scenario import load_scenario
+    from autopilot.lockstep_client import LinkClosed, LockstepClient, LockstepClientError
+    from contracts.scenario import load_scenario
 
     scenario = load_scenario(a.scenario)
     mission = load_mission(scenario.mission_path)
@@ -141,7 +141,7 @@ def run(argv: list[str] | None) -> int:
         except OSError as err:
             raise ConfigError(err.strerror or str(err)) from None
         from autopilot.core.nav_plan import GeoHome
-        from simulator.fleet.in_process_flight import plan_options
+        from fleet.in_process_flight import plan_options
 
         fc = scenario.flight
         extra = {} if fc is None else {"options": plan_options(fc), "takeoff": fc.takeoff, "land": fc.land}

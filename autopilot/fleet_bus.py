@@ -51,7 +51,7 @@ import zenoh
 from autopilot.core.vehicle_controller import NeighbourState
 from autopilot.neighbour_inbox import NeighbourInbox
 from autopilot.neighbour_message import NeighbourMessageError, decode, encode
-from simulator.config_error import ConfigError
+from contracts.config_error import ConfigError
 
 NAMESPACE = "hexafleet"
 MODES = ("client", "peer")

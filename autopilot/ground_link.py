@@ -19,14 +19,14 @@ import time
 from dataclasses import dataclass
 from typing import Callable, NamedTuple
 
-from autopilot.core.mission_check import vehicle_inside_envelope
+from contracts.mission_check import vehicle_inside_envelope
 from autopilot.ground.command_protocol import (CommandServer, MessageIntervalRequested, MissionCurrentRequested,
                                                VehicleStatus)
-from autopilot.ground.dialect import mavlink2 as M
+from contracts.ground.dialect import mavlink2 as M
 from autopilot.ground.mission_protocol import MISSION, MissionServer
-from autopilot.ground.modes import FlightMode, heartbeat
+from contracts.ground.modes import FlightMode, heartbeat
 from autopilot.ground.param_protocol import ParamEntry, ParamServer
-from autopilot.ground.step import Step, statustext
+from contracts.ground.step import Step, statustext
 
 MAX_DATAGRAMS_PER_S = 2000.0
 EARTH_RADIUS_M = 6378137.0

@@ -11,14 +11,14 @@ import math
 
 from autopilot.core.broadcast_trigger import BroadcastTriggerParams
 from autopilot.core.graph import CommunicationGraph
-from autopilot.core.mission import Mission
+from contracts.mission import Mission
 from autopilot.core.mixer import Mixer, build_mixer
 from autopilot.core.trigger import STRATEGIES
 from autopilot.core.vehicle_controller import VehicleControllerConfig
 from autopilot.core.params import load_params
-from simulator.airframe import Airframe, load_airframe
-from simulator.config_error import ConfigError
-from simulator.scenario import Scenario
+from contracts.airframe import Airframe, load_airframe
+from contracts.config_error import ConfigError
+from contracts.scenario import Scenario
 
 
 def airframe_mixer(af: Airframe) -> Mixer:

@@ -24,7 +24,7 @@ from pathlib import Path
 from autopilot.core.vehicle_controller import NeighbourState
 from autopilot.fleet_bus import FleetBus
 from autopilot.neighbour_message import SIZE_BYTES
-from simulator.fleet.zenoh_router import RouterProcess
+from fleet.zenoh_router import RouterProcess
 
 FLEET = "bench"
 VALUES = ((0.01, -0.02, 0.03), (0.1, 0.2, 0.3))

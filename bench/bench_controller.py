@@ -21,10 +21,10 @@ import sys
 import time
 from pathlib import Path
 
-import simulator.fleet.in_process as ip
+import fleet.in_process as ip
 from autopilot.core.vehicle_controller import initial_state, vehicle_step
-from autopilot.mission_file import load_mission
-from simulator.scenario import load_scenario
+from contracts.mission_file import load_mission
+from contracts.scenario import load_scenario
 
 ROOT = Path(__file__).resolve().parent.parent
 SCENARIO = ROOT / "missions" / "paper_scenario.yaml"

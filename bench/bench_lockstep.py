@@ -18,11 +18,11 @@ from pathlib import Path
 
 import numpy as np
 
-from simulator.fleet_state import FleetState
+from contracts.fleet_state import FleetState
 from simulator.lockstep_server import LockstepServer, ServerConfig
 from simulator.plant_factory import FleetSimulation
-from simulator.ports import free_base_port
-from simulator.scenario import FleetConfig, PlantConfig, Spawn
+from fleet.ports import free_base_port
+from contracts.scenario import FleetConfig, PlantConfig, Spawn
 
 HERE = Path(__file__).resolve().parent
 

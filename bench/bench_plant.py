@@ -14,10 +14,10 @@ import time
 
 import numpy as np
 
-from simulator.airframe import load_airframe
+from contracts.airframe import load_airframe
 from simulator.paper_plant import PaperFleetPlant
 from simulator.rigid_plant import RigidFleetPlant
-from simulator.scenario import Spawn
+from contracts.scenario import Spawn
 
 
 def _time_plant(plant, actuators: np.ndarray, wind: np.ndarray, steps: int) -> float:

@@ -11,7 +11,7 @@ Fleets of N vehicles are generated into a temp dir: the paper scenario (decouple
 relative actuator trigger) with a binary-tree graph (leader -> UAV1; UAV i+1 receives from
 UAV (i-1)//2 + 1: a spanning tree from the leader), the paper's four spawn attitudes and the
 paper preset's four instance gain sets repeated cyclically (a generated preset file), and the
-paper helix with N zero offsets. Each run uses the real launcher (simulator.fleet.launcher).
+paper helix with N zero offsets. Each run uses the real launcher (fleet.launcher).
 
 --bus-modes: fleet-bus session modes to compare (LaunchConfig.bus_mode; default: the scenario's,
 i.e. the launcher's default). --scheds: autopilot scheduling policies to compare (hexa-autopilot
@@ -46,9 +46,9 @@ import yaml
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
-from simulator.fleet.launcher import FleetLauncher, LaunchConfig  # noqa: E402
-from simulator.ports import free_base_port  # noqa: E402
-from simulator.scenario import load_scenario  # noqa: E402
+from fleet.launcher import FleetLauncher, LaunchConfig  # noqa: E402
+from fleet.ports import free_base_port  # noqa: E402
+from contracts.scenario import load_scenario  # noqa: E402
 
 _WRAPPER = '''"""bench_sitl: run ``-m MODULE ARGS`` and write this process's VmHWM at exit."""
 import atexit, os, runpy, sys

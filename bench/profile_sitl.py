@@ -4,7 +4,7 @@
                                                 [--bus-mode peer|client]
 
 Starts the same processes as ``hexa-fleet run`` (zenoh router, hexa-sim, N hexa-autopilot; argv
-as simulator/fleet/launcher.py) for each duration, reaps each child with os.wait4 to read its
+as fleet/launcher.py) for each duration, reaps each child with os.wait4 to read its
 CPU time (user + sys), and reports the per-tick CPU of each process from the difference of
 the two durations (start-up cancels), plus the real-time factor of the longer run (sim.log).
 With --profile-dir, the sim and autopilots 1 and 4 run under cProfile on their main thread's
@@ -22,7 +22,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from simulator.ports import free_base_port
+from fleet.ports import free_base_port
 
 ROOT = Path(__file__).resolve().parent.parent
 SCENARIO = str(ROOT / "missions" / "paper_scenario.yaml")
@@ -57,7 +57,7 @@ def run(duration_s: float, n: int, run_dir: Path, profile_dir: Path | None, scen
         logs.append(f)
         return subprocess.Popen(argv, stdout=f, stderr=subprocess.STDOUT, cwd=ROOT)
 
-    router = start("router", [PY, "-m", "simulator.fleet.zenoh_router", "--listen", router_ep])
+    router = start("router", [PY, "-m", "fleet.zenoh_router", "--listen", router_ep])
     time.sleep(0.5)
     sim = start("sim", [PY, "-m", "simulator.cli", "--scenario", scenario, "--base-port", str(base),
                         "--duration", repr(duration_s)], "sim.prof")

@@ -10,7 +10,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from simulator.lockstep_client import LockstepClient, LockstepClientError
+from autopilot.lockstep_client import LockstepClient, LockstepClientError
 
 
 def main() -> int:

@@ -24,7 +24,7 @@ import sys
 import time
 from pathlib import Path
 
-from simulator.config_error import ConfigError
+from contracts.config_error import ConfigError
 
 PROG = "hexa-gcs"
 

@@ -16,8 +16,8 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from autopilot.ground.dialect import Message, mavlink2
-from autopilot.ground.step import EMPTY, Step
+from contracts.ground.dialect import Message, mavlink2
+from contracts.ground.step import EMPTY, Step
 from gcs.mission_client import GCS_COMPID, GCS_SYSID
 
 #: wait for a COMMAND_ACK before re-sending [s] (MAVSDK's default 0.5 s)

@@ -20,8 +20,8 @@ from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
 from typing import Protocol
 
-from autopilot.ground.dialect import Message, mavlink2
-from autopilot.ground.step import Step
+from contracts.ground.dialect import Message, mavlink2
+from contracts.ground.step import Step
 from gcs.mission_client import GCS_COMPID, GCS_SYSID
 
 DEFAULT_HOST = "127.0.0.1"

@@ -19,7 +19,7 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from autopilot.ground.dialect import Message, mavlink2
+from contracts.ground.dialect import Message, mavlink2
 from gcs.link import HEARTBEAT_PERIOD_S, FrameParser, gcs_heartbeat
 from gcs.mission_client import GCS_SYSID, ClientState, MissionClient
 from gcs.tlog import TlogWriter

@@ -16,10 +16,10 @@ import enum
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from autopilot.ground.dialect import Message, mavlink2
-from autopilot.ground.mission_items import Item, readdress
+from contracts.ground.dialect import Message, mavlink2
+from contracts.ground.mission_items import Item, readdress
 from autopilot.ground.mission_protocol import ITEM_TIMEOUT_S, MAX_RETRIES, MISSION
-from autopilot.ground.step import EMPTY, Step
+from contracts.ground.step import EMPTY, Step
 
 #: GCS identity (QGroundControl's system 255, component MAV_COMP_ID_MISSIONPLANNER 190).
 GCS_SYSID = 255

@@ -16,9 +16,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from autopilot.ground.dialect import Message, mavlink2
+from contracts.ground.dialect import Message, mavlink2
 from autopilot.ground.param_protocol import REAL32, param_name
-from autopilot.ground.step import EMPTY, Step
+from contracts.ground.step import EMPTY, Step
 from gcs.command_client import statustext_of
 from gcs.mission_client import GCS_COMPID, GCS_SYSID
 

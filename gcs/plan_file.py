@@ -1,7 +1,7 @@
 """Plan files of the ground station: mission YAML or items JSON <-> MISSION_ITEM_INT lists (pure).
 
-- ``*.yaml`` / ``*.yml``: a hexafleet mission (schema in autopilot/mission_file.py), validated
-  with one-line errors; encoded per autopilot/ground/MISSION_ITEMS.md.
+- ``*.yaml`` / ``*.yml``: a hexafleet mission (schema in contracts/mission_file.py), validated
+  with one-line errors; encoded per contracts/ground/MISSION_ITEMS.md.
 - ``*.json``: the raw plan, ``{"mission_type": 0, "items": [{seq, frame, command, current,
   autocontinue, param1..param4, x, y, z}, ...]}``, every wire field verbatim; NaN is written
   as null (JSON has no NaN). Used to upload plans the YAML schema cannot express (nav items,
@@ -17,10 +17,10 @@ from typing import Any
 
 import yaml
 
-from autopilot.core.mission import AXES, Bound, Mission
-from autopilot.ground.mission_items import Item, decode_plan, encode_plan
-from autopilot.mission_file import load_mission
-from simulator.config_error import ConfigError
+from contracts.mission import AXES, Bound, Mission
+from contracts.ground.mission_items import Item, decode_plan, encode_plan
+from contracts.mission_file import load_mission
+from contracts.config_error import ConfigError
 
 _FLOAT_FIELDS = ("param1", "param2", "param3", "param4", "z")
 _INT_FIELDS = ("seq", "frame", "command", "current", "autocontinue", "x", "y")
@@ -125,7 +125,7 @@ def _bound_dict(b: Bound) -> dict[str, Any]:
 
 
 def mission_to_dict(mission: Mission) -> dict[str, Any]:
-    """The mission-YAML mapping of ``mission`` (inverse of autopilot/mission_file.parse_mission)."""
+    """The mission-YAML mapping of ``mission`` (inverse of contracts/mission_file.parse_mission)."""
     h = mission.helix
     d: dict[str, Any] = {
         "helix": {"centre_m": list(h.centre_m), "radius_m": h.radius_m, "angular_rate_rps": h.angular_rate_rps,

@@ -6,7 +6,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from autopilot.ground.dialect import Message, mavlink2
+from contracts.ground.dialect import Message, mavlink2
 
 
 @dataclass

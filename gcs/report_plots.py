@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from autopilot.core.mission import AXES
+from contracts.mission import AXES
 from gcs.report import decoded_mission, mission_start_s, vehicle_window
 from gcs.tlog_load import VehicleLog
 

@@ -9,8 +9,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, replace
 
-from autopilot.ground.dialect import Message, mavlink2
-from autopilot.ground.modes import mode_from_custom
+from contracts.ground.dialect import Message, mavlink2
+from contracts.ground.modes import mode_from_custom
 from gcs.command_client import statustext_of
 
 

@@ -24,7 +24,7 @@ from typing import BinaryIO
 
 from pymavlink.generator.mavcrc import x25crc
 
-from autopilot.ground.dialect import mavlink2
+from contracts.ground.dialect import mavlink2
 
 #: 2026-01-01T00:00:00Z in microseconds since the Unix epoch.
 TLOG_EPOCH_US = 1_767_225_600 * 1_000_000

@@ -19,7 +19,7 @@ import numpy as np
 os.environ["MAVLINK20"] = "1"
 from pymavlink import mavutil  # noqa: E402
 
-from autopilot.ground.mission_items import Item, readdress  # noqa: E402
+from contracts.ground.mission_items import Item, readdress  # noqa: E402
 from gcs.command_client import statustext_of  # noqa: E402
 from gcs.status_table import value_name  # noqa: E402
 from gcs.tlog import TLOG_EPOCH_US, read_records, read_wall_us  # noqa: E402

@@ -4,7 +4,7 @@
 # missions/fly_paper_mission.sh through hexa-fleet up and hexa-gcs (mission uploaded from
 # missions/paper_helix_fleet.yaml; the file named below is used by --in-process runs).
 # Segments and envelopes: autopilot/core/flight_plan.py, flight_plan_build.py; in-process rules
-# and report: simulator/fleet/in_process_flight.py. Gains: the `flight` preset (cascade).
+# and report: fleet/in_process_flight.py. Gains: the `flight` preset (cascade).
 name: fleet-flight
 mission: paper_helix_fleet.yaml
 mode: cascade

@@ -2,7 +2,7 @@
 # enter the paper's helix C2 (its p, v, a and yaw rate matched), fly one revolution, leave it
 # C2, descend, touch down at 0.2 m/s and disarm. Mission time t = 0 is the helix start.
 # Segments and envelopes: autopilot/core/flight_plan.py, flight_plan_build.py; in-process rules
-# and report: simulator/fleet/in_process_flight.py. Gains: the `flight` preset (cascade).
+# and report: fleet/in_process_flight.py. Gains: the `flight` preset (cascade).
 name: flight-full
 mission: flight_full_mission.yaml
 mode: cascade

@@ -1,6 +1,6 @@
 """Tick bundles for the simulator side of the lockstep: the whole fleet's in one compiled call.
 
-``BundleEncoder`` lays out every vehicle's tick bundle (layouts: ``simulator.lockstep_codec``,
+``BundleEncoder`` lays out every vehicle's tick bundle (layouts: ``contracts.lockstep_codec``,
 simulator/README.md) with ``simulator.bundle_kernel``; ``tick_bundle`` is one vehicle of it.
 Kept apart from the codec because it needs numba, which the autopilot process must not import
 (its memory budget; the autopilot only decodes bundles).
@@ -10,12 +10,12 @@ from __future__ import annotations
 import numpy as np
 
 from simulator.bundle_kernel import FRAME_OVERHEAD, encode_bundles
-from simulator.fleet_state import FleetState
-from simulator.lockstep_codec import (BUNDLE_PAYLOAD_LEN, BUS_RELAY_MAX_VEHICLES, BUS_SEQ_NAME_RAW,
+from contracts.fleet_state import FleetState
+from contracts.lockstep_codec import (BUNDLE_PAYLOAD_LEN, BUS_RELAY_MAX_VEHICLES, BUS_SEQ_NAME_RAW,
                                       EULER_RATE_NAME_RAW, MAV_LANDED_STATE_IN_AIR, MAV_LANDED_STATE_ON_GROUND,
                                       MSG_ATTITUDE, MSG_DEBUG_FLOAT_ARRAY, MSG_DEBUG_VECT, MSG_EXTENDED_SYS_STATE,
                                       MSG_ODOMETRY, ODOMETRY_TAIL, SIM_COMPID)
-from simulator.mavlink_frame import CRC_EXTRA
+from contracts.mavlink_frame import CRC_EXTRA
 
 # Constants of the bundle kernel, all from the layouts above and pymavlink's dialect.
 _BUNDLE_MSG_IDS = np.array([MSG_EXTENDED_SYS_STATE, MSG_ATTITUDE, MSG_DEBUG_VECT, MSG_DEBUG_FLOAT_ARRAY,

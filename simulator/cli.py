@@ -17,9 +17,9 @@ import sys
 
 import numpy as np
 
-from simulator.config_error import ConfigError
+from contracts.config_error import ConfigError
 from simulator.plant_factory import FleetSimulation
-from simulator.scenario import FleetConfig, PlantConfig, Spawn, load_scenario
+from contracts.scenario import FleetConfig, PlantConfig, Spawn, load_scenario
 from simulator.lockstep_server import LockstepError, LockstepServer, ServerConfig
 
 

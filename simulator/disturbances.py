@@ -10,10 +10,10 @@ import math
 
 import numpy as np
 
-from simulator.config_error import ConfigError
-from simulator.fleet_state import FleetState
-from simulator.rotation import euler_to_quat
-from simulator.scenario import NoiseConfig, WindConfig
+from contracts.config_error import ConfigError
+from contracts.fleet_state import FleetState
+from contracts.rotation import euler_to_quat
+from contracts.scenario import NoiseConfig, WindConfig
 
 
 class WindGust:

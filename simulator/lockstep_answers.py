@@ -18,7 +18,7 @@ import math
 from dataclasses import dataclass
 from enum import Enum
 
-from simulator.lockstep_codec import ActuatorAnswer
+from contracts.lockstep_codec import ActuatorAnswer
 
 
 class Verdict(Enum):

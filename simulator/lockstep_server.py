@@ -28,14 +28,14 @@ from typing import Callable, TextIO
 import numpy as np
 
 from simulator.bundle_encoder import BundleEncoder, tick_bundle
-from simulator.config_error import ConfigError
-from simulator.fleet_state import FleetPlant, FleetState
+from contracts.config_error import ConfigError
+from contracts.fleet_state import FleetPlant, FleetState
 from simulator.lockstep_answers import AnswerTracker, Verdict
-from simulator.lockstep_codec import (BUS_RELAY_MAX_VEHICLES, BUS_SEQ_NAME, MSG_HEARTBEAT,
+from contracts.lockstep_codec import (BUS_RELAY_MAX_VEHICLES, BUS_SEQ_NAME, MSG_HEARTBEAT,
                                       MSG_HIL_ACTUATOR_CONTROLS, MSG_NAMED_VALUE_INT, N_ACTUATORS,
                                       ActuatorAnswer, announcement_frames, decode_actuators, decode_answer,
                                       decode_named_value_int, ned_wire_values)
-from simulator.mavlink_frame import Frame, FrameError, FrameParser
+from contracts.mavlink_frame import Frame, FrameError, FrameParser
 
 _RECV_BYTES = 65536
 

@@ -35,11 +35,11 @@ from typing import Sequence
 import numba
 import numpy as np
 
-from simulator.airframe import Airframe
-from simulator.config_error import ConfigError
-from simulator.fleet_state import ActuatorMode, FleetState, checked_step_inputs
+from contracts.airframe import Airframe
+from contracts.config_error import ConfigError
+from contracts.fleet_state import ActuatorMode, FleetState, checked_step_inputs
 from simulator.rigid_plant import dt_to_us
-from simulator.scenario import Spawn
+from contracts.scenario import Spawn
 
 N_STATE = 12  # η1(3) η2(3) x1(3) x2(3)
 

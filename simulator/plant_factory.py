@@ -10,13 +10,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from simulator.airframe import load_airframe
-from simulator.config_error import ConfigError
+from contracts.airframe import load_airframe
+from contracts.config_error import ConfigError
 from simulator.disturbances import MeasurementNoise, WindGust
-from simulator.fleet_state import FleetPlant, FleetState
+from contracts.fleet_state import FleetPlant, FleetState
 from simulator.paper_plant import PaperFleetPlant
 from simulator.rigid_plant import RigidFleetPlant
-from simulator.scenario import FleetConfig
+from contracts.scenario import FleetConfig
 
 
 def make_fleet_plant(fleet: FleetConfig, rng: np.random.Generator

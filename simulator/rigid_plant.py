@@ -42,11 +42,11 @@ from typing import Sequence
 import numba
 import numpy as np
 
-from simulator.airframe import Airframe
-from simulator.config_error import ConfigError
-from simulator.fleet_state import ActuatorMode, FleetState, checked_step_inputs
-from simulator.rotation import euler_to_quat
-from simulator.scenario import Spawn
+from contracts.airframe import Airframe
+from contracts.config_error import ConfigError
+from contracts.fleet_state import ActuatorMode, FleetState, checked_step_inputs
+from contracts.rotation import euler_to_quat
+from contracts.scenario import Spawn
 
 N_STATE = 19  # p(3) v(3) q(4) ω(3) Ω(6)
 _P, _V, _Q, _W, _R = 0, 3, 6, 10, 13

@@ -14,7 +14,7 @@ import math
 from dataclasses import dataclass
 from typing import Sequence
 
-from simulator.config_error import ConfigError
+from contracts.config_error import ConfigError
 
 
 @dataclass(frozen=True, slots=True)

@@ -6,7 +6,7 @@ acceleration (ẏ_d, ÿ_d fed forward, §9 design rule) and margins k_a, k_b > 0
 segments that join C2: position, velocity and acceleration are continuous at every junction.
 
 Time: plan time t [s]. With a helix, t = 0 is the helix start and t = mission time of
-``autopilot.core.mission`` (the take-off runs at negative t); without one, t = 0 is the start
+``contracts.mission`` (the take-off runs at negative t); without one, t = 0 is the start
 of the plan. Frames: W (x North, y West, z Up), *without* the vehicle's offset delta_i, exactly
 like ``MissionSample.pos_m`` (the controller subtracts its offset from the measured position).
 
@@ -36,8 +36,8 @@ import math
 from dataclasses import dataclass, field
 from typing import NamedTuple, Union
 
-from autopilot.core.mission import Mission, MissionSample
-from simulator.config_error import ConfigError
+from contracts.mission import Mission, MissionSample
+from contracts.config_error import ConfigError
 
 Vec3 = tuple[float, float, float]
 Margins = tuple[float, float, float, float]  # (k_a, k_b, dk_a/dt, dk_b/dt) [m, m, m/s, m/s]

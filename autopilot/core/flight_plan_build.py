@@ -32,7 +32,7 @@ from typing import NamedTuple, Sequence, Union
 
 from autopilot.core.flight_plan import (BlendMargin, FlightPlan, FlightPlanError, HelixSegment, PolySegment,
                                         RefState, TransitMargin, Vec3, rest_state)
-from autopilot.core.mission import Mission
+from contracts.mission import Mission
 
 
 #: a take-off starting this close to the ground starts with the spin-up hold [m]

@@ -15,7 +15,7 @@ from typing import AbstractSet, Iterable, Sequence
 
 import numpy as np
 
-from simulator.config_error import ConfigError
+from contracts.config_error import ConfigError
 
 Edge = tuple[int, int]  # (receiver i, sender m), 0-based: "i hears m"
 

@@ -1,6 +1,6 @@
 """Ordinary mission items (MISSION_ITEM_INT fields) -> flight steps (pure).
 
-The items are the ones ``autopilot.ground.mission_items`` stores verbatim: NAV_WAYPOINT 16,
+The items are the ones ``contracts.ground.mission_items`` stores verbatim: NAV_WAYPOINT 16,
 NAV_RETURN_TO_LAUNCH 20, NAV_LAND 21, NAV_TAKEOFF 22, DO_CHANGE_SPEED 178 (common.xml), plus
 the hexafleet helix block, which enters the step list at the helix item's seq.
 
@@ -25,7 +25,7 @@ from typing import Any, Sequence
 from autopilot.core.flight_plan import FlightPlanError, Vec3
 from autopilot.core.flight_plan_build import (HelixStep, LandStep, ReturnStep, SpeedStep, Step, TakeoffStep,
                                               WaypointStep)
-from autopilot.core.mission import Mission
+from contracts.mission import Mission
 
 EARTH_RADIUS_M = 6378137.0
 XY_LOCAL_SCALE = 1e4   # MISSION_ITEM_INT x/y in local frames: metres * 1e4

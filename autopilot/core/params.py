@@ -30,9 +30,9 @@ from autopilot.core.rbf import RbfBasis
 from autopilot.core.smd import SmdParams
 from autopilot.core.thrust_attitude import ThrustAttitudeLimits
 from autopilot.core.trigger import STRATEGIES, TriggerParams
-from simulator.config_error import ConfigError
-from simulator.config_values import number as _num
-from simulator.config_values import read_yaml as _read_yaml
+from contracts.config_error import ConfigError
+from contracts.config_values import number as _num
+from contracts.config_values import read_yaml as _read_yaml
 
 PARAMS_DIR = Path(__file__).resolve().parent.parent / "params"
 TABLE_PATH = PARAMS_DIR / "params.yaml"

@@ -19,7 +19,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import NamedTuple
 
-from simulator.config_error import ConfigError
+from contracts.config_error import ConfigError
 
 STRATEGIES = ("fixed", "switching", "relative")
 

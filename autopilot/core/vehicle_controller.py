@@ -35,7 +35,7 @@ from typing import NamedTuple, Sequence
 
 from autopilot.core.attitude_consensus import (AttitudeChannelState, attitude_channel_commit,
                                                attitude_channel_step)
-from autopilot.core.mission import Mission, MissionSample
+from contracts.mission import Mission, MissionSample
 from autopilot.core.mixer import Mixer, mix
 from autopilot.core.params import ControllerParams
 from autopilot.core.position_blf import BlfState, blf_step

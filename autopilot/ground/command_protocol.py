@@ -18,9 +18,9 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
-from autopilot.ground.dialect import AUTOPILOT_COMPID, Message, addressed_to, mavlink2, source
-from autopilot.ground.modes import FlightMode, mode_from_px4
-from autopilot.ground.step import Step, statustext
+from contracts.ground.dialect import AUTOPILOT_COMPID, Message, addressed_to, mavlink2, source
+from contracts.ground.modes import FlightMode, mode_from_px4
+from contracts.ground.step import Step, statustext
 
 M = mavlink2
 #: a repeated command older than this is a new command [s]

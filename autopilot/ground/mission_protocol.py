@@ -23,9 +23,9 @@ import enum
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 
-from autopilot.ground.dialect import AUTOPILOT_COMPID, Message, addressed_to, mavlink2, source
-from autopilot.ground.mission_items import Item, PlanError, decode_plan, readdress
-from autopilot.ground.step import EMPTY, Step, statustext
+from contracts.ground.dialect import AUTOPILOT_COMPID, Message, addressed_to, mavlink2, source
+from contracts.ground.mission_items import Item, PlanError, decode_plan, readdress
+from contracts.ground.step import EMPTY, Step, statustext
 
 #: wait for the next item before re-requesting it [s] (PROTOCOLS.md: 250 ms per item).
 ITEM_TIMEOUT_S = 0.25

@@ -16,8 +16,8 @@ import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
-from autopilot.ground.dialect import AUTOPILOT_COMPID, Message, addressed_to, mavlink2
-from autopilot.ground.step import EMPTY, Step, statustext
+from contracts.ground.dialect import AUTOPILOT_COMPID, Message, addressed_to, mavlink2
+from contracts.ground.step import EMPTY, Step, statustext
 
 PARAM_ID_CHARS = 16
 REAL32 = mavlink2.MAV_PARAM_TYPE_REAL32

@@ -9,7 +9,7 @@ import sys
 
 def test_autopilot_modules_do_not_import_numba():
     code = ("import sys; import autopilot.cli, autopilot.sitl_vehicle, autopilot.ground_link, autopilot.fleet_bus, "
-            "simulator.lockstep_client; print(sorted(m for m in sys.modules if m.split('.')[0] in "
+            "autopilot.lockstep_client; print(sorted(m for m in sys.modules if m.split('.')[0] in "
             "('numba', 'llvmlite', 'scipy')))")
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert r.returncode == 0, r.stderr

@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from autopilot.core.graph import CommunicationGraph
-from simulator.config_error import ConfigError
+from contracts.config_error import ConfigError
 
 SPEC_A = [[0, 0, 0, 0], [1, 0, 0, 0], [0, 1, 0, 0], [1, 0, 1, 0]]
 SPEC_B = [1, 0, 0, 0]

@@ -8,7 +8,7 @@ import yaml
 
 from autopilot.core.params import (PRESETS_DIR, TABLE_PATH, load_params, load_table, param_table,
                                    with_param)
-from simulator.config_error import ConfigError
+from contracts.config_error import ConfigError
 
 # spec §5.1, per UAV (i = 1..4 ↔ instance 0..3)
 C1 = [(2, 3, 6), (6, 8, 12), (4, 8, 8), (8, 5, 8)]

@@ -4,7 +4,7 @@ import pytest
 
 from autopilot.core.broadcast_trigger import BroadcastTriggerParams, broadcast_due
 from autopilot.core.trigger import TriggerParams, TriggerState, threshold, trigger_step, trigger_tick
-from simulator.config_error import ConfigError
+from contracts.config_error import ConfigError
 
 LAM, MU = 0.8, 0.05
 

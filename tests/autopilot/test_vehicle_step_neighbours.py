@@ -7,11 +7,11 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from autopilot.core.mission import mission_time_s
+from contracts.mission import mission_time_s
 from autopilot.core.vehicle_controller import Measurement, NeighbourState, initial_state, vehicle_step
-from autopilot.mission_file import load_mission
+from contracts.mission_file import load_mission
 from autopilot.vehicle_setup import build_vehicle
-from simulator.scenario import load_scenario
+from contracts.scenario import load_scenario
 
 ROOT = Path(__file__).resolve().parents[2]
 

@@ -7,7 +7,7 @@ import re
 import pytest
 
 from bus_harness import Peer
-from simulator.fleet.zenoh_router import RouterProcess
+from fleet.zenoh_router import RouterProcess
 
 
 @pytest.fixture(scope="module")

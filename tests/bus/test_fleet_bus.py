@@ -17,8 +17,8 @@ from autopilot.fleet_bus import (LOST_GRACE_S, BusError, FleetBus, MembershipEve
                                  alive_key, state_key)
 from bus_harness import wait_until
 from bus_peer import burst_values
-from simulator.config_error import ConfigError
-from simulator.ports import free_base_port
+from contracts.config_error import ConfigError
+from fleet.ports import free_base_port
 
 
 def hexes(values) -> str:

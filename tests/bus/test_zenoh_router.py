@@ -11,12 +11,12 @@ import time
 import pytest
 
 from bus_harness import REPO
-from simulator.fleet.zenoh_router import READY_PREFIX, RouterProcess, RouterStartError
-from simulator.ports import free_base_port
+from fleet.zenoh_router import READY_PREFIX, RouterProcess, RouterStartError
+from fleet.ports import free_base_port
 
 
 def run_router(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "simulator.fleet.zenoh_router", *args], cwd=REPO,
+    return subprocess.run([sys.executable, "-m", "fleet.zenoh_router", *args], cwd=REPO,
                           capture_output=True, text=True, timeout=20)
 
 
@@ -31,7 +31,7 @@ def one_line_exit_2(r: subprocess.CompletedProcess) -> str:
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
 def test_ready_line_then_clean_exit_on_signal(sig):
     port = free_base_port(1)
-    p = subprocess.Popen([sys.executable, "-m", "simulator.fleet.zenoh_router", "--listen",
+    p = subprocess.Popen([sys.executable, "-m", "fleet.zenoh_router", "--listen",
                           f"tcp/127.0.0.1:{port}"], cwd=REPO, stdout=subprocess.PIPE,
                          stderr=subprocess.PIPE, text=True)
     try:

@@ -8,10 +8,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from autopilot.mission_file import load_mission
-from simulator.fleet.in_process import run_scenario, run_strategy
-from simulator.fleet.report import PAPER_TABLE_1, table1_markdown
-from simulator.scenario import NoiseConfig, load_scenario
+from contracts.mission_file import load_mission
+from fleet.in_process import run_scenario, run_strategy
+from fleet.report import PAPER_TABLE_1, table1_markdown
+from contracts.scenario import NoiseConfig, load_scenario
 
 MISSIONS = Path(__file__).resolve().parents[2] / "missions"
 
@@ -124,7 +124,7 @@ def test_cascade_with_the_papers_gains_diverges_and_says_when():
 
 
 def _cli(*args):
-    return subprocess.run([sys.executable, "-m", "simulator.fleet.cli", *args], capture_output=True, text=True,
+    return subprocess.run([sys.executable, "-m", "fleet.cli", *args], capture_output=True, text=True,
                           timeout=120)
 
 

@@ -4,9 +4,9 @@ from pathlib import Path
 
 import numpy as np
 
-from autopilot.mission_file import load_mission
-from simulator.fleet.history import RunHistory
-from simulator.fleet.report import vehicle_report
+from contracts.mission_file import load_mission
+from fleet.history import RunHistory
+from fleet.report import vehicle_report
 
 MISSIONS = Path(__file__).resolve().parents[2] / "missions"
 

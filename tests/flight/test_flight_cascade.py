@@ -14,9 +14,9 @@ import pytest
 import yaml
 
 from autopilot.core.params import load_params
-from autopilot.mission_file import load_mission
-from simulator.fleet.in_process import run_strategy
-from simulator.scenario import load_scenario
+from contracts.mission_file import load_mission
+from fleet.in_process import run_strategy
+from contracts.scenario import load_scenario
 
 ROOT = Path(__file__).resolve().parents[2]
 SCENARIO = ROOT / "missions" / "flight_helix.yaml"
@@ -113,7 +113,7 @@ def test_paper_initial_attitude_errors_are_recovered():
 def test_flight_preset_matches_the_airframe_limits():
     """VEH_* equal hexa_2kg's mass and inertia; u_N per channel <= the torque the rotors can
     add about hover (spec §1.6), re-derived from the rotor table."""
-    af = yaml.safe_load((ROOT / "simulator" / "airframes" / "hexa_2kg.yaml").read_text())
+    af = yaml.safe_load((ROOT / "contracts" / "airframes" / "hexa_2kg.yaml").read_text())
     m, J = af["mass_kg"], af["inertia_kgm2"]
     b, ups = af["lift_constant_n_per_radps2"], af["drag_torque_constant_nm_per_radps2"]
     beta = np.radians([r["azimuth_deg"] for r in af["rotors"]])

@@ -8,8 +8,8 @@ import pytest
 from autopilot.core.flight_plan_build import PlanOptions
 from autopilot.flight_manager import TOUCHDOWN_CONFIRM_S, FlightManager, VehiclePose
 from autopilot.ground.command_protocol import ArmRequested, LandRequested, ModeRequested, TakeoffRequested
-from autopilot.ground.modes import FlightMode
-from autopilot.mission_file import load_mission
+from contracts.ground.modes import FlightMode
+from contracts.mission_file import load_mission
 
 ROOT = Path(__file__).resolve().parents[2]
 MISSION = load_mission(ROOT / "missions" / "flight_full_mission.yaml")

@@ -16,7 +16,7 @@ from autopilot.core.flight_plan import (BlendMargin, FlightPlanError, HelixSegme
                                         smoothstep5)
 from autopilot.core.flight_plan_build import (LandStep, PlanOptions, ReturnStep, SpeedStep, TakeoffStep,
                                               WaypointStep, build_plan, helix_only_plan, hexafleet_steps, stop_plan)
-from autopilot.mission_file import load_mission
+from contracts.mission_file import load_mission
 
 ROOT = Path(__file__).resolve().parents[2]
 MISSION = load_mission(ROOT / "missions" / "flight_helix_mission.yaml")

@@ -10,9 +10,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from autopilot.mission_file import load_mission
-from simulator.fleet.in_process import run_strategy
-from simulator.scenario import load_scenario
+from contracts.mission_file import load_mission
+from fleet.in_process import run_strategy
+from contracts.scenario import load_scenario
 
 ROOT = Path(__file__).resolve().parents[2]
 SCENARIO = ROOT / "missions" / "flight_full.yaml"

@@ -17,11 +17,11 @@ from autopilot.core.nav_plan import GeoHome
 from autopilot.core.vehicle_controller import Measurement, initial_state, vehicle_step
 from autopilot.flight_manager import FlightManager, VehiclePose
 from autopilot.ground.command_protocol import MissionStartRequested
-from autopilot.ground.dialect import mavlink2 as M
-from autopilot.mission_file import load_mission
+from contracts.ground.dialect import mavlink2 as M
+from contracts.mission_file import load_mission
 from autopilot.vehicle_setup import build_vehicle
 from simulator.plant_factory import FleetSimulation
-from simulator.scenario import parse_scenario
+from contracts.scenario import parse_scenario
 
 ROOT = Path(__file__).resolve().parents[2]
 HOME = GeoHome(47.397742, 8.545594, 488.0)

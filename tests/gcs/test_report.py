@@ -10,10 +10,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from autopilot.core.mission import Mission
-from autopilot.ground.dialect import mavlink2 as M
-from autopilot.ground.mission_items import encode_plan
-from autopilot.mission_file import load_mission
+from contracts.mission import Mission
+from contracts.ground.dialect import mavlink2 as M
+from contracts.ground.mission_items import encode_plan
+from contracts.mission_file import load_mission
 from gcs import cli
 from gcs.report import vehicle_report
 from gcs.tlog import TLOG_EPOCH_US, TlogWriter

@@ -8,7 +8,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "ground"))
 from ground_wire import wire  # noqa: E402
 
-from autopilot.ground.dialect import mavlink2 as M  # noqa: E402
+from contracts.ground.dialect import mavlink2 as M  # noqa: E402
 from gcs.status_table import VehicleRow, fold, format_row  # noqa: E402
 
 

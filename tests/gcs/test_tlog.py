@@ -11,7 +11,7 @@ from pathlib import Path
 os.environ["MAVLINK20"] = "1"
 from pymavlink import mavutil  # noqa: E402
 
-from autopilot.ground.dialect import mavlink2  # noqa: E402
+from contracts.ground.dialect import mavlink2  # noqa: E402
 from gcs.tlog import (TLOG_EPOCH_US, TlogWriter, encode_record, frame_length, mask_signing_key,  # noqa: E402
                       read_records, read_wall_us)
 from gcs.tlog_stamps import Stamper, sim_time_us  # noqa: E402

@@ -2,7 +2,7 @@
 "ready N" after every 50 records so the test knows how far it got."""
 import sys
 
-from autopilot.ground.dialect import mavlink2
+from contracts.ground.dialect import mavlink2
 from gcs.tlog import TLOG_EPOCH_US, TlogWriter
 
 

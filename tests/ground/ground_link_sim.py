@@ -10,7 +10,7 @@ import math
 
 import numpy as np
 
-from autopilot.ground.dialect import mavlink2
+from contracts.ground.dialect import mavlink2
 
 
 def item_fields(it) -> tuple:

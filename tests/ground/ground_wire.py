@@ -5,7 +5,7 @@ machines under test see exactly what a socket would deliver.
 """
 from __future__ import annotations
 
-from autopilot.ground.dialect import mavlink2
+from contracts.ground.dialect import mavlink2
 
 
 def wire(msg, src_system: int, src_component: int):

@@ -8,8 +8,8 @@ from ground_wire import wire
 from autopilot.ground.command_protocol import (ArmRequested, CommandServer, LandRequested, MessageIntervalRequested,
                                                MissionCurrentRequested, MissionStartRequested, ModeRequested,
                                                TakeoffRequested, VehicleStatus)
-from autopilot.ground.dialect import mavlink2 as M
-from autopilot.ground.modes import FlightMode
+from contracts.ground.dialect import mavlink2 as M
+from contracts.ground.modes import FlightMode
 
 NAN = math.nan
 SDK = (245, 191)

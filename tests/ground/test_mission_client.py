@@ -9,10 +9,10 @@ import pytest
 from ground_link_sim import LossyLink, item_fields, run
 from ground_wire import wire
 
-from autopilot.ground.dialect import mavlink2 as M
-from autopilot.ground.mission_items import encode_plan, renumber
+from contracts.ground.dialect import mavlink2 as M
+from contracts.ground.mission_items import encode_plan, renumber
 from autopilot.ground.mission_protocol import ITEM_TIMEOUT_S, MAX_RETRIES, MissionServer
-from autopilot.mission_file import load_mission
+from contracts.mission_file import load_mission
 from gcs.mission_client import ClientState, MissionClient
 
 PAPER = Path(__file__).resolve().parents[2] / "missions" / "paper_helix.yaml"

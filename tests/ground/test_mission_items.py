@@ -8,12 +8,12 @@ import numpy as np
 import pytest
 from ground_wire import wire
 
-from autopilot.core.mission import AxisEnvelope, Bound, Helix, Mission, SineTerm
-from autopilot.ground.dialect import mavlink2
-from autopilot.ground.mission_items import (PlanError, decode_plan, encode_mission, encode_plan, readdress,
+from contracts.mission import AxisEnvelope, Bound, Helix, Mission, SineTerm
+from contracts.ground.dialect import mavlink2
+from contracts.ground.mission_items import (PlanError, decode_plan, encode_mission, encode_plan, readdress,
                                             renumber)
-from autopilot.mission_file import load_mission
-from simulator.config_error import ConfigError
+from contracts.mission_file import load_mission
+from contracts.config_error import ConfigError
 
 PAPER = Path(__file__).resolve().parents[2] / "missions" / "paper_helix.yaml"
 

@@ -8,11 +8,11 @@ import pytest
 from ground_link_sim import item_fields
 from ground_wire import wire
 
-from autopilot.ground.dialect import mavlink2
-from autopilot.ground.mission_items import encode_plan, renumber
+from contracts.ground.dialect import mavlink2
+from contracts.ground.mission_items import encode_plan, renumber
 from autopilot.ground.mission_protocol import (ITEM_TIMEOUT_S, MAX_RETRIES, CurrentChanged, MissionServer,
                                                PlanAccepted, PlanCleared, UploadFailed, UploadState)
-from autopilot.mission_file import load_mission
+from contracts.mission_file import load_mission
 
 PAPER = Path(__file__).resolve().parents[2] / "missions" / "paper_helix.yaml"
 QGC = (255, 190)

@@ -9,8 +9,8 @@ import time
 from pathlib import Path
 from typing import Callable
 
-from simulator.lockstep_client import LockstepClient, LockstepClientError
-from simulator.ports import free_base_port
+from autopilot.lockstep_client import LockstepClient, LockstepClientError
+from fleet.ports import free_base_port
 
 REPO = Path(__file__).resolve().parents[2]
 

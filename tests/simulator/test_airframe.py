@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 import yaml
 
-from simulator.airframe import AIRFRAME_DIR, load_airframe
-from simulator.config_error import ConfigError
+from contracts.airframe import AIRFRAME_DIR, load_airframe
+from contracts.config_error import ConfigError
 
 
 def spec_mix(b: float, L: float, ups: float) -> np.ndarray:

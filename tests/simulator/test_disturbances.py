@@ -10,14 +10,14 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from simulator.airframe import load_airframe
-from simulator.config_error import ConfigError
+from contracts.airframe import load_airframe
+from contracts.config_error import ConfigError
 from simulator.disturbances import MeasurementNoise, WindGust
 from simulator.paper_plant import PaperFleetPlant
 from simulator.plant_factory import FleetSimulation, make_fleet_plant
 from simulator.rigid_plant import RigidFleetPlant
-from simulator.rotation import quat_to_rotmat
-from simulator.scenario import FleetConfig, NoiseConfig, PlantConfig, Spawn, WindConfig, load_scenario
+from contracts.rotation import quat_to_rotmat
+from contracts.scenario import FleetConfig, NoiseConfig, PlantConfig, Spawn, WindConfig, load_scenario
 
 
 def test_zero_std_wind_draws_nothing_and_is_the_mean():

@@ -1,6 +1,6 @@
 """Pure classification of lockstep answers (no sockets)."""
 from simulator.lockstep_answers import AnswerTracker, Verdict
-from simulator.lockstep_codec import ActuatorAnswer
+from contracts.lockstep_codec import ActuatorAnswer
 
 OK = (0.5,) * 6
 

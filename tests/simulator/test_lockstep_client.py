@@ -9,8 +9,8 @@ import time
 
 import pytest
 
-from simulator.lockstep_client import LinkClosed, LockstepClient, LockstepClientError
-from simulator.lockstep_codec import announcement_frames
+from autopilot.lockstep_client import LinkClosed, LockstepClient, LockstepClientError
+from contracts.lockstep_codec import announcement_frames
 
 
 def _silent_simulator(close_after_announce: bool):

@@ -7,11 +7,11 @@ import numpy as np
 import pytest
 
 
-from simulator.lockstep_codec import quantise_state
+from contracts.lockstep_codec import quantise_state
 from simulator.lockstep_server import LockstepServer, ServerConfig
 from simulator.plant_factory import FleetSimulation
-from simulator.ports import free_base_port
-from simulator.scenario import FleetConfig, NoiseConfig, PlantConfig, Spawn
+from fleet.ports import free_base_port
+from contracts.scenario import FleetConfig, NoiseConfig, PlantConfig, Spawn
 
 from lockstep_harness import REPO, ScriptedClient, SimProcess, answer
 
@@ -238,7 +238,7 @@ def test_framing_anomalies_on_answers_are_reported_and_the_run_goes_on(sims):
     """What the answer fast path must hand to the generic parser: a skipped sequence number,
     a BUS_SEQ that goes back, an unexpected NAMED_VALUE_INT, an extra HEARTBEAT, two frames
     split over two writes. Each is reported once, in one line; the run completes."""
-    from simulator.lockstep_codec import actuator_frame, bus_seq_frame, heartbeat_frame, named_value_int_frame
+    from contracts.lockstep_codec import actuator_frame, bus_seq_frame, heartbeat_frame, named_value_int_frame
 
     def odd(client, k, ts):
         sysid = client.sysid
@@ -271,7 +271,7 @@ def test_framing_anomalies_on_answers_are_reported_and_the_run_goes_on(sims):
 
 
 def test_answer_with_another_system_id_is_a_fault(sims):
-    from simulator.lockstep_codec import actuator_frame
+    from contracts.lockstep_codec import actuator_frame
 
     def impostor(client, k, ts):
         client.send_raw(actuator_frame(ts.time_us, (0.0,) * 6, client.next_seq(), 7 if k == 4 else client.sysid))

@@ -10,9 +10,9 @@ import pytest
 from scipy.integrate import solve_ivp
 from scipy.spatial.transform import Rotation
 
-from simulator.airframe import load_airframe
+from contracts.airframe import load_airframe
 from simulator.paper_plant import PaperFleetPlant
-from simulator.scenario import Spawn
+from contracts.scenario import Spawn
 
 A = load_airframe("paper")
 M, G = 2.0, 9.81
@@ -131,7 +131,7 @@ def test_state_mapping():
     e, w = s.euler_rad[0], s.omega_b_rps[0]
     np.testing.assert_allclose(s.euler_rate_rps[0], w + 0.1 * np.sin(e) * np.sin(w), atol=1e-15)
     R = Rotation.from_euler("ZYX", s.euler_rad[1][::-1]).as_matrix()
-    from simulator.rotation import quat_to_rotmat
+    from contracts.rotation import quat_to_rotmat
     np.testing.assert_allclose(quat_to_rotmat(s.quat_wb[1]), R, atol=1e-14)
     assert not s.on_ground.any() and s.on_ground.shape == (2,)
     np.testing.assert_array_equal(s.pos_w_m[1], [1, 2, 3])

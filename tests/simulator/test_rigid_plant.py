@@ -10,12 +10,12 @@ import pytest
 from scipy.integrate import solve_ivp
 from scipy.spatial.transform import Rotation
 
-from simulator.airframe import Airframe, load_airframe
+from contracts.airframe import Airframe, load_airframe
 from simulator.rigid_plant import RigidFleetPlant
-from simulator.rotation import (body_rates_to_euler_rates, euler_to_quat, euler_to_rotmat,
+from contracts.rotation import (body_rates_to_euler_rates, euler_to_quat, euler_to_rotmat,
                                 euler_w_to_ned, quat_to_euler, quat_to_rotmat, quat_w_to_ned,
                                 rotmat_to_euler, rotmat_to_quat, vec_flu_to_frd, vec_w_to_ned)
-from simulator.scenario import Spawn
+from contracts.scenario import Spawn
 
 G = 9.81
 
@@ -274,7 +274,7 @@ def test_bad_inputs_are_loud():
         p.step(np.zeros((2, 6)))
     with pytest.raises(ValueError):
         p.step(np.full((1, 6), np.nan))
-    from simulator.config_error import ConfigError
+    from contracts.config_error import ConfigError
     with pytest.raises(ConfigError):
         RigidFleetPlant(a, [Spawn((0, 0, -1.0))], 0.001)
     with pytest.raises(ConfigError):

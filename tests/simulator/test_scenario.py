@@ -3,8 +3,8 @@ from pathlib import Path
 
 import pytest
 
-from simulator.config_error import ConfigError
-from simulator.scenario import load_scenario
+from contracts.config_error import ConfigError
+from contracts.scenario import load_scenario
 
 MISSIONS = Path(__file__).resolve().parents[2] / "missions"
 GOOD = (MISSIONS / "paper_scenario.yaml").read_text()

@@ -7,7 +7,7 @@ import sys
 
 from lockstep_harness import REPO
 
-from simulator.ports import free_base_port
+from fleet.ports import free_base_port
 
 
 def run_cli(*args: str) -> subprocess.CompletedProcess:

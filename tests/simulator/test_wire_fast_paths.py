@@ -17,8 +17,8 @@ from pymavlink import mavutil
 from pymavlink.dialects.v20 import common as mavlink
 
 from simulator import bundle_encoder as bundles
-from simulator import lockstep_codec as codec
-from simulator.mavlink_frame import CRC_EXTRA, frame_crc, x25_crc
+from contracts import lockstep_codec as codec
+from contracts.mavlink_frame import CRC_EXTRA, frame_crc, x25_crc
 
 SPECIAL = [0.0, -0.0, 1e-46, -1e-46, 3.4028235e38, 3.4028236e38, 1e39, -1e39, math.inf, -math.inf, math.nan,
            1.0000000596046448, 1.0 / 3.0]
@@ -72,8 +72,8 @@ def test_struct_float32_rounding_matches_numpy_on_ties():
 
 
 def _bundles(n: int, relay: bool, seed: int = 3):
-    from simulator.fleet_state import FleetState
-    from simulator.rotation import euler_to_quat
+    from contracts.fleet_state import FleetState
+    from contracts.rotation import euler_to_quat
     rng = np.random.default_rng(seed)
     e = rng.uniform(-1.2, 1.2, (n, 3))
     st = FleetState(time_us=int(rng.integers(0, 2 ** 40)), pos_w_m=rng.normal(0, 30, (n, 3)),
@@ -87,7 +87,7 @@ def _bundles(n: int, relay: bool, seed: int = 3):
 
 @pytest.mark.parametrize("relay", [False, True])
 def test_vehicle_bundle_fast_path_equals_the_per_frame_decoders(relay):
-    from simulator.mavlink_frame import FrameParser
+    from contracts.mavlink_frame import FrameParser
     st, bundles = _bundles(6, relay)
     for i, data in enumerate(bundles):
         fast = codec.decode_vehicle_bundle(data)
@@ -124,7 +124,7 @@ class _ChunkSock:
 
 
 def test_recv_vehicle_takes_coalesced_split_and_padded_streams_through_the_generic_parser():
-    from simulator.lockstep_client import LockstepClient, LockstepClientError
+    from autopilot.lockstep_client import LockstepClient, LockstepClientError
     st, (a, b, c) = _bundles(3, relay=False)
     hb = codec.heartbeat_frame(0, 1, 25, 0, 8)
     client = LockstepClient(0)
@@ -142,7 +142,7 @@ def test_recv_vehicle_takes_coalesced_split_and_padded_streams_through_the_gener
 
 
 def test_answer_fast_path_equals_the_per_frame_decoders_and_declines_the_rest():
-    from simulator.mavlink_frame import FrameParser
+    from contracts.mavlink_frame import FrameParser
     rng = np.random.default_rng(2)
     for _ in range(200):
         ctl = tuple(float(v) for v in rng.normal(0, 1, 6) * (rng.random(6) < 0.7))

@@ -110,7 +110,7 @@ def cmdline(pid: int) -> list[str]:
 def role_of(pid: int) -> str:
     """'router', 'simulator', 'autopilot-<sysid>' or 'other' from a child's command line."""
     argv = cmdline(pid)
-    if "simulator.fleet.zenoh_router" in argv:
+    if "fleet.zenoh_router" in argv:
         return "router"
     if "simulator.cli" in argv:
         return "simulator"
@@ -193,7 +193,7 @@ class Proc:
 
 def launcher_argv(scenario: Path, ports: Ports, run_dir: Path, duration_s: float,
                   json_out: Path | None = None, *extra: str) -> list[str]:
-    argv = [PY, "-m", "simulator.fleet.cli", "run", str(scenario), "--duration", repr(duration_s),
+    argv = [PY, "-m", "fleet.cli", "run", str(scenario), "--duration", repr(duration_s),
             "--base-port", str(ports.base), "--router", ports.router, "--run-dir", str(run_dir)]
     if json_out is not None:
         argv += ["--json", str(json_out)]

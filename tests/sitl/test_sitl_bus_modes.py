@@ -2,7 +2,7 @@
 router only introduces them) and client (all data through the router) both fly exactly the
 in-process run; the launcher gives each peer its own listen port; the scenario key is checked.
 
-The in-process runner (simulator/fleet/in_process.py) is the independent implementation (no
+The in-process runner (fleet/in_process.py) is the independent implementation (no
 sockets, no Zenoh): agreement of every report field shows the bus mode changes no value.
 """
 from __future__ import annotations
@@ -15,10 +15,10 @@ import pytest
 import yaml
 
 from sitl_harness import Ports, differences, free_port_block, run_launcher, scenario_dict, write_scenario
-from simulator.config_error import ConfigError
-from simulator.fleet.in_process import run_scenario
-from simulator.fleet.launcher import FleetLauncher, LaunchConfig, free_listen_ports
-from simulator.scenario import load_scenario, parse_scenario
+from contracts.config_error import ConfigError
+from fleet.in_process import run_scenario
+from fleet.launcher import FleetLauncher, LaunchConfig, free_listen_ports
+from contracts.scenario import load_scenario, parse_scenario
 
 DURATION_S = 0.5
 

@@ -1,7 +1,7 @@
 """SITL through real processes (router, hexa-sim, 4 hexa-autopilots, Zenoh bus) computes the
 same run as the in-process runner, run after run (issue 4 acceptance 1-3).
 
-The in-process runner (simulator/fleet/in_process.py) is the independent implementation: one
+The in-process runner (fleet/in_process.py) is the independent implementation: one
 loop, no sockets, no Zenoh, the same delivery rule (data of tick k used from tick k+1) applied
 by list indexing instead of BUS_SEQ relays and a per-neighbour ring. Agreement of every report
 field is the evidence that wire quantisation, relays and the bus change nothing.
@@ -14,8 +14,8 @@ import json
 import pytest
 
 from sitl_harness import Ports, differences, free_port_block, run_launcher, write_scenario
-from simulator.fleet.in_process import run_scenario
-from simulator.scenario import load_scenario
+from fleet.in_process import run_scenario
+from contracts.scenario import load_scenario
 
 DURATION_S = 3.0
 WALL_FIELDS = ("wall_s", "real_time_factor", "run_dir")

@@ -1,6 +1,6 @@
 # Flight preset (issue 6): the paper's controller structure (BLF, SMD, adaptive laws, event
 # triggering, auxiliary system) retuned to fly in cascade on the rigid 2 kg hexarotor
-# (simulator/airframes/hexa_2kg.yaml). Every change from presets/paper.yaml and the measurement
+# (contracts/airframes/hexa_2kg.yaml). Every change from presets/paper.yaml and the measurement
 # that justified it: docs/flight_tuning.md. Parameters not listed take ../params.yaml defaults.
 description: flight on hexa_2kg in cascade (4 vehicles, 1 kHz); docs/flight_tuning.md
 common:

@@ -1,4 +1,4 @@
-"""Autopilot side of the lockstep link (thin I/O shell over ``simulator.lockstep_codec``).
+"""Autopilot side of the lockstep link (thin I/O shell over ``contracts.lockstep_codec``).
 
 Usage (one vehicle, instance i, MAVLink system id i + 1)::
 
@@ -21,14 +21,14 @@ from typing import NamedTuple
 
 import numpy as np
 
-from simulator.fleet_state import FleetState
-from simulator.lockstep_codec import (ACT_MODE_CODE, AUTOPILOT_COMPID, EULER_RATE_NAME, MAV_AUTOPILOT_GENERIC,
+from contracts.fleet_state import FleetState
+from contracts.lockstep_codec import (ACT_MODE_CODE, AUTOPILOT_COMPID, EULER_RATE_NAME, MAV_AUTOPILOT_GENERIC,
                                       MAV_MODE_FLAG_SAFETY_ARMED, MAV_TYPE_HEXAROTOR, MSG_ATTITUDE,
                                       MSG_DEBUG_VECT, MSG_EXTENDED_SYS_STATE, MSG_HEARTBEAT, MSG_NAMED_VALUE_INT,
                                       MSG_ODOMETRY, actuator_frame, decode_attitude, decode_debug_vect,
                                       decode_landed, decode_named_value_int, decode_odometry,
                                       decode_vehicle_bundle, heartbeat_frame, vehicle_state_from_wire)
-from simulator.mavlink_frame import Frame, FrameError, FrameParser
+from contracts.mavlink_frame import Frame, FrameError, FrameParser
 
 _MODE_BY_CODE = {v: k for k, v in ACT_MODE_CODE.items()}
 _REQUIRED = ("LS_VER", "ACT_MODE", "SIM_DT_US", "N_VEH")

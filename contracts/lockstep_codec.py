@@ -1,7 +1,7 @@
 """The one module converting between FleetState (world W z-up / body FLU) and the lockstep
 wire (MAVLink 2, NED / FRD, float32). The contract is written out in simulator/README.md.
 
-Frames: the conventions of ``simulator.rotation`` (the project's one documented place). W is
+Frames: the conventions of ``contracts.rotation`` (the project's one documented place). W is
 x North, y West, z Up; B is FLU; ``F = diag(1, -1, -1)`` maps W -> NED and FLU -> FRD, so
 every conversion is an exact sign flip (no rounding):
     pos_ned = F pos_w,  vel_ned = F vel_w,  omega_frd = F omega_flu,
@@ -27,9 +27,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from simulator.fleet_state import ActuatorMode, FleetState
-from simulator.mavlink_frame import Frame, clean_frames, encode_frame
-from simulator.rotation import euler_w_to_ned, quat_w_to_ned, vec_flu_to_frd, vec_w_to_ned
+from contracts.fleet_state import ActuatorMode, FleetState
+from contracts.mavlink_frame import Frame, clean_frames, encode_frame
+from contracts.rotation import euler_w_to_ned, quat_w_to_ned, vec_flu_to_frd, vec_w_to_ned
 
 # Message ids (pymavlink 2.4.50 common.xml).
 MSG_HEARTBEAT = 0

@@ -4,7 +4,7 @@ from __future__ import annotations
 import os
 import socket
 
-from simulator.config_error import ConfigError
+from contracts.config_error import ConfigError
 
 
 def ports_free(host: str, base_port: int, n: int) -> bool:

@@ -12,7 +12,7 @@ from typing import Any
 
 import yaml
 
-from simulator.config_error import ConfigError
+from contracts.config_error import ConfigError
 
 
 def check_keys(where: str, d: Any, allowed: set[str]) -> dict:

@@ -9,7 +9,7 @@ It applies exactly the SITL's rules, so that the two agree sample for sample:
   * a vehicle publishes when its broadcast trigger fires (every tick by default).
 Mission time t = 0 is the first tick (the paper's scenario starts on the helix). With the
 scenario's ``flight`` section the run is a whole flight instead (take-off -> helix -> landing,
-mission time t = 0 at the helix start; rules and report: simulator/fleet/in_process_flight.py).
+mission time t = 0 at the helix start; rules and report: fleet/in_process_flight.py).
 """
 from __future__ import annotations
 
@@ -19,16 +19,16 @@ import time
 import numpy as np
 
 from autopilot.core.broadcast_trigger import BroadcastTriggerParams, broadcast_due
-from autopilot.core.mission import Mission, mission_time_s
+from contracts.mission import Mission, mission_time_s
 from autopilot.core.vehicle_controller import (Measurement, NeighbourState, VehicleControllerConfig,
                                                event_counts, initial_state, vehicle_step)
-from autopilot.mission_file import load_mission
+from contracts.mission_file import load_mission
 from autopilot.vehicle_setup import broadcast_params, build_vehicle, scenario_graph
-from simulator.fleet.history import RunHistory
-from simulator.fleet.in_process_flight import IDLE_OUTPUT, FleetFlight
-from simulator.fleet.report import vehicle_report
+from fleet.history import RunHistory
+from fleet.in_process_flight import IDLE_OUTPUT, FleetFlight
+from fleet.report import vehicle_report
 from simulator.plant_factory import FleetSimulation
-from simulator.scenario import Scenario
+from contracts.scenario import Scenario
 
 #: a run is declared diverged when a position error exceeds this [m] or a state is non-finite
 DIVERGENCE_ERROR_M = 5.0

@@ -17,9 +17,9 @@ import sys
 import time
 from pathlib import Path
 
-from simulator.config_error import ConfigError
-from simulator.fleet.launcher import FleetFailure, FleetLauncher, LaunchConfig, check_ports
-from simulator.scenario import load_scenario
+from contracts.config_error import ConfigError
+from fleet.launcher import FleetFailure, FleetLauncher, LaunchConfig, check_ports
+from contracts.scenario import load_scenario
 
 UP_TIMEOUT_S = 60.0
 DOWN_TIMEOUT_S = 20.0
@@ -32,7 +32,7 @@ def ground_args(gcs_port: int, gcs_remote: int, api_port: int, api_remote: int) 
 
 
 def serve(args: dict) -> int:
-    """The detached launcher's body (``python -m simulator.fleet.up_down SPEC.json``)."""
+    """The detached launcher's body (``python -m fleet.up_down SPEC.json``)."""
     scenario = load_scenario(args["scenario"])
     cfg = LaunchConfig(scenario_path=args["scenario"], run_dir=Path(args["run_dir"]), base_port=args["base_port"],
                        router_endpoint=args["router"], duration_s=None, speed=args.get("speed"),
@@ -63,7 +63,7 @@ def up(scenario_path: str, run_dir: str | None, base_port: int | None, router: s
             "gcs_ports": [gcs_port + i for i in range(n)], "api_ports": [api_port + i for i in range(n)]}
     (d / "spec.json").write_text(json.dumps(spec, indent=1))
     log = open(d / "launcher.log", "wb")
-    proc = subprocess.Popen([sys.executable, "-m", "simulator.fleet.up_down", str(d / "spec.json")],
+    proc = subprocess.Popen([sys.executable, "-m", "fleet.up_down", str(d / "spec.json")],
                             stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, start_new_session=True)
     deadline = time.monotonic() + UP_TIMEOUT_S
     logs = [d / f"autopilot-{i + 1}.log" for i in range(n)]

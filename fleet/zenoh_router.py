@@ -3,7 +3,7 @@
 
 Command line (thin shell)::
 
-    python -m simulator.fleet.zenoh_router --listen tcp/127.0.0.1:7447 [--listen ...]
+    python -m fleet.zenoh_router --listen tcp/127.0.0.1:7447 [--listen ...]
 
 Behaviour:
   * config: mode "router", exactly the given listen endpoints, no connect endpoints, multicast
@@ -34,7 +34,7 @@ from pathlib import Path
 from types import TracebackType
 from typing import IO, Sequence
 
-from simulator.config_error import ConfigError
+from contracts.config_error import ConfigError
 
 READY_PREFIX = "zenoh router listening on "
 EXIT_USAGE = 2
@@ -91,7 +91,7 @@ def serve(listen_endpoints: Sequence[str], out: IO[str]) -> int:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m simulator.fleet.zenoh_router",
+    parser = argparse.ArgumentParser(prog="python -m fleet.zenoh_router",
                                      description="hexafleet Zenoh router (zenoh-python, router mode)")
     parser.add_argument("--listen", action="append", default=[], metavar="ENDPOINT",
                         help="endpoint to listen on, e.g. tcp/127.0.0.1:7447 (repeatable)")
@@ -135,7 +135,7 @@ class RouterProcess:
         return self._proc.pid
 
     def start(self) -> "RouterProcess":
-        from simulator.ports import free_base_port
+        from fleet.ports import free_base_port
 
         attempts = 1 if self._fixed else 3
         for attempt in range(attempts):
@@ -152,7 +152,7 @@ class RouterProcess:
         if self._stderr is not None:
             self._stderr.close()
         self._stderr = tempfile.TemporaryFile("w+")
-        self._proc = subprocess.Popen([self._python, "-m", "simulator.fleet.zenoh_router", "--listen",
+        self._proc = subprocess.Popen([self._python, "-m", "fleet.zenoh_router", "--listen",
                                        self.endpoint], cwd=_REPO, stdin=subprocess.DEVNULL,
                                       stdout=subprocess.PIPE, stderr=self._stderr, text=True,
                                       env={**os.environ, "PYTHONUNBUFFERED": "1"})

@@ -21,9 +21,9 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from simulator.config_error import ConfigError
-from simulator.fleet.processes import Child, child_env, exit_description, wait_until
-from simulator.scenario import Scenario
+from contracts.config_error import ConfigError
+from fleet.processes import Child, child_env, exit_description, wait_until
+from contracts.scenario import Scenario
 
 START_TIMEOUT_S = 30.0
 
@@ -56,7 +56,7 @@ class FleetLauncher:
         self.n = scenario.fleet.n_vehicles
         cfg.run_dir.mkdir(parents=True, exist_ok=True)
         d, py = cfg.run_dir, cfg.python
-        self.router = Child("zenoh router", [py, "-m", "simulator.fleet.zenoh_router", "--listen",
+        self.router = Child("zenoh router", [py, "-m", "fleet.zenoh_router", "--listen",
                                              cfg.router_endpoint], d / "router.log")
         sim_argv = [py, "-m", "simulator.cli", "--scenario", cfg.scenario_path, "--base-port", str(cfg.base_port),
                     "--host", scenario.sitl.sim_host, "--on-silent", cfg.on_silent,

@@ -16,9 +16,9 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from autopilot.core.mission import AXES, Mission  # noqa: E402
-from simulator.fleet.history import RunHistory  # noqa: E402
-from simulator.fleet.report import envelope_arrays  # noqa: E402
+from contracts.mission import AXES, Mission  # noqa: E402
+from fleet.history import RunHistory  # noqa: E402
+from fleet.report import envelope_arrays  # noqa: E402
 
 CHANNELS = ("roll", "pitch", "yaw")
 

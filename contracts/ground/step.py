@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from autopilot.ground.dialect import Message, mavlink2
+from contracts.ground.dialect import Message, mavlink2
 
 #: STATUSTEXT carries 50 characters per chunk (MAVLink common.xml STATUSTEXT.text).
 STATUSTEXT_CHARS = 50

@@ -15,7 +15,7 @@ import sys
 from pathlib import Path
 
 from autopilot.core.params import parse_overrides
-from simulator.config_error import ConfigError
+from contracts.config_error import ConfigError
 
 STRATEGIES = ("fixed", "switching", "relative")
 
@@ -49,18 +49,18 @@ def _summary_lines(report: dict) -> list[str]:
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
-    from simulator.scenario import load_scenario
+    from contracts.scenario import load_scenario
 
     scenario = load_scenario(args.scenario)
-    from simulator.fleet.report import table1_markdown
+    from fleet.report import table1_markdown
 
     strategies = list(STRATEGIES) if args.strategy == "all" else [args.strategy or scenario.controller.strategy]
     if args.in_process:
-        from simulator.fleet.in_process import run_scenario
+        from fleet.in_process import run_scenario
 
         report, hists = run_scenario(scenario, strategies, args.duration, overrides=parse_overrides(args.set))
     else:
-        from simulator.fleet.sitl_run import run_sitl
+        from fleet.sitl_run import run_sitl
 
         report, hists = run_sitl(scenario, args.scenario, strategies, args.duration, args.set, args.base_port,
                                  args.router, args.run_dir, on_silent=args.on_silent)
@@ -80,11 +80,11 @@ def _cmd_run(args: argparse.Namespace) -> int:
         Path(args.markdown).write_text(md)
     if args.plots:
         try:
-            from simulator.fleet.plots import write_plots
+            from fleet.plots import write_plots
         except ImportError as err:
             print(f"hexa-fleet: --plots needs matplotlib (pip install '.[plot]'): {err}", file=sys.stderr)
             return 2
-        from autopilot.mission_file import load_mission
+        from contracts.mission_file import load_mission
 
         paths = write_plots(hists, load_mission(scenario.mission_path), Path(args.plots))
         print(f"plots: {len(paths)} PNG files in {args.plots}")
@@ -129,7 +129,7 @@ def main(argv: list[str] | None = None) -> int:
             if args.duration is not None and not (args.duration > 0 and math.isfinite(args.duration)):
                 raise ConfigError(f"--duration: expected a positive number of seconds, got {args.duration}")
             return _cmd_run(args)
-        from simulator.fleet.up_down import down, up
+        from fleet.up_down import down, up
 
         if args.cmd == "up":
             return up(args.scenario, args.run_dir, args.base_port, args.router, args.gcs_port_base,

@@ -10,9 +10,9 @@ from pathlib import Path
 
 import numpy as np
 
-from autopilot.core.mission import Mission
-from simulator.fleet.history import RunHistory
-from simulator.fleet.report import vehicle_report
+from contracts.mission import Mission
+from fleet.history import RunHistory
+from fleet.report import vehicle_report
 
 
 class RecordError(RuntimeError):

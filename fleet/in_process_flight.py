@@ -22,11 +22,11 @@ import math
 import numpy as np
 
 from autopilot.core.flight_plan_build import PlanOptions, build_plan, hexafleet_steps
-from autopilot.core.mission import Mission, MissionSample, mission_time_s
+from contracts.mission import Mission, MissionSample, mission_time_s
 from autopilot.core.vehicle_controller import VehicleControllerConfig, VehicleControllerOutput
 from autopilot.flight_manager import FlightManager, VehiclePose
-from simulator.fleet.history import RunHistory
-from simulator.scenario import FlightConfig
+from fleet.history import RunHistory
+from contracts.scenario import FlightConfig
 
 #: what a disarmed (idle) vehicle outputs: rotors stopped / channel inputs zero
 IDLE_OUTPUT = VehicleControllerOutput((0.0,) * 6, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0),

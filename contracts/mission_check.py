@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from autopilot.core.mission import AXES, Mission
+from contracts.mission import AXES, Mission
 
 #: spacing of the horizon scan [s]; the paper's envelope terms vary on ~1 s scales.
 SCAN_STEP_S = 0.01

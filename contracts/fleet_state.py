@@ -4,7 +4,7 @@ Frames (the paper's, controller-spec §1.1):
   * world frame ``W``: x, y horizontal, z **up** (gravity is -g e3);
   * body frame ``B``: x forward, y left, z up (FLU), origin at the centre of mass.
 Euler angles are Z-Y-X: ``R = Rz(yaw) Ry(pitch) Rx(roll)`` maps body to world.
-Conversion to MAVLink's NED/FRD happens only in ``simulator.lockstep_codec``.
+Conversion to MAVLink's NED/FRD happens only in ``contracts.lockstep_codec``.
 """
 from __future__ import annotations
 

@@ -12,7 +12,7 @@ Sign conventions (controller-spec §1.5):
   * net rotor angular momentum along +z_B ``Ω̄ = −Σ spin_r Ω_r`` (= Σeven − Σodd for the
     paper's numbering), used by the gyroscopic torque ``G_a`` of eq. (1).
 
-YAML schema (units in key names; see ``simulator/airframes/*.yaml``)::
+YAML schema (units in key names; see ``contracts/airframes/*.yaml``)::
 
     name: hexa_2kg
     mass_kg: 2.0
@@ -36,10 +36,10 @@ from pathlib import Path
 
 import numpy as np
 
-from simulator.config_error import ConfigError
-from simulator.config_values import check_keys, load_yaml_mapping
-from simulator.config_values import number as _num
-from simulator.config_values import vec3 as _vec3
+from contracts.config_error import ConfigError
+from contracts.config_values import check_keys, load_yaml_mapping
+from contracts.config_values import number as _num
+from contracts.config_values import vec3 as _vec3
 
 AIRFRAME_DIR = Path(__file__).resolve().parent / "airframes"
 
@@ -208,7 +208,7 @@ def parse_airframe(data: dict, where: str = "<airframe>") -> Airframe:
 
 
 def load_airframe(name_or_path: str | Path) -> Airframe:
-    """Load a built-in airframe by name (``simulator/airframes/<name>.yaml``) or a YAML path."""
+    """Load a built-in airframe by name (``contracts/airframes/<name>.yaml``) or a YAML path."""
     s = str(name_or_path)
     if s.endswith((".yaml", ".yml")) or "/" in s:
         path = Path(s)

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import enum
 
-from autopilot.ground.dialect import Message, mavlink2
+from contracts.ground.dialect import Message, mavlink2
 
 PX4_MAIN_AUTO = 4
 

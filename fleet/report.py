@@ -21,8 +21,8 @@ import math
 
 import numpy as np
 
-from autopilot.core.mission import AXES, Bound, Mission
-from simulator.fleet.history import RunHistory
+from contracts.mission import AXES, Bound, Mission
+from fleet.history import RunHistory
 
 CHANNELS = ("roll", "pitch", "yaw")
 

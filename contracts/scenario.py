@@ -54,11 +54,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from simulator.config_error import ConfigError
-from simulator.config_values import check_keys as _check_keys
-from simulator.config_values import load_yaml_mapping
-from simulator.config_values import number as _num
-from simulator.config_values import vec3 as _vec3
+from contracts.config_error import ConfigError
+from contracts.config_values import check_keys as _check_keys
+from contracts.config_values import load_yaml_mapping
+from contracts.config_values import number as _num
+from contracts.config_values import vec3 as _vec3
 
 
 @dataclass(frozen=True)
