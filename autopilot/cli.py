@@ -88,7 +88,7 @@ def run(argv: list[str] | None) -> int:
     from contracts.mission_file import load_mission
     from autopilot.sitl_vehicle import VehicleRunError, run_vehicle
     from autopilot.vehicle_record import VehicleRecorder
-    from autopilot.vehicle_setup import broadcast_params, build_vehicle, scenario_graph
+    from autopilot.vehicle_setup import broadcast_params, build_vehicle, plan_options, scenario_graph
     from autopilot.core.params import parse_overrides
     from autopilot.lockstep_client import LinkClosed, LockstepClient, LockstepClientError
     from contracts.scenario import load_scenario
@@ -141,7 +141,6 @@ def run(argv: list[str] | None) -> int:
         except OSError as err:
             raise ConfigError(err.strerror or str(err)) from None
         from autopilot.core.nav_plan import GeoHome
-        from fleet.in_process_flight import plan_options
 
         fc = scenario.flight
         extra = {} if fc is None else {"options": plan_options(fc), "takeoff": fc.takeoff, "land": fc.land}

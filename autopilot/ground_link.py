@@ -23,7 +23,8 @@ from contracts.mission_check import vehicle_inside_envelope
 from autopilot.ground.command_protocol import (CommandServer, MessageIntervalRequested, MissionCurrentRequested,
                                                VehicleStatus)
 from contracts.ground.dialect import mavlink2 as M
-from autopilot.ground.mission_protocol import MISSION, MissionServer
+from autopilot.ground.mission_protocol import MissionServer
+from contracts.ground.mission_transfer import MISSION
 from contracts.ground.modes import FlightMode, heartbeat
 from autopilot.ground.param_protocol import ParamEntry, ParamServer
 from contracts.ground.step import Step, statustext

@@ -3,13 +3,16 @@
 Used alike by the autopilot process and by the in-process runner, so that both fly exactly
 the same controller: the graph is validated (spanning tree from the leader), the parameter
 preset is loaded for this instance with the scenario's overrides and strategy, and in cascade
-mode the mixer is built from the airframe's rotor table.
+mode the mixer is built from the rotor table of the airframe the autopilot reads itself
+(``controller.airframe``, by default the plant's: the autopilot's model of the vehicle, as PX4's
+airframe config, which may differ from the simulator's truth on purpose).
 """
 from __future__ import annotations
 
 import math
 
 from autopilot.core.broadcast_trigger import BroadcastTriggerParams
+from autopilot.core.flight_plan_build import PlanOptions
 from autopilot.core.graph import CommunicationGraph
 from contracts.mission import Mission
 from autopilot.core.mixer import Mixer, build_mixer
@@ -18,7 +21,7 @@ from autopilot.core.vehicle_controller import VehicleControllerConfig
 from autopilot.core.params import load_params
 from contracts.airframe import Airframe, load_airframe
 from contracts.config_error import ConfigError
-from contracts.scenario import Scenario
+from contracts.scenario import FlightConfig, Scenario
 
 
 def airframe_mixer(af: Airframe) -> Mixer:
@@ -37,6 +40,13 @@ def scenario_graph(scenario: Scenario) -> CommunicationGraph:
 def broadcast_params(scenario: Scenario) -> BroadcastTriggerParams:
     b = scenario.broadcast
     return BroadcastTriggerParams(mode=b.mode, lam=b.lam, mu=b.mu, max_silence_ticks=b.max_silence_ticks)
+
+
+def plan_options(fc: FlightConfig) -> PlanOptions:
+    """The flight-plan options of the scenario's ``flight`` section."""
+    return PlanOptions(cruise_mps=fc.cruise_mps, climb_mps=fc.climb_mps, descent_mps=fc.descent_mps,
+                       touchdown_mps=fc.touchdown_mps, accel_mps2=fc.accel_mps2, transit_margin_m=fc.transit_margin_m,
+                       entry_s=fc.entry_s, spinup_s=fc.spinup_s)
 
 
 def build_vehicle(scenario: Scenario, mission: Mission, instance: int, strategy: str | None = None,
@@ -59,7 +69,7 @@ def build_vehicle(scenario: Scenario, mission: Mission, instance: int, strategy:
     if params.rates.outer_divisor * fleet.dt_s > 0.1:
         raise ConfigError(f"{scenario.path}: outer loop period {params.rates.outer_divisor * fleet.dt_s} s "
                           f"is too slow (max 0.1 s)")
-    mixer = airframe_mixer(load_airframe(fleet.plant.airframe)) if scenario.mode == "cascade" else None
+    mixer = airframe_mixer(load_airframe(scenario.controller.airframe)) if scenario.mode == "cascade" else None
     nbrs = graph.in_neighbours(instance)
     return VehicleControllerConfig(instance=instance, mode=scenario.mode, params=params, mission=mission,
                                    leader_gain=graph.leader_gains[instance], in_neighbours=nbrs,

@@ -99,12 +99,26 @@ def quat_to_rotmat(quat_wb: np.ndarray) -> np.ndarray:
 
 def rotmat_to_quat(r: np.ndarray) -> np.ndarray:
     """(…, 3, 3) rotation matrix -> (…, 4) unit quaternion (w, x, y, z), w ≥ 0.
-    Uses scipy's robust (Shepperd-type) extraction, valid at |pitch| = π/2 too."""
-    from scipy.spatial.transform import Rotation  # here, not at import: autopilots never need scipy
 
+    Shepperd's extraction: of 4w², 4x², 4y², 4z² (each 1 ± the diagonal terms) the largest
+    is taken as the pivot and the other three components come from the off-diagonal sums and
+    differences divided by it, so no division is by a small number (valid at |pitch| = π/2
+    and for rotations by π)."""
     r = np.asarray(r, dtype=float)
-    xyzw = Rotation.from_matrix(r.reshape(-1, 3, 3)).as_quat()
-    q = np.concatenate([xyzw[:, 3:], xyzw[:, :3]], axis=1).reshape(r.shape[:-2] + (4,))
+    r00, r11, r22 = r[..., 0, 0], r[..., 1, 1], r[..., 2, 2]
+    four_sq = np.stack([1.0 + r00 + r11 + r22, 1.0 + r00 - r11 - r22,
+                        1.0 - r00 + r11 - r22, 1.0 - r00 - r11 + r22], axis=-1)
+    pivot = np.argmax(four_sq, axis=-1)
+    big = 0.5 * np.sqrt(np.maximum(np.take_along_axis(four_sq, pivot[..., None], -1)[..., 0], 0.0))
+    d = 0.25 / big
+    s_wx, s_wy, s_wz = r[..., 2, 1] - r[..., 1, 2], r[..., 0, 2] - r[..., 2, 0], r[..., 1, 0] - r[..., 0, 1]
+    s_xy, s_xz, s_yz = r[..., 0, 1] + r[..., 1, 0], r[..., 0, 2] + r[..., 2, 0], r[..., 1, 2] + r[..., 2, 1]
+    candidates = np.stack([np.stack([big, s_wx * d, s_wy * d, s_wz * d], -1),
+                           np.stack([s_wx * d, big, s_xy * d, s_xz * d], -1),
+                           np.stack([s_wy * d, s_xy * d, big, s_yz * d], -1),
+                           np.stack([s_wz * d, s_xz * d, s_yz * d, big], -1)], axis=-2)
+    q = np.take_along_axis(candidates, pivot[..., None, None], -2)[..., 0, :]
+    q = q / np.linalg.norm(q, axis=-1, keepdims=True)
     return np.where(q[..., :1] < 0.0, -q, q)
 
 

@@ -24,6 +24,8 @@ Schema (units in the key names; frames: world z up, controller-spec §1.1)::
       leader_gains: [1, 0, 0, 0]
       adjacency: [[0,0,0,0], [1,0,0,0], [0,1,0,0], [1,0,1,0]]   # row i: from whom i receives
     controller: {preset: paper, strategy: relative, overrides: {}}
+                                    # and airframe: the model the autopilot assumes (mixer);
+                                    # default plant.airframe (set it apart for a mismatch study)
     broadcast: {mode: every_tick, lam: 0.1, mu: 0.001, max_silence_ticks: 0}  # neighbour bus trigger
     sitl:                           # where the SITL processes meet (defaults: one host, loopback)
       sim_host: 127.0.0.1           # lockstep server address (vehicle i on base_port + i)
@@ -132,6 +134,10 @@ class ControllerConfig:
     preset: str = "paper"
     strategy: str = "relative"
     overrides: tuple[tuple[str, Any], ...] = ()
+    #: the vehicle model the autopilot assumes (its mixer's rotor table), a built-in airframe name
+    #: or a YAML path; defaults to the plant's airframe. The plant's airframe is the truth: set
+    #: this to another file and the controller flies a model that differs from the vehicle.
+    airframe: str = "hexa_2kg"
 
 
 @dataclass(frozen=True)
@@ -207,6 +213,15 @@ _TOP_KEYS = {"name", "mission", "mode", "duration_s", "dt_s", "seed", "plant", "
              "graph", "controller", "vehicles", "broadcast", "sitl"}
 
 
+def _airframe(f: str, key: str, value: Any) -> str:
+    """An airframe name, or a YAML path made absolute against the scenario file's folder."""
+    if not isinstance(value, str) or not value:
+        raise ConfigError(f"{f}: {key}: expected an airframe name or a YAML path, got {value!r}")
+    if value.endswith((".yaml", ".yml")) and not Path(value).is_absolute():
+        return str((Path(f).parent / value).resolve())
+    return value
+
+
 def parse_scenario(data: dict, path: str = "<scenario>") -> Scenario:
     f = path
     _check_keys(f, data, _TOP_KEYS)
@@ -231,11 +246,7 @@ def parse_scenario(data: dict, path: str = "<scenario>") -> Scenario:
     kind = p.get("kind", "rigid")
     if kind not in ("paper", "rigid"):
         raise ConfigError(f"{f}: plant.kind: expected 'paper' or 'rigid', got {kind!r}")
-    airframe = p.get("airframe", "paper" if kind == "paper" else "hexa_2kg")
-    if not isinstance(airframe, str):
-        raise ConfigError(f"{f}: plant.airframe: expected a name or path, got {airframe!r}")
-    if airframe.endswith((".yaml", ".yml")) and not Path(airframe).is_absolute():
-        airframe = str((Path(path).parent / airframe).resolve())
+    airframe = _airframe(f, "plant.airframe", p.get("airframe", "paper" if kind == "paper" else "hexa_2kg"))
     pd = p.get("paper_disturbances", True)
     if not isinstance(pd, bool):
         raise ConfigError(f"{f}: plant.paper_disturbances: expected true or false, got {pd!r}")
@@ -279,7 +290,7 @@ def parse_scenario(data: dict, path: str = "<scenario>") -> Scenario:
         adjacency=tuple(tuple(_num(f"{f}: graph.adjacency[{i}][{j}]", x, nonneg=True) for j, x in enumerate(r))
                         for i, r in enumerate(adj)))
 
-    c = _check_keys(f"{f}: controller", data.get("controller", {}), {"preset", "strategy", "overrides"})
+    c = _check_keys(f"{f}: controller", data.get("controller", {}), {"preset", "strategy", "overrides", "airframe"})
     strategy = c.get("strategy", "relative")
     if strategy not in ("fixed", "switching", "relative"):
         raise ConfigError(f"{f}: controller.strategy: expected fixed, switching or relative, got {strategy!r}")
@@ -287,7 +298,8 @@ def parse_scenario(data: dict, path: str = "<scenario>") -> Scenario:
     if not isinstance(ov, dict):
         raise ConfigError(f"{f}: controller.overrides: expected a mapping of parameter name to value")
     controller = ControllerConfig(preset=str(c.get("preset", "paper")), strategy=strategy,
-                                  overrides=tuple(sorted(ov.items())))
+                                  overrides=tuple(sorted(ov.items())),
+                                  airframe=_airframe(f, "controller.airframe", c.get("airframe", airframe)))
 
     b = _check_keys(f"{f}: broadcast", data.get("broadcast", {}), {"mode", "lam", "mu", "max_silence_ticks"})
     bmode = b.get("mode", "every_tick")

@@ -21,10 +21,11 @@ import math
 
 import numpy as np
 
-from autopilot.core.flight_plan_build import PlanOptions, build_plan, hexafleet_steps
+from autopilot.core.flight_plan_build import build_plan, hexafleet_steps
 from contracts.mission import Mission, MissionSample, mission_time_s
 from autopilot.core.vehicle_controller import VehicleControllerConfig, VehicleControllerOutput
 from autopilot.flight_manager import FlightManager, VehiclePose
+from autopilot.vehicle_setup import plan_options
 from fleet.history import RunHistory
 from contracts.scenario import FlightConfig
 
@@ -32,12 +33,6 @@ from contracts.scenario import FlightConfig
 IDLE_OUTPUT = VehicleControllerOutput((0.0,) * 6, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0),
                                       (False, False, False), 0.0, (0.0, 0.0, 0.0), (1.0, 1.0, 1.0),
                                       (False, False, False))
-
-
-def plan_options(fc: FlightConfig) -> PlanOptions:
-    return PlanOptions(cruise_mps=fc.cruise_mps, climb_mps=fc.climb_mps, descent_mps=fc.descent_mps,
-                       touchdown_mps=fc.touchdown_mps, accel_mps2=fc.accel_mps2, transit_margin_m=fc.transit_margin_m,
-                       entry_s=fc.entry_s, spinup_s=fc.spinup_s)
 
 
 def _pose(row, on_ground: bool) -> VehiclePose:

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 from contracts.ground.dialect import Message, mavlink2
 from contracts.ground.mission_items import Item, readdress
-from autopilot.ground.mission_protocol import ITEM_TIMEOUT_S, MAX_RETRIES, MISSION
+from contracts.ground.mission_transfer import ITEM_TIMEOUT_S, MAX_RETRIES, MISSION
 from contracts.ground.step import EMPTY, Step
 
 #: GCS identity (QGroundControl's system 255, component MAV_COMP_ID_MISSIONPLANNER 190).

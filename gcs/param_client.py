@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from contracts.ground.dialect import Message, mavlink2
-from autopilot.ground.param_protocol import REAL32, param_name
+from contracts.ground.param_wire import REAL32, param_name
 from contracts.ground.step import EMPTY, Step
 from gcs.command_client import statustext_of
 from gcs.mission_client import GCS_COMPID, GCS_SYSID

@@ -29,7 +29,8 @@ import numpy as np
 
 from simulator.bundle_encoder import BundleEncoder, tick_bundle
 from contracts.config_error import ConfigError
-from contracts.fleet_state import FleetPlant, FleetState
+from contracts.fleet_state import FleetState
+from simulator.fleet_plant import FleetPlant
 from simulator.lockstep_answers import AnswerTracker, Verdict
 from contracts.lockstep_codec import (BUS_RELAY_MAX_VEHICLES, BUS_SEQ_NAME, MSG_HEARTBEAT,
                                       MSG_HIL_ACTUATOR_CONTROLS, MSG_NAMED_VALUE_INT, N_ACTUATORS,

@@ -37,7 +37,8 @@ import numpy as np
 
 from contracts.airframe import Airframe
 from contracts.config_error import ConfigError
-from contracts.fleet_state import ActuatorMode, FleetState, checked_step_inputs
+from contracts.fleet_state import ActuatorMode, FleetState
+from simulator.fleet_plant import checked_step_inputs
 from simulator.rigid_plant import dt_to_us
 from contracts.scenario import Spawn
 

@@ -13,7 +13,8 @@ import numpy as np
 from contracts.airframe import load_airframe
 from contracts.config_error import ConfigError
 from simulator.disturbances import MeasurementNoise, WindGust
-from contracts.fleet_state import FleetPlant, FleetState
+from contracts.fleet_state import FleetState
+from simulator.fleet_plant import FleetPlant
 from simulator.paper_plant import PaperFleetPlant
 from simulator.rigid_plant import RigidFleetPlant
 from contracts.scenario import FleetConfig

@@ -25,20 +25,13 @@ from dataclasses import dataclass
 
 from contracts.ground.dialect import AUTOPILOT_COMPID, Message, addressed_to, mavlink2, source
 from contracts.ground.mission_items import Item, PlanError, decode_plan, readdress
+from contracts.ground.mission_transfer import (ALL, FENCE, ITEM_TIMEOUT_S, MAX_RETRIES, MISSION,
+                                              TRANSFER_TIMEOUT_S)
 from contracts.ground.step import EMPTY, Step, statustext
 
-#: wait for the next item before re-requesting it [s] (PROTOCOLS.md: 250 ms per item).
-ITEM_TIMEOUT_S = 0.25
-#: a transfer without progress for this long is over [s] (PROTOCOLS.md: 1500 ms).
-TRANSFER_TIMEOUT_S = 1.5
-#: re-requests of one item before the upload is cancelled.
-MAX_RETRIES = 5
 #: largest plan accepted per mission_type; more answers NO_SPACE.
 MAX_ITEMS = 1000
 
-MISSION = mavlink2.MAV_MISSION_TYPE_MISSION
-FENCE = mavlink2.MAV_MISSION_TYPE_FENCE
-ALL = mavlink2.MAV_MISSION_TYPE_ALL
 STORED_TYPES = (MISSION, FENCE)
 
 Validator = Callable[[tuple[Item, ...]], object]

@@ -17,10 +17,9 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 from contracts.ground.dialect import AUTOPILOT_COMPID, Message, addressed_to, mavlink2
+from contracts.ground.param_wire import PARAM_ID_CHARS, REAL32, param_name
 from contracts.ground.step import EMPTY, Step, statustext
 
-PARAM_ID_CHARS = 16
-REAL32 = mavlink2.MAV_PARAM_TYPE_REAL32
 
 
 @dataclass(frozen=True)
@@ -34,12 +33,6 @@ class ParamEntry:
 
 
 Setter = Callable[[str, float], "str | None"]
-
-
-def param_name(raw: str | bytes) -> str:
-    """param_id as a str: bytes decoded, NUL padding stripped."""
-    text = raw.decode("ascii", "replace") if isinstance(raw, bytes) else raw
-    return text.split("\x00", 1)[0]
 
 
 _TRANSITIONS = {"PARAM_REQUEST_LIST": "_list", "PARAM_REQUEST_READ": "_read", "PARAM_SET": "_set"}

@@ -11,7 +11,8 @@ from ground_wire import wire
 
 from contracts.ground.dialect import mavlink2 as M
 from contracts.ground.mission_items import encode_plan, renumber
-from autopilot.ground.mission_protocol import ITEM_TIMEOUT_S, MAX_RETRIES, MissionServer
+from autopilot.ground.mission_protocol import MissionServer
+from contracts.ground.mission_transfer import ITEM_TIMEOUT_S, MAX_RETRIES
 from contracts.mission_file import load_mission
 from gcs.mission_client import ClientState, MissionClient
 

@@ -10,8 +10,9 @@ from ground_wire import wire
 
 from contracts.ground.dialect import mavlink2
 from contracts.ground.mission_items import encode_plan, renumber
-from autopilot.ground.mission_protocol import (ITEM_TIMEOUT_S, MAX_RETRIES, CurrentChanged, MissionServer,
-                                               PlanAccepted, PlanCleared, UploadFailed, UploadState)
+from autopilot.ground.mission_protocol import (CurrentChanged, MissionServer, PlanAccepted, PlanCleared,
+                                               UploadFailed, UploadState)
+from contracts.ground.mission_transfer import ITEM_TIMEOUT_S, MAX_RETRIES
 from contracts.mission_file import load_mission
 
 PAPER = Path(__file__).resolve().parents[2] / "missions" / "paper_helix.yaml"

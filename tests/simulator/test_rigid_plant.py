@@ -352,3 +352,23 @@ def test_true_state_euler_angles_and_rates_match_scipy_and_the_numpy_reference()
     np.testing.assert_allclose(st.euler_rate_rps, body_rates_to_euler_rates(st.euler_rad, st.omega_b_rps),
                                rtol=1e-13, atol=1e-13)
     assert np.array_equal(st.omega_b_rps, omega)
+
+
+def test_rotmat_to_quat_against_scipy_at_singular_attitudes():
+    """Shepperd's extraction against scipy's at pitch ±π/2, rotations by π about each axis and
+    random attitudes (every pivot of the extraction is taken)."""
+    rng = np.random.default_rng(3)
+    special = [[0.3, np.pi / 2, -1.0], [0.0, -np.pi / 2, 2.0], [np.pi, 0.0, 0.0], [0.0, 0.0, np.pi],
+               [np.pi, 0.0, np.pi / 2], [0.0, 0.0, 0.0]]
+    e = np.vstack([special, np.column_stack([rng.uniform(-np.pi, np.pi, 500), rng.uniform(-1.57, 1.57, 500),
+                                             rng.uniform(-np.pi, np.pi, 500)])])
+    mats = Rotation.from_euler("ZYX", e[:, ::-1]).as_matrix()
+    xyzw = Rotation.from_matrix(mats).as_quat()
+    ref = np.column_stack([xyzw[:, 3], xyzw[:, :3]])
+    ref = np.where(ref[:, :1] < 0, -ref, ref)
+    q = rotmat_to_quat(mats)
+    # q and -q are one attitude: at w = 0 the sign is free, so compare up to sign there
+    sign = np.where(np.abs(ref[:, 0]) < 1e-12, np.sign(np.sum(q * ref, axis=1)), 1.0)
+    np.testing.assert_allclose(q * sign[:, None], ref, atol=1e-12)
+    np.testing.assert_allclose(quat_to_rotmat(q), mats, atol=1e-12)
+    assert rotmat_to_quat(mats.reshape(2, -1, 3, 3)).shape == (2, (len(e)) // 2, 4)
