@@ -1,6 +1,6 @@
 """The floor the issue-4 targets are measured against: a bare pymavlink lockstep round trip.
 
-    /work/venv/bin/python bench/bench_bare_pymavlink.py [--sizes 1,4,16] [--ticks 3000]
+    .venv/bin/python bench/bench_bare_pymavlink.py [--sizes 1,4,16] [--ticks 3000]
 
 One server process, N client processes over loopback TCP, no physics, no control, no bus: per
 tick the server sends every client one HIL_SENSOR (pymavlink's encoder) and waits until each

@@ -2,7 +2,7 @@
 router subprocess (client mode, loopback TCP, 72-byte neighbour-message payloads), or with
 ``--peer`` over a direct link between them (peer mode; the router only introduces them).
 
-    /work/venv/bin/python bench/bench_bus.py [--rtt 5000] [--burst 50000] [--peer]
+    .venv/bin/python bench/bench_bus.py [--rtt 5000] [--burst 50000] [--peer]
 
 Round trip: vehicle 1 publishes seq k and blocks in wait_for until vehicle 2 (which waits for
 seq k, then publishes its own seq k) answers — the full path the autopilot uses: encode, zenoh

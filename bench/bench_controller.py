@@ -1,6 +1,6 @@
 """Per-vehicle controller tick and in-process scenario wall time (issue 3 targets).
 
-    /work/venv/bin/python bench/bench_controller.py [--ticks 30000] [--no-scenario]
+    .venv/bin/python bench/bench_controller.py [--ticks 30000] [--no-scenario]
 
 1. Realistic inputs: the paper scenario (relative strategy) is flown once in process while every
    vehicle's (measurement, mission sample, neighbour states) is recorded per tick.

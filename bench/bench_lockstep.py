@@ -1,6 +1,6 @@
 """Lockstep throughput over real TCP: N trivial clients (separate processes), in-process server.
 
-    /work/venv/bin/python bench/bench_lockstep.py [--ticks 4000] [--n 1 4 16]
+    .venv/bin/python bench/bench_lockstep.py [--ticks 4000] [--n 1 4 16]
 
 Prints JSON: per N and plant ("rigid" = the real rigid plant via FleetSimulation, "bare" =
 no physics, a constant state), ticks/s, wall us per tick and the server process's CPU us per

@@ -1,6 +1,6 @@
 """Issue 3, option (b): what numba would buy for the controller core — figures for the choice.
 
-    /work/venv/bin/python bench/bench_numba_option.py
+    .venv/bin/python bench/bench_numba_option.py
 
 Measures, against the current scalar-Python core:
   * a numba ``@njit(cache=True)`` port of ``position_blf.blf_step`` (SMD path; parameters as a

@@ -2,7 +2,7 @@
 hexa-sim, N hexa-autopilots on the fleet bus), as fast as possible, for N vehicles and both
 neighbour-broadcast modes; peak RSS of every autopilot.
 
-    /work/venv/bin/python bench/bench_sitl.py [--sizes 1,4,8,16] [--modes every_tick,relative]
+    .venv/bin/python bench/bench_sitl.py [--sizes 1,4,8,16] [--modes every_tick,relative]
                                               [--bus-modes peer,client] [--scheds batch,normal]
                                               [--duration 2]
                                               [--repeats 3] [--json OUT]

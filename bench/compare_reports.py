@@ -1,6 +1,6 @@
 """Compare two ``hexa-fleet run --json`` reports field by field, ignoring wall-clock fields.
 
-    /work/venv/bin/python bench/compare_reports.py BEFORE.json AFTER.json
+    .venv/bin/python bench/compare_reports.py BEFORE.json AFTER.json
 
 Exit 0 and prints {"identical": true} if every field except ``wall_s`` (at any depth) is equal
 (floats compared exactly); otherwise lists the differing paths and exits 1.

@@ -1,6 +1,6 @@
 """Where the SITL tick goes: CPU seconds per process per tick, and optional cProfile dumps.
 
-    /work/venv/bin/python bench/profile_sitl.py [--durations 1 4] [--profile-dir D] [--scenario S]
+    .venv/bin/python bench/profile_sitl.py [--durations 1 4] [--profile-dir D] [--scenario S]
                                                 [--bus-mode peer|client]
 
 Starts the same processes as ``hexa-fleet run`` (zenoh router, hexa-sim, N hexa-autopilot; argv

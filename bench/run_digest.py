@@ -1,6 +1,6 @@
 """Bit-identity check of the in-process runner: SHA-256 of every per-tick history array.
 
-    /work/venv/bin/python bench/run_digest.py [--duration 10] [SCENARIO ...] > digest.json
+    .venv/bin/python bench/run_digest.py [--duration 10] [SCENARIO ...] > digest.json
 
 Prints JSON {scenario: {strategy: {array: sha256}}}. Run it before and after a change that
 must not alter any result (a speed-up) and diff the two outputs: any last-bit difference in a
