@@ -9,7 +9,7 @@ Usage (one vehicle, instance i, MAVLink system id i + 1)::
         client.send_actuators(tick.time_us, controls)   # answers exactly this tick
 
 Blocking socket with timeouts; every failure raises ``LockstepClientError`` with one line.
-Contract: simulator/README.md.
+Contract: contracts/LOCKSTEP.md.
 """
 from __future__ import annotations
 

@@ -1,5 +1,5 @@
 """The one module converting between FleetState (world W z-up / body FLU) and the lockstep
-wire (MAVLink 2, NED / FRD, float32). The contract is written out in simulator/README.md.
+wire (MAVLink 2, NED / FRD, float32). The contract is written out in contracts/LOCKSTEP.md.
 
 Frames: the conventions of ``contracts.rotation`` (the project's one documented place). W is
 x North, y West, z Up; B is FLU; ``F = diag(1, -1, -1)`` maps W -> NED and FLU -> FRD, so
@@ -82,7 +82,7 @@ _HEARTBEAT = struct.Struct("<IBBBBB")  # custom_mode, type, autopilot, base_mode
 _NVI = struct.Struct("<Ii10s")  # time_boot_ms, value, name
 _DFA = struct.Struct("<QH10s58f")  # time_usec, array_id, name, data[58] (extension)
 
-# Fleet-bus relay (issue 4, simulator/README.md "Neighbour-bus relay"): each autopilot puts
+# Fleet-bus relay (issue 4, contracts/LOCKSTEP.md "Neighbour-bus relay"): each autopilot puts
 # NAMED_VALUE_INT "BUS_SEQ" = its last published Zenoh sequence number right before its
 # HIL_ACTUATOR_CONTROLS; the simulator sends every vehicle, in the next tick bundle and before
 # ODOMETRY, DEBUG_FLOAT_ARRAY "BUS_SEQ" whose data[m] is vehicle m's (sysid m + 1) number.

@@ -2,7 +2,7 @@
 
 Why not pymavlink's generic ``pack``/``parse_buffer``: on this machine they cost ~4 us and
 ~10 us per ODOMETRY frame, several times the whole per-vehicle budget of a 1 kHz lockstep
-tick (see simulator/README.md). This module does only framing; message payloads are packed
+tick (see contracts/LOCKSTEP.md). This module does only framing; message payloads are packed
 by ``contracts.lockstep_codec`` with ``struct``.
 
 Wire format (MAVLink 2, https://mavlink.io/en/guide/serialization.html)::

@@ -110,7 +110,7 @@ def main(argv: list[str] | None = None) -> int:
     run.add_argument("--run-dir", help="SITL: folder for logs and run records (default: runs/<name>-<time>)")
     run.add_argument("--on-silent", choices=("exit", "drop"), default="exit",
                      help="SITL: a vehicle that stops answering or dies ends the run (default) or is dropped "
-                          "and the rest fly on (simulator/README.md)")
+                          "and the rest fly on (contracts/LOCKSTEP.md)")
     upp = sub.add_parser("up", help="start a SITL fleet that waits for ground stations (returns when up)")
     upp.add_argument("scenario", help="scenario YAML (fleet, graph, controller)")
     upp.add_argument("--run-dir", help="folder for logs (default: runs/<name>-up-<time>)")

@@ -1,7 +1,7 @@
 """Tick bundles for the simulator side of the lockstep: the whole fleet's in one compiled call.
 
 ``BundleEncoder`` lays out every vehicle's tick bundle (layouts: ``contracts.lockstep_codec``,
-simulator/README.md) with ``simulator.bundle_kernel``; ``tick_bundle`` is one vehicle of it.
+contracts/LOCKSTEP.md) with ``simulator.bundle_kernel``; ``tick_bundle`` is one vehicle of it.
 Kept apart from the codec because it needs numba, which the autopilot process must not import
 (its memory budget; the autopilot only decodes bundles).
 """

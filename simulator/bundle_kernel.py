@@ -1,6 +1,6 @@
 """The lockstep tick bundles of a whole fleet in one compiled call (numba; byte-level kernel).
 
-Layouts and meaning: ``contracts.lockstep_codec`` (module doc) and simulator/README.md. This
+Layouts and meaning: ``contracts.lockstep_codec`` (module doc) and contracts/LOCKSTEP.md. This
 module only lays bytes out: per vehicle, the frames EXTENDED_SYS_STATE, ATTITUDE, DEBUG_VECT
 "EUL_RATE", [DEBUG_FLOAT_ARRAY "BUS_SEQ"], ODOMETRY, each a MAVLink 2 frame (zero-truncated
 payload, X.25 CRC with the message's CRC_EXTRA). The codec passes in every constant that comes

@@ -1,4 +1,4 @@
-"""hexa-sim: the lockstep fleet simulator (contract: simulator/README.md).
+"""hexa-sim: the lockstep fleet simulator (contract: contracts/LOCKSTEP.md).
 
     hexa-sim --scenario missions/paper_scenario.yaml [--duration 30]
     hexa-sim --vehicles 4 --airframe hexa_2kg --plant rigid --dt 0.001 --seed 1 \\

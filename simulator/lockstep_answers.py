@@ -1,7 +1,7 @@
 """Classification of one vehicle's HIL_ACTUATOR_CONTROLS answers against the lockstep tick
 (pure, no I/O). The server feeds every decoded answer here and acts on the verdict.
 
-Rules (simulator/README.md, "Missing, duplicated, stale and late frames"):
+Rules (contracts/LOCKSTEP.md, "Missing, duplicated, stale and late frames"):
   * ACCEPT     time_usec == t_k, lockstep flag set, controls finite, first answer to t_k.
   * ECHO       an extra answer to t_0 while fewer answers to t_0 have arrived than t_0 states
                were sent (the free-wheel resends each draw one answer): expected, counted.

@@ -1,6 +1,6 @@
 """The lockstep server: one process, one thread, N TCP links, one sim clock (thin I/O shell).
 
-Contract: simulator/README.md. In short, for vehicle i (MAVLink system id i + 1) the server
+Contract: contracts/LOCKSTEP.md. In short, for vehicle i (MAVLink system id i + 1) the server
 listens on ``host:base_port + i``; once all N links are connected it runs, per tick k:
 
     write   send every active vehicle its tick bundle stamped t_k (state after noise)
