@@ -1,1 +1,2 @@
-"""Pure controller core: stdlib + numpy + scipy only. No sockets, clocks, logging or zenoh."""
+"""Pure controller core: stdlib, numpy and the contracts (mission model, config errors). No
+sockets, clocks, logging or zenoh."""

@@ -1,7 +1,7 @@
-"""MAVLink 2 ground-link protocols of the autopilot as sans-I/O state machines (pure).
+"""The vehicle's MAVLink 2 ground-link protocols as sans-I/O state machines (pure).
 
-Modules: ``mission_items`` (Mission <-> MISSION_ITEM_INT, see MISSION_ITEMS.md),
-``mission_protocol`` (vehicle side of upload/download/clear/set-current), ``param_protocol``,
-``command_protocol`` (COMMAND_LONG/INT -> COMMAND_ACK) and ``modes`` (PX4 custom_mode layout,
-HEARTBEAT fields). No sockets, clocks or threads: time is an argument.
+Modules: ``mission_protocol`` (vehicle side of upload/download/clear/set-current),
+``param_protocol`` and ``command_protocol`` (COMMAND_LONG/INT -> COMMAND_ACK). What the ground
+station shares with them (item encoding, modes, timing, parameter ids, the step type) is in
+``contracts.ground``. No sockets, clocks or threads: time is an argument.
 """
