@@ -39,11 +39,11 @@ from typing import NamedTuple, Sequence
 from autopilot.core.flight_plan import FlightPlan, FlightPlanError, RefState, Vec3
 from autopilot.core.flight_plan_build import (LandStep, PlanOptions, ReturnStep, Step, TakeoffStep, build_plan,
                                               helix_only_plan, hexafleet_steps, stop_plan)
-from contracts.mission import Mission, MissionSample, mission_time_s
 from autopilot.core.nav_plan import GeoHome, steps_from_items
 from autopilot.ground.command_protocol import (ArmRequested, LandRequested, MissionStartRequested, ModeRequested,
                                                TakeoffRequested)
 from contracts.ground.modes import FlightMode
+from contracts.mission import Mission, MissionSample, mission_time_s
 
 #: on the ground this long after the landing reference reached it = landed [s]
 TOUCHDOWN_CONFIRM_S = 0.5

@@ -19,15 +19,15 @@ import time
 from dataclasses import dataclass
 from typing import Callable, NamedTuple
 
-from contracts.mission_check import vehicle_inside_envelope
 from autopilot.ground.command_protocol import (CommandServer, MessageIntervalRequested, MissionCurrentRequested,
                                                VehicleStatus)
-from contracts.ground.dialect import mavlink2 as M
 from autopilot.ground.mission_protocol import MissionServer
+from autopilot.ground.param_protocol import ParamEntry, ParamServer
+from contracts.ground.dialect import mavlink2 as M
 from contracts.ground.mission_transfer import MISSION
 from contracts.ground.modes import FlightMode, heartbeat
-from autopilot.ground.param_protocol import ParamEntry, ParamServer
 from contracts.ground.step import Step, statustext
+from contracts.mission_check import vehicle_inside_envelope
 
 MAX_DATAGRAMS_PER_S = 2000.0
 EARTH_RADIUS_M = 6378137.0

@@ -23,19 +23,19 @@ from typing import TextIO
 
 from autopilot.core.broadcast_trigger import BroadcastTriggerParams, broadcast_due
 from autopilot.core.graph import CommunicationGraph
-from contracts.mission import Mission
 from autopilot.core.params import with_param
 from autopilot.core.vehicle_controller import (Measurement, NeighbourState, VehicleControllerConfig,
                                                VehicleControllerOutput, initial_state, vehicle_step)
 from autopilot.fleet_bus import NeighbourLost, NeighbourTimeout
 from autopilot.flight_manager import FlightManager, VehiclePose
-from contracts.ground.dialect import mavlink2 as M
 from autopilot.ground.mission_protocol import PlanAccepted, PlanCleared
 from autopilot.ground_link import ParamChanged, Snapshot
-from autopilot.vehicle_record import VehicleRecorder
 from autopilot.lockstep_client import LockstepClient
+from autopilot.vehicle_record import VehicleRecorder
+from contracts.ground.dialect import mavlink2 as M
 from contracts.lockstep_codec import (BUS_SEQ_NAME, MSG_DEBUG_FLOAT_ARRAY, actuator_frame, bus_seq_frame,
                                       decode_bus_seqs)
+from contracts.mission import Mission
 
 
 class VehicleRunError(RuntimeError):

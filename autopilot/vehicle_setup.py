@@ -14,13 +14,13 @@ import math
 from autopilot.core.broadcast_trigger import BroadcastTriggerParams
 from autopilot.core.flight_plan_build import PlanOptions
 from autopilot.core.graph import CommunicationGraph
-from contracts.mission import Mission
 from autopilot.core.mixer import Mixer, build_mixer
+from autopilot.core.params import load_params
 from autopilot.core.trigger import STRATEGIES
 from autopilot.core.vehicle_controller import VehicleControllerConfig
-from autopilot.core.params import load_params
 from contracts.airframe import Airframe, load_airframe
 from contracts.config_error import ConfigError
+from contracts.mission import Mission
 from contracts.scenario import FlightConfig, Scenario
 
 

@@ -21,10 +21,10 @@ import sys
 import time
 from pathlib import Path
 
-import fleet.in_process as ip
 from autopilot.core.vehicle_controller import initial_state, vehicle_step
 from contracts.mission_file import load_mission
 from contracts.scenario import load_scenario
+import fleet.in_process as ip
 
 ROOT = Path(__file__).resolve().parent.parent
 SCENARIO = ROOT / "missions" / "paper_scenario.yaml"

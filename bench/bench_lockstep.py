@@ -19,10 +19,10 @@ from pathlib import Path
 import numpy as np
 
 from contracts.fleet_state import FleetState
+from contracts.scenario import FleetConfig, PlantConfig, Spawn
+from fleet.ports import free_base_port
 from simulator.lockstep_server import LockstepServer, ServerConfig
 from simulator.plant_factory import FleetSimulation
-from fleet.ports import free_base_port
-from contracts.scenario import FleetConfig, PlantConfig, Spawn
 
 HERE = Path(__file__).resolve().parent
 

@@ -15,9 +15,9 @@ import time
 import numpy as np
 
 from contracts.airframe import load_airframe
+from contracts.scenario import Spawn
 from simulator.paper_plant import PaperFleetPlant
 from simulator.rigid_plant import RigidFleetPlant
-from contracts.scenario import Spawn
 
 
 def _time_plant(plant, actuators: np.ndarray, wind: np.ndarray, steps: int) -> float:

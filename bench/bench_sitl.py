@@ -46,9 +46,9 @@ import yaml
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
+from contracts.scenario import load_scenario  # noqa: E402
 from fleet.launcher import FleetLauncher, LaunchConfig  # noqa: E402
 from fleet.ports import free_base_port  # noqa: E402
-from contracts.scenario import load_scenario  # noqa: E402
 
 _WRAPPER = '''"""bench_sitl: run ``-m MODULE ARGS`` and write this process's VmHWM at exit."""
 import atexit, os, runpy, sys

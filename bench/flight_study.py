@@ -39,13 +39,13 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from contracts.mission import AxisEnvelope, Bound, Mission, SineTerm  # noqa: E402
 from autopilot.core.params import load_params  # noqa: E402
 from autopilot.core.trigger import STRATEGIES  # noqa: E402
+from contracts.mission import AxisEnvelope, Bound, Mission, SineTerm  # noqa: E402
 from contracts.mission_file import load_mission  # noqa: E402
+from contracts.scenario import Scenario, load_scenario  # noqa: E402
 from fleet.cli import json_safe
 from fleet.in_process import run_strategy  # noqa: E402
-from contracts.scenario import Scenario, load_scenario  # noqa: E402
 
 #: the paper's initial attitudes (controller-spec §5.1), UAV1..4 [rad]
 PAPER_INITIAL_EULER = ((0.1, 0.2, 0.2), (0.2, 0.1, 0.2), (0.3, 0.4, 0.1), (0.5, 0.1, 0.5))

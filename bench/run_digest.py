@@ -17,8 +17,8 @@ from pathlib import Path
 import numpy as np
 
 from contracts.mission_file import load_mission
-from fleet.in_process import run_strategy
 from contracts.scenario import load_scenario
+from fleet.in_process import run_strategy
 
 ROOT = Path(__file__).resolve().parent.parent
 DEFAULT = ["missions/paper_scenario.yaml", "missions/paper_scenario_noise.yaml", "missions/paper_cascade.yaml"]

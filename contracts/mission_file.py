@@ -14,13 +14,13 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from contracts.mission import AXES, AxisEnvelope, Bound, Helix, Mission, SineTerm
-from contracts.mission_check import check_mission
 from contracts.config_error import ConfigError
 from contracts.config_values import check_keys as _check_keys
 from contracts.config_values import load_yaml_mapping
 from contracts.config_values import number as _num
 from contracts.config_values import vec3 as _vec3
+from contracts.mission import AXES, AxisEnvelope, Bound, Helix, Mission, SineTerm
+from contracts.mission_check import check_mission
 
 _HELIX_KEYS = {"centre_m", "radius_m", "angular_rate_rps", "phase_rad", "climb_rate_mps",
                "yaw_amplitude_rad", "yaw_angular_rate_rps", "duration_s"}

@@ -19,16 +19,16 @@ import time
 import numpy as np
 
 from autopilot.core.broadcast_trigger import BroadcastTriggerParams, broadcast_due
-from contracts.mission import Mission, mission_time_s
 from autopilot.core.vehicle_controller import (Measurement, NeighbourState, VehicleControllerConfig,
                                                event_counts, initial_state, vehicle_step)
-from contracts.mission_file import load_mission
 from autopilot.vehicle_setup import broadcast_params, build_vehicle, scenario_graph
+from contracts.mission import Mission, mission_time_s
+from contracts.mission_file import load_mission
+from contracts.scenario import Scenario
 from fleet.history import RunHistory
 from fleet.in_process_flight import IDLE_OUTPUT, FleetFlight
 from fleet.report import vehicle_report
 from simulator.plant_factory import FleetSimulation
-from contracts.scenario import Scenario
 
 #: a run is declared diverged when a position error exceeds this [m] or a state is non-finite
 DIVERGENCE_ERROR_M = 5.0

@@ -22,12 +22,12 @@ import math
 import numpy as np
 
 from autopilot.core.flight_plan_build import build_plan, hexafleet_steps
-from contracts.mission import Mission, MissionSample, mission_time_s
 from autopilot.core.vehicle_controller import VehicleControllerConfig, VehicleControllerOutput
 from autopilot.flight_manager import FlightManager, VehiclePose
 from autopilot.vehicle_setup import plan_options
-from fleet.history import RunHistory
+from contracts.mission import Mission, MissionSample, mission_time_s
 from contracts.scenario import FlightConfig
+from fleet.history import RunHistory
 
 #: what a disarmed (idle) vehicle outputs: rotors stopped / channel inputs zero
 IDLE_OUTPUT = VehicleControllerOutput((0.0,) * 6, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0),

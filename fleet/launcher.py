@@ -22,8 +22,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from contracts.config_error import ConfigError
-from fleet.processes import Child, child_env, exit_description, wait_until
 from contracts.scenario import Scenario
+from fleet.processes import Child, child_env, exit_description, wait_until
 
 START_TIMEOUT_S = 30.0
 

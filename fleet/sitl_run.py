@@ -6,12 +6,12 @@ import sys
 import time
 from pathlib import Path
 
-from contracts.mission_file import load_mission
 from autopilot.vehicle_setup import build_vehicle, scenario_graph
+from contracts.mission_file import load_mission
+from contracts.scenario import Scenario
 from fleet.history import RunHistory
 from fleet.launcher import FleetLauncher, LaunchConfig, check_ports
 from fleet.sitl_report import sitl_run_report
-from contracts.scenario import Scenario
 
 
 def run_sitl(scenario: Scenario, scenario_path: str, strategies: list[str], duration_s: float | None,

@@ -18,8 +18,8 @@ import time
 from pathlib import Path
 
 from contracts.config_error import ConfigError
-from fleet.launcher import FleetFailure, FleetLauncher, LaunchConfig, check_ports
 from contracts.scenario import load_scenario
+from fleet.launcher import FleetFailure, FleetLauncher, LaunchConfig, check_ports
 
 UP_TIMEOUT_S = 60.0
 DOWN_TIMEOUT_S = 20.0

@@ -17,10 +17,10 @@ from typing import Any
 
 import yaml
 
-from contracts.mission import AXES, Bound, Mission
-from contracts.ground.mission_items import Item, decode_plan, encode_plan
-from contracts.mission_file import load_mission
 from contracts.config_error import ConfigError
+from contracts.ground.mission_items import Item, decode_plan, encode_plan
+from contracts.mission import AXES, Bound, Mission
+from contracts.mission_file import load_mission
 
 _FLOAT_FIELDS = ("param1", "param2", "param3", "param4", "z")
 _INT_FIELDS = ("seq", "frame", "command", "current", "autocontinue", "x", "y")

@@ -22,8 +22,8 @@ from typing import Any
 
 import numpy as np
 
-from contracts.mission import AXES, Mission
 from contracts.ground.mission_items import PlanError, decode_plan
+from contracts.mission import AXES, Mission
 from gcs.tlog_load import VehicleLog
 
 

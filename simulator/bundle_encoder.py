@@ -9,13 +9,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from simulator.bundle_kernel import FRAME_OVERHEAD, encode_bundles
 from contracts.fleet_state import FleetState
 from contracts.lockstep_codec import (BUNDLE_PAYLOAD_LEN, BUS_RELAY_MAX_VEHICLES, BUS_SEQ_NAME_RAW,
                                       EULER_RATE_NAME_RAW, MAV_LANDED_STATE_IN_AIR, MAV_LANDED_STATE_ON_GROUND,
                                       MSG_ATTITUDE, MSG_DEBUG_FLOAT_ARRAY, MSG_DEBUG_VECT, MSG_EXTENDED_SYS_STATE,
                                       MSG_ODOMETRY, ODOMETRY_TAIL, SIM_COMPID)
 from contracts.mavlink_frame import CRC_EXTRA
+from simulator.bundle_kernel import FRAME_OVERHEAD, encode_bundles
 
 # Constants of the bundle kernel, all from the layouts above and pymavlink's dialect.
 _BUNDLE_MSG_IDS = np.array([MSG_EXTENDED_SYS_STATE, MSG_ATTITUDE, MSG_DEBUG_VECT, MSG_DEBUG_FLOAT_ARRAY,

@@ -18,9 +18,9 @@ import sys
 import numpy as np
 
 from contracts.config_error import ConfigError
-from simulator.plant_factory import FleetSimulation
 from contracts.scenario import FleetConfig, PlantConfig, Spawn, load_scenario
 from simulator.lockstep_server import LockstepError, LockstepServer, ServerConfig
+from simulator.plant_factory import FleetSimulation
 
 
 class _Parser(argparse.ArgumentParser):

@@ -27,16 +27,16 @@ from typing import Callable, TextIO
 
 import numpy as np
 
-from simulator.bundle_encoder import BundleEncoder, tick_bundle
 from contracts.config_error import ConfigError
 from contracts.fleet_state import FleetState
-from simulator.fleet_plant import FleetPlant
-from simulator.lockstep_answers import AnswerTracker, Verdict
 from contracts.lockstep_codec import (BUS_RELAY_MAX_VEHICLES, BUS_SEQ_NAME, MSG_HEARTBEAT,
                                       MSG_HIL_ACTUATOR_CONTROLS, MSG_NAMED_VALUE_INT, N_ACTUATORS,
                                       ActuatorAnswer, announcement_frames, decode_actuators, decode_answer,
                                       decode_named_value_int, ned_wire_values)
 from contracts.mavlink_frame import Frame, FrameError, FrameParser
+from simulator.bundle_encoder import BundleEncoder, tick_bundle
+from simulator.fleet_plant import FleetPlant
+from simulator.lockstep_answers import AnswerTracker, Verdict
 
 _RECV_BYTES = 65536
 

@@ -38,9 +38,9 @@ import numpy as np
 from contracts.airframe import Airframe
 from contracts.config_error import ConfigError
 from contracts.fleet_state import ActuatorMode, FleetState
+from contracts.scenario import Spawn
 from simulator.fleet_plant import checked_step_inputs
 from simulator.rigid_plant import dt_to_us
-from contracts.scenario import Spawn
 
 N_STATE = 12  # η1(3) η2(3) x1(3) x2(3)
 

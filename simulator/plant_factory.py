@@ -12,12 +12,12 @@ import numpy as np
 
 from contracts.airframe import load_airframe
 from contracts.config_error import ConfigError
-from simulator.disturbances import MeasurementNoise, WindGust
 from contracts.fleet_state import FleetState
+from contracts.scenario import FleetConfig
+from simulator.disturbances import MeasurementNoise, WindGust
 from simulator.fleet_plant import FleetPlant
 from simulator.paper_plant import PaperFleetPlant
 from simulator.rigid_plant import RigidFleetPlant
-from contracts.scenario import FleetConfig
 
 
 def make_fleet_plant(fleet: FleetConfig, rng: np.random.Generator

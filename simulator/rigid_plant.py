@@ -45,9 +45,9 @@ import numpy as np
 from contracts.airframe import Airframe
 from contracts.config_error import ConfigError
 from contracts.fleet_state import ActuatorMode, FleetState
-from simulator.fleet_plant import checked_step_inputs
 from contracts.rotation import euler_to_quat
 from contracts.scenario import Spawn
+from simulator.fleet_plant import checked_step_inputs
 
 N_STATE = 19  # p(3) v(3) q(4) ω(3) Ω(6)
 _P, _V, _Q, _W, _R = 0, 3, 6, 10, 13

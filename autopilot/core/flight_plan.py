@@ -36,8 +36,8 @@ import math
 from dataclasses import dataclass, field
 from typing import NamedTuple, Union
 
-from contracts.mission import Mission, MissionSample
 from contracts.config_error import ConfigError
+from contracts.mission import Mission, MissionSample
 
 Vec3 = tuple[float, float, float]
 Margins = tuple[float, float, float, float]  # (k_a, k_b, dk_a/dt, dk_b/dt) [m, m, m/s, m/s]

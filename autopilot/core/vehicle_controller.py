@@ -35,7 +35,6 @@ from typing import NamedTuple, Sequence
 
 from autopilot.core.attitude_consensus import (AttitudeChannelState, attitude_channel_commit,
                                                attitude_channel_step)
-from contracts.mission import Mission, MissionSample
 from autopilot.core.mixer import Mixer, mix
 from autopilot.core.params import ControllerParams
 from autopilot.core.position_blf import BlfState, blf_step
@@ -43,6 +42,7 @@ from autopilot.core.rbf import psi_from_sums
 from autopilot.core.saturation import sat
 from autopilot.core.thrust_attitude import thrust_attitude
 from autopilot.core.trigger import TriggerState, trigger_tick
+from contracts.mission import Mission, MissionSample
 
 # Per-tick NamedTuple construction via tuple.__new__: same object as Cls(...), without the
 # generated __new__'s extra Python call (~120 ns each on CPython 3.11).

@@ -10,10 +10,10 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 
+from contracts.config_error import ConfigError
+from contracts.ground.dialect import mavlink2
 from contracts.mission import AXES, AxisEnvelope, Bound, Helix, Mission, SineTerm
 from contracts.mission_check import SCAN_STEP_S, check_mission
-from contracts.ground.dialect import mavlink2
-from contracts.config_error import ConfigError
 
 Item = mavlink2.MAVLink_mission_item_int_message
 

@@ -4,9 +4,9 @@ from pathlib import Path
 
 import pytest
 
+from contracts.config_error import ConfigError
 from contracts.mission_check import check_mission, vehicle_inside_envelope
 from contracts.mission_file import load_mission
-from contracts.config_error import ConfigError
 
 MISSIONS = Path(__file__).resolve().parents[2] / "missions"
 

@@ -7,10 +7,10 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from contracts.mission import mission_time_s
 from autopilot.core.vehicle_controller import Measurement, NeighbourState, initial_state, vehicle_step
-from contracts.mission_file import load_mission
 from autopilot.vehicle_setup import build_vehicle
+from contracts.mission import mission_time_s
+from contracts.mission_file import load_mission
 from contracts.scenario import load_scenario
 
 ROOT = Path(__file__).resolve().parents[2]

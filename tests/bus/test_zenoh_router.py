@@ -11,8 +11,8 @@ import time
 import pytest
 
 from bus_harness import REPO
-from fleet.zenoh_router import READY_PREFIX, RouterProcess, RouterStartError
 from fleet.ports import free_base_port
+from fleet.zenoh_router import READY_PREFIX, RouterProcess, RouterStartError
 
 
 def run_router(*args: str) -> subprocess.CompletedProcess:

@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 
 from contracts.mission_file import load_mission
+from contracts.scenario import NoiseConfig, load_scenario
 from fleet.in_process import run_scenario, run_strategy
 from fleet.report import PAPER_TABLE_1, table1_markdown
-from contracts.scenario import NoiseConfig, load_scenario
 
 MISSIONS = Path(__file__).resolve().parents[2] / "missions"
 

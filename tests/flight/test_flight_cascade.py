@@ -15,8 +15,8 @@ import yaml
 
 from autopilot.core.params import load_params
 from contracts.mission_file import load_mission
-from fleet.in_process import run_strategy
 from contracts.scenario import load_scenario
+from fleet.in_process import run_strategy
 
 ROOT = Path(__file__).resolve().parents[2]
 SCENARIO = ROOT / "missions" / "flight_helix.yaml"

@@ -17,11 +17,11 @@ from autopilot.core.nav_plan import GeoHome
 from autopilot.core.vehicle_controller import Measurement, initial_state, vehicle_step
 from autopilot.flight_manager import FlightManager, VehiclePose
 from autopilot.ground.command_protocol import MissionStartRequested
+from autopilot.vehicle_setup import build_vehicle
 from contracts.ground.dialect import mavlink2 as M
 from contracts.mission_file import load_mission
-from autopilot.vehicle_setup import build_vehicle
-from simulator.plant_factory import FleetSimulation
 from contracts.scenario import parse_scenario
+from simulator.plant_factory import FleetSimulation
 
 ROOT = Path(__file__).resolve().parents[2]
 HOME = GeoHome(47.397742, 8.545594, 488.0)

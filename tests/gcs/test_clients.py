@@ -12,9 +12,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "ground"))
 from ground_wire import wire  # noqa: E402
 
 from autopilot.ground.command_protocol import CommandServer, VehicleStatus  # noqa: E402
+from autopilot.ground.param_protocol import ParamEntry, ParamServer  # noqa: E402
 from contracts.ground.dialect import mavlink2 as M  # noqa: E402
 from contracts.ground.modes import FlightMode  # noqa: E402
-from autopilot.ground.param_protocol import ParamEntry, ParamServer  # noqa: E402
 from gcs.command_client import COMMAND_TIMEOUT_S, MAX_RETRIES, CommandClient  # noqa: E402
 from gcs.mission_client import GCS_COMPID, GCS_SYSID  # noqa: E402
 from gcs.param_client import ParamClient  # noqa: E402

@@ -8,11 +8,11 @@ from pathlib import Path
 import pytest
 import yaml
 
+from contracts.config_error import ConfigError
 from contracts.ground.dialect import mavlink2 as M
 from contracts.ground.mission_items import Item, decode_plan, encode_plan
 from contracts.mission_file import load_mission, parse_mission
 from gcs.plan_file import items_to_json, load_items_json, load_plan, mission_to_dict, save_plan
-from contracts.config_error import ConfigError
 
 REPO = Path(__file__).resolve().parents[2]
 HELIX = REPO / "missions" / "paper_helix.yaml"

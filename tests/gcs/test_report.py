@@ -10,9 +10,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from contracts.mission import Mission
 from contracts.ground.dialect import mavlink2 as M
 from contracts.ground.mission_items import encode_plan
+from contracts.mission import Mission
 from contracts.mission_file import load_mission
 from gcs import cli
 from gcs.report import vehicle_report

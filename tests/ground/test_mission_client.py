@@ -9,9 +9,9 @@ import pytest
 from ground_link_sim import LossyLink, item_fields, run
 from ground_wire import wire
 
+from autopilot.ground.mission_protocol import MissionServer
 from contracts.ground.dialect import mavlink2 as M
 from contracts.ground.mission_items import encode_plan, renumber
-from autopilot.ground.mission_protocol import MissionServer
 from contracts.ground.mission_transfer import ITEM_TIMEOUT_S, MAX_RETRIES
 from contracts.mission_file import load_mission
 from gcs.mission_client import ClientState, MissionClient

@@ -8,12 +8,12 @@ import numpy as np
 import pytest
 from ground_wire import wire
 
-from contracts.mission import AxisEnvelope, Bound, Helix, Mission, SineTerm
+from contracts.config_error import ConfigError
 from contracts.ground.dialect import mavlink2
 from contracts.ground.mission_items import (PlanError, decode_plan, encode_mission, encode_plan, readdress,
                                             renumber)
+from contracts.mission import AxisEnvelope, Bound, Helix, Mission, SineTerm
 from contracts.mission_file import load_mission
-from contracts.config_error import ConfigError
 
 PAPER = Path(__file__).resolve().parents[2] / "missions" / "paper_helix.yaml"
 

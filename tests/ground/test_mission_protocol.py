@@ -8,10 +8,10 @@ import pytest
 from ground_link_sim import item_fields
 from ground_wire import wire
 
-from contracts.ground.dialect import mavlink2
-from contracts.ground.mission_items import encode_plan, renumber
 from autopilot.ground.mission_protocol import (CurrentChanged, MissionServer, PlanAccepted, PlanCleared,
                                                UploadFailed, UploadState)
+from contracts.ground.dialect import mavlink2
+from contracts.ground.mission_items import encode_plan, renumber
 from contracts.ground.mission_transfer import ITEM_TIMEOUT_S, MAX_RETRIES
 from contracts.mission_file import load_mission
 

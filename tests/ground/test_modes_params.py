@@ -6,9 +6,9 @@ import math
 import pytest
 from ground_wire import wire
 
+from autopilot.ground.param_protocol import ParamEntry, ParamServer
 from contracts.ground.dialect import mavlink2 as M
 from contracts.ground.modes import FlightMode, base_mode, custom_mode, heartbeat, mode_from_custom
-from autopilot.ground.param_protocol import ParamEntry, ParamServer
 
 GCS = (255, 190)
 

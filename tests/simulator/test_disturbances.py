@@ -12,12 +12,12 @@ from scipy.spatial.transform import Rotation
 
 from contracts.airframe import load_airframe
 from contracts.config_error import ConfigError
+from contracts.rotation import quat_to_rotmat
+from contracts.scenario import FleetConfig, NoiseConfig, PlantConfig, Spawn, WindConfig, load_scenario
 from simulator.disturbances import MeasurementNoise, WindGust
 from simulator.paper_plant import PaperFleetPlant
 from simulator.plant_factory import FleetSimulation, make_fleet_plant
 from simulator.rigid_plant import RigidFleetPlant
-from contracts.rotation import quat_to_rotmat
-from contracts.scenario import FleetConfig, NoiseConfig, PlantConfig, Spawn, WindConfig, load_scenario
 
 
 def test_zero_std_wind_draws_nothing_and_is_the_mean():

@@ -1,6 +1,6 @@
 """Pure classification of lockstep answers (no sockets)."""
-from simulator.lockstep_answers import AnswerTracker, Verdict
 from contracts.lockstep_codec import ActuatorAnswer
+from simulator.lockstep_answers import AnswerTracker, Verdict
 
 OK = (0.5,) * 6
 

@@ -13,11 +13,11 @@ import pytest  # noqa: E402
 from pymavlink.dialects.v20 import common as mav  # noqa: E402
 from pymavlink.generator.mavcrc import x25crc_slow  # noqa: E402
 
-from simulator import bundle_encoder as bundles  # noqa: E402
 from contracts import lockstep_codec as codec  # noqa: E402
 from contracts.fleet_state import FleetState  # noqa: E402
 from contracts.mavlink_frame import Frame, FrameError, FrameParser, x25_crc  # noqa: E402
 from contracts.rotation import euler_to_quat, quat_to_rotmat  # noqa: E402
+from simulator import bundle_encoder as bundles  # noqa: E402
 
 
 def random_state(rng: np.random.Generator, n: int = 3, t_us: int = 1_234_567) -> FleetState:

@@ -8,10 +8,10 @@ import pytest
 
 
 from contracts.lockstep_codec import quantise_state
+from contracts.scenario import FleetConfig, NoiseConfig, PlantConfig, Spawn
+from fleet.ports import free_base_port
 from simulator.lockstep_server import LockstepServer, ServerConfig
 from simulator.plant_factory import FleetSimulation
-from fleet.ports import free_base_port
-from contracts.scenario import FleetConfig, NoiseConfig, PlantConfig, Spawn
 
 from lockstep_harness import REPO, ScriptedClient, SimProcess, answer
 

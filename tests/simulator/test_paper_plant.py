@@ -11,8 +11,8 @@ from scipy.integrate import solve_ivp
 from scipy.spatial.transform import Rotation
 
 from contracts.airframe import load_airframe
-from simulator.paper_plant import PaperFleetPlant
 from contracts.scenario import Spawn
+from simulator.paper_plant import PaperFleetPlant
 
 A = load_airframe("paper")
 M, G = 2.0, 9.81

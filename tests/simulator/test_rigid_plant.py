@@ -11,11 +11,11 @@ from scipy.integrate import solve_ivp
 from scipy.spatial.transform import Rotation
 
 from contracts.airframe import Airframe, load_airframe
-from simulator.rigid_plant import RigidFleetPlant
 from contracts.rotation import (body_rates_to_euler_rates, euler_to_quat, euler_to_rotmat,
                                 euler_w_to_ned, quat_to_euler, quat_to_rotmat, quat_w_to_ned,
                                 rotmat_to_euler, rotmat_to_quat, vec_flu_to_frd, vec_w_to_ned)
 from contracts.scenario import Spawn
+from simulator.rigid_plant import RigidFleetPlant
 
 G = 9.81
 

@@ -16,9 +16,9 @@ import pytest
 from pymavlink import mavutil
 from pymavlink.dialects.v20 import common as mavlink
 
-from simulator import bundle_encoder as bundles
 from contracts import lockstep_codec as codec
 from contracts.mavlink_frame import CRC_EXTRA, frame_crc, x25_crc
+from simulator import bundle_encoder as bundles
 
 SPECIAL = [0.0, -0.0, 1e-46, -1e-46, 3.4028235e38, 3.4028236e38, 1e39, -1e39, math.inf, -math.inf, math.nan,
            1.0000000596046448, 1.0 / 3.0]

@@ -16,9 +16,9 @@ import yaml
 
 from sitl_harness import Ports, differences, free_port_block, run_launcher, scenario_dict, write_scenario
 from contracts.config_error import ConfigError
+from contracts.scenario import load_scenario, parse_scenario
 from fleet.in_process import run_scenario
 from fleet.launcher import FleetLauncher, LaunchConfig, free_listen_ports
-from contracts.scenario import load_scenario, parse_scenario
 
 DURATION_S = 0.5
 

@@ -14,8 +14,8 @@ import json
 import pytest
 
 from sitl_harness import Ports, differences, free_port_block, run_launcher, write_scenario
-from fleet.in_process import run_scenario
 from contracts.scenario import load_scenario
+from fleet.in_process import run_scenario
 
 DURATION_S = 3.0
 WALL_FIELDS = ("wall_s", "real_time_factor", "run_dir")
