@@ -162,6 +162,9 @@ def run(argv: list[str] | None) -> int:
                               f"{'paper' if expected_mode == 'channel' else 'rigid'}): refusing to fly")
         if ann.dt_us != dt_us:
             raise ConfigError(f"the simulator's step is {ann.dt_us} us, the scenario's {dt_us} us: refusing to fly")
+        if ann.exchange_steps != cfg.exchange_steps:
+            raise ConfigError(f"the simulator exchanges every {ann.exchange_us} us, the scenario's exchange_dt_s is "
+                              f"{cfg.exchange_steps * dt_us} us: refusing to fly")
         if ann.n_vehicles != scenario.fleet.n_vehicles:
             raise ConfigError(f"the simulator runs {ann.n_vehicles} vehicles, the scenario {scenario.fleet.n_vehicles}")
         fleet_size = scenario.fleet.n_vehicles

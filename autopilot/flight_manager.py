@@ -229,5 +229,12 @@ class FlightManager:
                 self.mode = FlightMode.HOLD
         return plan.sample(t)
 
+    def planned_sample(self, time_us: int) -> MissionSample | None:
+        """What the plan in force asks for at ``time_us``, without acting on it (no progress,
+        no landing check): the reference between two exchanges, for reports; None when idle."""
+        if not self.armed or self.plan is None or self.started_us is None:
+            return None
+        return self.plan.sample(self._plan_t(time_us))
+
     def mission_time_s(self, time_us: int) -> float:
         return 0.0 if self.plan is None or self.started_us is None else self._plan_t(time_us)

@@ -22,7 +22,8 @@ from typing import NamedTuple
 import numpy as np
 
 from contracts.fleet_state import FleetState
-from contracts.lockstep_codec import (ACT_MODE_CODE, AUTOPILOT_COMPID, EULER_RATE_NAME, MAV_AUTOPILOT_GENERIC,
+from contracts.lockstep_codec import (ACT_MODE_CODE, AUTOPILOT_COMPID, EULER_RATE_NAME, LOCKSTEP_PROTOCOL_VERSION,
+                                      MAV_AUTOPILOT_GENERIC,
                                       MAV_MODE_FLAG_SAFETY_ARMED, MAV_TYPE_HEXAROTOR, MSG_ATTITUDE,
                                       MSG_DEBUG_VECT, MSG_EXTENDED_SYS_STATE, MSG_HEARTBEAT, MSG_NAMED_VALUE_INT,
                                       MSG_ODOMETRY, actuator_frame, decode_attitude, decode_debug_vect,
@@ -31,7 +32,7 @@ from contracts.lockstep_codec import (ACT_MODE_CODE, AUTOPILOT_COMPID, EULER_RAT
 from contracts.mavlink_frame import Frame, FrameError, FrameParser
 
 _MODE_BY_CODE = {v: k for k, v in ACT_MODE_CODE.items()}
-_REQUIRED = ("LS_VER", "ACT_MODE", "SIM_DT_US", "N_VEH")
+_REQUIRED = ("LS_VER", "ACT_MODE", "PHYS_DT_US", "XCHG_DT_US", "N_VEH")
 
 
 class LockstepClientError(RuntimeError):
@@ -48,8 +49,14 @@ class Announcement:
 
     protocol_version: int
     actuator_mode: str  # "rotor" | "channel"
-    dt_us: int
+    dt_us: int           # the physics step [us]
+    exchange_us: int     # the lockstep exchange period [us], a whole multiple of dt_us
     n_vehicles: int
+
+    @property
+    def exchange_steps(self) -> int:
+        """Physics steps per exchange."""
+        return self.exchange_us // self.dt_us
 
 
 class VehicleTick(NamedTuple):
@@ -124,12 +131,18 @@ class LockstepClient:
             if f.msg_id == MSG_NAMED_VALUE_INT:
                 name, value = decode_named_value_int(f)
                 values[name] = value
+                if name == "LS_VER" and value != LOCKSTEP_PROTOCOL_VERSION:
+                    raise LockstepClientError(f"the simulator speaks lockstep protocol {value}, this autopilot "
+                                              f"{LOCKSTEP_PROTOCOL_VERSION}: run matching versions")
             elif f.msg_id != MSG_HEARTBEAT:
                 raise LockstepClientError(f"unexpected message id {f.msg_id} in the announcement")
+        if values["PHYS_DT_US"] <= 0 or values["XCHG_DT_US"] <= 0 or values["XCHG_DT_US"] % values["PHYS_DT_US"]:
+            raise LockstepClientError(f"announced exchange period {values['XCHG_DT_US']} us is not a whole multiple "
+                                      f"of the physics step {values['PHYS_DT_US']} us")
         if values["ACT_MODE"] not in _MODE_BY_CODE:
             raise LockstepClientError(f"announced ACT_MODE {values['ACT_MODE']} is neither 0 (rotor) nor 1 (channel)")
         self.announcement = Announcement(values["LS_VER"], _MODE_BY_CODE[values["ACT_MODE"]],
-                                         values["SIM_DT_US"], values["N_VEH"])
+                                         values["PHYS_DT_US"], values["XCHG_DT_US"], values["N_VEH"])
         return self.announcement
 
     def close(self) -> None:

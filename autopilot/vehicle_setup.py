@@ -69,9 +69,14 @@ def build_vehicle(scenario: Scenario, mission: Mission, instance: int, strategy:
     if params.rates.outer_divisor * fleet.dt_s > 0.1:
         raise ConfigError(f"{scenario.path}: outer loop period {params.rates.outer_divisor * fleet.dt_s} s "
                           f"is too slow (max 0.1 s)")
+    k = fleet.exchange_steps
+    if params.rates.inner_divisor % k or params.rates.outer_divisor % k:
+        raise ConfigError(f"{scenario.path}: exchange_dt_s {fleet.exchange_dt_s:g} s ({k} physics steps): vehicle "
+                          f"sysid {instance + 1}'s loops (RATE_INNER_DIV {params.rates.inner_divisor}, RATE_OUTER_DIV "
+                          f"{params.rates.outer_divisor}) must run every whole multiple of it")
     mixer = airframe_mixer(load_airframe(scenario.controller.airframe)) if scenario.mode == "cascade" else None
     nbrs = graph.in_neighbours(instance)
     return VehicleControllerConfig(instance=instance, mode=scenario.mode, params=params, mission=mission,
                                    leader_gain=graph.leader_gains[instance], in_neighbours=nbrs,
                                    weights=tuple(graph.adjacency[instance][m] for m in nbrs),
-                                   dt_s=fleet.dt_s, mixer=mixer)
+                                   dt_s=fleet.dt_s, mixer=mixer, exchange_steps=k)

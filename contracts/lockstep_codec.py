@@ -55,7 +55,7 @@ SIM_COMPID = 25  # MAV_COMP_ID_USER1: the simulator's component id on the lockst
 AUTOPILOT_COMPID = 1
 
 ACT_MODE_CODE: dict[str, int] = {"rotor": 0, "channel": 1}
-LOCKSTEP_PROTOCOL_VERSION = 1
+LOCKSTEP_PROTOCOL_VERSION = 2  # 2: the physics step and the exchange period announced apart
 N_ACTUATORS = 6
 
 # Payload layouts in MAVLink 2 wire order (fields sorted by type size).
@@ -142,13 +142,23 @@ def named_value_int_frame(seq: int, sysid: int, compid: int, name: str, value: i
     return encode_frame(MSG_NAMED_VALUE_INT, _NVI.pack(0, value, raw), seq, sysid, compid)
 
 
-def announcement_frames(sysid: int, actuator_mode: ActuatorMode, dt_us: int, n_vehicles: int) -> bytes:
+#: frames of the connect-time announcement (seq 0 .. ANNOUNCEMENT_FRAMES - 1)
+ANNOUNCEMENT_FRAMES = 6
+
+
+def announcement_frames(sysid: int, actuator_mode: ActuatorMode, physics_dt_us: int, exchange_dt_us: int,
+                        n_vehicles: int) -> bytes:
     """Connect-time announcement (simulator -> autopilot), in this order: HEARTBEAT, then
-    NAMED_VALUE_INT LS_VER, ACT_MODE (0 rotor / 1 channel), SIM_DT_US, N_VEH. Seq 0..4."""
+    NAMED_VALUE_INT LS_VER, ACT_MODE (0 rotor / 1 channel), PHYS_DT_US (the physics step),
+    XCHG_DT_US (the lockstep exchange period, a whole multiple of the step), N_VEH. Seq 0..5."""
+    if physics_dt_us <= 0 or exchange_dt_us <= 0 or exchange_dt_us % physics_dt_us:
+        raise ValueError(f"exchange period {exchange_dt_us} us is not a whole multiple of the physics step "
+                         f"{physics_dt_us} us")
     frames = [heartbeat_frame(0, sysid, SIM_COMPID, MAV_TYPE_GENERIC, MAV_AUTOPILOT_INVALID)]
     for k, (name, value) in enumerate((("LS_VER", LOCKSTEP_PROTOCOL_VERSION),
                                        ("ACT_MODE", ACT_MODE_CODE[actuator_mode]),
-                                       ("SIM_DT_US", dt_us), ("N_VEH", n_vehicles))):
+                                       ("PHYS_DT_US", physics_dt_us), ("XCHG_DT_US", exchange_dt_us),
+                                       ("N_VEH", n_vehicles))):
         frames.append(named_value_int_frame(k + 1, sysid, SIM_COMPID, name, value))
     return b"".join(frames)
 

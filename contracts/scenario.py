@@ -11,7 +11,10 @@ Schema (units in the key names; frames: world z up, controller-spec §1.1)::
     mission: paper_helix.yaml       # path relative to the scenario file
     mode: decoupled                 # decoupled | cascade   (controller-spec §3.6, §9)
     duration_s: 30.0                # mission time flown; default: the helix duration
-    dt_s: 0.001                     # physics step = controller tick
+    dt_s: 0.001                     # physics step
+    exchange_dt_s: 0.001            # lockstep exchange period: a whole multiple of dt_s, default dt_s;
+                                    # the autopilot's fastest loop (every loop period must be a
+                                    # whole multiple of it; the flight preset's attitude loop: 0.002)
     seed: 1                         # seeds every numpy.random.Generator of the run
     plant:
       kind: paper                   # paper (decoupled channels, eqs. 6/24) | rigid (eq. 1)
@@ -113,6 +116,14 @@ class FleetConfig:
     seed: int = 1
     wind: WindConfig = field(default_factory=WindConfig)
     noise: NoiseConfig = field(default_factory=NoiseConfig)
+    #: physics steps per lockstep exchange (K = exchange_dt_s / dt_s): the simulator and the
+    #: autopilots exchange state and commands once per K steps; the plant integrates K steps in
+    #: between with the answered command held; noise is drawn once per exchange
+    exchange_steps: int = 1
+
+    @property
+    def exchange_dt_s(self) -> float:
+        return self.exchange_steps * self.dt_s
 
     @property
     def n_vehicles(self) -> int:
@@ -209,8 +220,8 @@ def _flight(f: str, d: Any) -> FlightConfig | None:
     return FlightConfig(**vals)
 
 
-_TOP_KEYS = {"name", "mission", "mode", "duration_s", "dt_s", "seed", "plant", "wind", "noise", "flight",
-             "graph", "controller", "vehicles", "broadcast", "sitl"}
+_TOP_KEYS = {"name", "mission", "mode", "duration_s", "dt_s", "exchange_dt_s", "seed", "plant", "wind", "noise",
+             "flight", "graph", "controller", "vehicles", "broadcast", "sitl"}
 
 
 def _airframe(f: str, key: str, value: Any) -> str:
@@ -334,7 +345,14 @@ def parse_scenario(data: dict, path: str = "<scenario>") -> Scenario:
         raise ConfigError(f"{f}: mission: expected a path to a mission YAML file")
     mission_path = mission if Path(mission).is_absolute() else str((Path(path).parent / mission).resolve())
 
-    fleet = FleetConfig(plant=plant, spawns=tuple(spawns), dt_s=dt_s, seed=seed, wind=wind, noise=noise)
+    exchange = _num(f"{f}: exchange_dt_s", data.get("exchange_dt_s", dt_s), positive=True)
+    steps = round(exchange / dt_s)
+    if steps < 1 or abs(steps * dt_s - exchange) > 1e-9 * max(1.0, exchange):
+        raise ConfigError(f"{f}: exchange_dt_s: {exchange} s is not a whole multiple of dt_s ({dt_s} s)")
+    if exchange > 0.1:
+        raise ConfigError(f"{f}: exchange_dt_s: {exchange} s is slower than any loop of the controller (max 0.1 s)")
+    fleet = FleetConfig(plant=plant, spawns=tuple(spawns), dt_s=dt_s, seed=seed, wind=wind, noise=noise,
+                        exchange_steps=steps)
     if data.get("flight") is not None and kind != "rigid":
         raise ConfigError(f"{f}: flight: take-off and landing need plant.kind 'rigid' (the paper plant has no ground)")
     return Scenario(path=path, name=str(data.get("name", Path(path).stem)), mode=mode,

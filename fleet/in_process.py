@@ -52,7 +52,9 @@ def run_strategy(scenario: Scenario, mission: Mission, strategy: str, duration_s
     broadcast = broadcast or broadcast_params(scenario)
     sim = FleetSimulation(fleet, np.random.default_rng(fleet.seed))
     dt = fleet.dt_s
-    n_ticks = int(round(duration_s / dt))
+    K = fleet.exchange_steps  # physics steps per exchange: the controllers run once per K steps
+    n_exchanges = int(round(duration_s / (K * dt)))  # as hexa-sim --duration
+    n_ticks = n_exchanges * K
     hist = RunHistory.allocate(n_ticks, n)
     states = [initial_state() for _ in range(n)]
     published: list[NeighbourState | None] = [None] * n
@@ -73,20 +75,19 @@ def run_strategy(scenario: Scenario, mission: Mission, strategy: str, duration_s
     concatenate, isfinite, absolute = np.concatenate, np.isfinite, np.abs
     flight = None
     if scenario.flight is not None:  # a whole flight (in_process_flight.py), planned at tick 0
-        n_ticks = 1 << 40                 # ends when all have landed, or at FleetFlight.max_ticks
+        n_exchanges = 1 << 40             # ends when all have landed, or at FleetFlight.max_ticks
     t0 = time.perf_counter()
-    k = 0
     # The loop creates no reference cycles (tuples, NamedTuples, arrays: freed by refcount), so
     # the cyclic GC only re-scans the growing per-tick records; off for the loop (~5 % of it).
     gc_was_enabled = gc.isenabled()
     gc.disable()
     try:
-        for k in range(n_ticks):
+        for x in range(n_exchanges):
             true = sim.true_state()
             time_us = true.time_us
             t = mission_time_s(time_us)
-            # the wire's state: noisy (noise model), rounded to float32 = quantise_state, as rows of
-            # 12 Python floats (pos, vel, euler, omega) per vehicle
+            # the wire's state: noisy (noise model, one draw per exchange), rounded to float32 =
+            # quantise_state, as rows of 12 Python floats (pos, vel, euler, omega) per vehicle
             noisy = noise.apply(true)
             rows = concatenate([noisy.pos_w_m, noisy.vel_w_mps, noisy.euler_rad, noisy.omega_b_rps],
                                axis=1).astype(f32).tolist()
@@ -95,12 +96,12 @@ def run_strategy(scenario: Scenario, mission: Mission, strategy: str, duration_s
             else:
                 if flight is None:  # from the wire's tick-0 state, as each vehicle's manager plans
                     flight = FleetFlight(scenario.flight, mission, configs, rows, true.on_ground, dt)
-                    hist = RunHistory.allocate(flight.max_ticks, n)
-                if k >= flight.max_ticks or flight.finished:  # the tick after the last disarm is not flown
+                    hist = RunHistory.allocate(flight.max_ticks + K, n)
+                if x * K >= flight.max_ticks or flight.finished:  # the tick after the last disarm is not flown
                     break
                 refs = flight.refs(time_us, rows, true.on_ground)
-            inbox = list(published)  # what was published up to tick k-1
-            for i in range(n):  # received: neighbour messages that entered this tick's computation
+            inbox = list(published)  # what was published up to the previous exchange
+            for i in range(n):  # received: neighbour messages that entered this exchange's computation
                 for m in in_nbrs[i]:
                     if inbox[m] is not prev_inbox[m]:
                         received[i] += 1
@@ -128,15 +129,26 @@ def run_strategy(scenario: Scenario, mission: Mission, strategy: str, duration_s
                     since_sent[i] = 0
                     published[i] = NeighbourState(i + 1, sent[i], time_us, e, angles)
             act = np.array(acts, dtype=f32).astype(f64)  # = quantise_actuators: the plant's float32 view
-            true_rows = concatenate([true.pos_w_m, true.euler_rad], axis=1)
-            rec_true.append(true_rows)
-            rec_act.append(act)
-            ref_w = (np.asarray(ref.pos_m) + offsets_arr) if flight is None else flight.ref_positions(refs, true.pos_w_m)
-            if not (isfinite(act).all() and isfinite(true_rows).all()) or \
-                    absolute(true.pos_w_m - ref_w).max() > DIVERGENCE_ERROR_M:
-                diverged_at = t if flight is None else flight.rec_t[-1]
+            for j in range(K):  # the plant through the exchange, the answers held; truth at every step
+                if j:
+                    true = sim.true_state()
+                    if flight is not None:
+                        refs = flight.between(true.time_us)
+                true_rows = concatenate([true.pos_w_m, true.euler_rad], axis=1)
+                rec_true.append(true_rows)
+                rec_act.append(act)
+                if flight is not None:
+                    ref_w = flight.ref_positions(refs, true.pos_w_m)
+                else:
+                    ref_w = np.asarray(ref.pos_m if j == 0 else mission.helix.position(mission_time_s(true.time_us)))
+                    ref_w = ref_w + offsets_arr
+                if not (isfinite(act).all() and isfinite(true_rows).all()) or \
+                        absolute(true.pos_w_m - ref_w).max() > DIVERGENCE_ERROR_M:
+                    diverged_at = mission_time_s(true.time_us) if flight is None else flight.rec_t[-1]
+                    break
+                sim.step(act)
+            if diverged_at is not None:
                 break
-            sim.step(act)
     finally:
         if gc_was_enabled:
             gc.enable()
@@ -144,16 +156,17 @@ def run_strategy(scenario: Scenario, mission: Mission, strategy: str, duration_s
     hist.n_ticks = ticks
     hist.t_s[:ticks] = (np.arange(ticks) * int(round(dt * 1e6))) / 1e6  # = mission_time_s(time_us)
     if ticks:
-        tr = np.stack(rec_true)
+        tr = np.stack(rec_true[:ticks])
         hist.pos_w_m[:ticks] = tr[:, :, 0:3]
         hist.euler_rad[:ticks] = tr[:, :, 3:6]
-        hist.actuators[:ticks] = np.stack(rec_act)
+        hist.actuators[:ticks] = np.stack(rec_act[:ticks])
         for i in range(n):
             o = rec_out[i]
-            hist.att_ref_rad[:ticks, i] = [x.att_ref_rad for x in o]
-            hist.held_cmd[:ticks, i] = [x.held_cmd for x in o]
-            hist.events[:ticks, i] = [x.fired for x in o]
-            hist.barrier[:ticks, i] = [x.barrier for x in o]
+            # one controller output per exchange, held over its K physics steps; events at its first
+            hist.att_ref_rad[:ticks, i] = np.repeat([x.att_ref_rad for x in o], K, axis=0)[:ticks]
+            hist.held_cmd[:ticks, i] = np.repeat([x.held_cmd for x in o], K, axis=0)[:ticks]
+            hist.events[:ticks:K, i] = [x.fired for x in o][:len(range(0, ticks, K))]
+            hist.barrier[:ticks, i] = np.repeat([x.barrier for x in o], K, axis=0)[:ticks]
         if flight is None:
             pos_ref = np.array([mission.helix.position(tk) for tk in hist.t_s[:ticks]])
             hist.ref_w_m[:ticks] = pos_ref[:, None, :] + offsets_arr[None, :, :]

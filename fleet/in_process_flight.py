@@ -108,12 +108,23 @@ class FleetFlight:
             if m.landed and self.landed_at[i] is None:
                 self.landed_at[i] = t
             out.append(r)
+        self._record(t, out)
+        return out
+
+    def between(self, time_us: int) -> list[MissionSample | None]:
+        """Each vehicle's planned reference at a physics step between two exchanges (the
+        controllers are not run there), recorded for the report like ``refs``."""
+        t = mission_time_s(time_us, self.start_us) + self.begin_s
+        out = [m.planned_sample(time_us) for m in self.managers]
+        self._record(t, out)
+        return out
+
+    def _record(self, t: float, out: list[MissionSample | None]) -> None:
         self.rec_t.append(t)
         self.rec_ref.append([r.pos_m if r is not None else (math.nan,) * 3 for r in out])
         self.rec_margin.append([tuple((g[0], g[1]) for g in r.margins) if r is not None else ((math.nan,) * 2,) * 3
                                 for r in out])
         self.rec_armed.append([r is not None for r in out])
-        return out
 
     def ref_positions(self, refs: list[MissionSample | None], true_pos: np.ndarray) -> np.ndarray:
         """(N, 3) references with offsets; an idle vehicle counts as on its reference."""

@@ -1,8 +1,10 @@
 """Build the run report of a SITL run from its run records (same schema as the in-process run).
 
-``sim.npz`` (hexa-sim --record): the plant's true state and the applied actuators per tick;
-``autopilot-<sysid>.npz`` (hexa-autopilot --record): each controller's outputs per tick.
-Ticks are matched by their time stamps; a record that disagrees is an error.
+``sim.npz`` (hexa-sim --record): the plant's true state and the applied actuators per physics
+step; ``autopilot-<sysid>.npz`` (hexa-autopilot --record): each controller's outputs per
+exchange, held over the exchange's physics steps (its events at the exchange's first step), as
+the in-process runner records them. Exchanges are matched by their time stamps; a record that
+disagrees is an error.
 """
 from __future__ import annotations
 
@@ -26,6 +28,7 @@ def history_from_records(run_dir: Path, mission: Mission, n_vehicles: int,
     sim = np.load(run_dir / "sim.npz")
     t_us = sim["time_us"]
     T = len(t_us)
+    K = int(sim["exchange_steps"])
     h = RunHistory.allocate(T, n_vehicles)
     h.n_ticks = T
     h.t_s[:] = (t_us - t_us[0]) / 1e6 if T else t_us
@@ -43,12 +46,13 @@ def history_from_records(run_dir: Path, mission: Mission, n_vehicles: int,
         if not path.exists():
             raise RecordError(f"{path}: missing (autopilot sysid {i + 1} wrote no record)")
         a = np.load(path)
-        if len(a["time_us"]) < T or not np.array_equal(a["time_us"][:T], t_us):
-            raise RecordError(f"{path}: its ticks do not match the simulator's record")
-        h.att_ref_rad[:, i] = a["att_ref_rad"][:T]
-        h.held_cmd[:, i] = a["held_cmd"][:T]
-        h.events[:, i] = a["events"][:T]
-        h.barrier[:, i] = a["barrier"][:T]
+        n_x = len(range(0, T, K))  # exchanges in the simulator's record
+        if len(a["time_us"]) < n_x or not np.array_equal(a["time_us"][:n_x], t_us[::K]):
+            raise RecordError(f"{path}: its exchanges do not match the simulator's record")
+        h.att_ref_rad[:, i] = np.repeat(a["att_ref_rad"][:n_x], K, axis=0)[:T]
+        h.held_cmd[:, i] = np.repeat(a["held_cmd"][:n_x], K, axis=0)[:T]
+        h.events[::K, i] = a["events"][:n_x]
+        h.barrier[:, i] = np.repeat(a["barrier"][:n_x], K, axis=0)[:T]
         counts.append((int(a["bus_published"]), int(a["bus_received"])))
     return h, counts
 

@@ -34,7 +34,9 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--vehicles", type=int, help="number of vehicles (without --scenario)")
     p.add_argument("--airframe", default="hexa_2kg", help="built-in airframe name or YAML path")
     p.add_argument("--plant", choices=("rigid", "paper"), default="rigid")
-    p.add_argument("--dt", type=float, default=0.001, help="physics step = lockstep tick [s]")
+    p.add_argument("--dt", type=float, default=0.001, help="physics step [s]")
+    p.add_argument("--exchange-dt", type=float,
+                   help="lockstep exchange period, a whole multiple of --dt [s] (default: --dt)")
     p.add_argument("--seed", type=int, default=1)
     p.add_argument("--spawn", action="append", default=[],
                    help="x,y,z[,roll,pitch,yaw] in W [m, rad]; repeat once per vehicle")
@@ -53,12 +55,15 @@ def _parser() -> argparse.ArgumentParser:
 
 
 class RunRecorder:
-    """Per-tick truth and actuators of a run, written as .npz (the SITL report's plant side).
+    """Per-physics-step truth and actuators of a run, written as .npz (the SITL report's plant side).
 
-    Arrays: time_us (T,), pos_w_m (T, N, 3) and euler_rad (T, N, 3) true state in W (before
-    measurement noise), actuators (T, N, 6) as applied over [t_k, t_k+1)."""
+    Arrays: exchange_steps (physics steps per exchange), time_us (T,), pos_w_m (T, N, 3) and
+    euler_rad (T, N, 3) true state in W (before measurement noise) at every physics step t_k,
+    actuators (T, N, 6) as applied over [t_k, t_k+1) (the answers of the exchange that step
+    belongs to)."""
 
-    def __init__(self) -> None:
+    def __init__(self, exchange_steps: int = 1) -> None:
+        self.exchange_steps = exchange_steps
         self.time_us: list[int] = []
         self.rows: list[np.ndarray] = []
         self.actuators: list[np.ndarray] = []
@@ -71,7 +76,8 @@ class RunRecorder:
     def save(self, path: str) -> None:
         rows = np.stack(self.rows) if self.rows else np.zeros((0, 0, 6))
         tmp = f"{path}.tmp.npz"
-        np.savez(tmp, time_us=np.array(self.time_us, dtype=np.int64), pos_w_m=rows[:, :, 0:3],
+        np.savez(tmp, exchange_steps=self.exchange_steps, time_us=np.array(self.time_us, dtype=np.int64),
+                 pos_w_m=rows[:, :, 0:3],
                  euler_rad=rows[:, :, 3:6],
                  actuators=np.stack(self.actuators) if self.actuators else np.zeros((0, 0, 6)))
         os.replace(tmp, path)
@@ -100,6 +106,8 @@ def _fleet(a: argparse.Namespace) -> tuple[FleetConfig, float | None]:
         if a.vehicles is not None or a.spawn:
             raise ConfigError("--scenario: give either a scenario file or --vehicles/--spawn, not both")
         sc = load_scenario(a.scenario)
+        if a.exchange_dt is not None:
+            raise ConfigError("--exchange-dt: the scenario's exchange_dt_s sets it")
         return sc.fleet, sc.duration_s
     if a.vehicles is None:
         raise ConfigError("hexa-sim: give --scenario FILE or --vehicles N")
@@ -112,8 +120,14 @@ def _fleet(a: argparse.Namespace) -> tuple[FleetConfig, float | None]:
         raise ConfigError(f"--spawn: given {len(a.spawn)} times for --vehicles {a.vehicles}")
     spawns = tuple(_spawn(s) for s in a.spawn) if a.spawn else \
         tuple(Spawn(position_m=(2.0 * i, 0.0, 0.0)) for i in range(a.vehicles))  # 2 m apart on x
+    steps = 1
+    if a.exchange_dt is not None:
+        _positive("--exchange-dt", a.exchange_dt)
+        steps = round(a.exchange_dt / a.dt)
+        if steps < 1 or abs(steps * a.dt - a.exchange_dt) > 1e-9 * max(1.0, a.exchange_dt):
+            raise ConfigError(f"--exchange-dt {a.exchange_dt}: not a whole multiple of --dt {a.dt}")
     return FleetConfig(plant=PlantConfig(kind=a.plant, airframe=a.airframe), spawns=spawns,
-                       dt_s=a.dt, seed=a.seed), None
+                       dt_s=a.dt, seed=a.seed, exchange_steps=steps), None
 
 
 def run(argv: list[str] | None = None) -> int:
@@ -127,14 +141,16 @@ def run(argv: list[str] | None = None) -> int:
     sim = FleetSimulation(fleet, np.random.default_rng(fleet.seed))
     cfg = ServerConfig(host=a.host, base_port=a.base_port, connect_timeout_s=a.connect_timeout,
                        silent_timeout_s=a.silent_timeout, on_fault=a.on_silent, speed=a.speed,
-                       duration_s=None if a.forever else (a.duration if a.duration is not None else scenario_duration))
-    recorder = RunRecorder() if a.record else None
+                       duration_s=None if a.forever else (a.duration if a.duration is not None else scenario_duration),
+                       exchange_steps=fleet.exchange_steps)
+    recorder = RunRecorder(fleet.exchange_steps) if a.record else None
     server = LockstepServer(sim.plant, cfg, measure=sim.noise.apply if fleet.noise.enabled else None,
                             advance=sim.step, record=recorder)
     server.listen()
     ports = server.ports
     print(f"hexa-sim: ready: {fleet.n_vehicles} vehicles, plant {fleet.plant.kind} ({sim.plant.actuator_mode} "
-          f"actuators), dt {round(fleet.dt_s * 1e6)} us, listening on {a.host} ports {ports[0]}..{ports[-1]}",
+          f"actuators), dt {round(fleet.dt_s * 1e6)} us, exchange every {fleet.exchange_steps} step(s), "
+          f"listening on {a.host} ports {ports[0]}..{ports[-1]}",
           file=sys.stderr, flush=True)
     try:
         summary = server.run()

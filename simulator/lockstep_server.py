@@ -1,11 +1,13 @@
 """The lockstep server: one process, one thread, N TCP links, one sim clock (thin I/O shell).
 
 Contract: contracts/LOCKSTEP.md. In short, for vehicle i (MAVLink system id i + 1) the server
-listens on ``host:base_port + i``; once all N links are connected it runs, per tick k:
+listens on ``host:base_port + i``; once all N links are connected it runs, per exchange k
+(every ``exchange_steps`` physics steps):
 
     write   send every active vehicle its tick bundle stamped t_k (state after noise)
     read    wait until every active vehicle answered HIL_ACTUATOR_CONTROLS(time_usec = t_k)
-    compute advance all vehicles to t_{k+1} with the (N, 6) actuator array (zero-order hold)
+    compute advance all vehicles through exchange_steps physics steps to t_{k+1} with the (N, 6)
+            actuator array held (zero-order hold)
 
 Before a vehicle's first answer its tick-0 bundle is resent every ``freewheel_period_s`` (wall
 time; sim time does not advance). Protocol anomalies are reported one line each on the log
@@ -29,7 +31,7 @@ import numpy as np
 
 from contracts.config_error import ConfigError
 from contracts.fleet_state import FleetState
-from contracts.lockstep_codec import (BUS_RELAY_MAX_VEHICLES, BUS_SEQ_NAME, MSG_HEARTBEAT,
+from contracts.lockstep_codec import (ANNOUNCEMENT_FRAMES, BUS_RELAY_MAX_VEHICLES, BUS_SEQ_NAME, MSG_HEARTBEAT,
                                       MSG_HIL_ACTUATOR_CONTROLS, MSG_NAMED_VALUE_INT, N_ACTUATORS,
                                       ActuatorAnswer, announcement_frames, decode_actuators, decode_answer,
                                       decode_named_value_int, ned_wire_values)
@@ -54,7 +56,9 @@ class ServerConfig:
     on_fault: "exit" (raise LockstepError) or "drop" (remove from barrier, hold last command).
     speed: None = as fast as possible, else sim time / wall time.
     duration_s: sim seconds to run (None = forever).
-    freewheel_period_s: resend period of the tick-0 state before the first answer [s]."""
+    freewheel_period_s: resend period of the tick-0 state before the first answer [s].
+    exchange_steps: physics steps per lockstep exchange (the exchange period / the plant's dt);
+        the plant integrates that many steps between two exchanges with the answers held."""
 
     host: str = "127.0.0.1"
     base_port: int = 4560
@@ -64,6 +68,7 @@ class ServerConfig:
     speed: float | None = None
     duration_s: float | None = None
     freewheel_period_s: float = 0.1
+    exchange_steps: int = 1
 
 
 @dataclass(frozen=True)
@@ -123,8 +128,9 @@ class LockstepServer:
     advance: (actuators (N, 6), armed (N,) bool) -> None, integrates one step (wind etc.);
              plant.step if None
     log:     stream for one-line reports (stderr by default)
-    record:  called once per tick with (tick, truth, actuators) after the barrier, before
-             the plant advances (the run record of ``hexa-sim --record``)
+    record:  called once per physics step with (step, truth, actuators): the truth at every
+             step of the exchange and the answers held over it (the run record of
+             ``hexa-sim --record``)
     """
 
     def __init__(self, plant: FleetPlant, config: ServerConfig,
@@ -139,7 +145,11 @@ class LockstepServer:
         self.plant = plant
         self.cfg = config
         self.n = plant.n_vehicles
+        if not (isinstance(config.exchange_steps, int) and config.exchange_steps >= 1):
+            raise ConfigError(f"exchange_steps: expected a whole number of physics steps >= 1, "
+                              f"got {config.exchange_steps!r}")
         self.dt_us = round(plant.dt_s * 1e6)
+        self.exchange_us = self.dt_us * config.exchange_steps
         self._measure = measure
         self._advance = advance or (lambda actuators, armed: plant.step(actuators, None, armed))
         self._log = log or sys.stderr
@@ -266,8 +276,9 @@ class LockstepServer:
         link.sock = conn
         link.connected_at = time.monotonic()
         self._sel.register(conn, selectors.EVENT_READ, ("link", i))
-        self._send(link, announcement_frames(link.sysid, self.plant.actuator_mode, self.dt_us, self.n))
-        self._encoder.seqs[i] = 5
+        self._send(link, announcement_frames(link.sysid, self.plant.actuator_mode, self.dt_us, self.exchange_us,
+                                             self.n))
+        self._encoder.seqs[i] = ANNOUNCEMENT_FRAMES
 
     def _receive(self, link: _Link) -> None:
         try:
@@ -452,38 +463,43 @@ class LockstepServer:
             start_us = self._tick_us = self.plant.time_us
             for link in self._links:
                 link.tracker = AnswerTracker(t0_us=start_us, t0_sent=1)
-            n_ticks = None if self.cfg.duration_s is None else round(self.cfg.duration_s * 1e6 / self.dt_us)
+            n_ticks = None if self.cfg.duration_s is None else round(self.cfg.duration_s * 1e6 / self.exchange_us)
+            steps = self.cfg.exchange_steps
             wall_start = time.monotonic()
             wall0 = wall_start
-            pending = None  # tick k's record, written once tick k+1 is on its way (off the barrier's path)
+            pending: list = []  # exchange k's records, written once exchange k+1 is on its way
             try:
                 while n_ticks is None or self.tick < n_ticks:
-                    # write: the state at t_k (after measurement noise)
+                    # write: the state at t_k (after measurement noise: one draw per exchange)
                     truth = self.plant.true_state()
                     state = self._measure(truth) if self._measure else truth
                     self._answered = [link.dropped for link in self._links]
                     self._send_tick(state)
-                    if pending is not None:  # the vehicles compute meanwhile
-                        self._record(*pending)
-                        pending = None
+                    for rec in pending:  # the vehicles compute meanwhile
+                        self._record(*rec)
+                    pending = []
                     # read: the fleet-wide barrier
                     self._await_answers(state, first=self.tick == 0)
                     if self.tick == 0:
                         wall0 = time.monotonic()
-                    if self._record is not None:
-                        pending = (self.tick, truth, self._actuators.copy())
-                    # compute: integrate every vehicle to t_{k+1}
-                    self._advance(self._actuators.copy(), self._armed.copy())
-                    expect = self._tick_us + self.dt_us
+                    # compute: integrate every vehicle through the exchange, answers held
+                    actuators, armed = self._actuators.copy(), self._armed.copy()
+                    for j in range(steps):
+                        if self._record is not None:
+                            pending.append((self.tick * steps + j, truth if j == 0 else self.plant.true_state(),
+                                            actuators))
+                        self._advance(actuators, armed)
+                    expect = self._tick_us + self.exchange_us
                     if self.plant.time_us != expect:
-                        raise RuntimeError(f"plant time {self.plant.time_us} us after a step, expected {expect} us")
+                        raise RuntimeError(f"plant time {self.plant.time_us} us after an exchange, "
+                                           f"expected {expect} us")
                     self._tick_us = expect
                     self.tick += 1
                     if self.cfg.speed is not None:
                         self._pace(wall0, start_us)
             finally:
-                if pending is not None:
-                    self._record(*pending)
+                for rec in pending:
+                    self._record(*rec)
             end = time.monotonic()
             return RunSummary(self.tick, (self._tick_us - start_us) * 1e-6, end - wall_start, dict(self.anomalies),
                               tuple(link.sysid for link in self._links if link.dropped),

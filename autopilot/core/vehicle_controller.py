@@ -87,8 +87,10 @@ class VehicleControllerConfig:
     mission:        the helix and its envelope; offset = mission.offset(instance)
     leader_gain:    b_i
     in_neighbours:  indices m with a_im > 0, and their weights a_im
-    dt_s:           physics tick [s]
+    dt_s:           physics step [s]
     mixer:          rotor allocation (cascade mode only)
+    exchange_steps: physics steps per call of ``vehicle_step`` (the lockstep exchange period
+                    / dt_s); every loop's divisor must be a whole multiple of it
     """
 
     instance: int
@@ -100,6 +102,7 @@ class VehicleControllerConfig:
     weights: tuple[float, ...]
     dt_s: float
     mixer: Mixer | None = None
+    exchange_steps: int = 1
     # derived at construction (per-tick constants; dataclasses.replace recomputes them)
     offset_m: tuple[float, float, float] = field(init=False)  # delta_i = mission.offset(instance) [m]
     gain_sum: float = field(init=False)                        # d̄_i + b_i [-]
@@ -114,6 +117,11 @@ class VehicleControllerConfig:
         if self.leader_gain + sum(self.weights) <= 0.0:
             raise ValueError(f"vehicle {self.instance + 1} has neither a leader gain nor in-neighbours")
         rates = self.params.rates
+        k = self.exchange_steps
+        if not (isinstance(k, int) and k >= 1) or rates.inner_divisor % k or rates.outer_divisor % k:
+            raise ValueError(f"vehicle {self.instance + 1}: its loops run every {rates.inner_divisor} (attitude) and "
+                             f"{rates.outer_divisor} (position) physics steps, not whole multiples of the "
+                             f"{k}-step exchange period")
         object.__setattr__(self, "offset_m", self.mission.offset(self.instance))
         object.__setattr__(self, "gain_sum", self.leader_gain + sum(self.weights))
         object.__setattr__(self, "dt_outer_s", rates.outer_divisor * self.dt_s)
@@ -200,7 +208,8 @@ _NOT_FIRED = (False, False, False)
 def vehicle_step(cfg: VehicleControllerConfig, st: VehicleControllerState, meas: Measurement,
                  ref: MissionSample, neighbours: Sequence[NeighbourState | None]
                  ) -> tuple[VehicleControllerOutput, VehicleControllerState]:
-    """One physics tick of the vehicle's controller; ``ref = mission.sample(t)`` at mission time t."""
+    """One exchange of the vehicle's controller (``cfg.exchange_steps`` physics steps, the
+    command held over them); ``ref = mission.sample(t)`` at mission time t of its first step."""
     p = cfg.params
     k, position, attitude, trigger, outer, _, actuators = st
     rates = p.rates
@@ -210,7 +219,8 @@ def vehicle_step(cfg: VehicleControllerConfig, st: VehicleControllerState, meas:
     y = meas.euler_rad
     e_own = (y[0] - att_ref[0], y[1] - att_ref[1], _wrap_pi(y[2] - att_ref[2]))
     if k % rates.inner_divisor != 0:
-        new = VehicleControllerState(k + 1, position, attitude, trigger, outer, _NOT_FIRED, actuators)
+        new = VehicleControllerState(k + cfg.exchange_steps, position, attitude, trigger, outer, _NOT_FIRED,
+                                     actuators)
         return (VehicleControllerOutput(actuators, att_ref, e_own, (trigger[0].held, trigger[1].held, trigger[2].held),
                                         _NOT_FIRED, outer.thrust_n, outer.s1_m, outer.margin_frac, outer.barrier), new)
     dt_in = cfg.dt_inner_s
@@ -272,7 +282,8 @@ def vehicle_step(cfg: VehicleControllerConfig, st: VehicleControllerState, meas:
                 attitude_channel_commit(att_p[1], pendings[1], applied[1], dt_in),
                 attitude_channel_commit(att_p[2], pendings[2], applied[2], dt_in))
     fired_t = (fired[0], fired[1], fired[2])
-    new = _new(VehicleControllerState, (k + 1, position, attitude, (new_trig[0], new_trig[1], new_trig[2]),
+    new = _new(VehicleControllerState, (k + cfg.exchange_steps, position, attitude,
+                                        (new_trig[0], new_trig[1], new_trig[2]),
                                         outer, fired_t, actuators))
     return (_new(VehicleControllerOutput, (actuators, att_ref, e_own, (held[0], held[1], held[2]), fired_t,
                                            outer.thrust_n, outer.s1_m, outer.margin_frac, outer.barrier)), new)

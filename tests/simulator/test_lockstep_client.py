@@ -13,7 +13,7 @@ from autopilot.lockstep_client import LinkClosed, LockstepClient, LockstepClient
 from contracts.lockstep_codec import announcement_frames
 
 
-def _silent_simulator(close_after_announce: bool):
+def _silent_simulator(close_after_announce: bool, announcement: bytes | None = None):
     lis = socket.socket()
     lis.bind(("127.0.0.1", 0))
     lis.listen(1)
@@ -22,7 +22,7 @@ def _silent_simulator(close_after_announce: bool):
     def serve():
         conn, _ = lis.accept()
         conn.recv(1024)  # the client's HEARTBEAT (unread data would turn the close into a reset)
-        conn.sendall(announcement_frames(1, "channel", 1000, 1))
+        conn.sendall(announcement or announcement_frames(1, "channel", 1000, 3000, 1))
         if close_after_announce:
             conn.close()
         else:
@@ -39,7 +39,8 @@ def test_silent_simulator_ends_recv_after_the_bound(bound_s):
     client = LockstepClient(0, base_port=lis.getsockname()[1], connect_timeout_s=5.0, recv_timeout_s=bound_s)
     try:
         ann = client.connect()
-        assert (ann.actuator_mode, ann.dt_us, ann.n_vehicles) == ("channel", 1000, 1)
+        assert (ann.actuator_mode, ann.dt_us, ann.exchange_us, ann.exchange_steps, ann.n_vehicles) == \
+            ("channel", 1000, 3000, 3, 1)
         t0 = time.monotonic()
         with pytest.raises(LockstepClientError, match=f"no data from the simulator for {bound_s} s"):
             client.recv_vehicle()
@@ -63,4 +64,29 @@ def test_simulator_closing_the_link_is_link_closed():
     finally:
         client.close()
         t.join(5)
+        lis.close()
+
+
+def _named(seq: int, name: str, value: int) -> bytes:
+    from contracts.lockstep_codec import SIM_COMPID, named_value_int_frame
+    return named_value_int_frame(seq, 1, SIM_COMPID, name, value)
+
+
+@pytest.mark.parametrize("values, message", [
+    ((("LS_VER", 1),), "lockstep protocol 1, this autopilot 2"),
+    ((("LS_VER", 2), ("ACT_MODE", 1), ("PHYS_DT_US", 1000), ("XCHG_DT_US", 2500), ("N_VEH", 1)),
+     "2500 us is not a whole multiple of the physics step 1000 us"),
+])
+def test_a_bad_announcement_is_refused_in_one_line(values, message):
+    data = b"".join(_named(k + 1, n, v) for k, (n, v) in enumerate(values))
+    lis, held, t = _silent_simulator(close_after_announce=False, announcement=data)
+    client = LockstepClient(0, base_port=lis.getsockname()[1], connect_timeout_s=5.0, recv_timeout_s=2.0)
+    try:
+        with pytest.raises(LockstepClientError, match=message):
+            client.connect()
+    finally:
+        client.close()
+        t.join(5)
+        for c in held:
+            c.close()
         lis.close()

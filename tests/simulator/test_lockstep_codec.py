@@ -70,10 +70,13 @@ def test_tick_bundle_parses_with_pymavlink_with_ned_frd_values():
 
 def test_announcement_and_actuators_parse_with_pymavlink():
     m = mav.MAVLink(None)
-    ann = m.parse_buffer(codec.announcement_frames(4, "channel", 1000, 6))
+    ann = m.parse_buffer(codec.announcement_frames(4, "channel", 1000, 2000, 6))
     assert ann[0].get_type() == "HEARTBEAT"
-    assert {(x.name, x.value) for x in ann[1:]} == {("LS_VER", 1), ("ACT_MODE", 1), ("SIM_DT_US", 1000),
-                                                     ("N_VEH", 6)}
+    assert [(x.name, x.value) for x in ann[1:]] == [("LS_VER", 2), ("ACT_MODE", 1), ("PHYS_DT_US", 1000),
+                                                     ("XCHG_DT_US", 2000), ("N_VEH", 6)]
+    assert [x.get_seq() for x in ann] == list(range(codec.ANNOUNCEMENT_FRAMES))
+    with pytest.raises(ValueError, match="whole multiple"):
+        codec.announcement_frames(4, "channel", 1000, 1500, 6)
     ctl = (0.1, 0.25, -3.5, 1e-9, 0.0, 7.0)
     a = m.parse_buffer(codec.actuator_frame(42_000, ctl, 9, 2))[0]
     assert a.get_type() == "HIL_ACTUATOR_CONTROLS" and a.time_usec == 42_000 and a.flags == 1

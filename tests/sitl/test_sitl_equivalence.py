@@ -27,6 +27,13 @@ VARIANTS = {
                         "rate_std_rps": 0.01}},
     # neighbour-broadcast trigger: publish on a relative change of e_i, keep-alive every 250 ticks
     "broadcast": {"broadcast": {"mode": "relative", "lam": 0.1, "mu": 0.001, "max_silence_ticks": 250}},
+    # the lockstep at the controller's rate: both loops every 2 ms, one exchange per 2 physics
+    # steps (the plant integrates two 1 ms steps with the answer held), noise on
+    "exchange2": {"exchange_dt_s": 0.002,
+                  "controller": {"preset": "paper", "strategy": "relative",
+                                 "overrides": {"RATE_INNER_DIV": 2, "RATE_OUTER_DIV": 2}},
+                  "noise": {"position_std_m": 0.001, "velocity_std_mps": 0.002, "angle_std_rad": 0.001,
+                            "rate_std_rps": 0.01}},
 }
 
 
@@ -62,8 +69,10 @@ def test_sitl_report_equals_in_process(sitl, variant):
     diffs = differences(got, want, "vehicles", tol=1e-9)
     assert not diffs, "\n".join(diffs[:20])
     # the comparison is not vacuous: the controllers triggered and the bus carried data
-    assert all(v["samples"] == round(DURATION_S / 0.001) for v in got)
+    assert all(v["samples"] == round(DURATION_S / 0.001) for v in got)  # every physics step is a sample
     assert all(sum(v["events"].values()) > 0 for v in got)
+    if variant == "exchange2":  # the controller ran once per exchange: at most one event per 2 steps
+        assert all(max(v["events"].values()) <= v["samples"] // 2 for v in got)
     assert got[3]["neighbour_messages"]["received"] > 0  # UAV4 hears UAV1 and UAV3
 
 
