@@ -9,6 +9,7 @@ mission: flight_helix_mission.yaml
 mode: cascade
 duration_s: 30.0
 dt_s: 0.001
+exchange_dt_s: 0.002           # lockstep exchange = the flight preset's attitude loop (RATE_INNER_DIV 2)
 seed: 1
 plant:
   kind: rigid
@@ -22,13 +23,13 @@ noise:                         # white, per 1 ms sample, on the state sent to th
   velocity_std_mps: 0.02       # cm/s: EKF velocity with RTK / optical flow (PX4 EKF2 ~0.02-0.05)
   angle_std_rad: 0.001         # mrad: roll/pitch of a tactical-grade AHRS / EKF (~0.05 deg)
   rate_std_rps: 0.003          # ~0.17 deg/s: MEMS gyro (BMI088 0.014 deg/s/rtHz) after the 80 Hz LPF
-graph:                         # spec §6 spanning tree, weights 0.1 (docs/flight_tuning.md, phase 2 step P2)
+graph:                         # spec §6 spanning tree, weights 0.05 (docs/flight_tuning.md, phase 2 P4, phase 4)
   leader_gains: [1, 1, 1, 1]   # b_i > 0 for all (spec §9 item 5): anchors each vehicle to its own reference
-  adjacency:                   # a_im = 0.1: with 1 (phase 1: b 1/3/3/3) followers diverge on 6 of 10 seeds
+  adjacency:                   # a_im = 0.05 (2 ms exchange; 0.1 at 1 ms); with 1 (phase 1) followers diverge on 6 of 10 seeds
     - [0.0, 0.0, 0.0, 0.0]
-    - [0.1, 0.0, 0.0, 0.0]
-    - [0.0, 0.1, 0.0, 0.0]
-    - [0.1, 0.0, 0.1, 0.0]
+    - [0.05, 0.0, 0.0, 0.0]
+    - [0.0, 0.05, 0.0, 0.0]
+    - [0.05, 0.0, 0.05, 0.0]
 controller:
   preset: flight
   strategy: relative
