@@ -118,8 +118,7 @@ common:
   LIM_THR_MAX_N: 35.0
   RATE_INNER_DIV: 2
   RATE_OUTER_DIV: 20
-instances:
-  - {TRIG_LAMBDA: 0.5, TRIG_MU: 1.0}    # UAV1
-  - {TRIG_LAMBDA: 0.5, TRIG_MU: 1.0}    # UAV2
-  - {TRIG_LAMBDA: 0.5, TRIG_MU: 1.0}    # UAV3
-  - {TRIG_LAMBDA: 0.5, TRIG_MU: 1.0}    # UAV4
+  # relative trigger (phase 1, step 3), the same for every vehicle: no instances list, so the
+  # preset serves a fleet of any size (missions/fleet16_flight.yaml)
+  TRIG_LAMBDA: 0.5
+  TRIG_MU: 1.0
