@@ -44,6 +44,11 @@ def vec3(where: str, v: Any, **kw: bool) -> tuple[float, float, float]:
     return tuple(number(f"{where}[{k}]", x, **kw) for k, x in enumerate(v))  # type: ignore[return-value]
 
 
+#: libyaml's safe loader (6-8x faster than the pure-Python one, same documents; PyYAML's wheels
+#: ship it): every autopilot parses the parameter table and its scenario at start-up
+_SAFE_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+
+
 def read_yaml(path: Path) -> Any:
     """Parse a YAML file; errors name the file (and the line of a syntax error)."""
     try:
@@ -51,7 +56,7 @@ def read_yaml(path: Path) -> Any:
     except OSError as err:
         raise ConfigError(f"{path}: cannot read ({err.strerror})") from None
     try:
-        return yaml.safe_load(text)
+        return yaml.load(text, Loader=_SAFE_LOADER)
     except yaml.YAMLError as err:
         mark = getattr(err, "problem_mark", None)
         at = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""

@@ -89,6 +89,9 @@ class FleetLauncher:
             argv += list(cfg.autopilot_args)
             self.autopilots.append(Child(f"autopilot sysid {i + 1}", argv, d / f"autopilot-{i + 1}.log"))
         self._stopping = False
+        self.launched_at = 0.0
+        #: wall seconds from launch until every vehicle answered tick 0 (None until then)
+        self.startup_s: float | None = None
         # --on-silent drop: autopilots that died while the simulator flew on without them
         self.lost: dict[int, str] = {}  # sysid -> what happened, one line
 
@@ -102,6 +105,10 @@ class FleetLauncher:
                 raise FleetFailure(f"{c.name} (pid {c.pid}) died: {exit_description(code)}: {c.log_tail()}")
 
     def start(self) -> None:
+        """Router first (the autopilots' fleet bus needs it), then the simulator and every
+        autopilot at once: the autopilots retry their lockstep connection while the simulator
+        starts (bounded), so the start-ups overlap."""
+        self.launched_at = time.monotonic()
         env = child_env()
         self.router.start(env)
         if not wait_until(lambda: self.router.log_has("zenoh router listening") or self.router.poll() is not None,
@@ -109,12 +116,12 @@ class FleetLauncher:
             raise FleetFailure(f"zenoh router did not start within {START_TIMEOUT_S} s")
         self._check_alive([self.router])
         self.sim.start(env)
+        for a in self.autopilots:
+            a.start(env)
         if not wait_until(lambda: self.sim.log_has("hexa-sim: ready") or self.sim.poll() is not None,
                           START_TIMEOUT_S):
             raise FleetFailure(f"simulator did not start within {START_TIMEOUT_S} s")
         self._check_alive([self.router, self.sim])
-        for a in self.autopilots:
-            a.start(env)
 
     def watch(self, progress=None) -> None:
         """Until the simulator ends the run: any child death first is a FleetFailure naming it."""
@@ -136,6 +143,10 @@ class FleetLauncher:
                                        f"{self.sim.log_tail()}")
                 break
             self._check_alive([self.router])
+            if self.startup_s is None and self.sim.log_has("hexa-sim: flying"):
+                self.startup_s = time.monotonic() - self.launched_at
+                print(f"hexa-fleet: flying: every vehicle answered tick 0, {self.startup_s:.2f} s after launch",
+                      file=sys.stderr, flush=True)
             if progress is not None:
                 progress()
             time.sleep(0.02)

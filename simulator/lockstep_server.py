@@ -482,6 +482,8 @@ class LockstepServer:
                     self._await_answers(state, first=self.tick == 0)
                     if self.tick == 0:
                         wall0 = time.monotonic()
+                        print(f"hexa-sim: flying: every vehicle answered tick 0, {wall0 - wall_start:.3f} s after "
+                              f"the last one connected", file=self._log, flush=True)
                     # compute: integrate every vehicle through the exchange, answers held
                     actuators, armed = self._actuators.copy(), self._armed.copy()
                     for j in range(steps):
