@@ -12,7 +12,7 @@ import numpy as np
 
 from contracts.config_error import ConfigError
 from contracts.fleet_state import FleetState
-from contracts.rotation import euler_to_quat
+from simulator.quat_kernel import euler_to_quat_fleet
 from contracts.scenario import NoiseConfig, WindConfig
 
 
@@ -64,7 +64,8 @@ class MeasurementNoise:
     body rates += n_ω with n_ω ~ N(0, rate_std_rps²); the same gyro draw n_ω is added to the
     Euler rates (exact for the paper plant, where ẋ_{q1} − x_{q2} = f_{q1} is noise-free, and
     first-order in the angles for the rigid plant, where Θ̇ = T(Θ)ω and T = I + O(Θ)).
-    Draw order per call: position, velocity, angles, rates (each (N, 3), skipped if std = 0).
+    Draw order per call: position, velocity, angles, rates (each (N, 3), skipped if std = 0),
+    taken in one call of the generator (the same numbers as one call per quantity).
     ``on_ground`` and the time stamp are passed through.
     """
 
@@ -74,26 +75,27 @@ class MeasurementNoise:
                 raise ConfigError(f"noise.{k}: must be >= 0, got {v}")
         self.config = config
         self._rng = rng
-
-    def _draw(self, std: float, like: np.ndarray) -> np.ndarray | None:
-        return std * self._rng.standard_normal(like.shape) if std > 0.0 else None
+        stds = (config.position_std_m, config.velocity_std_mps, config.angle_std_rad, config.rate_std_rps)
+        self._drawn = tuple(k for k, s in enumerate(stds) if s > 0.0)  # which quantities draw, in order
+        self._stds = stds
 
     def apply(self, state: FleetState) -> FleetState:
         """Return a noisy copy of ``state`` (the input is not modified)."""
         c = self.config
         if not c.enabled:
             return state
-        n_p = self._draw(c.position_std_m, state.pos_w_m)
-        n_v = self._draw(c.velocity_std_mps, state.vel_w_mps)
-        n_a = self._draw(c.angle_std_rad, state.euler_rad)
-        n_w = self._draw(c.rate_std_rps, state.omega_b_rps)
+        draws = self._rng.standard_normal((len(self._drawn),) + state.pos_w_m.shape)
+        n: list[np.ndarray | None] = [None] * 4
+        for j, k in enumerate(self._drawn):
+            n[k] = self._stds[k] * draws[j]
+        n_p, n_v, n_a, n_w = n
         pos = state.pos_w_m if n_p is None else state.pos_w_m + n_p
         vel = state.vel_w_mps if n_v is None else state.vel_w_mps + n_v
         if n_a is None:
             euler, quat = state.euler_rad, state.quat_wb
         else:
             euler = state.euler_rad + n_a
-            quat = euler_to_quat(euler)
+            quat = euler_to_quat_fleet(euler)
         omega = state.omega_b_rps if n_w is None else state.omega_b_rps + n_w
         erate = state.euler_rate_rps if n_w is None else state.euler_rate_rps + n_w
         return dataclasses.replace(state, pos_w_m=pos, vel_w_mps=vel, euler_rad=euler, quat_wb=quat,

@@ -136,3 +136,37 @@ def test_factory_builds_the_configured_plant():
     bad = dataclasses.replace(sc.fleet, plant=PlantConfig(kind="paper", airframe="nope"))
     with pytest.raises(ConfigError, match="nope"):
         make_fleet_plant(bad, np.random.default_rng(1))
+
+
+@pytest.mark.parametrize("cfg", [
+    NoiseConfig(position_std_m=0.01, velocity_std_mps=0.02, angle_std_rad=0.003, rate_std_rps=0.05),
+    NoiseConfig(angle_std_rad=0.001, rate_std_rps=0.01),      # some quantities without noise
+    NoiseConfig(velocity_std_mps=0.02)])
+def test_noise_equals_one_draw_per_quantity_and_the_reference_quaternion(cfg):
+    """The noise path takes its draws in one generator call and rebuilds the quaternion in a
+    compiled loop; an independent re-implementation (one draw per quantity in order, numpy's
+    euler_to_quat) gives the same state to the last bit, over many calls."""
+    from contracts.rotation import euler_to_quat
+    s = _state(7)
+    noise, ref_rng = MeasurementNoise(cfg, np.random.default_rng(11)), np.random.default_rng(11)
+    for _ in range(50):
+        got = noise.apply(s)
+        n = {}
+        for name, std in (("pos_w_m", cfg.position_std_m), ("vel_w_mps", cfg.velocity_std_mps),
+                          ("euler_rad", cfg.angle_std_rad), ("omega_b_rps", cfg.rate_std_rps)):
+            n[name] = std * ref_rng.standard_normal(s.pos_w_m.shape) if std > 0.0 else None
+        for name in ("pos_w_m", "vel_w_mps", "euler_rad", "omega_b_rps"):
+            want = getattr(s, name) if n[name] is None else getattr(s, name) + n[name]
+            np.testing.assert_array_equal(getattr(got, name), want)
+        want_q = s.quat_wb if n["euler_rad"] is None else euler_to_quat(s.euler_rad + n["euler_rad"])
+        np.testing.assert_array_equal(got.quat_wb, want_q)
+
+
+def test_quaternion_kernel_is_bit_identical_to_the_reference():
+    from contracts.rotation import euler_to_quat
+    from simulator.quat_kernel import euler_to_quat_fleet
+    e = np.random.default_rng(4).uniform(-np.pi, np.pi, (20000, 3))
+    e[:10] = [[0, 0, 0], [np.pi, 0, 0], [0, np.pi / 2, 0], [0, -np.pi / 2, np.pi], [3, 1.5, -3]] * 2
+    q = euler_to_quat_fleet(e)
+    np.testing.assert_array_equal(q, euler_to_quat(e))
+    assert (q[:, 0] >= 0).all() and (q[:, 0] < 0.5).any()      # the w >= 0 flip was exercised
