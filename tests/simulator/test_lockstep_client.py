@@ -33,6 +33,14 @@ def _silent_simulator(close_after_announce: bool, announcement: bytes | None = N
     return lis, held, t
 
 
+def _teardown(client, lis, held, t) -> None:
+    client.close()
+    t.join(5)
+    for c in held:
+        c.close()
+    lis.close()
+
+
 @pytest.mark.parametrize("bound_s", [0.3, 1.25])
 def test_silent_simulator_ends_recv_after_the_bound(bound_s):
     lis, held, t = _silent_simulator(close_after_announce=False)
@@ -47,11 +55,7 @@ def test_silent_simulator_ends_recv_after_the_bound(bound_s):
         took = time.monotonic() - t0
         assert bound_s * 0.9 <= took < bound_s + 1.0, took
     finally:
-        client.close()
-        t.join(5)
-        for c in held:
-            c.close()
-        lis.close()
+        _teardown(client, lis, held, t)
 
 
 def test_simulator_closing_the_link_is_link_closed():
@@ -85,8 +89,4 @@ def test_a_bad_announcement_is_refused_in_one_line(values, message):
         with pytest.raises(LockstepClientError, match=message):
             client.connect()
     finally:
-        client.close()
-        t.join(5)
-        for c in held:
-            c.close()
-        lis.close()
+        _teardown(client, lis, held, t)
