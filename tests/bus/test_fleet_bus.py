@@ -132,6 +132,7 @@ def test_sigkill_shows_as_lost_within_seconds_and_join_as_joined(router, spawn, 
         assert bus.poll_events() == [MembershipEvent("joined", 2)]
         assert bus.poll_events() == []                     # drained, non-blocking
         p2.cmd("burst 1")
+        assert bus.wait_for({2: 1}, 5.0)[2].seq == 1   # arrived before the crash (else the kill races it)
         os.kill(p2.proc.pid, signal.SIGKILL)
         t0 = time.monotonic()
         lost_after = wait_until(lambda: 2 not in bus.alive_neighbours(), 5.0, "2 lost")
