@@ -22,6 +22,7 @@ float32 (``on_ground`` and ``time_us`` pass through), and it equals, bit for bit
 """
 from __future__ import annotations
 
+import functools
 import struct
 from dataclasses import dataclass
 
@@ -81,6 +82,7 @@ _EUL_RATE_RAW = EULER_RATE_NAME.encode("ascii").ljust(10, b"\x00")
 _HEARTBEAT = struct.Struct("<IBBBBB")  # custom_mode, type, autopilot, base_mode, system_status, version
 _NVI = struct.Struct("<Ii10s")  # time_boot_ms, value, name
 _DFA = struct.Struct("<QH10s58f")  # time_usec, array_id, name, data[58] (extension)
+_DFA_HEAD = struct.Struct("<QH10s")
 
 # Fleet-bus relay (issue 4, contracts/LOCKSTEP.md "Neighbour-bus relay"): each autopilot puts
 # NAMED_VALUE_INT "BUS_SEQ" = its last published Zenoh sequence number right before its
@@ -114,12 +116,22 @@ def ned_wire_values(state: FleetState) -> np.ndarray:
     return out.astype("<f4")
 
 
+@functools.lru_cache(maxsize=None)
+def _floats(n: int) -> struct.Struct:
+    return struct.Struct(f"<{n}f")
+
+
 def decode_bus_seqs(frame: Frame, n_vehicles: int) -> tuple[int, tuple[int, ...]]:
     """(time_usec, the n sequence numbers) of a DEBUG_FLOAT_ARRAY "BUS_SEQ" frame."""
-    t, _, name, *data = _DFA.unpack(frame.padded(_DFA.size))
+    n = min(n_vehicles, BUS_RELAY_MAX_VEHICLES)
+    p = frame.payload
+    need = _DFA_HEAD.size + 4 * n  # only the first n floats are read (zero-truncation undone for them)
+    if len(p) < need:
+        p += bytes(need - len(p))
+    t, _, name = _DFA_HEAD.unpack_from(p)
     if name.rstrip(b"\x00") != _BUS_SEQ_RAW.rstrip(b"\x00"):
         raise ValueError(f"DEBUG_FLOAT_ARRAY {name!r} is not the bus relay")
-    return t, tuple(int(v) for v in data[:n_vehicles])
+    return t, tuple(map(int, _floats(n).unpack_from(p, _DFA_HEAD.size)))
 
 
 def bus_seq_frame(published_seq: int, seq: int, sysid: int) -> bytes:

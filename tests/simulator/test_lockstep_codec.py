@@ -177,3 +177,17 @@ def test_fleet_bundles_with_relay_parse_with_pymavlink_in_order_with_running_seq
     with pytest.raises(ValueError, match="at most 58"):
         bundles.BundleEncoder(59).encode(random_state(rng, n=59), codec.ned_wire_values(random_state(rng, n=59)),
                                        list(range(59)))
+
+
+@pytest.mark.parametrize("seqs", [[5, 0, 0, 0], [0, 0, 0, 0], [1, 2, 3, 4], list(range(58)), [7] + [0] * 57])
+def test_bus_relay_decodes_like_pymavlink_with_truncated_payloads(seqs):
+    """DEBUG_FLOAT_ARRAY "BUS_SEQ" packed by pymavlink (MAVLink 2 drops trailing zero bytes) and
+    read back by decode_bus_seqs for every fleet size up to the relay's 58: pymavlink's values."""
+    from contracts.mavlink_frame import FrameParser
+    m = mav.MAVLink(None, srcSystem=1, srcComponent=25)
+    data = [float(s) for s in seqs] + [0.0] * (58 - len(seqs))
+    raw = m.debug_float_array_encode(123_000, b"BUS_SEQ", 0, data).pack(m)
+    frames = FrameParser().feed(raw)
+    assert len(frames) == 1 and len(frames[0].payload) <= 252
+    for n in range(1, len(seqs) + 1):
+        assert codec.decode_bus_seqs(frames[0], n) == (123_000, tuple(seqs[:n]))
