@@ -23,13 +23,13 @@ noise:                         # as missions/flight_helix.yaml (RTK/EKF-class po
   velocity_std_mps: 0.02
   angle_std_rad: 0.001
   rate_std_rps: 0.003
-graph:                         # spec §6 spanning tree, weights 0.05, b_i = 1 (docs/flight_tuning.md phases 2, 4)
+graph:                         # spec §6 spanning tree, weights 0.1, b_i = 1 (docs/flight_tuning.md phases 2, 4: ground starts)
   leader_gains: [1, 1, 1, 1]   # with phase 1's b 1/3/3/3, a 1: seeds 1, 2 had UAV4 diverge in the helix
   adjacency:
     - [0.0, 0.0, 0.0, 0.0]
-    - [0.05, 0.0, 0.0, 0.0]
-    - [0.0, 0.05, 0.0, 0.0]
-    - [0.05, 0.0, 0.05, 0.0]
+    - [0.1, 0.0, 0.0, 0.0]
+    - [0.0, 0.1, 0.0, 0.0]
+    - [0.1, 0.0, 0.1, 0.0]
 broadcast:                     # neighbour-broadcast trigger (issue 4): publish e_i when it moved by
   mode: relative               # 0.1 |e_sent| + 0.01 rad; ~93 % fewer messages than one per tick,
   lam: 0.1                     # envelopes held on seeds 1-3 in process (0 violations, same margins)

@@ -89,12 +89,6 @@ def _make_fleet(tmp_path, scenario: str, mission_file: str, helix_s: float):
     (tmp_path / "mission.yaml").write_text(yaml.safe_dump(mission))
     scen = yaml.safe_load((REPO / "missions" / scenario).read_text())
     scen["mission"] = str(tmp_path / "mission.yaml")
-    if "seed" in scen and scenario == "fleet_flight.yaml":
-        # this short-helix flight started from the ground link at t = 1 s is its own noise
-        # realisation: with seed 1 UAV3 leaves the envelope at the helix's first 0.09 m instant
-        # (t = 1.7 s) and diverges, seeds 2-7 hold (measured; the structural margin of
-        # docs/flight_tuning.md, issue 15). The stack, not that margin, is what this test checks.
-        scen["seed"] = 2
     (tmp_path / "scenario.yaml").write_text(yaml.safe_dump(scen))
     f = {"dir": tmp_path, "run": tmp_path / "fleet", "tlog": tmp_path / "tlog", "lock": lock,
          "router": f"tcp/127.0.0.1:{lock + N}", "gcs": gcs, "api": api, "api_remote": api_remote, "listen": listen,
