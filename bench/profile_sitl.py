@@ -1,11 +1,12 @@
-"""Where the SITL tick goes: CPU seconds per process per tick, and optional cProfile dumps.
+"""Where the SITL time goes: CPU µs per process per ms of sim time and per lockstep exchange
+(the scenario's exchange_dt_s), and optional cProfile dumps.
 
     .venv/bin/python bench/profile_sitl.py [--durations 1 4] [--profile-dir D] [--scenario S]
                                                 [--bus-mode peer|client]
 
 Starts the same processes as ``hexa-fleet run`` (zenoh router, hexa-sim, N hexa-autopilot; argv
 as fleet/launcher.py) for each duration, reaps each child with os.wait4 to read its
-CPU time (user + sys), and reports the per-tick CPU of each process from the difference of
+CPU time (user + sys), and reports the CPU of each process per sim ms and per exchange from the difference of
 the two durations (start-up cancels), plus the real-time factor of the longer run (sim.log).
 With --profile-dir, the sim and autopilots 1 and 4 run under cProfile on their main thread's
 CPU clock (dumps sim.prof, ap1.prof, ap4.prof).
@@ -22,6 +23,7 @@ import tempfile
 import time
 from pathlib import Path
 
+from contracts.scenario import load_scenario
 from fleet.ports import free_base_port
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -89,10 +91,13 @@ def main() -> int:
     for d in a.durations:
         with tempfile.TemporaryDirectory() as td:
             runs.append(run(d, a.n, Path(td), a.profile_dir, a.scenario, a.bus_mode))
-    ticks = (a.durations[1] - a.durations[0]) * 1000.0
-    per_tick = {k: round(1e6 * (runs[1]["cpu_s"][k] - runs[0]["cpu_s"][k]) / ticks, 1) for k in runs[0]["cpu_s"]}
+    sim_ms = (a.durations[1] - a.durations[0]) * 1000.0
+    steps = load_scenario(a.scenario).fleet.exchange_steps  # 1 ms physics steps per lockstep exchange
+    per_ms = {k: round(1e6 * (runs[1]["cpu_s"][k] - runs[0]["cpu_s"][k]) / sim_ms, 1) for k in runs[0]["cpu_s"]}
     print(json.dumps({"bench": "profile_sitl", "n_vehicles": a.n, "bus_mode": a.bus_mode, "load_avg_1min": os.getloadavg()[0],
-                      "cpu_us_per_tick": per_tick, "cpu_us_per_tick_total": round(sum(per_tick.values()), 1),
+                      "exchange_steps": steps,
+                      "cpu_us_per_sim_ms": per_ms, "cpu_us_per_sim_ms_total": round(sum(per_ms.values()), 1),
+                      "cpu_us_per_exchange": {k: round(v * steps, 1) for k, v in per_ms.items()},
                       "runs": runs}, indent=1))
     return 0
 
