@@ -30,7 +30,6 @@ import argparse
 import concurrent.futures
 import dataclasses
 import json
-import math
 import sys
 import time
 from pathlib import Path
@@ -41,40 +40,15 @@ sys.path.insert(0, str(ROOT))
 
 from autopilot.core.params import load_params  # noqa: E402
 from autopilot.core.trigger import STRATEGIES  # noqa: E402
-from contracts.mission import AxisEnvelope, Bound, Mission, SineTerm  # noqa: E402
+from contracts.mission import Mission  # noqa: E402
 from contracts.mission_file import load_mission  # noqa: E402
 from contracts.scenario import Scenario, load_scenario  # noqa: E402
-from fleet.cli import json_safe
+from fleet.cli import json_safe  # noqa: E402
+from fleet.envelope_scale import scale_envelope  # noqa: E402
 from fleet.in_process import run_strategy  # noqa: E402
 
 #: the paper's initial attitudes (controller-spec §5.1), UAV1..4 [rad]
 PAPER_INITIAL_EULER = ((0.1, 0.2, 0.2), (0.2, 0.1, 0.2), (0.3, 0.4, 0.1), (0.5, 0.1, 0.5))
-
-
-def _reference_bound(mission: Mission, axis: int) -> Bound:
-    """The helix coordinate on ``axis`` written as a Bound (x, y: sines; z: a ramp)."""
-    h = mission.helix
-    if axis == 2:
-        return Bound(h.centre_m[2], h.climb_rate_mps, ())
-    phase = h.phase_rad + (0.5 * math.pi if axis == 1 else 0.0)  # y_d = r cos(.) = r sin(. + pi/2)
-    return Bound(h.centre_m[axis], 0.0, (SineTerm(h.radius_m, h.angular_rate_rps, phase),))
-
-
-def _blend(a: Bound, b: Bound, wa: float, wb: float) -> Bound:
-    """wa·a + wb·b as one Bound (sums of terms)."""
-    return Bound(wa * a.constant_m + wb * b.constant_m, wa * a.rate_mps + wb * b.rate_mps,
-                 tuple(SineTerm(wa * s.amplitude_m, s.angular_rate_rps, s.phase_rad) for s in a.sines)
-                 + tuple(SineTerm(wb * s.amplitude_m, s.angular_rate_rps, s.phase_rad) for s in b.sines))
-
-
-def scale_envelope(mission: Mission, scale: float) -> Mission:
-    """Margins scaled about the reference: bound' = y_d + s (bound − y_d), per axis and side."""
-    env = []
-    for n in range(3):
-        ref = _reference_bound(mission, n)
-        e = mission.envelope[n]
-        env.append(AxisEnvelope(_blend(e.lower, ref, scale, 1.0 - scale), _blend(e.upper, ref, scale, 1.0 - scale)))
-    return dataclasses.replace(mission, envelope=(env[0], env[1], env[2]))
 
 
 def with_seed(scenario: Scenario, seed: int) -> Scenario:

@@ -92,6 +92,23 @@ def _cmd_run(args: argparse.Namespace) -> int:
     return 1 if diverged else 0
 
 
+def _cmd_sweep(args: argparse.Namespace) -> int:
+    from fleet.sweep import run_sweep
+    from fleet.sweep_file import load_sweep
+
+    if args.workers is not None and args.workers < 1:
+        raise ConfigError(f"--workers: expected at least 1, got {args.workers}")
+    if args.workers is not None and args.scheduler:
+        raise ConfigError("--workers: the scheduler's own workers run the points; give --workers or --scheduler")
+    sweep = load_sweep(args.sweep)
+    out = Path(args.out)
+    rows, computed = run_sweep(sweep, out, args.workers, args.scheduler)
+    bad = sum(r["status"] != "ok" for r in rows)
+    print(f"hexa-fleet: sweep {sweep.name}: {len(rows)} points ({computed} flown now, {len(rows) - computed} "
+          f"stored), {bad} not ok; {out / 'results.parquet'}, {out / 'summary.md'}")
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="hexa-fleet", description=__doc__.split("\n\n")[0])
     sub = ap.add_subparsers(dest="cmd", required=True)
@@ -121,6 +138,11 @@ def main(argv: list[str] | None = None) -> int:
     upp.add_argument("--api-port-base", type=int, default=14580, help="vehicle i's API link binds BASE + i")
     upp.add_argument("--api-remote-port", type=int, default=14540, help="API link telemetry goes to BASE + i")
     upp.add_argument("--speed", type=float, help="pace sim time to SPEED x wall time (default: as fast as possible)")
+    sw = sub.add_parser("sweep", help="fly every point of a sweep file in process on Dask distributed")
+    sw.add_argument("sweep", help="sweep YAML (fleet/sweep_file.py; e.g. missions/sweeps/*.yaml)")
+    sw.add_argument("--out", required=True, help="folder for points/, results.parquet and summary.md")
+    sw.add_argument("--workers", type=int, help="LocalCluster worker processes (default: the machine's cores)")
+    sw.add_argument("--scheduler", help="a running Dask scheduler's address instead of a LocalCluster")
     dn = sub.add_parser("down", help="stop the fleet started by `up`")
     dn.add_argument("run_dir", nargs="?", help="its run folder (default: runs/current)")
     args = ap.parse_args(argv)
@@ -129,6 +151,8 @@ def main(argv: list[str] | None = None) -> int:
             if args.duration is not None and not (args.duration > 0 and math.isfinite(args.duration)):
                 raise ConfigError(f"--duration: expected a positive number of seconds, got {args.duration}")
             return _cmd_run(args)
+        if args.cmd == "sweep":
+            return _cmd_sweep(args)
         from fleet.up_down import down, up
 
         if args.cmd == "up":
