@@ -141,6 +141,15 @@ def write_results(sweep: Sweep, rows: list[dict], out_dir: Path) -> None:
     pq.write_table(table, tmp)
     os.replace(tmp, out_dir / "results.parquet")
     (out_dir / "summary.md").write_text(summary_markdown(sweep, rows))
+    try:
+        import matplotlib  # noqa: F401  (the optional plot extra)
+    except ImportError:
+        print("hexa-fleet: sweep plots skipped: matplotlib is not installed (pip install -e '.[plot]')",
+              file=sys.stderr)
+        return
+    from fleet.sweep_plots import write_plots
+
+    write_plots(sweep, rows, out_dir / "plots")
 
 
 #: figure -> (worst is the smallest?, label)
@@ -149,7 +158,7 @@ SUMMARY_FIGURES = {"worst_margin": (True, "worst normalised margin"),
                    "max_event_fraction": (False, "max events per sample (any channel)")}
 
 
-def _figure(row: dict, name: str) -> float | None:
+def figure_value(row: dict, name: str) -> float | None:
     if row["status"] == "error":
         return None
     if name == "violations":
@@ -171,7 +180,7 @@ def summary_markdown(sweep: Sweep, rows: list[dict]) -> str:
             groups = []
             for v in values:
                 sel = [r for r in rows if r.get(axis) == v]
-                vals = [x for x in (_figure(r, name) for r in sel) if x is not None]
+                vals = [x for x in (figure_value(r, name) for r in sel) if x is not None]
                 worst = (min(vals) if smallest_worst else max(vals)) if vals else None
                 bad = sum(r["status"] != "ok" for r in sel)
                 groups.append((v, worst, bad, len(sel)))

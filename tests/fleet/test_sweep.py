@@ -100,3 +100,102 @@ def test_an_unreachable_scheduler_is_one_line(tmp_path):
     sweep = load_sweep(_sweep(tmp_path, {"duration_s": 0.1, "axes": {"seed": [1]}}))
     with pytest.raises(ConfigError, match=f"--scheduler tcp://127.0.0.1:{port}: cannot reach"):
         run_sweep(sweep, tmp_path / "out", scheduler=f"tcp://127.0.0.1:{port}")
+
+
+def test_the_cli_writes_results_summary_and_plots_and_refuses_bad_input(tmp_path):
+    import subprocess
+    import sys
+    path = _sweep(tmp_path, {"name": "cli", "duration_s": 0.2, "axes": {"seed": [1, 2]}})
+    out = tmp_path / "out"
+    r = subprocess.run([sys.executable, "-m", "fleet.cli", "sweep", str(path), "--out", str(out), "--workers", "1"],
+                       capture_output=True, text=True, timeout=180)
+    assert r.returncode == 0, r.stderr
+    assert "2 points (2 flown now, 0 stored), 0 not ok" in r.stdout
+    assert len(pq.read_table(out / "results.parquet")) == 2
+    assert "| 1 |" in (out / "summary.md").read_text()
+    assert {p.name for p in (out / "plots").iterdir()} >= {"worst_margin_by_seed.png", "violations_by_seed.png"}
+    bad = _sweep(tmp_path, {"axes": {"params.NOPE": [1]}})
+    r = subprocess.run([sys.executable, "-m", "fleet.cli", "sweep", str(bad), "--out", str(tmp_path / "o2")],
+                       capture_output=True, text=True, timeout=60)
+    assert r.returncode == 2 and r.stderr.count("\n") == 1 and "no controller parameter named 'NOPE'" in r.stderr
+    assert not (tmp_path / "o2").exists()                      # nothing started
+
+
+def test_a_sweep_on_a_scheduler_and_worker_started_as_dask_processes(tmp_path):
+    """`dask scheduler` and `dask worker` as separate processes on a free loopback port (as on
+    other machines); the sweep connects to the scheduler's address. Always torn down."""
+    import subprocess
+    import sys
+
+    from distributed import Client
+
+    from fleet.ports import free_base_port
+    port = free_base_port(1)
+    addr = f"tcp://127.0.0.1:{port}"
+    dask = str(Path(sys.executable).parent / "dask")
+    procs = [subprocess.Popen([dask, "scheduler", "--host", "127.0.0.1", "--port", str(port), "--no-dashboard"],
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)]
+    try:
+        procs.append(subprocess.Popen([dask, "worker", addr, "--nworkers", "1", "--nthreads", "1", "--no-dashboard",
+                                       "--host", "127.0.0.1"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
+        with Client(addr, timeout=30) as c:
+            c.wait_for_workers(1, timeout=60)
+        sweep = load_sweep(_sweep(tmp_path, {"duration_s": 0.2, "axes": {"seed": [1, 2], "strategy": ["fixed"]}}))
+        rows, computed = run_sweep(sweep, tmp_path / "out", scheduler=addr)
+        assert computed == 2 and [r["status"] for r in rows] == ["ok", "ok"]
+    finally:
+        for p in reversed(procs):
+            p.terminate()
+        for p in reversed(procs):
+            try:
+                p.wait(10)
+            except subprocess.TimeoutExpired:
+                p.kill()
+                p.wait(5)
+
+
+def test_a_sweep_killed_half_way_resumes_where_it_was(tmp_path):
+    """SIGKILL of the sweep client after some points are stored: the re-run flies only the
+    rest, and the killed run's workers go away on their own (no orphans)."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    path = _sweep(tmp_path, {"duration_s": 1.5, "axes": {"seed": [1, 2, 3, 4, 5, 6]}})
+    out = tmp_path / "out"
+    argv = [sys.executable, "-m", "fleet.cli", "sweep", str(path), "--out", str(out), "--workers", "1"]
+    p = subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    try:
+        deadline = time.monotonic() + 120
+        while len(list((out / "points").glob("*.json"))) < 2 and time.monotonic() < deadline and p.poll() is None:
+            time.sleep(0.05)
+        os.kill(p.pid, signal.SIGKILL)
+        p.wait(10)
+    finally:
+        if p.poll() is None:
+            p.kill()
+    stored = len(list((out / "points").glob("*.json")))
+    assert 2 <= stored < 6
+    # every process of the killed run's session (its LocalCluster's nanny and worker) goes away
+    deadline = time.monotonic() + 30
+    def session_alive() -> list[int]:
+        out_pids = []
+        for d in Path("/proc").iterdir():
+            if d.name.isdigit():
+                try:
+                    if os.getsid(int(d.name)) == p.pid and (d / "stat").read_text().split(") ", 1)[1][0] != "Z":
+                        out_pids.append(int(d.name))
+                except (OSError, IndexError):
+                    pass
+        return out_pids
+    while session_alive() and time.monotonic() < deadline:
+        time.sleep(0.2)
+    left = session_alive()
+    for pid in left:
+        os.kill(pid, signal.SIGKILL)
+    assert not left, f"processes of the killed sweep still running: {left}"
+    r = subprocess.run(argv, capture_output=True, text=True, timeout=180)
+    assert r.returncode == 0, r.stderr
+    assert f"6 points ({6 - stored} flown now, {stored} stored)" in r.stdout
