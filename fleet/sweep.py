@@ -24,17 +24,21 @@ from fleet.sweep_file import Sweep, SweepPoint
 from fleet.sweep_point import run_point
 
 _ROOT = Path(__file__).resolve().parents[1]
-_CODE_DIRS = ("contracts", "simulator", "autopilot", "fleet")
+#: what a point's row depends on: the packages below the fleet layer, and the fleet modules
+#: that fly a point and make its row (not the sweep's storage, summary or plots)
+_CODE_DIRS = ("contracts", "simulator", "autopilot")
+_CODE_FILES = ("fleet/in_process.py", "fleet/in_process_flight.py", "fleet/history.py", "fleet/report.py",
+               "fleet/envelope_scale.py", "fleet/sweep_file.py", "fleet/sweep_point.py")
 
 
 def code_version() -> str:
-    """SHA-256 over the project's .py and .yaml files (what a point's result depends on)."""
+    """SHA-256 over the .py and .yaml files a point's result depends on."""
     h = hashlib.sha256()
-    for d in _CODE_DIRS:
-        for p in sorted((_ROOT / d).rglob("*")):
-            if p.suffix in (".py", ".yaml") and "__pycache__" not in p.parts:
-                h.update(str(p.relative_to(_ROOT)).encode())
-                h.update(p.read_bytes())
+    files = [p for d in _CODE_DIRS for p in sorted((_ROOT / d).rglob("*"))
+             if p.suffix in (".py", ".yaml") and "__pycache__" not in p.parts]
+    for p in files + [_ROOT / f for f in _CODE_FILES]:
+        h.update(str(p.relative_to(_ROOT)).encode())
+        h.update(p.read_bytes())
     return h.hexdigest()
 
 

@@ -43,5 +43,34 @@ def write_plots(sweep: Sweep, rows: list[dict], out_dir: Path) -> list[Path]:
             fig.savefig(p, dpi=110)
             plt.close(fig)
             paths.append(p)
+    grid_axes = [(a, v) for a, v in sweep.axes if a not in ("seed", "strategy")]
+    for k, (ya, yv) in enumerate(grid_axes):
+        for xa, xv in grid_axes[k + 1:]:
+            paths.append(_hold_map(plt, sweep, rows, (ya, yv), (xa, xv), out_dir))
     return paths
+
+
+def _hold_map(plt, sweep: Sweep, rows: list[dict], y_axis, x_axis, out_dir: Path) -> Path:
+    """Fraction of the points at each (y, x) cell that held: status ok and no violation."""
+    (ya, yv), (xa, xv) = y_axis, x_axis
+    frac = [[0.0] * len(xv) for _ in yv]
+    fig, ax = plt.subplots(figsize=(6, 4))
+    for i, y in enumerate(yv):
+        for j, x in enumerate(xv):
+            cell = [r for r in rows if r.get(ya) == y and r.get(xa) == x]
+            held = sum(r["status"] == "ok" and not any(r.get("vehicle_violations") or ()) for r in cell)
+            frac[i][j] = held / len(cell) if cell else float("nan")
+            ax.text(j, i, f"{held}/{len(cell)}", ha="center", va="center", fontsize=8)
+    im = ax.imshow(frac, origin="lower", cmap="RdYlGn", vmin=0.0, vmax=1.0, aspect="auto")
+    ax.set_xticks(range(len(xv)), [str(v) for v in xv], rotation=20)
+    ax.set_yticks(range(len(yv)), [str(v) for v in yv])
+    ax.set_xlabel(xa)
+    ax.set_ylabel(ya)
+    ax.set_title(f"{sweep.name}: points that held (ok, no envelope violation)", fontsize=9)
+    fig.colorbar(im, ax=ax, label="fraction held")
+    fig.tight_layout()
+    p = out_dir / f"held_{ya.replace('.', '_')}_x_{xa.replace('.', '_')}.png"
+    fig.savefig(p, dpi=110)
+    plt.close(fig)
+    return p
 

@@ -199,3 +199,20 @@ def test_a_sweep_killed_half_way_resumes_where_it_was(tmp_path):
     r = subprocess.run(argv, capture_output=True, text=True, timeout=180)
     assert r.returncode == 0, r.stderr
     assert f"6 points ({6 - stored} flown now, {stored} stored)" in r.stdout
+
+
+def test_the_flight_acceptance_sweep_reproduces_the_committed_study(tmp_path, client):
+    """missions/sweeps/flight_acceptance.yaml, seeds 1 and 2: the rows equal docs/flight_study.json
+    (written by bench/flight_study.py) figure for figure."""
+    data = yaml.safe_load((MISSIONS / "sweeps" / "flight_acceptance.yaml").read_text())
+    data["scenario"] = str(MISSIONS / "flight_helix.yaml")
+    data["axes"]["seed"] = [1, 2]
+    path = tmp_path / "acc.yaml"
+    path.write_text(yaml.safe_dump(data))
+    rows, _ = run_sweep(load_sweep(path), tmp_path / "out", client=client)
+    study = json.loads((MISSIONS.parent / "docs" / "flight_study.json").read_text())["acceptance"]["runs"]
+    for row, ref in zip(rows, study[:2]):
+        assert row["seed"] == ref["seed"] and row["status"] == "ok"
+        assert sum(row["vehicle_violations"]) == ref["violations"] == 0
+        assert row["worst_margin"] == pytest.approx(ref["worst_margin"], abs=1e-12)
+        assert max(row[f"max_event_fraction_{c}"] for c in ("roll", "pitch", "yaw")) == ref["max_event_fraction"]

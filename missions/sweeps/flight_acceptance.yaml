@@ -1,0 +1,11 @@
+# The flight acceptance set as a sweep (issue 6's acceptance, bench/flight_study.py's first
+# part): the cascade on the rigid hexa_2kg, the paper's envelope, wind and noise, 10 seeds x
+# 30 s, relative trigger. Its rows reproduce docs/flight_study.json's acceptance runs
+# (tests/fleet/test_sweep.py checks two seeds figure for figure).
+#   .venv/bin/hexa-fleet sweep missions/sweeps/flight_acceptance.yaml --out runs/flight-acceptance
+name: flight-acceptance
+scenario: ../flight_helix.yaml
+duration_s: 30
+axes:
+  seed: [1, 2, 3, 4, 5, 6, 7, 8, 9, 10]
+  strategy: [relative]
