@@ -216,3 +216,20 @@ def test_the_flight_acceptance_sweep_reproduces_the_committed_study(tmp_path, cl
         assert sum(row["vehicle_violations"]) == ref["violations"] == 0
         assert row["worst_margin"] == pytest.approx(ref["worst_margin"], abs=1e-12)
         assert max(row[f"max_event_fraction_{c}"] for c in ("roll", "pitch", "yaw")) == ref["max_event_fraction"]
+
+
+def test_a_point_key_follows_the_code_the_scenario_and_the_mission_file(tmp_path):
+    from fleet.sweep import code_version, point_key
+    scen = yaml.safe_load((MISSIONS / "paper_scenario.yaml").read_text())
+    (tmp_path / "helix.yaml").write_text((MISSIONS / "paper_helix.yaml").read_text())
+    scen["mission"] = "helix.yaml"
+    (tmp_path / "s.yaml").write_text(yaml.safe_dump(scen))
+    sweep = load_sweep(_sweep(tmp_path, {"scenario": str(tmp_path / "s.yaml"), "axes": {"seed": [1, 2]}}))
+    a, b = sweep.points
+    code = code_version()
+    assert len(code) == 64 and code == code_version()
+    k = point_key(a, code)
+    assert k == point_key(a, code) and k != point_key(b, code) and k != point_key(a, "other code")
+    (tmp_path / "helix.yaml").write_text((MISSIONS / "paper_helix.yaml").read_text().replace("radius_m: 0.5",
+                                                                                            "radius_m: 0.6"))
+    assert point_key(a, code) != k                                    # the mission file's content counts
