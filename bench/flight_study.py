@@ -22,9 +22,11 @@ processes — each is deterministic in its seed, so the figures do not depend on
     scaled uniformly about each reference, k_a, k_b -> s k_a, s k_b, for each s of ``--scales``
     in increasing order over all seeds; the first s with zero violations is the tightest
     uniform scale that holds.
-Costs ~5 s of wall time per 30 s 4-vehicle run on one core. The acceptance part is also a sweep
-(`hexa-fleet sweep missions/sweeps/flight_acceptance.yaml`, the same figures: a test compares
-two seeds with docs/flight_study.json); this script stays for the JSON of docs/flight_study.json.
+Costs ~5 s of wall time per 30 s 4-vehicle run on one core. Every part is also a sweep, with the
+same figures: `missions/sweeps/flight_acceptance.yaml` (a test compares two seeds with
+docs/flight_study.json), `missions/sweeps/flight_long_and_tilted.yaml` (the 120 s run, level and
+tilted: worst margins 0.8147 and 0.8110 as in docs/flight_study.json) and an `envelope_scale`
+axis for the scale search; this script stays for the JSON layout of docs/flight_study.json.
 """
 from __future__ import annotations
 
