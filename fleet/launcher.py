@@ -164,15 +164,18 @@ class FleetLauncher:
             if a.poll() != 0 and i + 1 not in self.lost:
                 raise FleetFailure(f"{a.name} (pid {a.pid}) failed: {exit_description(a.poll())}: {a.log_tail()}")
 
-    def stop(self) -> None:
-        """Autopilots, then the simulator, then the router: terminate -> wait -> kill."""
+    def stop(self, grace_s: float = 3.0) -> None:
+        """Autopilots, then the simulator, then the router: terminate -> wait -> kill. The
+        autopilots are terminated together and share one grace period (not one each), so a
+        fleet whose vehicles are all slow to stop still stops within a few seconds."""
         for a in self.autopilots:
             if a.proc is not None and a.proc.poll() is None:
                 a.proc.terminate()
+        deadline = time.monotonic() + grace_s
         for a in self.autopilots:
-            a.stop()
-        self.sim.stop()
-        self.router.stop()
+            a.stop(max(0.0, deadline - time.monotonic()))
+        self.sim.stop(grace_s)
+        self.router.stop(grace_s)
 
     def run(self, progress=None) -> None:
         previous = signal.signal(signal.SIGTERM, _raise_interrupt)
