@@ -60,8 +60,8 @@ def main() -> int:
         for _ in range(a.repeats):
             for key, path in variants.items():
                 r = one_run(d, path, a.duration, python)
-                log = sorted(d.glob("run-*"), key=lambda p: p.stat().st_mtime)[-1] / "sim.log"
-                m = re.search(r"\(([0-9.]+) s until every vehicle answered tick 0\)", log.read_text())
+                m = re.search(r"\(([0-9.]+) s until every vehicle answered tick 0\)",
+                              (r["run_dir"] / "sim.log").read_text())
                 r["startup_s"] = float(m.group(1)) if m else float("nan")
                 runs[key].append(r)
                 print(f"{key[0].name} exchange {key[1] * 1e3:g} ms: rtf {r['rtf_sim']:.2f}, "

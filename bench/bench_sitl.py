@@ -126,7 +126,7 @@ def one_run(d: Path, scenario_path: Path, duration_s: float, python: Path, bus_m
             rss[argv[argv.index("--instance") + 1]] = int(kb) / 1024
     if len(rss) != n:
         raise RuntimeError(f"{rss_dir}: VmHWM of {len(rss)} autopilots, expected {n}")
-    return {"rtf_sim": float(m.group(1)), "rtf_end2end": duration_s / wall,
+    return {"run_dir": run_dir, "rtf_sim": float(m.group(1)), "rtf_end2end": duration_s / wall,
             "published_per_vehicle": statistics.mean(published), "rss_mib": list(rss.values())}
 
 

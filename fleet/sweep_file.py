@@ -110,13 +110,11 @@ def parse_sweep(data: dict, path: str) -> Sweep:
     if not isinstance(axes_in, dict) or not axes_in:
         raise ConfigError(f"{f}: axes: expected a mapping of axis name to a list of values")
     axes = tuple((str(k), _check_axis(f, str(k), v)) for k, v in axes_in.items())
-    strategy0 = base.get("controller", {}).get("strategy", "relative") if isinstance(base.get("controller"), dict) \
-        else "relative"
     points = []
     for k, combo in enumerate(itertools.product(*(vals for _, vals in axes))):
         values = tuple((name, v) for (name, _), v in zip(axes, combo))
         scen = copy.deepcopy(base)
-        strategy, scale, overrides = strategy0, 1.0, {}
+        strategy, scale, overrides = None, 1.0, {}
         for name, v in values:
             if name == "seed":
                 scen["seed"] = v
@@ -130,6 +128,7 @@ def parse_sweep(data: dict, path: str) -> Sweep:
                 _set_dotted(scen, name, v, f"{f}: axes.{name}")
         try:
             sc = parse_scenario(scen, scenario_path)
+            strategy = strategy or sc.controller.strategy  # no strategy axis: the scenario's
             for i in range(sc.fleet.n_vehicles):  # parameter bounds, as the runner will check them
                 load_params(sc.controller.preset, i, {**dict(sc.controller.overrides), **overrides})
         except ConfigError as err:

@@ -51,7 +51,8 @@ def test_exchanging_every_k_steps_equals_every_step_when_nothing_is_sampled_betw
     np.testing.assert_array_equal(hk.actuators, h1.actuators)
     np.testing.assert_array_equal(hk.held_cmd, h1.held_cmd)
     np.testing.assert_array_equal(hk.events, h1.events)
-    assert not hk.events[1::k].any() if k > 1 else True       # events only at exchanges
+    for j in range(1, k):                                      # events only at exchanges
+        assert not hk.events[j::k].any()
     assert hk.events.sum() > 0
     # the actuators change only at exchanges: held over each exchange's K steps
     a = hk.actuators.reshape(-1, k, *hk.actuators.shape[1:])

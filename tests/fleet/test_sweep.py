@@ -3,6 +3,7 @@ on a real Dask LocalCluster (two workers), each row equal to the in-process run 
 settings, results stored as they finish and never recomputed, a diverging point a result."""
 from __future__ import annotations
 
+import dataclasses
 import json
 from pathlib import Path
 
@@ -66,7 +67,7 @@ def test_points_equal_the_in_process_run_and_are_never_recomputed(tmp_path, clie
     assert [(r["seed"], r["strategy"]) for r in table] == [(1, "fixed"), (1, "relative"), (2, "fixed"), (2, "relative")]
     # one point against hexa-fleet run --in-process with the same settings, figure for figure
     sc = load_scenario(MISSIONS / "paper_scenario_noise.yaml")
-    sc = sc.__class__(**{**sc.__dict__, "fleet": sc.fleet.__class__(**{**sc.fleet.__dict__, "seed": 2})})
+    sc = dataclasses.replace(sc, fleet=dataclasses.replace(sc.fleet, seed=2))
     report, _ = run_strategy(sc, load_mission(sc.mission_path), "fixed", 1.0, extra_overrides={"TRIG_LAMBDA": 0.3})
     row = table[2]
     vs = report["vehicles"]
