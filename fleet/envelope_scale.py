@@ -1,5 +1,5 @@
 """The envelope scaled about the reference: each margin k -> s k, per axis and side (studies of
-how tight an envelope the cascade holds; ``bench/flight_study.py``, ``hexa-fleet sweep``)."""
+how tight an envelope the cascade holds; ``hexa-fleet sweep``'s ``envelope_scale`` axis)."""
 from __future__ import annotations
 
 import dataclasses

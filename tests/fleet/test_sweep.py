@@ -204,7 +204,8 @@ def test_a_sweep_killed_half_way_resumes_where_it_was(tmp_path):
 
 def test_the_flight_acceptance_sweep_reproduces_the_committed_study(tmp_path, client):
     """missions/sweeps/flight_acceptance.yaml, seeds 1 and 2: the rows equal docs/flight_study.json
-    (written by bench/flight_study.py) figure for figure."""
+    (written by the retired bench/flight_study.py, an independent
+    implementation of the same study) figure for figure."""
     data = yaml.safe_load((MISSIONS / "sweeps" / "flight_acceptance.yaml").read_text())
     data["scenario"] = str(MISSIONS / "flight_helix.yaml")
     data["axes"]["seed"] = [1, 2]
