@@ -1,17 +1,20 @@
-"""Sweep engine speed: a 16-point sweep flown serially in this process and on a two-worker
-LocalCluster (`hexa-fleet sweep`'s engine), the same points, fresh stores.
+"""Sweep engine speed: a 16-point sweep flown serially in this process and on LocalClusters
+(`hexa-fleet sweep`'s engine), the same points, fresh stores, interleaved repeats.
 
-    .venv/bin/python bench/bench_sweep.py [--duration 3] [--workers 2] [--json OUT]
+    .venv/bin/python bench/bench_sweep.py [--duration 10] [--workers 2] [--repeats 3] [--json OUT]
 
 Points: missions/paper_scenario_noise.yaml, seeds 1-8 x strategies fixed, relative, DURATION s
-each. Prints JSON: serial wall (one pre-warmed process), the wall of the same engine on a
-one-worker and on a WORKERS-worker LocalCluster (start-up and each worker's warm-up included),
-the ratios, and the fixed overhead per point = (cluster wall - cluster start - serial / workers) / points.
+each. Each repeat runs, in this order: serial (one pre-warmed process, no Dask), a one-worker
+and a WORKERS-worker LocalCluster (cluster start-up, each worker's warm-up, the result store,
+parquet, summary and plots included). Prints JSON with the medians over the repeats: the walls,
+the ratios within each repeat, and the fixed overhead per point =
+(cluster wall - cluster start - serial / workers) / points.
 """
 from __future__ import annotations
 
 import argparse
 import json
+import statistics
 import sys
 import tempfile
 import time
@@ -47,10 +50,13 @@ def _on_cluster(sweep, out: Path, workers: int) -> tuple[float, float, list[dict
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--duration", type=float, default=3.0)
+    ap.add_argument("--duration", type=float, default=10.0)
     ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--json")
     a = ap.parse_args()
+    runs: list[dict] = []
+    same = True
     with tempfile.TemporaryDirectory(prefix="bench_sweep-") as tmp:
         d = Path(tmp)
         path = d / "sweep.yaml"
@@ -58,20 +64,25 @@ def main() -> int:
                                         "duration_s": a.duration,
                                         "axes": {"seed": list(range(1, 9)), "strategy": ["fixed", "relative"]}}))
         sweep = load_sweep(path)
+        n = len(sweep.points)
         run_point(sweep.points[0])  # warm this process (imports, numba caches) like a started worker
-        t0 = time.perf_counter()
-        serial = [run_point(p) for p in sweep.points]
-        serial_s = time.perf_counter() - t0
-        one_s, _, _ = _on_cluster(sweep, d / "out1", 1)
-        cluster_s, start_s, rows = _on_cluster(sweep, d / "out2", a.workers)
-    same = [r["events_roll"] for r in rows] == [r["events_roll"] for r in serial]
-    n = len(sweep.points)
-    out = {"bench": "bench_sweep", "points": n, "point_duration_s": a.duration, "workers": a.workers,
-           "serial_wall_s": round(serial_s, 2), "cluster_wall_s": round(cluster_s, 2),
-           "cluster_start_s": round(start_s, 2), "ratio_cluster_over_serial": round(cluster_s / serial_s, 3),
-           "overhead_per_point_s": round((cluster_s - start_s - serial_s / a.workers) / n, 3),
-           "one_worker_wall_s": round(one_s, 2), "ratio_cluster_over_one_worker": round(cluster_s / one_s, 3),
-           "rows_equal_serial": same}
+        for rep in range(a.repeats):
+            t0 = time.perf_counter()
+            serial = [run_point(p) for p in sweep.points]
+            serial_s = time.perf_counter() - t0
+            one_s, _, _ = _on_cluster(sweep, d / f"one{rep}", 1)
+            cluster_s, start_s, rows = _on_cluster(sweep, d / f"many{rep}", a.workers)
+            same = same and [r["events_roll"] for r in rows] == [r["events_roll"] for r in serial]
+            runs.append({"serial_wall_s": serial_s, "one_worker_wall_s": one_s, "cluster_wall_s": cluster_s,
+                         "cluster_start_s": start_s, "ratio_cluster_over_serial": cluster_s / serial_s,
+                         "ratio_cluster_over_one_worker": cluster_s / one_s,
+                         "overhead_per_point_s": (cluster_s - start_s - serial_s / a.workers) / n})
+    out: dict = {"bench": "bench_sweep", "points": n, "point_duration_s": a.duration, "workers": a.workers,
+                 "repeats": a.repeats}
+    for k in runs[0]:
+        out[f"median_{k}"] = round(statistics.median(r[k] for r in runs), 3)
+    out["ratio_cluster_over_serial_each"] = [round(r["ratio_cluster_over_serial"], 3) for r in runs]
+    out["rows_equal_serial"] = same
     text = json.dumps(out, indent=1)
     print(text)
     if a.json:
