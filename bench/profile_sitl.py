@@ -1,7 +1,7 @@
 """Where the SITL time goes: CPU µs per process per ms of sim time and per lockstep exchange
 (the scenario's exchange_dt_s), and optional cProfile dumps.
 
-    .venv/bin/python bench/profile_sitl.py [--durations 1 4] [--profile-dir D] [--scenario S]
+    .venv/bin/python bench/profile_sitl.py [--durations 1 4] [--profile-dir D] [--scenario S] [--n N]
                                                 [--bus-mode peer|client]
 
 Starts the same processes as ``hexa-fleet run`` (zenoh router, hexa-sim, N hexa-autopilot; argv
@@ -82,11 +82,13 @@ def run(duration_s: float, n: int, run_dir: Path, profile_dir: Path | None, scen
 def main() -> int:
     p = argparse.ArgumentParser()
     p.add_argument("--durations", type=float, nargs=2, default=[1.0, 4.0])
-    p.add_argument("--n", type=int, default=4)
+    p.add_argument("--n", type=int, help="vehicles (default: all of the scenario's)")
     p.add_argument("--profile-dir", type=Path)
     p.add_argument("--scenario", default=SCENARIO)
     p.add_argument("--bus-mode", choices=("peer", "client"), default="client")
     a = p.parse_args()
+    if a.n is None:
+        a.n = len(load_scenario(a.scenario).fleet.spawns)
     runs = []
     for d in a.durations:
         with tempfile.TemporaryDirectory() as td:
