@@ -227,7 +227,8 @@ def _build(v: dict[str, float], src: str, instance: int) -> ControllerParams:
                       sigmabar=v[f"POS_SB_{n}"], varpi1=v[f"POS_W1_{n}"], varpi2=v[f"POS_W2_{n}"],
                       phi=v["POS_PHI"], smd=SmdParams(eps0=v[f"POS_E0_{n}"], eps1=v[f"POS_E1_{n}"]), dsc=dsc,
                       use_dsc=bool(v["POS_DIFF"]), dsc_classic_s2=bool(v["POS_DSC_S2"]),
-                      accel_ff=bool(v["POS_FF_EN"]), denom_min_m2=v["POS_DEN_MIN"], rbf=rbf)
+                      accel_ff=bool(v["POS_FF_EN"]), denom_min_m2=v["POS_DEN_MIN"],
+                      xi_bound=bool(v["POS_XI_BOUND"]), rbf=rbf)
         for n in AXES)
     limits = ThrustAttitudeLimits(floor_frac=v["LIM_VFLOOR"], tilt_max_rad=v["LIM_TILT_RAD"],
                                   tilt_mode=TILT_MODES[int(v["LIM_TILT_MODE"])],

@@ -22,6 +22,19 @@ Variants (parameters, all off by default = the paper):
   fed forward and only a1 − ẏ_d is differentiated (the SMD with ε = 0.2 cannot follow ÿ_d).
   With classic DSC s2 the filtered value is then a_f + ẏ_d.
 
+Bounded barrier gain (``stiffness_max`` > 0; 0 = the paper): eq. (35)'s ξ s1 is a pure
+stiffness on top of the linear terms, and a cascade whose total position stiffness
+K = (c2 + ½)(c1 + c̄) + ξ passes the attitude loop's K_crit oscillates with growing amplitude
+(docs/envelope_mechanism.md). With ``stiffness_max`` = K_crit (autopilot/core/outer_loop_stability.py)
+ξ is used as min(ξ, K_crit − (c2 + ½)(c1 + c̄)) (floored at 0) in (30), (32) and (35): inside the
+budget the law is the paper's; beyond it the barrier term is the largest spring the loop holds,
+and at or beyond the barrier it stays finite (no runaway of the guard's clamped ξ). ``xi`` in
+the output is the ξ used. With the bound, the spring's acceleration |ξ s1| in (35) is also
+capped at ``spring_max_mps2`` (half of what the thrust and tilt limits can give on the axis):
+after a large error (a vehicle pushed or started outside its envelope) the command then stays
+inside the actuators' range, the linear regime the stiffness budget assumes, and the vehicle
+returns at a bounded approach instead of saturating into a growing oscillation.
+
 Barrier guard (§3.3): if |s1| ≥ the active margin (or a margin ≤ 0) the constraint is
 violated; ``barrier_violated`` is set and the denominator of ξ is clamped to
 ``denom_min_m2`` > 0, so u stays finite. Margins in c̄ are floored at sqrt(denom_min_m2).
@@ -55,7 +68,10 @@ class BlfAxisParams:
     c1, c2 [1/s]; r1, r2, rbar: adaptation rates; sigma1, sigma2, sigmabar: leakages [1/s];
     varpi1, varpi2: tanh widths ϖ; phi: Φ inside c̄'s root [1/s²];
     smd: SMD gains (eq. 34); dsc: DSC time constant; use_dsc / dsc_classic_s2 / accel_ff:
-    variants (module docstring); denom_min_m2: floor of ξ's denominator [m²]; rbf: Ψ basis.
+    variants (module docstring); denom_min_m2: floor of ξ's denominator [m²];
+    xi_bound: the bounded barrier gain is asked for (POS_XI_BOUND); stiffness_max: its K_crit
+    [1/s²], and spring_max_mps2: the cap of |ξ s1| [m/s²], both set by the vehicle's
+    configuration from its loop and limits (module docstring; 0 = off); rbf: Ψ basis.
     """
 
     c1: float = 10.0
@@ -75,6 +91,9 @@ class BlfAxisParams:
     dsc_classic_s2: bool = False
     accel_ff: bool = False
     denom_min_m2: float = 1e-6
+    xi_bound: bool = False
+    stiffness_max: float = 0.0
+    spring_max_mps2: float = 0.0
     rbf: RbfBasis = PAPER_RBF
     k_floor_m: float = field(init=False)  # sqrt(denom_min_m2), floor of the margins in c̄ [m]
 
@@ -134,6 +153,10 @@ def blf_step(p: BlfAxisParams, st: BlfState, eta1_m: float, eta2_mps: float, yd_
     ra = ka_dot / ka_s
     rb = kb_dot / kb_s
     cbar = math.sqrt(rb * rb + ra * ra + p.phi)  # (31), square-root form
+    if p.stiffness_max > 0.0:  # bounded barrier gain (module docstring)
+        budget = p.stiffness_max - (p.c2 + 0.5) * (p.c1 + cbar)
+        if xi > budget:
+            xi = budget if budget > 0.0 else 0.0
     # (30): virtual control
     rbf = p.rbf
     theta1 = st.theta1
@@ -179,7 +202,11 @@ def blf_step(p: BlfAxisParams, st: BlfState, eta1_m: float, eta2_mps: float, yd_
     t2 = math.tanh(s2 * psi2 / varpi2)
     td = math.tanh(s2 / varpi2)
     d_hat, theta2 = st.d_hat, st.theta2
-    u = -mass_kg * (p.c2 * s2 + 0.5 * s2 - rate + d_hat * td + theta2 * psi2 * t2 + xs1)
+    spring = xs1  # the barrier's spring in (35), capped with the bound (module docstring)
+    cap = p.spring_max_mps2
+    if cap > 0.0 and (spring > cap or spring < -cap):
+        spring = cap if spring > 0.0 else -cap
+    u = -mass_kg * (p.c2 * s2 + 0.5 * s2 - rate + d_hat * td + theta2 * psi2 * t2 + spring)
     # (32), (36): forward Euler with this sample's values (§5.3)
     th1 = theta1 + dt_s * (p.r1 * xi * s1 * psi1 * t1 - p.sigma1 * theta1)
     dh = d_hat + dt_s * (p.rbar * s2 * td - p.sigmabar * d_hat)

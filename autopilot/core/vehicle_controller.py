@@ -29,6 +29,7 @@ Frames: world W z-up, body FLU (controller-spec §1.1); x_{i,q2} is the body rat
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 from typing import NamedTuple, Sequence
@@ -36,6 +37,7 @@ from typing import NamedTuple, Sequence
 from autopilot.core.attitude_consensus import (AttitudeChannelState, attitude_channel_commit,
                                                attitude_channel_step)
 from autopilot.core.mixer import Mixer, mix
+from autopilot.core.outer_loop_stability import critical_stiffness
 from autopilot.core.params import ControllerParams
 from autopilot.core.position_blf import BlfState, blf_step
 from autopilot.core.rbf import psi_from_sums
@@ -126,6 +128,37 @@ class VehicleControllerConfig:
         object.__setattr__(self, "gain_sum", self.leader_gain + sum(self.weights))
         object.__setattr__(self, "dt_outer_s", rates.outer_divisor * self.dt_s)
         object.__setattr__(self, "dt_inner_s", rates.inner_divisor * self.dt_s)
+        if any(a.xi_bound for a in self.params.position):  # the bounded barrier gain (position_blf.py)
+            att = self.params.attitude
+            bandwidth = min(att[0].c1, att[1].c1)
+            springs = _spring_caps(self.params)
+            position = tuple(dataclasses.replace(a, stiffness_max=_stiffness_budget(a.c2, self.dt_outer_s, bandwidth),
+                                                 spring_max_mps2=springs[n]) if a.xi_bound
+                             else dataclasses.replace(a, stiffness_max=0.0, spring_max_mps2=0.0)
+                             for n, a in enumerate(self.params.position))
+            object.__setattr__(self, "params", dataclasses.replace(self.params, position=position))
+
+
+def _stiffness_budget(c2: float, dt_outer_s: float, bandwidth_rps: float) -> float:
+    """K_crit of the axis (outer_loop_stability.py); a loop the model finds unstable even without
+    stiffness (gains a user set) gets a budget of ~0, i.e. no barrier term, rather than a crash
+    mid-flight on PARAM_SET."""
+    try:
+        return critical_stiffness(c2, dt_outer_s, bandwidth_rps)
+    except ValueError:
+        return 1e-9
+
+
+def _spring_caps(params: ControllerParams) -> tuple[float, float, float]:
+    """Half the acceleration the limits of eq. (25) leave per axis [m/s²] (0 = no cap): x, y
+    g tan(tilt max); z the smaller of (T_max - m g)/m and (m g - T_min)/m."""
+    lim, veh = params.limits, params.vehicle
+    g, m = veh.gravity_mps2, veh.mass_kg
+    horizontal = 0.5 * g * math.tan(lim.tilt_max_rad) if 0.0 < lim.tilt_max_rad < 0.5 * math.pi else 0.0
+    up = lim.thrust_max_n / m - g if lim.thrust_max_n > 0.0 else 0.0
+    down = g - lim.thrust_min_n / m if lim.thrust_min_n > 0.0 else 0.0
+    vertical = 0.5 * min(up, down) if up > 0.0 and down > 0.0 else 0.0
+    return horizontal, horizontal, vertical
 
 
 class OuterHold(NamedTuple):

@@ -139,6 +139,15 @@ POS_FF_EN:
   unit: '-'
   values: {0: 'off', 1: 'on'}
   description: feed the reference acceleration forward and differentiate a1 - yd_dot only (spec §9 design rule); 0 = paper
+POS_XI_BOUND:
+  group: position
+  type: int
+  default: 0
+  min: 0
+  max: 1
+  unit: '-'
+  values: {0: off, 1: derived}
+  description: 'bounded barrier gain: 0 = the paper; 1 = xi <= K_crit - (c2+1/2)(c1+cbar), K_crit of the sampled cascade model (outer_loop_stability.py)'
 POS_DEN_MIN: {group: position, type: float, default: 1.0e-06, min: 1.0e-12, max: 0.01, unit: m^2, description: 'floor of the denominator of xi at/after the barrier, eq. (29) guard (spec §3.3)'}
 # --- rbf ---
 RBF_NODES: {group: rbf, type: int, default: 7, min: 1, max: 101, unit: '-', description: number of Gaussian nodes (odd) of every Psi (spec §4)}

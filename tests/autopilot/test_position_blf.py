@@ -160,3 +160,50 @@ def test_smd_with_fast_gains_differentiates_a1():
         yd, ydd, yddd = sin_ref(t)
         out, st = blf_step(p, st, yd, ydd, yd, ydd, yddd, paper_x_margins(t), M, dt)
     assert out.a1_dot == pytest.approx(-0.5 * math.sin(t), abs=0.01)
+
+
+def test_bounded_barrier_gain_caps_xi_at_the_stiffness_budget():
+    """stiffness_max = K: ξ is min(1/(k² − s1²), K − (c2 + ½)(c1 + c̄)), and at or beyond the barrier
+    the force stays the budget's spring instead of the guard's 1/denom_min."""
+    import dataclasses
+    p = dataclasses.replace(BlfAxisParams(c1=1.0, c2=5.0), stiffness_max=50.0)
+    margins = (0.5, 0.1, 0.0, 0.0)
+    cbar = math.sqrt(0.1)
+    budget = 50.0 - 5.5 * (1.0 + cbar)
+    # inside the budget: the paper's ξ (s1 = 0.01 on the lower side: 1/(0.25 - 1e-4))
+    out, _ = blf_step(p, BlfState(), -0.01, 0.0, 0.0, 0.0, 0.0, margins, M, 0.02)
+    assert out.xi == pytest.approx(1.0 / (0.25 - 1e-4), rel=1e-12)
+    # upper side, 1/(0.01 - 0.0025) = 133 > budget: capped
+    out, _ = blf_step(p, BlfState(), 0.05, 0.0, 0.0, 0.0, 0.0, margins, M, 0.02)
+    assert out.xi == pytest.approx(budget, rel=1e-12)
+    # beyond the barrier: still the budget, and u finite and of the spring's size
+    out, _ = blf_step(p, BlfState(), 0.2, 0.0, 0.0, 0.0, 0.0, margins, M, 0.02)
+    assert out.barrier_violated and out.xi == pytest.approx(budget, rel=1e-12)
+    a1 = -(1.0 + cbar) * 0.2
+    s2 = 0.0 - a1
+    assert out.u_n == pytest.approx(-M * (5.5 * s2 + budget * 0.2), rel=1e-9)
+    # off (the paper): the guard's clamp
+    out, _ = blf_step(BlfAxisParams(c1=1.0, c2=5.0), BlfState(), 0.2, 0.0, 0.0, 0.0, 0.0, margins, M, 0.02)
+    assert out.xi == pytest.approx(1e6)
+
+
+def test_the_spring_cap_limits_only_the_barrier_term():
+    import dataclasses
+    p = dataclasses.replace(BlfAxisParams(c1=1.0, c2=5.0), stiffness_max=1e9, spring_max_mps2=2.0)
+    margins = (0.5, 0.5, 0.0, 0.0)
+    s1 = 0.4  # ξ s1 = 0.4 / (0.25 - 0.16) = 4.44 m/s² > 2
+    out, _ = blf_step(p, BlfState(), s1, 0.0, 0.0, 0.0, 0.0, margins, M, 0.02)
+    a1 = -(1.0 + math.sqrt(0.1)) * s1
+    assert out.xi == pytest.approx(1.0 / 0.09, rel=1e-12)          # ξ itself is the paper's here
+    assert out.u_n == pytest.approx(-M * (5.5 * (0.0 - a1) + 2.0), rel=1e-12)
+    out, _ = blf_step(p, BlfState(), -s1, 0.0, 0.0, 0.0, 0.0, margins, M, 0.02)
+    assert out.u_n == pytest.approx(-M * (5.5 * a1 - 2.0), rel=1e-12)
+
+
+def test_the_flight_presets_spring_caps_are_half_the_limits():
+    """x, y: g tan(0.6 rad) / 2; z: the smaller of (35 N/2 kg - g) and (g - 3.9 N/2 kg), halved."""
+    from autopilot.core.params import load_params
+    from autopilot.core.vehicle_controller import _spring_caps
+    g = 9.81
+    assert _spring_caps(load_params("flight", 0)) == pytest.approx(
+        (g * math.tan(0.6) / 2, g * math.tan(0.6) / 2, min(35.0 / 2 - g, g - 3.9 / 2) / 2), rel=1e-12)

@@ -71,9 +71,13 @@ common:
   POS_C2_X: 5.0
   POS_C2_Y: 5.0
   POS_C2_Z: 5.0
-  POS_R1_X: 0.1
-  POS_R1_Y: 0.1
-  POS_R1_Z: 0.1
+  # no step-1 adaptation (issue 15): on a rigid body step 1 is exact kinematics (eta1' = eta2),
+  # there is no g_{n,1} for Theta1 to learn, and its tanh(xi s1 Psi1/varpi1) is a relay whose
+  # amplitude grows with xi: at 0.75x the paper's margins it stepped the velocity reference by
+  # 0.87 m/s per sign change of s1 and threw the cascade out (docs/envelope_mechanism.md)
+  POS_R1_X: 0.0
+  POS_R1_Y: 0.0
+  POS_R1_Z: 0.0
   POS_S1_X: 1.5
   POS_S1_Y: 1.5
   POS_S1_Z: 1.5
@@ -102,6 +106,10 @@ common:
   POS_E1_Y: 0.2
   POS_E1_Z: 0.2
   POS_PHI: 0.1
+  # bounded barrier gain (issue 15): xi <= K_crit - (c2+1/2)(c1+cbar), K_crit of the sampled
+  # cascade model (autopilot/core/outer_loop_stability.py; ~50 1/s^2 here, the simulation's
+  # 52-58): the barrier's stiffness never outruns the attitude loop (docs/envelope_mechanism.md)
+  POS_XI_BOUND: 1
   POS_DIFF: 0
   POS_DSC_TAU: 0.05
   POS_DSC_S2: 0

@@ -1,0 +1,15 @@
+# tight_envelopes.yaml with the flight preset's issue-15 changes off: step-1 adaptation at the
+# paper's rate (POS_R1 0.1) and the paper's unbounded barrier gain (POS_XI_BOUND 0), i.e. the
+# preset before issue 15. Same points; the before half of docs/envelope_mechanism.md's map.
+#   .venv/bin/hexa-fleet sweep missions/sweeps/tight_envelopes_before.yaml --out runs/tight-envelopes-before
+name: tight-envelopes-before
+scenario: ../fleet_flight.yaml
+axes:
+  envelope_scale: [0.5, 0.6, 0.75, 0.9, 1.0]
+  wind.mean_w_mps: [[0, 0, 0], [1.5, 0, 0], [3, 0, 0]]
+  seed: [1, 2, 3, 4, 5, 6, 7, 8, 9, 10]
+  strategy: [relative]
+  params.POS_R1_X: [0.1]
+  params.POS_R1_Y: [0.1]
+  params.POS_R1_Z: [0.1]
+  params.POS_XI_BOUND: [0]
