@@ -133,11 +133,19 @@ def run(argv: list[str] | None) -> int:
                 return str(err)
             return None
 
+        envelope_check = None
+        if scenario.mode == "cascade":  # the decoupled paper loop has no attitude loop to outrun
+            from autopilot.core.envelope_feasibility import envelope_problem
+
+            def envelope_check(m):
+                p = view["params"]
+                return envelope_problem(m, p, p.rates.outer_divisor * scenario.fleet.dt_s)
+
         try:
             link = GroundLink(GroundLinkConfig(a.instance, a.ground_host, a.gcs_port, a.gcs_remote_port, a.api_port,
                                                a.api_remote_port, a.home_lat, a.home_lon, a.home_alt,
                                                ground_contact=scenario.fleet.plant.kind == "rigid"),
-                              entries, setter)
+                              entries, setter, envelope_check)
         except OSError as err:
             raise ConfigError(err.strerror or str(err)) from None
         from autopilot.core.nav_plan import GeoHome

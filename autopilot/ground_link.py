@@ -21,7 +21,9 @@ from typing import Callable, NamedTuple
 
 from autopilot.ground.command_protocol import (CommandServer, MessageIntervalRequested, MissionCurrentRequested,
                                                VehicleStatus)
-from autopilot.ground.mission_protocol import MissionServer
+from autopilot.ground.mission_protocol import MissionServer, validate_mission
+from contracts.ground.mission_items import PlanError
+from contracts.mission import Mission
 from autopilot.ground.param_protocol import ParamEntry, ParamServer
 from contracts.ground.dialect import mavlink2 as M
 from contracts.ground.mission_transfer import MISSION
@@ -122,8 +124,13 @@ class GroundLink:
     """The ground link of one vehicle (start() runs its thread; stop() ends it)."""
 
     def __init__(self, cfg: GroundLinkConfig, params: Callable[[], list[ParamEntry]],
-                 param_setter: Callable[[str, float], "str | None"]) -> None:
+                 param_setter: Callable[[str, float], "str | None"],
+                 envelope_check: Callable[[Mission], "str | None"] | None = None) -> None:
+        """``envelope_check(mission)``: None if the vehicle can hold the mission's envelope, else
+        the reason (autopilot/core/envelope_feasibility.py); run at upload (refused: MISSION_ACK
+        INVALID + STATUSTEXT) and at arming (refused: COMMAND_ACK DENIED + STATUSTEXT)."""
         self.cfg = cfg
+        self.envelope_check = envelope_check
         self.sysid = cfg.instance + 1
         i = cfg.instance
         self.ports = [_Port("GCS", cfg.host, cfg.gcs_local_port + i, cfg.gcs_remote_port, self.sysid)]
@@ -135,7 +142,7 @@ class GroundLink:
         self.events: collections.deque = collections.deque()      # link -> flight loop
         self.events_out: collections.deque = collections.deque()  # flight loop -> link
         self.snapshot: Snapshot | None = None
-        self.missions = MissionServer(self.sysid)
+        self.missions = MissionServer(self.sysid, validators={MISSION: self._validate_mission})
         self.params = ParamServer(self.sysid, params, self._set_param(param_setter))
         no_ground = "the decoupled paper plant has no ground to take off from or land on"
         self.commands = CommandServer(self.sysid, UID_BASE + self.sysid, self._arm_check,
@@ -184,11 +191,25 @@ class GroundLink:
             return reason
         return set_param
 
+    def _validate_mission(self, items):
+        """The MISSION validator: decoded as every vehicle decodes it, then the envelope against
+        this vehicle's loop (``envelope_check``)."""
+        mission, nav = validate_mission(items)
+        if mission is not None and self.envelope_check is not None:
+            reason = self.envelope_check(mission)
+            if reason is not None:
+                raise PlanError(M.MAV_MISSION_INVALID, None, f"envelope not holdable: {reason}")
+        return mission, nav
+
     def _arm_check(self) -> str | None:
         decoded = self.missions.decoded(MISSION)
         mission, nav = (decoded[0], decoded[1]) if decoded else (None, [])
         if mission is None and not nav:
             return "no mission loaded (a helix with its envelope, or ordinary items)"
+        if mission is not None and self.envelope_check is not None:
+            reason = self.envelope_check(mission)  # parameters may have changed since the upload
+            if reason is not None:
+                return f"envelope not holdable: {reason}"
         s = self.snapshot
         if s is None:
             return "no state from the simulator yet"

@@ -25,9 +25,10 @@ def free_port(kind: int = socket.SOCK_DGRAM) -> int:
         return s.getsockname()[1]
 
 
-def one_vehicle_scenario(tmp: Path) -> Path:
-    d = yaml.safe_load((REPO / "missions" / "paper_scenario.yaml").read_text())
-    d["mission"] = str(REPO / "missions" / "paper_helix.yaml")
+def one_vehicle_scenario(tmp: Path, scenario: str = "paper_scenario.yaml", mission: str = "paper_helix.yaml") -> Path:
+    """The first vehicle of ``missions/<scenario>`` alone (its own leader), flying ``missions/<mission>``."""
+    d = yaml.safe_load((REPO / "missions" / scenario).read_text())
+    d["mission"] = str(REPO / "missions" / mission)
     d["graph"] = {"leader_gains": [1], "adjacency": [[0]]}
     d["vehicles"] = d["vehicles"][:1]
     p = tmp / "one.yaml"
@@ -51,8 +52,8 @@ def _spawn(argv, log: Path):
                             env={**os.environ, "PYTHONUNBUFFERED": "1"}), fh
 
 
-def start_vehicle(tmp: Path) -> Vehicle:
-    scen = one_vehicle_scenario(tmp)
+def start_vehicle(tmp: Path, scenario: str = "paper_scenario.yaml", mission: str = "paper_helix.yaml") -> Vehicle:
+    scen = one_vehicle_scenario(tmp, scenario, mission)
     lock = free_port(socket.SOCK_STREAM)
     g, tel, api, api_rem = free_port(), free_port(), free_port(), free_port()
     sim, f1 = _spawn([PY, "-m", "simulator.cli", "--scenario", str(scen), "--base-port", str(lock), "--forever",

@@ -1,0 +1,81 @@
+"""Can this vehicle hold this envelope? The upload and arming check of a cascade vehicle
+(issue 15; docs/envelope_mechanism.md).
+
+Per axis n and instant t of the helix (every ``SCAN_STEP_S``), with the vehicle's own gains and
+loop rates, at the tighter side's margin k(t) = min(k_a, k_b):
+
+    K_req(t) = (c2 + ½)(c1 + c̄(t)) + 1/k(t)²       the position stiffness the paper's law asks
+                                                     for on the reference (ξ at s1 = 0, eq. 29)
+    K_crit   = critical_stiffness(c2, T_outer, ATT_C1)   what the cascade holds (outer_loop_stability.py)
+
+* Paper barrier (POS_XI_BOUND 0): the envelope is refused where K_req > K_crit (spec §9's design
+  rule, sampled): the loop cannot hold it (docs/envelope_mechanism.md: a constant margin whose
+  K_req passes K_crit diverges). The reason names the margin, the time, both stiffnesses and
+  what makes it feasible (the bound, or the margin at which K_req = K_crit).
+* Bounded barrier (POS_XI_BOUND 1): the loop is stable at any margin; what it cannot do is keep
+  the error below the margin. Against a steady disturbance acceleration POS_DIST_ACC [m/s²] the
+  error on the reference is POS_DIST_ACC / K_eff with K_eff = min(K_req, K_crit): a margin at or
+  below it is refused, with the margin the loop needs.
+
+The paper's decoupled mode is not checked: its position loop drives the model (24) directly,
+there is no attitude loop in between.
+"""
+from __future__ import annotations
+
+import math
+
+from autopilot.core.outer_loop_stability import critical_stiffness
+from autopilot.core.params import ControllerParams
+from contracts.mission import Mission
+
+#: the scan step over the helix [s] (the paper's tightest instants last tenths of a second)
+SCAN_STEP_S = 0.01
+AXES = ("x", "y", "z")
+
+
+def envelope_problem(mission: Mission, params: ControllerParams, dt_outer_s: float) -> str | None:
+    """None if the vehicle (``params``, outer-loop period ``dt_outer_s``) can hold ``mission``'s
+    envelope, else one line saying why and what would make it feasible (module docstring)."""
+    att = params.attitude
+    bandwidth = min(att[0].c1, att[1].c1)
+    disturbance = params.value("POS_DIST_ACC")
+    steps = int(mission.helix.duration_s / SCAN_STEP_S) + 1
+    for n, ax in enumerate(AXES):
+        p = params.position[n]
+        name = ax.upper()
+        try:
+            k_crit = critical_stiffness(p.c2, dt_outer_s, bandwidth)
+        except ValueError as err:
+            return f"{ax}: {err}: lower POS_C2_{name} or raise ATT_C1_R/P"
+        worst = None  # (excess, t, k, K_req, base) of the worst instant
+        for j in range(steps):
+            t = j * SCAN_STEP_S
+            ka, kb, ka_dot, kb_dot = mission.margins(n, t)
+            k = min(ka, kb)
+            if k <= 0.0:
+                continue  # check_mission refuses an envelope that does not contain its reference
+            cbar = math.sqrt((ka_dot / ka) ** 2 + (kb_dot / kb) ** 2 + p.phi)
+            base = (p.c2 + 0.5) * (p.c1 + cbar)
+            k_req = base + 1.0 / (k * k)
+            if p.xi_bound:
+                k_eff = min(k_req, max(k_crit, base))
+                excess = disturbance / k_eff - k
+            else:
+                excess = k_req - k_crit
+            if excess > 0.0 and (worst is None or excess > worst[0]):
+                worst = (excess, t, k, k_req, base)
+        if worst is None:
+            continue
+        _, t, k, k_req, base = worst
+        loop = (f"ATT_C1 {bandwidth:g} rad/s, POS_C2_{name} {p.c2:g} 1/s, outer loop {1.0 / dt_outer_s:g} Hz")
+        if p.xi_bound:
+            need = disturbance / min(k_req, max(k_crit, base))
+            return (f"{ax}: the {k * 1e3:.1f} mm margin at t = {t:.2f} s is below the {need * 1e3:.1f} mm this vehicle "
+                    f"holds against POS_DIST_ACC {disturbance:g} m/s^2 (stiffness {min(k_req, max(k_crit, base)):.0f} "
+                    f"1/s^2; {loop}): widen it to more than {need * 1e3:.1f} mm")
+        room = k_crit - base
+        fix = (f"set POS_XI_BOUND 1 or widen it to at least {1.0 / math.sqrt(room):.3f} m" if room > 0.0
+               else f"set POS_XI_BOUND 1, or lower POS_C1_{name}/POS_C2_{name}")
+        return (f"{ax}: the {k:.3f} m margin at t = {t:.2f} s needs a position stiffness of {k_req:.0f} 1/s^2, "
+                f"above the {k_crit:.0f} 1/s^2 this vehicle's cascade holds ({loop}): {fix}")
+    return None
