@@ -38,7 +38,7 @@ def envelope_problem(mission: Mission, params: ControllerParams, dt_outer_s: flo
     envelope, else one line saying why and what would make it feasible (module docstring)."""
     att = params.attitude
     bandwidth = min(att[0].c1, att[1].c1)
-    disturbance = params.value("POS_DIST_ACC")
+    disturbance = params.disturbance_mps2
     steps = int(mission.helix.duration_s / SCAN_STEP_S) + 1
     for n, ax in enumerate(AXES):
         p = params.position[n]

@@ -90,6 +90,7 @@ class ControllerParams:
     rates: RateParams
     vehicle: VehicleModel
     rbf: RbfBasis
+    disturbance_mps2: float  # POS_DIST_ACC: what an envelope must absorb (envelope_feasibility.py)
     values: tuple[tuple[str, float], ...]
     source: str
     instance: int
@@ -237,6 +238,7 @@ def _build(v: dict[str, float], src: str, instance: int) -> ControllerParams:
                            gravity_mps2=v["VEH_GRAV"])
     return ControllerParams(attitude=attitude, trigger=trigger, position=position,  # type: ignore[arg-type]
                             limits=limits, rates=RateParams(inner, outer), vehicle=vehicle, rbf=rbf,
+                            disturbance_mps2=v["POS_DIST_ACC"],
                             values=tuple((name, v[name]) for name in table()), source=src, instance=instance)
 
 
