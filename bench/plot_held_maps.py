@@ -41,14 +41,15 @@ def main() -> int:
     ap.add_argument("--y", required=True)
     ap.add_argument("--x", required=True)
     ap.add_argument("--out", required=True, type=Path)
-    ap.add_argument("--titles")
+    ap.add_argument("--titles", help="panel titles, comma-separated")
     a = ap.parse_args()
     titles = a.titles.split(",") if a.titles else [d.name for d in a.dirs]
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(1, len(a.dirs), figsize=(4.6 * len(a.dirs), 4), squeeze=False)
+    fig, axes = plt.subplots(1, len(a.dirs), figsize=(5.4 * len(a.dirs), 4), squeeze=False)
+    fig.subplots_adjust(wspace=0.35)
     out = {}
     for ax, d, title in zip(axes[0], a.dirs, titles):
         ys, xs, cells = held_table(d, a.y, a.x)

@@ -1,0 +1,12 @@
+# Below what the upload check accepts (issue 15): tight_envelopes.yaml's flight at 0.1x-0.3x
+# the paper's margins (x/y 9-27 mm at the tightest instants). The in-process runner flies an
+# envelope as given; a SITL vehicle refuses 0.1x at upload (9 mm, below the 10 mm it holds
+# against POS_DIST_ACC 0.5 m/s^2; autopilot/core/envelope_feasibility.py).
+#   .venv/bin/hexa-fleet sweep missions/sweeps/tight_envelopes_below.yaml --out runs/tight-envelopes-below
+name: tight-envelopes-below
+scenario: ../fleet_flight.yaml
+axes:
+  envelope_scale: [0.1, 0.15, 0.2, 0.3]
+  wind.mean_w_mps: [[0, 0, 0], [1.5, 0, 0], [3, 0, 0]]
+  seed: [1, 2, 3, 4, 5]
+  strategy: [relative]
