@@ -10,9 +10,9 @@ unless ``--wind`` / ``--noise``, with the envelope margins scaled about the refe
 ``thrust_attitude`` as ``vehicle_controller`` calls them (the controller itself is unchanged).
 Per scale it writes ``OUT/scale_S.npz`` (per outer sample, vehicle, axis: t, s1, active
 margin k, ξ, a1, s2, Θ̂1, Θ̂2, d̂, ȧ1 estimate, u; per vehicle: roll/pitch reference and
-measured, thrust, limited flag) and prints JSON: per vehicle, the first time each quantity
-leaves the band the run held during its first tight instant, the first violation, and the
-relay amplitudes Θ̂1Ψ1, d̂, Θ̂2Ψ2 against the linear terms.
+measured, thrust, limited flag) and prints JSON: per case whether and when the run diverged,
+per vehicle the first outer sample outside its envelope, the first sample the limits of eq. (25)
+bound, and the largest ξ, |Θ̂1| and tilt error (the traces themselves are in the .npz).
 """
 from __future__ import annotations
 
@@ -131,14 +131,6 @@ def arrays(rec: Recorder, n: int, dt_outer: float) -> dict[str, np.ndarray]:
     return out
 
 
-def first_departure(x: np.ndarray, t: np.ndarray, ref_window: slice, factor: float = 2.0) -> float | None:
-    """First time |x| exceeds ``factor`` x its maximum over ``ref_window`` (the first tight instant)."""
-    band = factor * float(np.max(np.abs(x[ref_window]))) + 1e-12
-    idx = np.flatnonzero(np.abs(x) > band)
-    idx = idx[idx >= ref_window.stop]
-    return float(t[idx[0]]) if idx.size else None
-
-
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--scales", default="0.75,0.9")
@@ -165,30 +157,17 @@ def main() -> int:
         d = arrays(rec, n, dt_outer)
         np.savez_compressed(a.out / f"{kind}_{s:g}.npz", **d)
         t = d["t_s"]
-        first_tight = slice(0, int(round(2.5 / dt_outer)))  # covers y's tight start (t = 0) and x's at 1.77 s
         per_vehicle = []
         for i in range(n):
-            v = report["vehicles"][i]
             frac = np.abs(d["s1_m"][:, i, :]) / np.maximum(d["k_m"][:, i, :], 1e-9)
             out_idx = np.flatnonzero(np.any(frac >= 1.0, axis=1))
-            tilt_err = d["tilt_rad"][:, i, :] - d["tilt_ref_rad"][:, i, :]
-            quantities = {
-                "s1/k": frac.max(axis=1),
-                "xi*s1 [m/s^2]": np.max(np.abs(d["xi"][:, i, :] * d["s1_m"][:, i, :]), axis=1),
-                "s2 [m/s]": np.max(np.abs(d["s2_mps"][:, i, :2]), axis=1),
-                "tilt reference [rad]": np.max(np.abs(d["tilt_ref_rad"][:, i, :]), axis=1),
-                "tilt error [rad]": np.max(np.abs(tilt_err), axis=1),
-                "theta1": np.max(np.abs(d["theta1"][:, i, :2]), axis=1),
-                "theta2": np.max(np.abs(d["theta2"][:, i, :2]), axis=1),
-                "d_hat": np.max(np.abs(d["d_hat"][:, i, :2]), axis=1),
-                "a1_dot estimate [m/s^2]": np.max(np.abs(d["a1_dot"][:, i, :2]), axis=1),
-            }
             per_vehicle.append({
                 "vehicle": i + 1,
                 "diverged_at_s": report.get("diverged_at_s"),
                 "first_violation_s": float(t[out_idx[0]]) if out_idx.size else None,
-                "first_departure_s (2x the first tight instant's max)":
-                    {k: first_departure(x, t, first_tight) for k, x in quantities.items()},
+                "max_xi": float(d["xi"][:, i, :].max()),
+                "max_theta1": float(np.abs(d["theta1"][:, i, :]).max()),
+                "max_tilt_error_rad": float(np.abs(d["tilt_rad"][:, i, :] - d["tilt_ref_rad"][:, i, :]).max()),
                 "limited_first_s": float(t[np.flatnonzero(d["limited"][:, i])[0]]) if d["limited"][:, i].any() else None,
             })
         result["scales"][f"{kind} {s:g}"] = {"diverged_at_s": report.get("diverged_at_s"), "vehicles": per_vehicle}

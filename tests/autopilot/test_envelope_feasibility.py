@@ -1,6 +1,7 @@
 """The upload/arming check against the sampled design rule (autopilot/core/envelope_feasibility.py),
 re-derived here for the paper's envelope (controller-spec §5.4) with numpy."""
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -10,8 +11,6 @@ from autopilot.core.outer_loop_stability import critical_stiffness
 from autopilot.core.params import load_params
 from contracts.mission_file import load_mission
 from fleet.envelope_scale import scale_envelope
-
-from pathlib import Path
 
 MISSION = Path(__file__).resolve().parents[2] / "missions" / "paper_helix_fleet.yaml"
 

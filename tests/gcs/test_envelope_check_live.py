@@ -62,7 +62,7 @@ def test_an_envelope_the_loop_cannot_hold_is_refused_at_upload_and_the_plan_kept
     assert code == 0
     # a tenth of the paper's margins: 9 mm at the tightest instants, below the 10 mm the bounded
     # loop holds against POS_DIST_ACC 0.5 m/s^2 at its K_crit ~ 50 1/s^2
-    code, out, err = run(capsys, vehicle, "upload", str(scaled_plan(tmp_path, 0.1)))
+    code, _, err = run(capsys, vehicle, "upload", str(scaled_plan(tmp_path, 0.1)))
     assert code == 1
     lines = err.strip().splitlines()
     assert len(lines) == 1 and "upload rejected MAV_MISSION_INVALID: " in lines[0], err
@@ -76,7 +76,7 @@ def test_arming_is_refused_when_a_parameter_makes_the_stored_envelope_unholdable
     try:
         # the paper's unbounded barrier: the 90 mm margin needs a stiffness of 130 1/s^2 > K_crit
         assert run(capsys, vehicle, "params", "set", "POS_XI_BOUND", "0")[0] == 0
-        code, out, err = run(capsys, vehicle, "arm")
+        code, _, err = run(capsys, vehicle, "arm")
         assert code == 1
         assert "arm rejected MAV_RESULT_DENIED" in err and "envelope not holdable: x: the 0.090 m margin" in err, err
         assert "set POS_XI_BOUND 1 or widen it to at least 0.153 m" in err
