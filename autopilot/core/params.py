@@ -84,7 +84,8 @@ class ControllerParams:
     """
 
     attitude: tuple[AttitudeChannelParams, AttitudeChannelParams, AttitudeChannelParams]
-    trigger: TriggerParams
+    trigger: TriggerParams       # roll and pitch (and yaw unless TRIG_LAMBDA_Y / TRIG_MU_Y are set)
+    trigger_yaw: TriggerParams   # yaw
     position: tuple[BlfAxisParams, BlfAxisParams, BlfAxisParams]
     limits: ThrustAttitudeLimits
     rates: RateParams
@@ -207,20 +208,26 @@ def _build(v: dict[str, float], src: str, instance: int) -> ControllerParams:
     if tmin > 0.0 and tmax > 0.0 and tmin >= tmax:
         raise ConfigError(f"{src}: LIM_THR_MIN_N: {tmin:g} N must be below LIM_THR_MAX_N = {tmax:g} N")
     rbf = RbfBasis(n_nodes=n_nodes, centre_max=v["RBF_CMAX"], width=v["RBF_WIDTH"], divisor_factor=v["RBF_DIV"])
+    def channel_trigger(lam: float, mu: float) -> TriggerParams:
+        return TriggerParams(strategy=STRATEGIES[int(v["TRIG_STRATEGY"])], lam=lam, mu=mu,
+                             m_fix=v["TRIG_MFIX_K"] * mu, switch_level=v["TRIG_D"],
+                             m_sw=v["TRIG_MSW_K"] * (lam * v["TRIG_D"] + mu))
+
     lam, mu = v["TRIG_LAMBDA"], v["TRIG_MU"]
-    mu_bar = v["TRIG_MUBAR_K"] * mu / (1.0 - lam)
-    trigger = TriggerParams(strategy=STRATEGIES[int(v["TRIG_STRATEGY"])], lam=lam, mu=mu,
-                            m_fix=v["TRIG_MFIX_K"] * mu, switch_level=v["TRIG_D"],
-                            m_sw=v["TRIG_MSW_K"] * (lam * v["TRIG_D"] + mu))
+    trigger = channel_trigger(lam, mu)
+    # yaw's own threshold (0 = the common one): yaw has a fraction of roll/pitch's authority
+    trigger_yaw = channel_trigger(v["TRIG_LAMBDA_Y"] or lam, v["TRIG_MU_Y"] or mu)
+    lams = (lam, lam, trigger_yaw.lam)
+    mu_bars = tuple(v["TRIG_MUBAR_K"] * tp.mu / (1.0 - tp.lam) for tp in (trigger, trigger, trigger_yaw))
     ff = bool(v["ATT_FF_EN"])
     attitude = tuple(
         AttitudeChannelParams(c1=v[f"ATT_C1_{q}"], c2=v[f"ATT_C2_{q}"], r1=v[f"ATT_R1_{q}"],
                               sigma1=v[f"ATT_S1_{q}"], r2=v[f"ATT_R2_{q}"], sigma2=v[f"ATT_S2_{q}"],
                               r_bar=v[f"ATT_RB_{q}"], sigma_bar=v[f"ATT_SB_{q}"], varpi1=v[f"ATT_W1_{q}"],
-                              varpi2=v[f"ATT_W2_{q}"], lam=lam, mu_bar=mu_bar, eps0=v[f"ATT_E0_{q}"],
+                              varpi2=v[f"ATT_W2_{q}"], lam=lams[k], mu_bar=mu_bars[k], eps0=v[f"ATT_E0_{q}"],
                               eps1=v[f"ATT_E1_{q}"], u_n=v[f"ATT_UN_{q}"], rbf=rbf, ref_rate_feedforward=ff,
                               ff_eps0=v["ATT_FF_E0"], ff_eps1=v["ATT_FF_E1"])
-        for q in CHANNELS)
+        for k, q in enumerate(CHANNELS))
     dsc = DscParams(tau_s=v["POS_DSC_TAU"])
     position = tuple(
         BlfAxisParams(c1=v[f"POS_C1_{n}"], c2=v[f"POS_C2_{n}"], r1=v[f"POS_R1_{n}"], sigma1=v[f"POS_S1_{n}"],
@@ -236,7 +243,8 @@ def _build(v: dict[str, float], src: str, instance: int) -> ControllerParams:
                                   thrust_min_n=tmin, thrust_max_n=tmax)
     vehicle = VehicleModel(mass_kg=v["VEH_MASS_KG"], inertia_kgm2=(v["VEH_JX"], v["VEH_JY"], v["VEH_JZ"]),
                            gravity_mps2=v["VEH_GRAV"])
-    return ControllerParams(attitude=attitude, trigger=trigger, position=position,  # type: ignore[arg-type]
+    return ControllerParams(attitude=attitude, trigger=trigger, trigger_yaw=trigger_yaw,  # type: ignore[arg-type]
+                            position=position,
                             limits=limits, rates=RateParams(inner, outer), vehicle=vehicle, rbf=rbf,
                             disturbance_mps2=v["POS_DIST_ACC"],
                             values=tuple((name, v[name]) for name in table()), source=src, instance=instance)

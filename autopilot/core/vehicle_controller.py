@@ -260,7 +260,7 @@ def vehicle_step(cfg: VehicleControllerConfig, st: VehicleControllerState, meas:
     b_i = cfg.leader_gain
     gain_sum = cfg.gain_sum
     weights = cfg.weights
-    trig_p = p.trigger
+    trig_ps = (p.trigger, p.trigger, p.trigger_yaw)
     att_p = p.attitude
     omega_b = meas.omega_b_rps
     # in-neighbours that have published, as (a_im, e_m, y_m); a silent one contributes nothing
@@ -296,7 +296,7 @@ def vehicle_step(cfg: VehicleControllerConfig, st: VehicleControllerState, meas:
         ap_q = att_p[q]
         psi1 = psi_from_sums(ap_q.rbf, n_psi, s1, s2)
         out = attitude_channel_step(ap_q, attitude[q], z1, psi1, y_i, omega_b[q], gain_sum, dt_in, att_ref[q])
-        held[q], fired[q], new_trig[q] = trigger_tick(trig_p, trigger[q], out.omega)
+        held[q], fired[q], new_trig[q] = trigger_tick(trig_ps[q], trigger[q], out.omega)
         pendings[q] = out.pending
     if cfg.mode == "decoupled":
         u = outer.u_w_n

@@ -69,6 +69,8 @@ TRIG_STRATEGY:
   description: event-trigger rule on the actuator link (spec §7)
 TRIG_LAMBDA: {group: trigger, type: float, default: 0.8, min: 0.001, max: 0.999, unit: '-', description: 'lambda_i: relative threshold gain, eqs. (13), (15); per vehicle'}
 TRIG_MU: {group: trigger, type: float, default: 0.05, min: 1.0e-06, max: 100.0, unit: rad/s^2, description: 'mu_i: absolute threshold floor, eq. (13); per vehicle'}
+TRIG_LAMBDA_Y: {group: trigger, type: float, default: 0.0, min: 0.0, max: 0.999, unit: '-', description: 'lambda of the yaw channel alone (0 = TRIG_LAMBDA): yaw has a fraction of roll/pitch authority'}
+TRIG_MU_Y: {group: trigger, type: float, default: 0.0, min: 0.0, max: 100.0, unit: rad/s^2, description: 'mu of the yaw channel alone (0 = TRIG_MU)'}
 TRIG_MUBAR_K: {group: trigger, type: float, default: 1.2, min: 1.0001, max: 100.0, unit: '-', description: mubar_i = K mu_i/(1 - lambda_i) in eq. (15); must exceed 1 (spec §2.7 choice 1.2)}
 TRIG_MFIX_K: {group: trigger, type: float, default: 1.0, min: 0.001, max: 1000.0, unit: '-', description: 'fixed rule: m_fix = K mu_i (spec §7 default K = 1)'}
 TRIG_D: {group: trigger, type: float, default: 1.0, min: 1.0e-06, max: 10000.0, unit: rad/s^2, description: 'switching rule: level D of |vartheta| where the rule switches (spec §7)'}

@@ -1,6 +1,7 @@
 # tight_envelopes.yaml with the flight preset's issue-15 changes off: step-1 adaptation at the
-# paper's rate (POS_R1 0.1) and the paper's unbounded barrier gain (POS_XI_BOUND 0), i.e. the
-# preset before issue 15. Same points; the before half of docs/envelope_mechanism.md's map.
+# paper's rate (POS_R1 0.1), the paper's unbounded barrier gain (POS_XI_BOUND 0), the trigger
+# and feed-forward as they were (lambda 0.5, mu 1 on every channel, ATT_FF_EN 1), i.e. the preset
+# before issue 15. Same points; the before half of docs/envelope_mechanism.md's map.
 #   .venv/bin/hexa-fleet sweep missions/sweeps/tight_envelopes_before.yaml --out runs/tight-envelopes-before
 name: tight-envelopes-before
 scenario: ../fleet_flight.yaml
@@ -13,3 +14,8 @@ axes:
   params.POS_R1_Y: [0.1]
   params.POS_R1_Z: [0.1]
   params.POS_XI_BOUND: [0]
+  params.TRIG_LAMBDA: [0.5]
+  params.TRIG_MU: [1.0]
+  params.TRIG_LAMBDA_Y: [0]
+  params.TRIG_MU_Y: [0]
+  params.ATT_FF_EN: [1]

@@ -204,14 +204,16 @@ def test_a_sweep_killed_half_way_resumes_where_it_was(tmp_path):
 
 def test_the_flight_acceptance_sweep_reproduces_the_committed_study(tmp_path, client):
     """missions/sweeps/flight_acceptance.yaml, seeds 1 and 2, with the flight preset as the study
-    flew it (before issue 15: step-1 adaptation r1 0.1, unbounded barrier gain, as params axes):
+    flew it (before issue 15: step-1 adaptation r1 0.1, unbounded barrier gain, trigger lambda 0.5 /
+    mu 1 on every channel, reference-rate feed-forward on; as params axes):
     the rows equal docs/flight_study.json (written by the retired bench/flight_study.py, an
     independent implementation of the same study) figure for figure."""
     data = yaml.safe_load((MISSIONS / "sweeps" / "flight_acceptance.yaml").read_text())
     data["scenario"] = str(MISSIONS / "flight_helix.yaml")
     data["axes"]["seed"] = [1, 2]
     data["axes"].update({f"params.POS_R1_{n}": [0.1] for n in "XYZ"})
-    data["axes"]["params.POS_XI_BOUND"] = [0]
+    data["axes"].update({"params.POS_XI_BOUND": [0], "params.TRIG_LAMBDA": [0.5], "params.TRIG_MU": [1.0],
+                         "params.ATT_FF_EN": [1]})
     path = tmp_path / "acc.yaml"
     path.write_text(yaml.safe_dump(data))
     rows, _ = run_sweep(load_sweep(path), tmp_path / "out", client=client)

@@ -89,6 +89,8 @@ def _check_events(report, hist, inner_div: int) -> None:
         assert list(v["events"].values()) == changed[:, i].sum(axis=0).tolist()
         assert v["samples"] == hist.n_ticks
     assert frac.max() <= EVENT_TARGET, frac
+    # issue 15: <= 10 % of the attitude-loop samples too (the trigger is checked only there)
+    assert (frac * inner_div).max() <= EVENT_TARGET, frac * inner_div
     assert frac.min() > 0.002                        # it still updates (not a frozen command)
 
 

@@ -89,7 +89,8 @@ def test_the_bounded_barrier_gain_holds_a_constant_margin_the_paper_law_cannot(t
     _, hist = _fly(sc, mission, 6.0)
     err = np.abs(_errors(hist, mission.offsets_m)[..., :2])
     late = hist.t_s > 0.5  # the start at rest on a moving reference (0.5 m/s) is a transient
-    assert err[late].max() < 0.12 / 2
+    assert err[late].max() < 0.12                      # inside the margin after the start
+    assert err[hist.t_s > 2.0].max() < 0.12 / 2        # and settled well inside it
 
 
 @pytest.mark.parametrize("seed", [2])

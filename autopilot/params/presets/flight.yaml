@@ -55,7 +55,10 @@ common:
   ATT_UN_R: 100.0
   ATT_UN_P: 100.0
   ATT_UN_Y: 6.0
-  ATT_FF_EN: 1
+  # own-reference-rate feed-forward off (issue 15): with the bounded barrier it no longer buys
+  # margin (15 s of flight_helix: 0.837 with, 0.838 without), and its differentiator on the 50 Hz
+  # reference staircase made most yaw events (955 -> 170; docs/envelope_mechanism.md)
+  ATT_FF_EN: 0
   ATT_FF_E0: 0.5
   ATT_FF_E1: 0.5
   # trigger (relative threshold, eq. 13)
@@ -128,5 +131,11 @@ common:
   RATE_OUTER_DIV: 20
   # relative trigger (phase 1, step 3), the same for every vehicle: no instances list, so the
   # preset serves a fleet of any size (missions/fleet16_flight.yaml)
-  TRIG_LAMBDA: 0.5
-  TRIG_MU: 1.0
+  # issue 15: roll/pitch lambda 0.7, mu 3 rad/s^2 (of u_N 100): the position loop's velocity noise
+  # in the attitude reference no longer fires every outer sample (events 17 % -> 9 % of the
+  # attitude-loop samples); yaw keeps lambda 0.5, mu 1 (u_N 6: a wider threshold drives its
+  # mubar relay, 1.2 mu/(1 - lambda)); docs/envelope_mechanism.md
+  TRIG_LAMBDA: 0.7
+  TRIG_MU: 3.0
+  TRIG_LAMBDA_Y: 0.5
+  TRIG_MU_Y: 1.0
