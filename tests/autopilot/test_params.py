@@ -159,3 +159,13 @@ def test_builtin_presets_all_load():
         for i in range(n):
             p = load_params(f.stem, i, {})
             assert math.isfinite(p.attitude[0].mu_bar)
+
+
+def test_yaw_trigger_threshold_defaults_to_the_common_one_and_sets_its_own_mubar():
+    p = load_params("paper", 0, {})
+    assert p.trigger_yaw == p.trigger and p.attitude[2].mu_bar == p.attitude[0].mu_bar
+    q = load_params("paper", 0, {"TRIG_LAMBDA": 0.7, "TRIG_MU": 3.0, "TRIG_LAMBDA_Y": 0.5, "TRIG_MU_Y": 1.0})
+    assert (q.trigger.lam, q.trigger.mu, q.trigger_yaw.lam, q.trigger_yaw.mu) == (0.7, 3.0, 0.5, 1.0)
+    k = q.value("TRIG_MUBAR_K")
+    assert q.attitude[0].mu_bar == pytest.approx(k * 3.0 / 0.3) and q.attitude[0].lam == 0.7
+    assert q.attitude[2].mu_bar == pytest.approx(k * 1.0 / 0.5) and q.attitude[2].lam == 0.5
