@@ -13,9 +13,11 @@ loop rates, at the tighter side's margin k(t) = min(k_a, k_b):
   K_req passes K_crit diverges). The reason names the margin, the time, both stiffnesses and
   what makes it feasible (the bound, or the margin at which K_req = K_crit).
 * Bounded barrier (POS_XI_BOUND 1): the loop is stable at any margin; what it cannot do is keep
-  the error below the margin. Against a steady disturbance acceleration POS_DIST_ACC [m/s²] the
-  error on the reference is POS_DIST_ACC / K_eff with K_eff = min(K_req, K_crit): a margin at or
-  below it is refused, with the margin the loop needs.
+  the error below the margin. Against an equivalent disturbance acceleration POS_DIST_ACC [m/s²]
+  the error on the reference is POS_DIST_ACC / K_eff with K_eff = min(K_req, K_crit): a margin at
+  or below it is refused, with the margin the loop needs. The default 1.0 m/s² is measured, not
+  modelled: the flight scenarios' gusts, noise and up to 3 m/s of mean wind put 14-25 mm of
+  error into the tightest instants (≈ 1.0 m/s² / K_crit; missions/sweeps/tight_envelopes_below.yaml).
 
 The paper's decoupled mode is not checked: its position loop drives the model (24) directly,
 there is no attitude loop in between.

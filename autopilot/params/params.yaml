@@ -150,7 +150,7 @@ POS_XI_BOUND:
   unit: '-'
   values: {0: off, 1: derived}
   description: 'bounded barrier gain: 0 = the paper; 1 = xi <= K_crit - (c2+1/2)(c1+cbar), K_crit of the sampled cascade model (outer_loop_stability.py)'
-POS_DIST_ACC: {group: position, type: float, default: 0.5, min: 0.0, max: 100.0, unit: m/s^2, description: 'steady disturbance acceleration an envelope must absorb (upload/arming check with POS_XI_BOUND 1; 0.5 = hexa_2kg drag in 5 m/s wind; 0 = no floor)'}
+POS_DIST_ACC: {group: position, type: float, default: 1.0, min: 0.0, max: 100.0, unit: m/s^2, description: 'equivalent disturbance an envelope must absorb: with POS_XI_BOUND 1 a margin <= POS_DIST_ACC/K_crit is refused at upload/arming (1.0: the flight scenarios to 3 m/s of wind, docs/envelope_mechanism.md; 0 = no floor)'}
 POS_DEN_MIN: {group: position, type: float, default: 1.0e-06, min: 1.0e-12, max: 0.01, unit: m^2, description: 'floor of the denominator of xi at/after the barrier, eq. (29) guard (spec §3.3)'}
 # --- rbf ---
 RBF_NODES: {group: rbf, type: int, default: 7, min: 1, max: 101, unit: '-', description: number of Gaussian nodes (odd) of every Psi (spec §4)}

@@ -21,9 +21,10 @@ def _x_margin_min(scale: float) -> float:
     return scale * (0.6 - math.sqrt(0.26))
 
 
-@pytest.mark.parametrize("scale,holdable", [(1.0, True), (0.5, True), (0.12, True), (0.1, False)])
+@pytest.mark.parametrize("scale,holdable", [(1.0, True), (0.5, True), (0.3, True), (0.23, True), (0.2, False),
+                                             (0.1, False)])
 def test_bounded_barrier_refuses_only_margins_below_the_disturbance_floor(scale, holdable):
-    """POS_XI_BOUND 1: refused iff the tightest margin <= POS_DIST_ACC / K_crit (~10 mm)."""
+    """POS_XI_BOUND 1: refused iff the tightest margin <= POS_DIST_ACC / K_crit (~20 mm)."""
     p = load_params("flight", 0)
     k_crit = critical_stiffness(p.position[0].c2, 0.02, min(p.attitude[0].c1, p.attitude[1].c1))
     floor = p.value("POS_DIST_ACC") / k_crit
@@ -31,7 +32,8 @@ def test_bounded_barrier_refuses_only_margins_below_the_disturbance_floor(scale,
     problem = envelope_problem(scale_envelope(load_mission(MISSION), scale), p, 0.02)
     assert (problem is None) == holdable, problem
     if not holdable:
-        assert problem.startswith("x: the 9.0 mm margin") and f"{floor * 1e3:.1f} mm" in problem
+        assert problem.startswith(f"x: the {_x_margin_min(scale) * 1e3:.1f} mm margin"), problem
+        assert f"{floor * 1e3:.1f} mm" in problem
 
 
 def test_paper_barrier_refuses_where_the_stiffness_it_asks_for_passes_k_crit():

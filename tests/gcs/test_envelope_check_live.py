@@ -60,13 +60,13 @@ def test_an_envelope_the_loop_cannot_hold_is_refused_at_upload_and_the_plan_kept
     assert run(capsys, vehicle, "upload", str(scaled_plan(tmp_path, 0.5)))[0] == 0  # 45 mm: holdable
     code, kept, _ = run(capsys, vehicle, "download")
     assert code == 0
-    # a tenth of the paper's margins: 9 mm at the tightest instants, below the 10 mm the bounded
-    # loop holds against POS_DIST_ACC 0.5 m/s^2 at its K_crit ~ 50 1/s^2
+    # a tenth of the paper's margins: 9 mm at the tightest instants, below the 20 mm the bounded
+    # loop holds against POS_DIST_ACC 1.0 m/s^2 at its K_crit ~ 50 1/s^2
     code, _, err = run(capsys, vehicle, "upload", str(scaled_plan(tmp_path, 0.1)))
     assert code == 1
     lines = err.strip().splitlines()
     assert len(lines) == 1 and "upload rejected MAV_MISSION_INVALID: " in lines[0], err
-    assert "envelope not holdable: x: the 9.0 mm margin" in lines[0] and "widen it to more than 10.0 mm" in lines[0]
+    assert "envelope not holdable: x: the 9.0 mm margin" in lines[0] and "widen it to more than 20.0 mm" in lines[0]
     code, again, err = run(capsys, vehicle, "download")
     assert code == 0 and json.loads(again) == json.loads(kept), (again, err)
 
