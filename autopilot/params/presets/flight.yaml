@@ -2,7 +2,7 @@
 # triggering, auxiliary system) retuned to fly in cascade on the rigid 2 kg hexarotor
 # (contracts/airframes/hexa_2kg.yaml). Every change from presets/paper.yaml and the measurement
 # that justified it: docs/flight_tuning.md. Parameters not listed take ../params.yaml defaults.
-description: flight on hexa_2kg in cascade (4 vehicles, 1 kHz); docs/flight_tuning.md
+description: flight on hexa_2kg in cascade (any fleet size, 1 ms physics, 2 ms exchange); docs/flight_tuning.md
 common:
   # vehicle model = the airframe (hexa_2kg.yaml): m, J
   VEH_MASS_KG: 2.0
