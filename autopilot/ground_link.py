@@ -22,13 +22,13 @@ from typing import Callable, NamedTuple
 from autopilot.ground.command_protocol import (CommandServer, MessageIntervalRequested, MissionCurrentRequested,
                                                VehicleStatus)
 from autopilot.ground.mission_protocol import MissionServer, validate_mission
-from contracts.ground.mission_items import PlanError
-from contracts.mission import Mission
 from autopilot.ground.param_protocol import ParamEntry, ParamServer
 from contracts.ground.dialect import mavlink2 as M
+from contracts.ground.mission_items import PlanError
 from contracts.ground.mission_transfer import MISSION
 from contracts.ground.modes import FlightMode, heartbeat
 from contracts.ground.step import Step, statustext
+from contracts.mission import Mission
 from contracts.mission_check import vehicle_inside_envelope
 
 MAX_DATAGRAMS_PER_S = 2000.0

@@ -20,9 +20,7 @@ import argparse
 import dataclasses
 import json
 import math
-import os
 import sys
-import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -32,7 +30,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 import autopilot.core.vehicle_controller as vc  # noqa: E402
-from contracts.mission_file import load_mission  # noqa: E402
+from contracts.mission_file import load_mission, parse_mission  # noqa: E402
 from contracts.scenario import NoiseConfig, WindConfig, load_scenario  # noqa: E402
 from fleet.envelope_scale import scale_envelope  # noqa: E402
 from fleet.in_process import run_strategy  # noqa: E402
@@ -72,8 +70,8 @@ class Recorder:
         self._axes = []
         hold, new = self._outer(cfg, sp, meas, ref, dt)
         ta = self._ta_out
-        self.rows.append((cfg.instance, ref.t_s if hasattr(ref, "t_s") else np.nan, self._axes,
-                          (ta[1], ta[2]), (meas.euler_rad[0], meas.euler_rad[1]), ta[0], bool(ta[3])))
+        self.rows.append((cfg.instance, self._axes, (ta[1], ta[2]), (meas.euler_rad[0], meas.euler_rad[1]), ta[0],
+                          bool(ta[3])))
         return hold, new
 
 
@@ -88,12 +86,7 @@ def constant_margin_mission(path: str, k_m: float):
         sine = [{"amplitude_m": r, "angular_rate_rps": w, "phase_rad": phase}]
         data["envelope"][axis] = {"lower": {"constant_m": c - k_m, "sines": sine},
                                   "upper": {"constant_m": c + k_m, "sines": sine}}
-    with tempfile.NamedTemporaryFile("w", suffix=".yaml", delete=False) as f:
-        yaml.safe_dump(data, f)
-    try:
-        return load_mission(f.name)
-    finally:
-        os.unlink(f.name)
+    return parse_mission(data, path)
 
 
 def fly(scale: float, duration: float, seed: int, wind: bool, noise: bool, overrides: dict,
@@ -117,17 +110,16 @@ def fly(scale: float, duration: float, seed: int, wind: bool, noise: bool, overr
 
 
 def arrays(rec: Recorder, n: int, dt_outer: float) -> dict[str, np.ndarray]:
-    rows = [r for r in rec.rows]
-    per = [[r for r in rows if r[0] == i] for i in range(n)]
+    per = [[r for r in rec.rows if r[0] == i] for i in range(n)]
     T = min(len(p) for p in per)
-    ax = np.array([[p[k][2] for p in per] for k in range(T)])  # (T, n, 3, 11)
+    ax = np.array([[p[k][1] for p in per] for k in range(T)])  # (T, n, 3, 11)
     names = ("s1_m", "k_m", "xi", "a1_mps", "s2_mps", "theta1", "theta2", "d_hat", "a1_dot", "u_n", "cbar")
     out = {name: ax[..., j] for j, name in enumerate(names)}
     out["t_s"] = np.arange(T) * dt_outer
-    out["tilt_ref_rad"] = np.array([[p[k][3] for p in per] for k in range(T)])
-    out["tilt_rad"] = np.array([[p[k][4] for p in per] for k in range(T)])
-    out["thrust_n"] = np.array([[p[k][5] for p in per] for k in range(T)])
-    out["limited"] = np.array([[p[k][6] for p in per] for k in range(T)])
+    out["tilt_ref_rad"] = np.array([[p[k][2] for p in per] for k in range(T)])
+    out["tilt_rad"] = np.array([[p[k][3] for p in per] for k in range(T)])
+    out["thrust_n"] = np.array([[p[k][4] for p in per] for k in range(T)])
+    out["limited"] = np.array([[p[k][5] for p in per] for k in range(T)])
     return out
 
 

@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import math
 
-from autopilot.core.outer_loop_stability import critical_stiffness
+from autopilot.core.outer_loop_stability import attitude_bandwidth_rps, critical_stiffness
 from autopilot.core.params import ControllerParams
 from contracts.mission import Mission
 
@@ -38,8 +38,7 @@ AXES = ("x", "y", "z")
 def envelope_problem(mission: Mission, params: ControllerParams, dt_outer_s: float) -> str | None:
     """None if the vehicle (``params``, outer-loop period ``dt_outer_s``) can hold ``mission``'s
     envelope, else one line saying why and what would make it feasible (module docstring)."""
-    att = params.attitude
-    bandwidth = min(att[0].c1, att[1].c1)
+    bandwidth = attitude_bandwidth_rps(params.attitude)
     disturbance = params.disturbance_mps2
     steps = int(mission.helix.duration_s / SCAN_STEP_S) + 1
     for n, ax in enumerate(AXES):
@@ -49,7 +48,7 @@ def envelope_problem(mission: Mission, params: ControllerParams, dt_outer_s: flo
             k_crit = critical_stiffness(p.c2, dt_outer_s, bandwidth)
         except ValueError as err:
             return f"{ax}: {err}: lower POS_C2_{name} or raise ATT_C1_R/P"
-        worst = None  # (excess, t, k, K_req, base) of the worst instant
+        worst = None  # (excess, t, k, K_req, base, K_eff) of the worst instant
         for j in range(steps):
             t = j * SCAN_STEP_S
             ka, kb, ka_dot, kb_dot = mission.margins(n, t)
@@ -59,21 +58,18 @@ def envelope_problem(mission: Mission, params: ControllerParams, dt_outer_s: flo
             cbar = math.sqrt((ka_dot / ka) ** 2 + (kb_dot / kb) ** 2 + p.phi)
             base = (p.c2 + 0.5) * (p.c1 + cbar)
             k_req = base + 1.0 / (k * k)
-            if p.xi_bound:
-                k_eff = min(k_req, max(k_crit, base))
-                excess = disturbance / k_eff - k
-            else:
-                excess = k_req - k_crit
+            k_eff = min(k_req, max(k_crit, base))  # the stiffness the bounded barrier uses
+            excess = disturbance / k_eff - k if p.xi_bound else k_req - k_crit
             if excess > 0.0 and (worst is None or excess > worst[0]):
-                worst = (excess, t, k, k_req, base)
+                worst = (excess, t, k, k_req, base, k_eff)
         if worst is None:
             continue
-        _, t, k, k_req, base = worst
+        _, t, k, k_req, base, k_eff = worst
         loop = (f"ATT_C1 {bandwidth:g} rad/s, POS_C2_{name} {p.c2:g} 1/s, outer loop {1.0 / dt_outer_s:g} Hz")
         if p.xi_bound:
-            need = disturbance / min(k_req, max(k_crit, base))
+            need = disturbance / k_eff
             return (f"{ax}: the {k * 1e3:.1f} mm margin at t = {t:.2f} s is below the {need * 1e3:.1f} mm this vehicle "
-                    f"holds against POS_DIST_ACC {disturbance:g} m/s^2 (stiffness {min(k_req, max(k_crit, base)):.0f} "
+                    f"holds against POS_DIST_ACC {disturbance:g} m/s^2 (stiffness {k_eff:.0f} "
                     f"1/s^2; {loop}): widen it to more than {need * 1e3:.1f} mm")
         room = k_crit - base
         fix = (f"set POS_XI_BOUND 1 or widen it to at least {1.0 / math.sqrt(room):.3f} m" if room > 0.0

@@ -43,6 +43,12 @@ def _spectral_radius(stiffness: float, damping: float, dt_s: float, att_bandwidt
     return float(np.max(np.abs(np.linalg.eigvals(closed))))
 
 
+def attitude_bandwidth_rps(attitude) -> float:
+    """ω_att of the model [rad/s]: the slower of roll's and pitch's ATT_C1 (``attitude``: the
+    controller's three AttitudeChannelParams, roll, pitch, yaw)."""
+    return min(attitude[0].c1, attitude[1].c1)
+
+
 def critical_stiffness(c2: float, dt_outer_s: float, att_bandwidth_rps: float) -> float:
     """K_crit [1/s²]: the largest position stiffness K for which the model (module docstring)
     is stable, for the velocity gain c2 + ½ [1/s], outer period [s] and attitude bandwidth [rad/s].

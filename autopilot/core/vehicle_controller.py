@@ -37,13 +37,13 @@ from typing import NamedTuple, Sequence
 from autopilot.core.attitude_consensus import (AttitudeChannelState, attitude_channel_commit,
                                                attitude_channel_step)
 from autopilot.core.mixer import Mixer, mix
-from autopilot.core.outer_loop_stability import critical_stiffness
+from autopilot.core.outer_loop_stability import attitude_bandwidth_rps, critical_stiffness
 from autopilot.core.params import ControllerParams
 from autopilot.core.position_blf import BlfState, blf_step
 from autopilot.core.rbf import psi_from_sums
 from autopilot.core.saturation import sat
 from autopilot.core.thrust_attitude import thrust_attitude
-from autopilot.core.trigger import TriggerState, trigger_tick
+from autopilot.core.trigger import TriggerParams, TriggerState, trigger_tick
 from contracts.mission import Mission, MissionSample
 
 # Per-tick NamedTuple construction via tuple.__new__: same object as Cls(...), without the
@@ -110,6 +110,7 @@ class VehicleControllerConfig:
     gain_sum: float = field(init=False)                        # d̄_i + b_i [-]
     dt_outer_s: float = field(init=False)                      # outer-loop step [s]
     dt_inner_s: float = field(init=False)                      # inner-loop step [s]
+    triggers: tuple[TriggerParams, TriggerParams, TriggerParams] = field(init=False)  # roll, pitch, yaw
 
     def __post_init__(self) -> None:
         if self.mode not in MODES:
@@ -129,14 +130,13 @@ class VehicleControllerConfig:
         object.__setattr__(self, "dt_outer_s", rates.outer_divisor * self.dt_s)
         object.__setattr__(self, "dt_inner_s", rates.inner_divisor * self.dt_s)
         if any(a.xi_bound for a in self.params.position):  # the bounded barrier gain (position_blf.py)
-            att = self.params.attitude
-            bandwidth = min(att[0].c1, att[1].c1)
+            bandwidth = attitude_bandwidth_rps(self.params.attitude)
             springs = _spring_caps(self.params)
             position = tuple(dataclasses.replace(a, stiffness_max=_stiffness_budget(a.c2, self.dt_outer_s, bandwidth),
-                                                 spring_max_mps2=springs[n]) if a.xi_bound
-                             else dataclasses.replace(a, stiffness_max=0.0, spring_max_mps2=0.0)
+                                                 spring_max_mps2=springs[n]) if a.xi_bound else a
                              for n, a in enumerate(self.params.position))
             object.__setattr__(self, "params", dataclasses.replace(self.params, position=position))
+        object.__setattr__(self, "triggers", (self.params.trigger, self.params.trigger, self.params.trigger_yaw))
 
 
 def _stiffness_budget(c2: float, dt_outer_s: float, bandwidth_rps: float) -> float:
@@ -260,7 +260,7 @@ def vehicle_step(cfg: VehicleControllerConfig, st: VehicleControllerState, meas:
     b_i = cfg.leader_gain
     gain_sum = cfg.gain_sum
     weights = cfg.weights
-    trig_ps = (p.trigger, p.trigger, p.trigger_yaw)
+    trig_ps = cfg.triggers
     att_p = p.attitude
     omega_b = meas.omega_b_rps
     # in-neighbours that have published, as (a_im, e_m, y_m); a silent one contributes nothing
