@@ -67,6 +67,9 @@ def _parser() -> argparse.ArgumentParser:
     g.add_argument("--home-lat", type=float, default=47.397742, help="home latitude [deg] (GLOBAL_POSITION_INT)")
     g.add_argument("--home-lon", type=float, default=8.545594, help="home longitude [deg]")
     g.add_argument("--home-alt", type=float, default=488.0, help="home altitude AMSL [m]")
+    g.add_argument("--signing-key", metavar="FILE",
+                   help="MAVLink 2 signing: FILE holds the passphrase (key = its SHA-256, as MAVProxy); "
+                        "default: the scenario's sitl.signing_key_file, else unsigned")
     return p
 
 
@@ -115,7 +118,9 @@ def run(argv: list[str] | None) -> int:
     bus = None
     link = None
     flight = None
+    failsafes = None
     if a.ground:
+        from autopilot.core.failsafe import Failsafes
         from autopilot.core.params import param_table, with_param
         from autopilot.flight_manager import FlightManager
         from autopilot.ground.param_protocol import ParamEntry
@@ -141,11 +146,18 @@ def run(argv: list[str] | None) -> int:
                 p = view["params"]
                 return envelope_problem(m, p, p.rates.outer_divisor * scenario.fleet.dt_s)
 
+        key_file = a.signing_key or sitl.signing_key_file
+        signing_key = None
+        if key_file:
+            from contracts.ground.signing import read_key_file
+            signing_key = read_key_file(key_file)
+        ground_contact = scenario.fleet.plant.kind == "rigid"
         try:
             link = GroundLink(GroundLinkConfig(a.instance, a.ground_host, a.gcs_port, a.gcs_remote_port, a.api_port,
                                                a.api_remote_port, a.home_lat, a.home_lon, a.home_alt,
-                                               ground_contact=scenario.fleet.plant.kind == "rigid"),
-                              entries, setter, envelope_check)
+                                               ground_contact=ground_contact, signing_key=signing_key),
+                              entries, setter, envelope_check,
+                              link_loss_s=lambda: view["params"].value("COM_DL_LOSS_T"))
         except OSError as err:
             raise ConfigError(err.strerror or str(err)) from None
         from autopilot.core.nav_plan import GeoHome
@@ -157,6 +169,9 @@ def run(argv: list[str] | None) -> int:
                                **extra)
         if not a.autostart:
             cfg = dataclasses.replace(cfg, mission=mission)  # replaced by the uploaded plan
+        failsafes = Failsafes(cfg.params.failsafe, can_land=ground_contact)
+        if signing_key is not None:
+            print(f"{tag}: ground link signed (MAVLink 2 signing, key from {key_file})", file=sys.stderr, flush=True)
         link.start()
     try:
         try:
@@ -189,7 +204,7 @@ def run(argv: list[str] | None) -> int:
               f"{[m + 1 for m in cfg.in_neighbours]}, bus {bus_mode if bus else 'off'})", file=sys.stderr, flush=True)
         try:
             ticks = run_vehicle(client, bus, cfg, graph, mission, broadcast_params(scenario), fleet_size,
-                                recorder, a.neighbour_timeout, link=link, flight=flight)
+                                recorder, a.neighbour_timeout, link=link, flight=flight, failsafes=failsafes)
         except LinkClosed:
             ticks = recorder.ticks
             print(f"{tag}: the simulator ended the run after {ticks} ticks "

@@ -7,6 +7,15 @@ the ``snapshot`` the flight loop publishes once per tick (one attribute assignme
 immutable tuple) and queues events (arm, start, new plan, parameter change) that the flight
 loop drains once per tick. Frames that do not parse are dropped and counted; datagrams beyond
 ``MAX_DATAGRAMS_PER_S`` are read and dropped (a flood cannot starve the flight loop).
+
+Signing (``GroundLinkConfig.signing_key``; contracts/ground/signing.py): a keyed link signs every
+frame it sends (link id 0 on the GCS port, 1 on the API port; one timestamp clock for both) and
+passes on only frames that verify (or RADIO_STATUS unsigned); the rest are dropped without reply
+and counted per reason (``signing_rejected``, in the log and NAMED_VALUE_INT SIG_DROP).
+SETUP_SIGNING is honoured only as a key rotation on a keyed link (it verified with the current
+key); an unkeyed link never takes a key from the network.
+GCS heartbeats (MAV_TYPE_GCS, any port) feed the link-loss monitor (autopilot/ground/link_loss.py)
+on this thread's wall clock; LinkLost / LinkRegained go to the flight loop with the other events.
 """
 from __future__ import annotations
 
@@ -14,19 +23,24 @@ import collections
 import math
 import select
 import socket
+import sys
 import threading
 import time
 from dataclasses import dataclass
-from typing import Callable, NamedTuple
+from typing import Callable, NamedTuple, TextIO
 
 from autopilot.ground.command_protocol import (CommandServer, MessageIntervalRequested, MissionCurrentRequested,
                                                VehicleStatus)
-from autopilot.ground.mission_protocol import MissionServer, validate_mission
+from autopilot.core.geofence import NO_FENCE, Geofence, GeofenceError, fence_from_items
+from autopilot.core.nav_plan import GeoHome
+from autopilot.ground.link_loss import GcsLinkMonitor
+from autopilot.ground.mission_protocol import MissionServer, validate_fence, validate_mission
 from autopilot.ground.param_protocol import ParamEntry, ParamServer
 from contracts.ground.dialect import mavlink2 as M
 from contracts.ground.mission_items import PlanError
-from contracts.ground.mission_transfer import MISSION
+from contracts.ground.mission_transfer import FENCE, MISSION
 from contracts.ground.modes import FlightMode, heartbeat
+from contracts.ground.signing import SigningClock, SigningVerifier, Verdict, pack_signed, sign_with
 from contracts.ground.step import Step, statustext
 from contracts.mission import Mission
 from contracts.mission_check import vehicle_inside_envelope
@@ -41,6 +55,7 @@ DEFAULT_INTERVALS_S = {
     M.MAVLINK_MSG_ID_LOCAL_POSITION_NED: 0.05, M.MAVLINK_MSG_ID_GLOBAL_POSITION_INT: 0.2,
     M.MAVLINK_MSG_ID_MISSION_CURRENT: 1.0, M.MAVLINK_MSG_ID_EXTENDED_SYS_STATE: 1.0,
     M.MAVLINK_MSG_ID_NAMED_VALUE_FLOAT: 0.2, M.MAVLINK_MSG_ID_NAMED_VALUE_INT: 0.2,
+    M.MAVLINK_MSG_ID_FENCE_STATUS: 1.0,
 }
 
 
@@ -65,6 +80,9 @@ class Snapshot(NamedTuple):
     violations: tuple[int, int, int]
     flying_mission: bool
     link_ok: bool = True
+    failsafe_critical: bool = False                           # a failsafe acts or a breach is current
+    fence_status: tuple[int, int, int, int] | None = None     # FENCE_STATUS fields; None: no fence
+    envelope_breaches: int = 0                                # envelope-breach episodes
 
 
 @dataclass(frozen=True)
@@ -80,6 +98,7 @@ class GroundLinkConfig:
     home_alt_m: float = 488.0
     ground_contact: bool = True   # False for the paper plant, which has no ground
     takeoff_land: str | None = None  # None: NAV_TAKEOFF / NAV_LAND / LAND / RTL flown (flight plans)
+    signing_key: bytes | None = None  # MAVLink 2 signing secret key (32 bytes); None: unsigned link
 
 
 @dataclass(frozen=True)
@@ -91,7 +110,9 @@ class ParamChanged:
 class _Port:
     """One UDP socket of the link with its MAVLink sender and the peers that talked to it."""
 
-    def __init__(self, name: str, host: str, local: int, remote: int, sysid: int) -> None:
+    def __init__(self, name: str, host: str, local: int, remote: int, sysid: int,
+                 pack: Callable[[object, object], bytes] | None = None, link_id: int = 0,
+                 key: bytes | None = None) -> None:
         self.name = name
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         try:
@@ -104,15 +125,17 @@ class _Port:
         self.default_peer = (host, remote)
         self.peers: dict[tuple[str, int], float] = {}
         self.tx = M.MAVLink(None, srcSystem=sysid, srcComponent=1)
+        sign_with(self.tx, key, link_id)
+        self._pack = pack or (lambda msg, tx: msg.pack(tx))
 
     def send(self, msg, addr) -> None:
         try:
-            self.sock.sendto(msg.pack(self.tx), addr)
+            self.sock.sendto(self._pack(msg, self.tx), addr)
         except OSError:
             pass  # nobody listening on that UDP port: normal for a GCS that is not running
 
     def broadcast(self, msg) -> None:
-        data = msg.pack(self.tx)
+        data = self._pack(msg, self.tx)
         for addr in {self.default_peer, *self.peers}:
             try:
                 self.sock.sendto(data, addr)
@@ -125,24 +148,37 @@ class GroundLink:
 
     def __init__(self, cfg: GroundLinkConfig, params: Callable[[], list[ParamEntry]],
                  param_setter: Callable[[str, float], "str | None"],
-                 envelope_check: Callable[[Mission], "str | None"] | None = None) -> None:
+                 envelope_check: Callable[[Mission], "str | None"] | None = None,
+                 link_loss_s: Callable[[], float] = lambda: 10.0, log: TextIO = sys.stderr) -> None:
         """``envelope_check(mission)``: None if the vehicle can hold the mission's envelope, else
         the reason (autopilot/core/envelope_feasibility.py); run at upload (refused: MISSION_ACK
-        INVALID + STATUSTEXT) and at arming (refused: COMMAND_ACK DENIED + STATUSTEXT)."""
+        INVALID + STATUSTEXT) and at arming (refused: COMMAND_ACK DENIED + STATUSTEXT).
+        ``link_loss_s()``: COM_DL_LOSS_T now [s]."""
         self.cfg = cfg
         self.envelope_check = envelope_check
+        self.link_loss_s = link_loss_s
+        self.log = log
         self.sysid = cfg.instance + 1
+        self.home = GeoHome(cfg.home_lat_deg, cfg.home_lon_deg, cfg.home_alt_m)
+        self.verifier = SigningVerifier(cfg.signing_key) if cfg.signing_key is not None else None
+        self.signing_clock = SigningClock()
+        self.signing_rejected: collections.Counter = collections.Counter()
+        self.link_monitor = GcsLinkMonitor()
         i = cfg.instance
-        self.ports = [_Port("GCS", cfg.host, cfg.gcs_local_port + i, cfg.gcs_remote_port, self.sysid)]
+        key = cfg.signing_key
+        self.ports = [_Port("GCS", cfg.host, cfg.gcs_local_port + i, cfg.gcs_remote_port, self.sysid, self._pack, 0,
+                            key)]
         try:
-            self.ports.append(_Port("API", cfg.host, cfg.api_local_port + i, cfg.api_remote_port + i, self.sysid))
+            self.ports.append(_Port("API", cfg.host, cfg.api_local_port + i, cfg.api_remote_port + i, self.sysid,
+                                    self._pack, 1, key))
         except OSError:
             self.ports[0].sock.close()
             raise
         self.events: collections.deque = collections.deque()      # link -> flight loop
         self.events_out: collections.deque = collections.deque()  # flight loop -> link
         self.snapshot: Snapshot | None = None
-        self.missions = MissionServer(self.sysid, validators={MISSION: self._validate_mission})
+        self.missions = MissionServer(self.sysid, validators={MISSION: self._validate_mission,
+                                                              FENCE: self._validate_fence})
         self.params = ParamServer(self.sysid, params, self._set_param(param_setter))
         no_ground = "the decoupled paper plant has no ground to take off from or land on"
         self.commands = CommandServer(self.sysid, UID_BASE + self.sysid, self._arm_check,
@@ -167,6 +203,16 @@ class GroundLink:
         self._thread.join(2.0)
         for p in self.ports:
             p.sock.close()
+        if self.signing_rejected:
+            print(f"hexa-autopilot {self.sysid}: signing dropped {sum(self.signing_rejected.values())} frames ("
+                  + ", ".join(f"{v.value} {n}" for v, n in sorted(self.signing_rejected.items(),
+                                                                  key=lambda kv: kv[0].value)) + ")",
+                  file=self.log, flush=True)
+
+    @property
+    def fence(self) -> Geofence:
+        decoded = self.missions.decoded(FENCE)
+        return decoded if isinstance(decoded, Geofence) else NO_FENCE
 
     def announce(self, text: str, severity: int = M.MAV_SEVERITY_INFO) -> None:
         """STATUSTEXT to every peer (called from the flight loop; queued for the link thread)."""
@@ -201,6 +247,18 @@ class GroundLink:
                 raise PlanError(M.MAV_MISSION_INVALID, None, f"envelope not holdable: {reason}")
         return mission, nav
 
+    def _validate_fence(self, items):
+        """The FENCE validator: the items must describe zones this vehicle can enforce."""
+        validate_fence(items)
+        try:
+            return fence_from_items(items, self.home)
+        except GeofenceError as err:
+            raise PlanError(M.MAV_MISSION_INVALID, err.seq, str(err)) from None
+
+    def _pack(self, msg, tx) -> bytes:
+        return pack_signed(msg, tx, self.signing_clock, time.time(),
+                           self.verifier.newest_ts if self.verifier is not None else 0)
+
     def _arm_check(self) -> str | None:
         decoded = self.missions.decoded(MISSION)
         mission, nav = (decoded[0], decoded[1]) if decoded else (None, [])
@@ -215,6 +273,9 @@ class GroundLink:
             return "no state from the simulator yet"
         if not s.link_ok:
             return "the lockstep link to the simulator is down"
+        breach = self.fence.breach(s.pos_w_m, None)
+        if breach is not None:
+            return f"geofence: {breach.reason}"
         # a vehicle on the ground that can take off flies into its envelope (flight plan): no check
         takes_off = s.on_ground and self.cfg.ground_contact and self.cfg.takeoff_land is None
         if mission is not None and not takes_off and not nav:
@@ -247,6 +308,11 @@ class GroundLink:
             for sock in ready:
                 self._drain(socks[sock], now)
             self._emit(self.missions.tick(now), None, None)
+            lost = self.link_monitor.poll(now, self.link_loss_s())
+            if lost is not None:
+                print(f"hexa-autopilot {self.sysid}: ground station link lost (no GCS heartbeat for "
+                      f"{lost.silent_s:.1f} s, wall clock)", file=self.log, flush=True)
+                self.events.append(lost)
             self._flush_flight_events()
             self._telemetry(now)
 
@@ -279,13 +345,58 @@ class GroundLink:
                 if kind in ("BAD_DATA",) or kind.startswith("UNKNOWN"):
                     self.dropped_frames += 1
                     continue
+                if self.verifier is not None:
+                    verdict = self.verifier.check(bytes(msg.get_msgbuf()), time.time())
+                    if not verdict.passes:
+                        self._rejected(verdict, msg, addr)
+                        continue
                 self.received += 1
                 port.peers[addr] = now
                 self._dispatch(msg, port, addr, now)
 
+    def _rejected(self, verdict: Verdict, msg, addr) -> None:
+        """A frame the key refuses: counted, no reply; the first of each reason is logged."""
+        self.signing_rejected[verdict] += 1
+        if self.signing_rejected[verdict] == 1:
+            print(f"hexa-autopilot {self.sysid}: signing: dropped {msg.get_type()} from system "
+                  f"{msg.get_srcSystem()} at {addr[0]}:{addr[1]} ({verdict.value}); further drops are counted "
+                  f"(NAMED_VALUE_INT SIG_DROP)", file=self.log, flush=True)
+
+    def _setup_signing(self, msg, port: _Port, addr) -> None:
+        """SETUP_SIGNING: a key rotation, honoured only on a keyed link (the frame verified with
+        the current key, or it would not have got here)."""
+        if msg.target_system != self.sysid:
+            return
+        if self.verifier is None:
+            port.send(M.MAVLink_statustext_message(M.MAV_SEVERITY_WARNING, b"signing: this vehicle has no key and "
+                                                   b"takes none from the network", 0, 0), addr)
+            print(f"hexa-autopilot {self.sysid}: SETUP_SIGNING from {addr[0]}:{addr[1]} refused (no key set)",
+                  file=self.log, flush=True)
+            return
+        key = bytes(msg.secret_key)
+        if not any(key):
+            port.send(M.MAVLink_statustext_message(M.MAV_SEVERITY_WARNING, b"signing: a zero key is refused; "
+                                                   b"restart without a key to stop signing", 0, 0), addr)
+            return
+        self.verifier.key = key
+        self.signing_clock.last_sent = max(self.signing_clock.last_sent, int(msg.initial_timestamp))
+        for p in self.ports:
+            p.tx.signing.secret_key = key
+        print(f"hexa-autopilot {self.sysid}: signing key rotated by system {msg.get_srcSystem()}", file=self.log,
+              flush=True)
+        self._emit(Step(statustext("signing: key rotated", M.MAV_SEVERITY_NOTICE)), None, None)
+
     def _dispatch(self, msg, port: _Port, addr, now: float) -> None:
         kind = msg.get_type()
-        if kind.startswith("MISSION_"):
+        if kind == "HEARTBEAT":
+            if msg.type == M.MAV_TYPE_GCS:
+                regained = self.link_monitor.heard(now)
+                if regained is not None:
+                    print(f"hexa-autopilot {self.sysid}: ground station link regained", file=self.log, flush=True)
+                    self.events.append(regained)
+        elif kind == "SETUP_SIGNING":
+            self._setup_signing(msg, port, addr)
+        elif kind.startswith("MISSION_"):
             self._emit(self.missions.handle(msg, now), port, addr)
         elif kind.startswith("PARAM_"):
             self._emit(self.params.handle(msg, now), port, addr)
@@ -353,7 +464,7 @@ class GroundLink:
     def _messages(self, mid: int, s: Snapshot | None) -> list:
         if mid == M.MAVLINK_MSG_ID_HEARTBEAT:
             return [heartbeat(bool(s and s.armed), s.mode if s else FlightMode.READY,
-                              faulted=bool(s and not s.link_ok), booting=s is None)]
+                              faulted=bool(s and (not s.link_ok or s.failsafe_critical)), booting=s is None)]
         if s is None:
             return []
         t_ms = (s.time_us // 1000) & 0xFFFFFFFF
@@ -380,6 +491,11 @@ class GroundLink:
             healthy = present if self._arm_check() is None else present & ~M.MAV_SYS_STATUS_PREARM_CHECK
             return [M.MAVLink_sys_status_message(present, present, healthy, 0, 12000, -1, -1, 0,
                                                  min(self.dropped_frames + self.flood_dropped, 65535), 0, 0, 0, 0)]
+        if mid == M.MAVLINK_MSG_ID_FENCE_STATUS:
+            if s.fence_status is None:
+                return []
+            st, count, kind, t_ms = s.fence_status
+            return [M.MAVLink_fence_status_message(st, count, kind, t_ms, M.FENCE_MITIGATE_NONE)]
         if mid == M.MAVLINK_MSG_ID_MISSION_CURRENT:
             return [self.missions.mission_current()]
         if mid == M.MAVLINK_MSG_ID_EXTENDED_SYS_STATE:
@@ -394,6 +510,7 @@ class GroundLink:
             iv = [(f"EV_{c}", v) for c, v in zip("RPY", s.events)]
             iv += [("NB_TX", s.bus_tx), ("NB_RX", s.bus_rx), ("TICKS", s.ticks)]
             iv += [(f"VIOL_{a}", v) for a, v in zip("XYZ", s.violations)]
+            iv += [("ENV_BRK", s.envelope_breaches), ("SIG_DROP", sum(self.signing_rejected.values()))]
             return [M.MAVLink_named_value_int_message(t_ms, n.encode(), int(v) & 0x7FFFFFFF) for n, v in iv]
         return []
 

@@ -13,7 +13,13 @@ that in-neighbour's edge from its own consensus (its weight leaves z1 and d̄_i)
 stderr. If the remaining graph gives it no path to the leader, it sets its leader gain to 1 —
 it then tracks its own reference directly (controller-spec §9 item 5) — and reports that.
 Loss handling is driven by wall-clock liveliness, so a run with a loss is not reproducible
-tick for tick; a run without one is.
+tick for tick; a run without one is. With a ground link the loss is also announced (STATUSTEXT).
+
+Failsafes (with a ground link; autopilot/core/failsafe.py): each tick after the controller step,
+``Failsafes.step`` sees the pose, home (where the mission or take-off started), the margins and
+the link-loss events the ground link queued; a mode it asks for is applied to the flight manager
+like a ground station's (flown from the next tick by the same stop / return / land segments),
+and its texts go out as STATUSTEXT and to the log.
 """
 from __future__ import annotations
 
@@ -22,12 +28,17 @@ import sys
 from typing import TextIO
 
 from autopilot.core.broadcast_trigger import BroadcastTriggerParams, broadcast_due
+from autopilot.core.failsafe import Failsafes
+from autopilot.core.geofence import NO_FENCE
 from autopilot.core.graph import CommunicationGraph
 from autopilot.core.params import with_param
 from autopilot.core.vehicle_controller import (Measurement, NeighbourState, VehicleControllerConfig,
                                                VehicleControllerOutput, initial_state, vehicle_step)
 from autopilot.fleet_bus import NeighbourLost, NeighbourTimeout
 from autopilot.flight_manager import FlightManager, VehiclePose
+from autopilot.ground.command_protocol import (ArmRequested, LandRequested, MissionStartRequested, ModeRequested,
+                                               TakeoffRequested)
+from autopilot.ground.link_loss import LinkLost, LinkRegained
 from autopilot.ground.mission_protocol import PlanAccepted, PlanCleared
 from autopilot.ground_link import ParamChanged, Snapshot
 from autopilot.lockstep_client import LockstepClient
@@ -69,12 +80,31 @@ def _helix_seq(items) -> int:
     return 0
 
 
+_USER_MODE_EVENTS = (LandRequested, MissionStartRequested, ModeRequested, TakeoffRequested)
+
+
 def _apply_link_events(link, flight: FlightManager, cfg: VehicleControllerConfig, time_us: int,
-                       log: TextIO) -> VehicleControllerConfig:
-    """Drain what the ground link queued since the last tick (arm, start, plan, parameters)."""
+                       log: TextIO, failsafes: Failsafes | None = None) -> VehicleControllerConfig:
+    """Drain what the ground link queued since the last tick (arm, start, plan, parameters,
+    link loss)."""
     while link.events:
         ev = link.events.popleft()
+        if failsafes is not None:
+            if isinstance(ev, LinkLost):
+                failsafes.on_link_lost(ev.silent_s)
+                continue
+            if isinstance(ev, LinkRegained):
+                failsafes.on_link_regained()
+                continue
+            if isinstance(ev, _USER_MODE_EVENTS):
+                failsafes.user_mode()
+            elif isinstance(ev, ArmRequested) and not ev.arm:
+                failsafes.disarmed()
+        elif isinstance(ev, (LinkLost, LinkRegained)):
+            continue
         if isinstance(ev, PlanAccepted):
+            if ev.mission_type == 1 and failsafes is not None:
+                failsafes.fence = ev.decoded
             if ev.mission_type != 0:
                 continue
             mission = ev.decoded[0] if ev.decoded else None
@@ -85,8 +115,12 @@ def _apply_link_events(link, flight: FlightManager, cfg: VehicleControllerConfig
         elif isinstance(ev, PlanCleared):
             if ev.mission_type in (0, 255):
                 flight.set_plan(None)
+            if ev.mission_type in (1, 255) and failsafes is not None:
+                failsafes.fence = NO_FENCE
         elif isinstance(ev, ParamChanged):
             cfg = dataclasses.replace(cfg, params=with_param(cfg.params, ev.name, ev.value))
+            if failsafes is not None:
+                failsafes.params = cfg.params.failsafe
         else:
             flight.apply(ev, time_us)
     return cfg
@@ -107,12 +141,13 @@ def run_vehicle(client: LockstepClient, bus, cfg: VehicleControllerConfig, graph
                 mission: Mission, broadcast: BroadcastTriggerParams, n_vehicles: int,
                 recorder: VehicleRecorder, neighbour_timeout_s: float = 5.0,
                 log: TextIO = sys.stderr, max_ticks: int | None = None, link=None,
-                flight: FlightManager | None = None) -> int:
+                flight: FlightManager | None = None, failsafes: Failsafes | None = None) -> int:
     """Lockstep until the simulator closes the link (normal end) or ``max_ticks``; returns ticks run.
 
     ``bus`` is a FleetBus or None (a vehicle with no neighbours in a fleet of one); ``link`` the
     GroundLink or None; ``flight`` decides when the controller flies (default: autostart, i.e.
-    the scenario's mission from the first tick, as ``hexa-fleet run`` and the in-process runner)."""
+    the scenario's mission from the first tick, as ``hexa-fleet run`` and the in-process runner);
+    ``failsafes`` the vehicle's failsafe machine (with a ground link; module docstring)."""
     sysid = cfg.instance + 1
     flight = flight or FlightManager(mission, autostart=True)
     events = [0, 0, 0]
@@ -136,7 +171,7 @@ def run_vehicle(client: LockstepClient, bus, cfg: VehicleControllerConfig, graph
             continue
         last_us = tick.time_us
         if link is not None:
-            cfg = _apply_link_events(link, flight, cfg, tick.time_us, log)
+            cfg = _apply_link_events(link, flight, cfg, tick.time_us, log, failsafes)
         # relayed sequence numbers of tick k-1 (absent at tick 0 or without a bus)
         seqs = None
         for f in tick.extras:
@@ -145,8 +180,11 @@ def run_vehicle(client: LockstepClient, bus, cfg: VehicleControllerConfig, graph
         if bus is not None:
             for ev in bus.poll_events():
                 if ev.kind == "lost" and (ev.sysid - 1) in cfg.in_neighbours:
-                    print(f"hexa-autopilot {sysid}: neighbour sysid {ev.sysid} lost (liveliness gone) at "
-                          f"t={tick.time_us / 1e6:.3f} s; dropping it from the consensus", file=log, flush=True)
+                    note = (f"neighbour sysid {ev.sysid} lost (liveliness gone) at t_sim = {tick.time_us / 1e6:.3f} s; "
+                            f"dropping it from the consensus")
+                    print(f"hexa-autopilot {sysid}: {note}", file=log, flush=True)
+                    if link is not None:
+                        link.announce(note, M.MAV_SEVERITY_WARNING)
                     lost.add(ev.sysid - 1)
                     cfg = drop_neighbour(cfg, graph, lost, log)
         neighbours: list[NeighbourState | None] = []
@@ -159,6 +197,9 @@ def run_vehicle(client: LockstepClient, bus, cfg: VehicleControllerConfig, graph
                     gone = {m for m in cfg.in_neighbours if sysid_of[m] in err.missing}
                     print(f"hexa-autopilot {sysid}: {err}; dropping {sorted(s + 1 for s in gone)}",
                           file=log, flush=True)
+                    if link is not None:
+                        link.announce(f"neighbour(s) {sorted(s + 1 for s in gone)} lost at t_sim = "
+                                      f"{tick.time_us / 1e6:.3f} s; dropped from the consensus", M.MAV_SEVERITY_WARNING)
                     lost |= gone
                     cfg = drop_neighbour(cfg, graph, lost, log)
                     continue_required = {sysid_of[m]: required[sysid_of[m]] for m in cfg.in_neighbours}
@@ -199,6 +240,15 @@ def run_vehicle(client: LockstepClient, bus, cfg: VehicleControllerConfig, graph
         last_answer = data
         # bookkeeping after the answer is on its way: the simulator steps the fleet meanwhile
         recorder.add(tick.time_us, out)
+        if failsafes is not None:
+            decision = failsafes.step(tick.time_us, flight.armed, ref is not None, tick.pos_w_m, flight.launch_w_m,
+                                      out.margin_frac if ref is not None else None)
+            if decision.mode is not None:
+                flight.apply(ModeRequested(decision.mode), tick.time_us)
+            for severity, text in decision.texts:
+                print(f"hexa-autopilot {sysid}: {text}", file=log, flush=True)
+                if link is not None:
+                    link.announce(text, severity)
         if link is not None:
             while flight.notes:
                 note = flight.notes.pop(0)
@@ -215,7 +265,11 @@ def run_vehicle(client: LockstepClient, bus, cfg: VehicleControllerConfig, graph
                                      tick.on_ground, flight.armed, flight.mode, flight.mission_time_s(tick.time_us),
                                      out.margin_frac, out.s1_m, (events[0], events[1], events[2]), pub_seq,
                                      recorder.bus_received, ticks + 1, (violations[0], violations[1], violations[2]),
-                                     flight.flying_mission)
+                                     flight.flying_mission, True,
+                                     failsafes is not None and failsafes.critical,
+                                     failsafes.fence_status() if failsafes is not None and failsafes.fence_enabled
+                                     else None,
+                                     failsafes.envelope_episodes if failsafes is not None else 0)
             if ticks == 0:
                 print(f"hexa-autopilot {sysid}: ground link ready (first state at t_sim = {tick.time_us / 1e6:.3f} s)",
                       file=log, flush=True)

@@ -38,6 +38,9 @@ Schema (units in the key names; frames: world z up, controller-spec §1.1)::
       bus_mode: client              # peer: autopilots exchange over direct links (each listens;
                                     # the router only introduces them) | client: all data through
                                     # the router (across machines, through routers elsewhere)
+      signing_key_file: fleet.key   # optional: MAVLink 2 signing for every vehicle's ground link;
+                                    # the file holds a passphrase (key = its SHA-256, as MAVProxy);
+                                    # relative to this file (autopilot/GROUND_LINK.md "Signing")
     vehicles:
       - {position_m: [0.1, 0.4, 0.0], euler_rad: [0.1, 0.2, 0.2]}
     flight:                         # optional: fly a whole flight (autopilot/core/flight_plan*.py)
@@ -168,6 +171,7 @@ class SitlConfig:
     router_endpoint: str = "tcp/127.0.0.1:7447"
     fleet_name: str = "hexafleet"
     bus_mode: str = "client"  # fleet-bus session mode: "peer" | "client" (autopilot/fleet_bus.py)
+    signing_key_file: str | None = None  # passphrase file of the ground links' signing key (absolute)
 
 
 @dataclass(frozen=True)
@@ -324,7 +328,7 @@ def parse_scenario(data: dict, path: str = "<scenario>") -> Scenario:
         raise ConfigError(f"{f}: broadcast.max_silence_ticks: expected a non-negative integer, got {silence!r}")
     broadcast = BroadcastConfig(bmode, lam, _num(f"{f}: broadcast.mu", b.get("mu", 1e-3), positive=True), silence)
     si = _check_keys(f"{f}: sitl", data.get("sitl", {}), {"sim_host", "base_port", "router_endpoint",
-                                                                "fleet_name", "bus_mode"})
+                                                                "fleet_name", "bus_mode", "signing_key_file"})
     port = si.get("base_port", 4560)
     if isinstance(port, bool) or not isinstance(port, int) or not 1 <= port <= 65535 - nv:
         raise ConfigError(f"{f}: sitl.base_port: expected a TCP port with room for {nv} vehicles, got {port!r}")
@@ -337,8 +341,13 @@ def parse_scenario(data: dict, path: str = "<scenario>") -> Scenario:
     bus_mode = si.get("bus_mode", "client")
     if bus_mode not in ("peer", "client"):
         raise ConfigError(f"{f}: sitl.bus_mode: expected 'peer' or 'client', got {bus_mode!r}")
+    key_file = si.get("signing_key_file")
+    if key_file is not None:
+        if not isinstance(key_file, str) or not key_file:
+            raise ConfigError(f"{f}: sitl.signing_key_file: expected a path to a passphrase file")
+        key_file = key_file if Path(key_file).is_absolute() else str((Path(path).parent / key_file).resolve())
     sitl = SitlConfig(si.get("sim_host", "127.0.0.1"), port, si.get("router_endpoint", "tcp/127.0.0.1:7447"),
-                      fleet_name, bus_mode)
+                      fleet_name, bus_mode, key_file)
 
     mission = data["mission"]
     if not isinstance(mission, str):

@@ -138,6 +138,9 @@ def main(argv: list[str] | None = None) -> int:
     upp.add_argument("--api-port-base", type=int, default=14580, help="vehicle i's API link binds BASE + i")
     upp.add_argument("--api-remote-port", type=int, default=14540, help="API link telemetry goes to BASE + i")
     upp.add_argument("--speed", type=float, help="pace sim time to SPEED x wall time (default: as fast as possible)")
+    upp.add_argument("--signing-key", metavar="FILE",
+                     help="MAVLink 2 signing on every ground link: FILE holds the passphrase (key = its SHA-256, "
+                          "as MAVProxy's signing module); default: the scenario's sitl.signing_key_file")
     sw = sub.add_parser("sweep", help="fly every point of a sweep file in process on Dask distributed")
     sw.add_argument("sweep", help="sweep YAML (fleet/sweep_file.py; e.g. missions/sweeps/*.yaml)")
     sw.add_argument("--out", required=True, help="folder for points/, results.parquet and summary.md")
@@ -157,7 +160,7 @@ def main(argv: list[str] | None = None) -> int:
 
         if args.cmd == "up":
             return up(args.scenario, args.run_dir, args.base_port, args.router, args.gcs_port_base,
-                      args.gcs_remote_port, args.api_port_base, args.api_remote_port, args.speed)
+                      args.gcs_remote_port, args.api_port_base, args.api_remote_port, args.speed, args.signing_key)
         return down(args.run_dir)
     except ConfigError as err:
         print(f"hexa-fleet: {err}", file=sys.stderr)

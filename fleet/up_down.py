@@ -26,9 +26,11 @@ DOWN_TIMEOUT_S = 20.0
 CURRENT = Path("runs") / "current"
 
 
-def ground_args(gcs_port: int, gcs_remote: int, api_port: int, api_remote: int) -> tuple[str, ...]:
+def ground_args(gcs_port: int, gcs_remote: int, api_port: int, api_remote: int,
+                signing_key: str | None = None) -> tuple[str, ...]:
+    key = ("--signing-key", signing_key) if signing_key else ()
     return ("--ground", "--gcs-port", str(gcs_port), "--gcs-remote-port", str(gcs_remote),
-            "--api-port", str(api_port), "--api-remote-port", str(api_remote))
+            "--api-port", str(api_port), "--api-remote-port", str(api_remote), *key)
 
 
 def serve(args: dict) -> int:
@@ -50,8 +52,16 @@ def serve(args: dict) -> int:
 
 
 def up(scenario_path: str, run_dir: str | None, base_port: int | None, router: str | None, gcs_port: int,
-       gcs_remote: int, api_port: int, api_remote: int, speed: float | None) -> int:
+       gcs_remote: int, api_port: int, api_remote: int, speed: float | None,
+       signing_key: str | None = None) -> int:
+    """``signing_key``: a passphrase file for every vehicle (default: the scenario's
+    sitl.signing_key_file); checked here so that a bad file fails before anything starts."""
     scenario = load_scenario(scenario_path)
+    key_file = signing_key or scenario.sitl.signing_key_file
+    if key_file:
+        from contracts.ground.signing import read_key_file
+        read_key_file(key_file)
+        key_file = str(Path(key_file).resolve())
     n = scenario.fleet.n_vehicles
     base = base_port if base_port is not None else scenario.sitl.base_port
     check_ports(base, n)
@@ -59,7 +69,7 @@ def up(scenario_path: str, run_dir: str | None, base_port: int | None, router: s
     d.mkdir(parents=True, exist_ok=True)
     spec = {"scenario": str(Path(scenario_path).resolve()), "run_dir": str(d.resolve()), "base_port": base,
             "router": router or scenario.sitl.router_endpoint, "speed": speed, "n_vehicles": n,
-            "ground": list(ground_args(gcs_port, gcs_remote, api_port, api_remote)),
+            "ground": list(ground_args(gcs_port, gcs_remote, api_port, api_remote, key_file)),
             "gcs_ports": [gcs_port + i for i in range(n)], "api_ports": [api_port + i for i in range(n)]}
     (d / "spec.json").write_text(json.dumps(spec, indent=1))
     log = open(d / "launcher.log", "wb")
@@ -82,7 +92,8 @@ def up(scenario_path: str, run_dir: str | None, base_port: int | None, router: s
     (d / "fleet.json").write_text(json.dumps(spec, indent=1))
     CURRENT.parent.mkdir(parents=True, exist_ok=True)
     CURRENT.write_text(str(d.resolve()) + "\n")
-    print(f"hexa-fleet: up: {n} vehicles (launcher pid {proc.pid}); ground links on UDP "
+    signed = f", signed with the key of {key_file}" if key_file else ""
+    print(f"hexa-fleet: up: {n} vehicles (launcher pid {proc.pid}{signed}); ground links on UDP "
           f"{spec['gcs_ports'][0]}..{spec['gcs_ports'][-1]} (GCS, telemetry to {gcs_remote}) and "
           f"{spec['api_ports'][0]}..{spec['api_ports'][-1]} (API, to {api_remote}+i); logs in {d}")
     return 0

@@ -54,6 +54,9 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--all", type=int, metavar="N", help="vehicles 1..N")
     p.add_argument("--host", default="127.0.0.1", help="vehicles' address (default 127.0.0.1)")
     p.add_argument("--gcs-port-base", type=int, default=18570, help="vehicle s listens on BASE + s - 1")
+    p.add_argument("--signing-key", metavar="FILE",
+                   help="sign every frame (MAVLink 2 signing): FILE holds the passphrase; key = its SHA-256, "
+                        "as MAVProxy's signing module, so both share a key by sharing the passphrase")
     p.add_argument("--timeout", type=float, default=60.0, help="backstop for one operation [s]")
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
     up = sub.add_parser("upload", help="upload a mission YAML or items JSON")
@@ -104,10 +107,17 @@ def _report(results: dict[int, object], sysids: list[int], what: str) -> int:
     return 1 if lines else 0
 
 
+def _key(a: argparse.Namespace) -> bytes | None:
+    if not a.signing_key:
+        return None
+    from contracts.ground.signing import read_key_file
+    return read_key_file(a.signing_key)
+
+
 def _link(a: argparse.Namespace, sysids: list[int]):
     from gcs.link import GcsLink
     try:
-        return GcsLink(sysids, a.host, a.gcs_port_base)
+        return GcsLink(sysids, a.host, a.gcs_port_base, signing_key=_key(a))
     except OSError as err:
         raise ConfigError(f"--host {a.host}: cannot open a UDP socket ({err.strerror})") from None
 
@@ -276,7 +286,7 @@ def _wait(a: argparse.Namespace, sysids: list[int]) -> int:
 def _log(a: argparse.Namespace) -> int:
     from gcs.logger import FleetLogger
     try:
-        logger = FleetLogger(a.out, a.listen_host, a.listen_port)
+        logger = FleetLogger(a.out, a.listen_host, a.listen_port, signing_key=_key(a))
     except OSError as err:
         raise ConfigError(f"--listen-port {a.listen_port}: cannot listen on {a.listen_host} ({err.strerror})") from None
     print(f"{PROG}: logging UDP {a.listen_host}:{a.listen_port} -> {a.out}", file=sys.stderr, flush=True)

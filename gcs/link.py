@@ -5,6 +5,10 @@ PX4's 18570 + i) and answers whoever talks to it, so the GCS sends from one ephe
 port. Frames that do not parse (bad CRC, truncated, unknown id) are dropped and counted in
 ``bad_frames``. Time is ``time.monotonic()`` [s]: the sans-I/O clients get it as ``now_s``.
 
+Signing (``signing_key``): every frame sent is MAVLink 2 signed (link id 0, timestamps from the
+wall clock, never going back: contracts/ground/signing.py); received frames are taken as they
+come (the vehicle is the side that refuses).
+
 ``drive`` runs any set of sans-I/O clients (gcs/mission_client.py, command_client.py,
 param_client.py: ``handle(msg, now_s)``, ``tick(now_s)`` -> Step, ``result`` once done)
 concurrently, one per vehicle, until each has a result; the clients' own timeouts and
@@ -21,6 +25,7 @@ from dataclasses import dataclass
 from typing import Protocol
 
 from contracts.ground.dialect import Message, mavlink2
+from contracts.ground.signing import SigningClock, pack_signed, sign_with
 from contracts.ground.step import Step
 from gcs.mission_client import GCS_COMPID, GCS_SYSID
 
@@ -34,6 +39,18 @@ def gcs_heartbeat() -> Message:
     """A ground station's HEARTBEAT: type GCS (6), autopilot INVALID (8)."""
     return mavlink2.MAVLink_heartbeat_message(mavlink2.MAV_TYPE_GCS, mavlink2.MAV_AUTOPILOT_INVALID, 0, 0,
                                               mavlink2.MAV_STATE_ACTIVE, 3)
+
+
+class Signer:
+    """Packs messages as one MAVLink identity, signed when a key is given."""
+
+    def __init__(self, sysid: int, compid: int, key: bytes | None = None, link_id: int = 0) -> None:
+        self.tx = mavlink2.MAVLink(None, srcSystem=sysid, srcComponent=compid)
+        sign_with(self.tx, key, link_id)
+        self.clock = SigningClock()
+
+    def pack(self, msg: Message) -> bytes:
+        return pack_signed(msg, self.tx, self.clock, time.time())
 
 
 class Client(Protocol):
@@ -73,13 +90,13 @@ class GcsLink:
 
     def __init__(self, sysids: Iterable[int], host: str = DEFAULT_HOST,
                  gcs_port_base: int = DEFAULT_GCS_PORT_BASE, sysid: int = GCS_SYSID,
-                 compid: int = GCS_COMPID) -> None:
+                 compid: int = GCS_COMPID, signing_key: bytes | None = None) -> None:
         self.sysids = tuple(sysids)
         self.addr = {s: (host, gcs_port_base + s - 1) for s in self.sysids}
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         self.sock.bind((host if host.startswith("127.") else "", 0))   # loopback stays loopback
         self.sock.setblocking(False)
-        self._tx = mavlink2.MAVLink(None, srcSystem=sysid, srcComponent=compid)
+        self._signer = Signer(sysid, compid, signing_key)
         self._parsers: dict[tuple[str, int], FrameParser] = {}
         self.received = 0
         self._next_heartbeat_s = 0.0
@@ -91,7 +108,7 @@ class GcsLink:
     def send(self, sysid: int, msgs: Iterable[Message]) -> None:
         for m in msgs:
             try:
-                self.sock.sendto(m.pack(self._tx), self.addr[sysid])
+                self.sock.sendto(self._signer.pack(m), self.addr[sysid])
             except OSError:
                 pass          # nobody there (ICMP unreachable): the client's timeout reports it
 

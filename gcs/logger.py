@@ -9,7 +9,9 @@ It answers each vehicle with a 1 Hz GCS heartbeat (so the vehicle keeps streamin
 downloads the vehicle's plan on its first heartbeat and whenever MISSION_CURRENT's ``total``
 changes, so the plan's MISSION_ITEM_INT frames are in the log for ``hexa-gcs report``. Its
 MAVLink identity is 255/MAV_COMP_ID_LOG (155), not the 255/190 of ``hexa-gcs upload``, so an
-upload running at the same time never takes the logger's answers for its own.
+upload running at the same time never takes the logger's answers for its own. With a signing
+key it signs what it sends; what it logs is every frame as it came, signature and all (the key
+itself is never written).
 """
 from __future__ import annotations
 
@@ -20,7 +22,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from contracts.ground.dialect import Message, mavlink2
-from gcs.link import HEARTBEAT_PERIOD_S, FrameParser, gcs_heartbeat
+from gcs.link import HEARTBEAT_PERIOD_S, FrameParser, Signer, gcs_heartbeat
 from gcs.mission_client import GCS_SYSID, ClientState, MissionClient
 from gcs.tlog import TlogWriter
 from gcs.tlog_stamps import Stamper
@@ -43,13 +45,13 @@ class _VehicleLog:
 
 class FleetLogger:
     def __init__(self, out_dir: str | Path, listen_host: str = "127.0.0.1",
-                 listen_port: int = DEFAULT_LISTEN_PORT) -> None:
+                 listen_port: int = DEFAULT_LISTEN_PORT, signing_key: bytes | None = None) -> None:
         self.out_dir = Path(out_dir)
         self.out_dir.mkdir(parents=True, exist_ok=True)
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         self.sock.bind((listen_host, listen_port))
         self.sock.setblocking(False)
-        self._tx = mavlink2.MAVLink(None, srcSystem=GCS_SYSID, srcComponent=LOGGER_COMPID)
+        self._signer = Signer(GCS_SYSID, LOGGER_COMPID, signing_key)
         self._parsers: dict[tuple[str, int], FrameParser] = {}
         self.vehicles: dict[int, _VehicleLog] = {}
 
@@ -63,7 +65,7 @@ class FleetLogger:
     def _send(self, v: _VehicleLog, msgs) -> None:
         for m in msgs:
             try:
-                self.sock.sendto(m.pack(self._tx), v.addr)
+                self.sock.sendto(self._signer.pack(m), v.addr)
             except OSError:
                 pass
 

@@ -25,6 +25,7 @@ from typing import Any, Mapping
 
 from autopilot.core.attitude_consensus import AttitudeChannelParams
 from autopilot.core.dsc import DscParams
+from autopilot.core.failsafe import FailsafeParams
 from autopilot.core.position_blf import BlfAxisParams
 from autopilot.core.rbf import RbfBasis
 from autopilot.core.smd import SmdParams
@@ -92,6 +93,7 @@ class ControllerParams:
     vehicle: VehicleModel
     rbf: RbfBasis
     disturbance_mps2: float  # POS_DIST_ACC: what an envelope must absorb (envelope_feasibility.py)
+    failsafe: FailsafeParams  # COM_DL_LOSS_T, NAV_DLL_ACT, GF_*, ENV_BREACH_ACT (failsafe.py)
     values: tuple[tuple[str, float], ...]
     source: str
     instance: int
@@ -146,6 +148,8 @@ def _check_value(meta: ParamMeta, value: Any, where: str) -> float:
         raise ConfigError(f"{where}: {v:g} out of bounds [{meta.min:g}, {meta.max:g}] {meta.unit}".rstrip())
     if meta.is_int and v != int(v):
         raise ConfigError(f"{where}: {v:g} must be an integer")
+    if meta.values and int(v) not in dict(meta.values):
+        raise ConfigError(f"{where}: {v:g} is not one of " + ", ".join(f"{k} ({n})" for k, n in meta.values))
     return v
 
 
@@ -246,7 +250,7 @@ def _build(v: dict[str, float], src: str, instance: int) -> ControllerParams:
     return ControllerParams(attitude=attitude, trigger=trigger, trigger_yaw=trigger_yaw,  # type: ignore[arg-type]
                             position=position,
                             limits=limits, rates=RateParams(inner, outer), vehicle=vehicle, rbf=rbf,
-                            disturbance_mps2=v["POS_DIST_ACC"],
+                            disturbance_mps2=v["POS_DIST_ACC"], failsafe=FailsafeParams.from_values(v.__getitem__),
                             values=tuple((name, v[name]) for name in table()), source=src, instance=instance)
 
 

@@ -180,3 +180,34 @@ VEH_JX: {group: vehicle, type: float, default: 1.2416, min: 1.0e-06, max: 1000.0
 VEH_JY: {group: vehicle, type: float, default: 1.2416, min: 1.0e-06, max: 1000.0, unit: kg m^2, description: 'nominal inertia Jy (torque U3 = Jy u_pitch, eq. 6)'}
 VEH_JZ: {group: vehicle, type: float, default: 2.4832, min: 1.0e-06, max: 1000.0, unit: kg m^2, description: 'nominal inertia Jz (torque U4 = Jz u_yaw, eq. 6)'}
 VEH_GRAV: {group: vehicle, type: float, default: 9.81, min: 0.1, max: 100.0, unit: m/s^2, description: gravity g used by eq. (25) (spec §5.2 choice 9.81)}
+# --- failsafe (autopilot/core/failsafe.py; PX4's names and values where PX4 has them) ---
+COM_DL_LOSS_T: {group: failsafe, type: float, default: 10.0, min: 1.0, max: 300.0, unit: s, description: 'ground-station link lost after this long without a GCS heartbeat (ground link wall clock, PX4 COM_DL_LOSS_T)'}
+NAV_DLL_ACT:
+  group: failsafe
+  type: int
+  default: 0
+  min: 0
+  max: 3
+  unit: '-'
+  values: {0: 'disabled', 1: 'hold', 2: 'return', 3: 'land'}
+  description: action on ground-station link loss (PX4 NAV_DLL_ACT; terminate/lockdown not offered)
+GF_ACTION:
+  group: failsafe
+  type: int
+  default: 2
+  min: 0
+  max: 5
+  unit: '-'
+  values: {0: 'none', 1: 'warning', 2: 'hold', 3: 'return', 5: 'land'}
+  description: action on a geofence breach (PX4 GF_ACTION; 4 terminate not offered)
+GF_MAX_HOR_DIST: {group: failsafe, type: float, default: 0.0, min: 0.0, max: 10000.0, unit: m, description: 'geofence: maximum horizontal distance from home, 0 = off (PX4 GF_MAX_HOR_DIST)'}
+GF_MAX_VER_DIST: {group: failsafe, type: float, default: 0.0, min: 0.0, max: 10000.0, unit: m, description: 'geofence: maximum height above home, 0 = off (PX4 GF_MAX_VER_DIST)'}
+ENV_BREACH_ACT:
+  group: failsafe
+  type: int
+  default: 0
+  min: 0
+  max: 2
+  unit: '-'
+  values: {0: 'warning', 1: 'hold', 2: 'land'}
+  description: action on the first sample outside the constraint envelope in an episode (hexafleet)

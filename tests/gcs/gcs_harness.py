@@ -52,7 +52,9 @@ def _spawn(argv, log: Path):
                             env={**os.environ, "PYTHONUNBUFFERED": "1"}), fh
 
 
-def start_vehicle(tmp: Path, scenario: str = "paper_scenario.yaml", mission: str = "paper_helix.yaml") -> Vehicle:
+def start_vehicle(tmp: Path, scenario: str = "paper_scenario.yaml", mission: str = "paper_helix.yaml",
+                  autopilot_args: tuple[str, ...] = ()) -> Vehicle:
+    """``autopilot_args``: appended to hexa-autopilot's argv (e.g. ("--signing-key", FILE))."""
     scen = one_vehicle_scenario(tmp, scenario, mission)
     lock = free_port(socket.SOCK_STREAM)
     g, tel, api, api_rem = free_port(), free_port(), free_port(), free_port()
@@ -60,7 +62,7 @@ def start_vehicle(tmp: Path, scenario: str = "paper_scenario.yaml", mission: str
                       "--speed", "2"], tmp / "sim.log")
     ap, f2 = _spawn([PY, "-m", "autopilot.cli", "--instance", "0", "--scenario", str(scen), "--base-port", str(lock),
                      "--ground", "--gcs-port", str(g), "--gcs-remote-port", str(tel), "--api-port", str(api),
-                     "--api-remote-port", str(api_rem)], tmp / "autopilot.log")
+                     "--api-remote-port", str(api_rem), *autopilot_args], tmp / "autopilot.log")
     return Vehicle(g, tel, api, api_rem, [ap, sim], [f1, f2])
 
 
