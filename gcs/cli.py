@@ -59,10 +59,11 @@ def parser() -> argparse.ArgumentParser:
                         "as MAVProxy's signing module, so both share a key by sharing the passphrase")
     p.add_argument("--timeout", type=float, default=60.0, help="backstop for one operation [s]")
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
-    up = sub.add_parser("upload", help="upload a mission YAML or items JSON")
+    up = sub.add_parser("upload", help="upload a mission YAML or items JSON (a FENCE plan: JSON, mission_type 1)")
     up.add_argument("plan")
     dn = sub.add_parser("download", help="download the plan")
     dn.add_argument("--out", help="FILE.yaml (mission) or FILE.json (items); default: JSON on stdout")
+    dn.add_argument("--type", choices=("mission", "fence"), default="mission", help="which plan (default mission)")
     for name in ("clear", "arm", "disarm", "start", "land"):
         sub.add_parser(name)
     st = sub.add_parser("status", help="live table per vehicle")
@@ -78,6 +79,9 @@ def parser() -> argparse.ArgumentParser:
     lg.add_argument("--listen-port", type=int, default=14550)
     lg.add_argument("--listen-host", default="127.0.0.1")
     lg.add_argument("--duration", type=float, help="stop after this many seconds (default: Ctrl-C/SIGTERM)")
+    lg.add_argument("--no-heartbeat", action="store_true",
+                    help="send no GCS heartbeat: the logger then does not keep the vehicles' ground-station "
+                         "link alive (their link-loss failsafe sees only the real ground stations)")
     rp = sub.add_parser("report", help="tables and plots from .tlog files")
     rp.add_argument("logs", nargs="+")
     rp.add_argument("--json", help="write the report as JSON here")
@@ -126,9 +130,11 @@ def _missions(a: argparse.Namespace, sysids: list[int], op: str) -> int:
     from gcs.link import Session, drive
     from gcs.mission_client import MissionClient
     items = []
+    mtype = {"mission": 0, "fence": 1}[getattr(a, "type", "mission")]
     if op == "upload":
         from gcs.plan_file import load_plan
         items = load_plan(a.plan)
+        mtype = items[0].mission_type if items else 0
     out = getattr(a, "out", None)
     if out:
         suffix = Path(out).suffix.lower()
@@ -137,8 +143,8 @@ def _missions(a: argparse.Namespace, sysids: list[int], op: str) -> int:
     sessions = []
     for s in sysids:
         c = MissionClient(s)
-        start = {"upload": lambda now, c=c: c.start_upload(items, now),
-                 "download": lambda now, c=c: c.start_download(now),
+        start = {"upload": lambda now, c=c: c.start_upload(items, now, mtype),
+                 "download": lambda now, c=c: c.start_download(now, mtype),
                  "clear": lambda now, c=c: c.start_clear(now)}[op]
         sessions.append(Session(s, c, start))
     with _link(a, sysids) as link:
@@ -286,7 +292,8 @@ def _wait(a: argparse.Namespace, sysids: list[int]) -> int:
 def _log(a: argparse.Namespace) -> int:
     from gcs.logger import FleetLogger
     try:
-        logger = FleetLogger(a.out, a.listen_host, a.listen_port, signing_key=_key(a))
+        logger = FleetLogger(a.out, a.listen_host, a.listen_port, signing_key=_key(a),
+                             heartbeat=not a.no_heartbeat)
     except OSError as err:
         raise ConfigError(f"--listen-port {a.listen_port}: cannot listen on {a.listen_host} ({err.strerror})") from None
     print(f"{PROG}: logging UDP {a.listen_host}:{a.listen_port} -> {a.out}", file=sys.stderr, flush=True)

@@ -5,8 +5,9 @@ GROUND_LINK.md). For each vehicle system id s it writes ``vehicle-<s>.tlog`` (re
 raw frame as received, gcs/tlog.py) and ``vehicle-<s>.tlog.wall`` (wall clock per record).
 Stamps are TLOG_EPOCH_US + the vehicle's latest sim time (gcs/tlog_stamps.py).
 
-It answers each vehicle with a 1 Hz GCS heartbeat (so the vehicle keeps streaming to it) and
-downloads the vehicle's plan on its first heartbeat and whenever MISSION_CURRENT's ``total``
+It answers each vehicle with a 1 Hz GCS heartbeat (so the vehicle keeps streaming to it; with
+``heartbeat=False`` it sends none and so never counts as a ground station for a vehicle's
+link-loss failsafe) and downloads the vehicle's plan on its first heartbeat and whenever MISSION_CURRENT's ``total``
 changes, so the plan's MISSION_ITEM_INT frames are in the log for ``hexa-gcs report``. Its
 MAVLink identity is 255/MAV_COMP_ID_LOG (155), not the 255/190 of ``hexa-gcs upload``, so an
 upload running at the same time never takes the logger's answers for its own. With a signing
@@ -45,7 +46,9 @@ class _VehicleLog:
 
 class FleetLogger:
     def __init__(self, out_dir: str | Path, listen_host: str = "127.0.0.1",
-                 listen_port: int = DEFAULT_LISTEN_PORT, signing_key: bytes | None = None) -> None:
+                 listen_port: int = DEFAULT_LISTEN_PORT, signing_key: bytes | None = None,
+                 heartbeat: bool = True) -> None:
+        self.heartbeat = heartbeat
         self.out_dir = Path(out_dir)
         self.out_dir.mkdir(parents=True, exist_ok=True)
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
@@ -123,7 +126,7 @@ class FleetLogger:
                 for msg in self._parsers.setdefault(addr, FrameParser()).parse(data):
                     self._on_message(self._vehicle(msg.get_srcSystem(), addr), msg, now)
         for v in self.vehicles.values():
-            if now >= v.next_heartbeat_s:
+            if self.heartbeat and now >= v.next_heartbeat_s:
                 v.next_heartbeat_s = now + HEARTBEAT_PERIOD_S
                 self._send(v, (gcs_heartbeat(),))
             if v.client is not None:

@@ -5,7 +5,8 @@
 - ``*.json``: the raw plan, ``{"mission_type": 0, "items": [{seq, frame, command, current,
   autocontinue, param1..param4, x, y, z}, ...]}``, every wire field verbatim; NaN is written
   as null (JSON has no NaN). Used to upload plans the YAML schema cannot express (nav items,
-  deliberately invalid plans) and to keep a download exactly as the vehicle returned it.
+  FENCE plans with ``mission_type: 1``, deliberately invalid plans) and to keep a download
+  exactly as the vehicle returned it.
 """
 from __future__ import annotations
 
@@ -52,7 +53,10 @@ def item_to_dict(it: Item) -> dict[str, Any]:
     return d
 
 
-def items_to_json(items: Sequence[Item], mission_type: int = 0) -> str:
+def items_to_json(items: Sequence[Item], mission_type: int | None = None) -> str:
+    """The items as plan JSON; ``mission_type`` None: the items' own (0 for no items)."""
+    if mission_type is None:
+        mission_type = int(items[0].mission_type) if items else 0
     return json.dumps({"mission_type": mission_type, "items": [item_to_dict(it) for it in items]},
                       indent=1, allow_nan=False) + "\n"
 
@@ -105,8 +109,8 @@ def load_items_json(path: str | Path) -> list[Item]:
     if unknown:
         raise ConfigError(f"{path}: unknown key '{sorted(unknown)[0]}'")
     mtype = data.get("mission_type", 0)
-    if mtype != 0:
-        raise ConfigError(f"{path}: mission_type: only 0 (MISSION) is uploaded by hexa-gcs, got {mtype!r}")
+    if isinstance(mtype, bool) or mtype not in (0, 1):
+        raise ConfigError(f"{path}: mission_type: expected 0 (MISSION) or 1 (FENCE), got {mtype!r}")
     if not isinstance(data["items"], list):
         raise ConfigError(f"{path}: items: expected a list")
     return [_item_from_dict(f"{path}: items[{k}]", d, mtype) for k, d in enumerate(data["items"])]
@@ -149,6 +153,8 @@ def save_plan(path: str | Path, items: Sequence[Item]) -> None:
         return
     if not _is_yaml(path):
         raise ConfigError(f"{path}: unknown plan file type (expected .yaml, .yml or .json)")
+    if items and items[0].mission_type != 0:
+        raise ConfigError(f"{path}: a FENCE plan has no YAML form: save it as .json")
     mission, nav = decode_plan(items)
     if mission is None or nav:
         raise ConfigError(f"{path}: the vehicle's plan has {len(nav)} nav item(s) and "
