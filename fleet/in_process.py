@@ -26,7 +26,7 @@ from contracts.mission import Mission, mission_time_s
 from contracts.mission_file import load_mission
 from contracts.scenario import Scenario
 from fleet.history import RunHistory
-from fleet.in_process_flight import IDLE_OUTPUT, FleetFlight
+from fleet.in_process_flight import IDLE_OUTPUT, FleetFailsafeSetup, FleetFlight
 from fleet.report import vehicle_report
 from simulator.plant_factory import FleetSimulation
 
@@ -44,8 +44,10 @@ def build_vehicles(scenario: Scenario, mission: Mission, strategy: str,
 
 def run_strategy(scenario: Scenario, mission: Mission, strategy: str, duration_s: float,
                  broadcast: BroadcastTriggerParams | None = None,
-                 extra_overrides: dict[str, float] | None = None) -> tuple[dict, RunHistory]:
-    """Fly ``scenario`` with one triggering strategy; returns (run report, history)."""
+                 extra_overrides: dict[str, float] | None = None,
+                 failsafe: FleetFailsafeSetup | None = None) -> tuple[dict, RunHistory]:
+    """Fly ``scenario`` with one triggering strategy; returns (run report, history).
+    ``failsafe``: fences and injected link losses of a whole flight (in_process_flight.py)."""
     fleet = scenario.fleet
     n = fleet.n_vehicles
     configs = build_vehicles(scenario, mission, strategy, extra_overrides)
@@ -95,7 +97,7 @@ def run_strategy(scenario: Scenario, mission: Mission, strategy: str, duration_s
                 ref = mission.sample(t)
             else:
                 if flight is None:  # from the wire's tick-0 state, as each vehicle's manager plans
-                    flight = FleetFlight(scenario.flight, mission, configs, rows, true.on_ground, dt)
+                    flight = FleetFlight(scenario.flight, mission, configs, rows, true.on_ground, dt, failsafe)
                     hist = RunHistory.allocate(flight.max_ticks + K, n)
                 if x * K >= flight.max_ticks or flight.finished:  # the tick after the last disarm is not flown
                     break
@@ -128,6 +130,8 @@ def run_strategy(scenario: Scenario, mission: Mission, strategy: str, duration_s
                     last_sent[i] = e
                     since_sent[i] = 0
                     published[i] = NeighbourState(i + 1, sent[i], time_us, e, angles)
+            if flight is not None:
+                flight.after_step(time_us, rows, refs, [rec_out[i][-1] for i in range(n)])
             act = np.array(acts, dtype=f32).astype(f64)  # = quantise_actuators: the plant's float32 view
             for j in range(K):  # the plant through the exchange, the answers held; truth at every step
                 if j:

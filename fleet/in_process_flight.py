@@ -8,20 +8,31 @@ Rules (the same as autopilot/flight_manager.py, which decides everything):
     longer spin-up hold, so every helix starts at the same tick (mission time t = 0);
   * a vehicle that has landed disarms: its controller is idle (rotors stopped) and reset;
   * the run ends when every vehicle has landed and disarmed, or ``settle_s`` after the longest
-    plan's end.
+    plan's end;
+  * failsafes (autopilot/core/failsafe.py) run per vehicle after each exchange's controller step,
+    as in the SITL autopilot: the fence and the link loss come from ``FleetFailsafeSetup`` (the
+    in-process runner has no ground link: a link loss is injected at a mission time), the
+    actions from each vehicle's parameters; a mode a failsafe asks for is flown from the next
+    exchange. The run still ends at the nominal plans' end + ``settle_s`` at the latest.
 Report: the standard per-vehicle figures (``vehicles``) cover the helix only, 0 <= t < duration,
 against the helix envelope; ``flight`` reports the whole flight per vehicle: plan-envelope
 violations and margins (transit + helix envelope, i.e. the margins the controller flew), errors,
-events, MISSION_ITEM_REACHED order, landing time and final state.
+events, MISSION_ITEM_REACHED order, landing time and final state, and the failsafe texts with
+their mission times, fence and envelope breach counts and the final mode.
 """
 from __future__ import annotations
 
 import dataclasses
 import math
+from dataclasses import dataclass, field
+from typing import Mapping
 
 import numpy as np
 
+from autopilot.core.failsafe import Failsafes
 from autopilot.core.flight_plan_build import build_plan, hexafleet_steps
+from autopilot.core.geofence import NO_FENCE, Geofence
+from autopilot.ground.command_protocol import ModeRequested
 from autopilot.core.vehicle_controller import VehicleControllerConfig, VehicleControllerOutput
 from autopilot.flight_manager import FlightManager, VehiclePose
 from autopilot.vehicle_setup import plan_options
@@ -35,6 +46,15 @@ IDLE_OUTPUT = VehicleControllerOutput((0.0,) * 6, (0.0, 0.0, 0.0), (0.0, 0.0, 0.
                                       (False, False, False))
 
 
+@dataclass(frozen=True)
+class FleetFailsafeSetup:
+    """Failsafe inputs of an in-process flight, by vehicle index: the fence (W) and the mission
+    time [s] at which the vehicle's ground-station link is declared lost."""
+
+    fences: Mapping[int, Geofence] = field(default_factory=dict)
+    link_lost_at_s: Mapping[int, float] = field(default_factory=dict)
+
+
 def _pose(row, on_ground: bool) -> VehiclePose:
     return VehiclePose((row[0], row[1], row[2]), row[8], bool(on_ground))
 
@@ -43,8 +63,12 @@ class FleetFlight:
     """Per-vehicle flight managers of one in-process run, and their record."""
 
     def __init__(self, fc: FlightConfig, mission: Mission, configs: list[VehicleControllerConfig],
-                 rows0: list, on_ground0, dt_s: float) -> None:
+                 rows0: list, on_ground0, dt_s: float, failsafe: FleetFailsafeSetup | None = None) -> None:
         self.fc = fc
+        setup = failsafe or FleetFailsafeSetup()
+        self.failsafes = [Failsafes(c.params.failsafe, setup.fences.get(i, NO_FENCE)) for i, c in enumerate(configs)]
+        self.link_lost_at_s = dict(setup.link_lost_at_s)
+        self.failsafe_log: list[list[tuple[float, str]]] = [[] for _ in configs]
         self.mission = mission
         base = plan_options(fc)
         n = len(configs)
@@ -111,6 +135,21 @@ class FleetFlight:
         self._record(t, out)
         return out
 
+    def after_step(self, time_us: int, rows: list, refs: list[MissionSample | None], outs: list) -> None:
+        """Each vehicle's failsafes after its controller step (module rules)."""
+        t = mission_time_s(time_us, self.start_us) + self.begin_s
+        for i, (fs, m) in enumerate(zip(self.failsafes, self.managers)):
+            lost_at = self.link_lost_at_s.get(i)
+            if lost_at is not None and t >= lost_at and not fs.link_lost:
+                fs.on_link_lost(0.0)
+                self.failsafe_log[i].append((t, "ground station link lost (injected)"))
+            r = rows[i]
+            d = fs.step(time_us, m.armed, refs[i] is not None, (r[0], r[1], r[2]), m.launch_w_m,
+                        outs[i].margin_frac if refs[i] is not None else None)
+            if d.mode is not None:
+                m.apply(ModeRequested(d.mode), time_us)
+            self.failsafe_log[i].extend((t, text) for _, text in d.texts)
+
     def between(self, time_us: int) -> list[MissionSample | None]:
         """Each vehicle's planned reference at a physics step between two exchanges (the
         controllers are not run there), recorded for the report like ``refs``."""
@@ -172,6 +211,10 @@ class FleetFlight:
                 "final_on_ground": bool(final_state.on_ground[i]),
                 "final_pos_w_m": [float(v) for v in final_state.pos_w_m[i]],
                 "final_speed_mps": float(np.linalg.norm(final_state.vel_w_mps[i])),
+                "final_mode": m.mode.name,
+                "failsafe": [{"t_s": round(t, 3), "text": text} for t, text in self.failsafe_log[i]],
+                "fence_breaches": self.failsafes[i].breach_count,
+                "envelope_breaches": self.failsafes[i].envelope_episodes,
             })
         return {"helix_figures": "0 <= t < helix duration; take-off and landing in 'flight'",
                 "mission_time_begin_s": float(h.t_s[0]) if T else None,

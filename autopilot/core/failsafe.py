@@ -175,9 +175,9 @@ class Failsafes:
                 self.breach = None
                 self._texts.append((SEVERITY_NOTICE, "geofence: back inside"))
         if margin_frac is not None:
-            worst = min(range(3), key=lambda k: margin_frac[k])
-            outside = margin_frac[worst] <= 0.0
+            outside = min(margin_frac) <= 0.0
             if outside:
+                worst = min(range(3), key=lambda k: margin_frac[k])
                 self.envelope_samples_outside += 1
                 self._inside_since_us = None
                 if not self.envelope_outside:
