@@ -14,6 +14,9 @@ Per vehicle (sysid s, instance s - 1):
 - neighbour messages NB_TX / NB_RX against one per tick.
 - real-time factor = (sim stamp span) / (wall span) over the records (stamps: epoch + sim time;
   wall: the ``.wall`` side file written by ``hexa-gcs log``); None without a side file.
+- failsafe: the STATUSTEXTs of failsafes, breaches, link and neighbour losses with their sim
+  times, the flight-mode / armed / system-status changes of the HEARTBEATs, and the vehicle's
+  ENV_BRK (envelope-breach episodes) and SIG_DROP (frames refused by signing) counters.
 """
 from __future__ import annotations
 
@@ -22,15 +25,18 @@ from typing import Any
 
 import numpy as np
 
+from contracts.ground.dialect import mavlink2
 from contracts.ground.mission_items import PlanError, decode_plan
+from contracts.ground.modes import mode_from_custom
 from contracts.mission import AXES, Mission
 from gcs.tlog_load import VehicleLog
 
 
-def mission_start_s(log: VehicleLog) -> float | None:
-    """Sim time [s] at which mission time was 0, from T_MIS; None when no mission was flown."""
+def mission_start_s(log: VehicleLog, until_sim_s: float = math.inf) -> float | None:
+    """Sim time [s] at which mission time was 0, from T_MIS before ``until_sim_s`` (a failsafe's
+    plan has its own plan time); None when no mission was flown."""
     t, v = log.named.get("T_MIS", (np.zeros(0), np.zeros(0)))
-    flying = v > 0
+    flying = (v > 0) & (t < until_sim_s)
     if not np.any(flying):
         return None
     return float(np.median(t[flying] - v[flying]))
@@ -78,11 +84,13 @@ def decoded_mission(log: VehicleLog) -> tuple[Mission | None, str]:
     return mission, "" if mission is not None else "logged plan has no helix"
 
 
-def vehicle_window(log: VehicleLog, mission: Mission, t0: float) -> dict[str, np.ndarray]:
-    """Samples of the flown mission: sim t, mission t, position, reference, bounds (arrays)."""
+def vehicle_window(log: VehicleLog, mission: Mission, t0: float,
+                   until_sim_s: float = math.inf) -> dict[str, np.ndarray]:
+    """Samples of the flown mission: sim t, mission t, position, reference, bounds (arrays);
+    ``until_sim_s``: the sim time the vehicle left the mission (a failsafe), if it did."""
     t, pos = log.pos_w
     tm = t - t0
-    keep = (tm >= 0.0) & (tm <= mission.helix.duration_s)
+    keep = (tm >= 0.0) & (tm <= mission.helix.duration_s) & (t < until_sim_s)
     k = log.sysid - 1
     offset = np.array(mission.offsets_m[k] if 0 <= k < len(mission.offsets_m) else (0.0, 0.0, 0.0))
     ref = reference_w(mission, offset, tm[keep])
@@ -100,14 +108,19 @@ def real_time_factor(log: VehicleLog) -> float | None:
 
 def vehicle_report(log: VehicleLog) -> dict[str, Any]:
     mission, note = decoded_mission(log)
-    t0 = mission_start_s(log)
+    fs = failsafe_report(log)
+    left = mission_left_s(log)
+    t0 = mission_start_s(log, left)
     rep: dict[str, Any] = {"sysid": log.sysid, "file": str(log.path), "records": log.records,
                            "plan_items": len(log.plan), "mission": mission is not None, "note": note,
                            "mission_start_sim_s": t0, "real_time_factor": real_time_factor(log)}
     span = log.stamp_sim_s
     rep["sim_span_s"] = float(span[-1] - span[0]) if len(span) > 1 else None
+    if math.isfinite(left):
+        rep["note"] = (rep["note"] + "; " if rep["note"] else "") + (
+            f"a failsafe took the vehicle off the mission at t_sim {left:.3f} s: the helix figures stop there")
     if mission is not None and t0 is not None:
-        w = vehicle_window(log, mission, t0)
+        w = vehicle_window(log, mission, t0, left)
         e = w["pos"] - w["ref"]
         mrg = margin_frac(w["pos"], w["ref"], w["lo"], w["hi"])
         outside = (w["pos"] <= w["lo"]) | (w["pos"] >= w["hi"])
@@ -130,7 +143,31 @@ def vehicle_report(log: VehicleLog) -> dict[str, Any]:
     tx, rx = _last(log, "NB_TX"), _last(log, "NB_RX")
     rep["neighbours"] = {"tx": tx, "rx": rx, "tx_per_tick": tx / ticks if tx is not None and ticks else None,
                          "rx_per_tick": rx / ticks if rx is not None and ticks else None}
+    rep["failsafe"] = fs
     return rep
+
+
+#: STATUSTEXT words that mark a failsafe-related announcement (autopilot/core/failsafe.py, sitl_vehicle.py)
+FAILSAFE_WORDS = ("failsafe", "geofence", "envelope breach", "link lost", "link regained", "neighbour")
+
+
+def mission_left_s(log: VehicleLog) -> float:
+    """Sim time [s] of the first failsafe action (the vehicle left its mission), inf if none."""
+    return min((t for t, x in log.texts if x.startswith("failsafe:")), default=math.inf)
+
+
+def failsafe_report(log: VehicleLog) -> dict[str, Any]:
+    """The failsafe section (module docstring)."""
+    texts = [{"t_s": round(t, 3), "text": x} for t, x in log.texts if any(w in x for w in FAILSAFE_WORDS)]
+    modes = []
+    for t, custom, armed, status in log.modes:
+        m = mode_from_custom(custom)
+        e = mavlink2.enums["MAV_STATE"].get(status)
+        modes.append({"t_s": round(t, 3), "mode": m.name if m else f"custom {custom}", "armed": armed,
+                      "system_status": e.name.removeprefix("MAV_STATE_") if e else str(status)})
+    return {"texts": texts, "modes": modes, "envelope_breaches": _last(log, "ENV_BRK"),
+            "signing_dropped": _last(log, "SIG_DROP"),
+            "acted": any(x["text"].startswith("failsafe:") for x in texts)}
 
 
 def _fmt(v: Any, f: str = ".4f") -> str:
@@ -157,4 +194,6 @@ def format_report(reports: list[dict[str, Any]]) -> str:
             f"{_fmt(nb['tx_per_tick'], '.3f') + '/' + _fmt(nb['rx_per_tick'], '.3f'):>18}")
         if r["note"]:
             lines.append(f"    note: {r['note']}")
+        for x in r.get("failsafe", {}).get("texts", []):
+            lines.append(f"    t_sim {x['t_s']:8.3f} s  {x['text']}")
     return "\n".join(lines)

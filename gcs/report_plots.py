@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from contracts.mission import AXES
-from gcs.report import decoded_mission, mission_start_s, vehicle_window
+from gcs.report import decoded_mission, mission_left_s, mission_start_s, vehicle_window
 from gcs.tlog_load import VehicleLog
 
 
@@ -27,9 +27,10 @@ def write_plots(logs: list[VehicleLog], out_dir: str | Path) -> list[Path]:
     flown = []
     for log in logs:
         mission, _ = decoded_mission(log)
-        t0 = mission_start_s(log)
+        left = mission_left_s(log)
+        t0 = mission_start_s(log, left)
         if mission is not None and t0 is not None:
-            flown.append((log, mission, t0, vehicle_window(log, mission, t0)))
+            flown.append((log, mission, t0, vehicle_window(log, mission, t0, left)))
 
     def save(fig, name: str) -> None:
         p = out / name

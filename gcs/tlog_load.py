@@ -19,6 +19,7 @@ import numpy as np
 os.environ["MAVLINK20"] = "1"
 from pymavlink import mavutil  # noqa: E402
 
+from contracts.ground.dialect import mavlink2  # noqa: E402
 from contracts.ground.mission_items import Item, readdress  # noqa: E402
 from gcs.command_client import statustext_of  # noqa: E402
 from gcs.status_table import value_name  # noqa: E402
@@ -36,7 +37,9 @@ class VehicleLog:
     pos_w: tuple[np.ndarray, np.ndarray] = (np.zeros(0), np.zeros((0, 3)))
     euler_w: tuple[np.ndarray, np.ndarray] = (np.zeros(0), np.zeros((0, 3)))
     plan: tuple[Item, ...] = ()
-    texts: list[tuple[float, str]] = field(default_factory=list)
+    texts: list[tuple[float, str]] = field(default_factory=list)   # STATUSTEXT, chunks joined
+    # HEARTBEAT transitions: (t_s, custom_mode, armed, system_status), one row per change
+    modes: list[tuple[float, int, bool, int]] = field(default_factory=list)
     stamp_sim_s: np.ndarray = field(default_factory=lambda: np.zeros(0))
     wall_s: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
@@ -57,6 +60,8 @@ def load_vehicle_log(path: str | Path) -> VehicleLog:
     texts: list[tuple[float, str]] = []
     sysids: dict[int, int] = defaultdict(int)
     plan: tuple[Item, ...] = ()
+    chunks: dict[int, tuple[float, str]] = {}
+    modes: list[tuple[float, int, bool, int]] = []
     count, items = -1, {}
     t_last = 0.0
     while (m := conn.recv_match()) is not None:
@@ -74,7 +79,22 @@ def load_vehicle_log(path: str | Path) -> VehicleLog:
         elif kind == "ATTITUDE":
             eul.append((t, m.roll, -m.pitch, -m.yaw))
         elif kind == "STATUSTEXT":
-            texts.append((t, statustext_of(m)))
+            # common.xml: a text of more than 50 chars comes in chunks sharing a non-zero id; a
+            # chunk shorter than 50 chars ends it
+            part = statustext_of(m)
+            if m.id == 0:
+                texts.append((t, part))
+            else:
+                t0, acc = chunks.pop(m.id, (t, ""))
+                acc += part
+                if len(part) < 50:
+                    texts.append((t0, acc))
+                else:
+                    chunks[m.id] = (t0, acc)
+        elif kind == "HEARTBEAT" and m.type != mavlink2.MAV_TYPE_GCS:
+            row = (int(m.custom_mode), bool(m.base_mode & mavlink2.MAV_MODE_FLAG_SAFETY_ARMED), int(m.system_status))
+            if not modes or modes[-1][1:] != row:
+                modes.append((t, *row))
         elif kind == "MISSION_COUNT" and m.mission_type == 0:
             count, items = m.count, {}
             if count == 0:
@@ -89,7 +109,7 @@ def load_vehicle_log(path: str | Path) -> VehicleLog:
     log = VehicleLog(path, max(sysids, key=sysids.get) if sysids else 0, len(recs))
     log.named = {k: (np.array([r[0] for r in v]), np.array([r[1] for r in v])) for k, v in named.items()}
     log.pos_w, log.euler_w = _arrays(pos, 3), _arrays(eul, 3)
-    log.plan, log.texts = plan, texts
+    log.plan, log.texts, log.modes = plan, texts + [(t0, acc) for t0, acc in chunks.values()], modes
     log.stamp_sim_s = np.array([(s - TLOG_EPOCH_US) / 1e6 for s, _ in recs[:n]])
     log.wall_s = np.array(wall[:n], dtype=float) / 1e6
     return log

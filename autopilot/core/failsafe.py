@@ -12,9 +12,9 @@ Parameters (PX4's names and meanings where PX4 has them; autopilot/params/params
 
 Rules
   * A failsafe acts only while the vehicle is armed and flying a plan (``flying``); each source
-    acts once per episode: link loss until the link is regained; a fence breach until the
-    vehicle is back inside; an envelope breach until it has been back inside for
-    ``ENVELOPE_EPISODE_GAP_S``. Every start, action and end is announced (``Decision.texts``).
+    acts once per episode: link loss until the link is regained; a fence or envelope breach
+    until the vehicle has been back inside for ``EPISODE_GAP_S`` (a vehicle hovering on a
+    boundary, its position noise crossing it, is one episode, not a stream of them). Every start, action and end is announced (``Decision.texts``).
   * Actions escalate, never soften: hold < return < land. A failsafe's mode stays until the
     user commands another one (``user_mode``): regaining the link cancels nothing.
   * A vehicle that cannot land (the decoupled paper plant has no ground) holds instead of
@@ -32,8 +32,8 @@ from typing import Sequence
 from autopilot.core.geofence import BREACH_NONE, NO_FENCE, Breach, Geofence
 from contracts.ground.modes import FlightMode
 
-#: an envelope episode ends after this long back inside [s]
-ENVELOPE_EPISODE_GAP_S = 1.0
+#: a fence or envelope breach episode ends after this long back inside [s]
+EPISODE_GAP_S = 1.0
 
 SEVERITY_CRITICAL, SEVERITY_WARNING, SEVERITY_NOTICE = 2, 4, 5   # MAV_SEVERITY
 
@@ -103,6 +103,7 @@ class Failsafes:
     _silent_s: float = 0.0
     _was_armed: bool = False
     _inside_since_us: int | None = None
+    _fence_inside_since_us: int | None = None
     _texts: list = field(default_factory=list)
 
     @property
@@ -138,7 +139,7 @@ class Failsafes:
     def disarmed(self) -> None:
         self.in_force = Action.NONE
         self.link_acted = self.link_lost   # a loss that lasts into the next flight acts again only if regained
-        self.breach = None
+        self.breach, self._fence_inside_since_us = None, None
         self.envelope_outside, self._inside_since_us = False, None
 
     def arming_problem(self, pos_w_m: Sequence[float]) -> str | None:
@@ -165,15 +166,22 @@ class Failsafes:
                 want, why = p.dll_action, f"ground station link lost (no GCS heartbeat for {self._silent_s:.1f} s)"
         if self.fence_enabled:
             b = self.fence.breach(pos_w_m, home_w_m, p.gf_max_hor_m, p.gf_max_ver_m) if flying else None
-            if b is not None and self.breach is None:
-                self.breach, self.breach_count, self.breach_time_us = b, self.breach_count + 1, time_us
-                if p.gf_action == Action.WARN:
-                    self._texts.append((SEVERITY_WARNING, f"geofence breached: {b.reason}"))
-                elif p.gf_action > want:
-                    want, why = p.gf_action, f"geofence breached: {b.reason}"
-            elif b is None and self.breach is not None:
-                self.breach = None
-                self._texts.append((SEVERITY_NOTICE, "geofence: back inside"))
+            if b is not None:
+                self._fence_inside_since_us = None
+                if self.breach is None:
+                    self.breach, self.breach_count, self.breach_time_us = b, self.breach_count + 1, time_us
+                    if p.gf_action == Action.WARN:
+                        self._texts.append((SEVERITY_WARNING, f"geofence breached: {b.reason}"))
+                    elif p.gf_action > want:
+                        want, why = p.gf_action, f"geofence breached: {b.reason}"
+            elif self.breach is not None:
+                if not flying:
+                    self.breach, self._fence_inside_since_us = None, None
+                elif self._fence_inside_since_us is None:
+                    self._fence_inside_since_us = time_us
+                elif time_us - self._fence_inside_since_us >= EPISODE_GAP_S * 1e6:
+                    self.breach, self._fence_inside_since_us = None, None
+                    self._texts.append((SEVERITY_NOTICE, "geofence: back inside"))
         if margin_frac is not None:
             outside = min(margin_frac) <= 0.0
             if outside:
@@ -192,7 +200,7 @@ class Failsafes:
             elif self.envelope_outside:
                 if self._inside_since_us is None:
                     self._inside_since_us = time_us
-                elif time_us - self._inside_since_us >= ENVELOPE_EPISODE_GAP_S * 1e6:
+                elif time_us - self._inside_since_us >= EPISODE_GAP_S * 1e6:
                     self.envelope_outside, self._inside_since_us = False, None
         mode = None
         if want >= Action.HOLD and want > self.in_force:

@@ -3,7 +3,7 @@ map to the actions PX4 documents; each source acts once per episode; actions esc
 regained link cancels nothing; the envelope-breach episode rule; the heartbeat's critical flag."""
 import pytest
 
-from autopilot.core.failsafe import (ENVELOPE_EPISODE_GAP_S, Action, FailsafeParams, Failsafes, GF_ACTIONS,
+from autopilot.core.failsafe import (EPISODE_GAP_S, Action, FailsafeParams, Failsafes, GF_ACTIONS,
                                      NAV_DLL_ACTIONS)
 from autopilot.core.geofence import FenceCircle, Geofence
 from autopilot.core.params import load_params, with_param
@@ -70,10 +70,20 @@ def test_fence_breach_per_episode_with_fence_status():
     assert d.mode is FlightMode.RTL and "exclusion circle" in d.texts[0][1]
     assert fs.fence_status() == (1, 1, 3, 2)            # breached, once, BOUNDARY, at 2 ms
     assert tick(fs, 2, pos=(4.5, 0.0, 2.0)).mode is None
-    d = tick(fs, 3, pos=(3.5, 0.0, 2.0))
-    assert "back inside" in d.texts[0][1] and fs.fence_status()[0] == 0
+    gap = int(EPISODE_GAP_S / 0.002)
+    k = 3
+    for _ in range(gap // 2):                           # on the edge: in and out is one episode
+        assert tick(fs, k, pos=(3.9, 0.0, 2.0)).texts == ()
+        assert tick(fs, k + 1, pos=(4.1, 0.0, 2.0)).texts == ()
+        k += 2
+    assert fs.fence_status()[:2] == (1, 1)
+    texts = []
+    for _ in range(gap + 1):
+        texts += tick(fs, k, pos=(3.5, 0.0, 2.0)).texts
+        k += 1
+    assert "back inside" in texts[0][1] and fs.fence_status()[0] == 0
     fs.user_mode()
-    assert tick(fs, 4, pos=(4.5, 0.0, 2.0)).mode is FlightMode.RTL   # a new episode acts again
+    assert tick(fs, k, pos=(4.5, 0.0, 2.0)).mode is FlightMode.RTL   # a new episode acts again
     assert fs.fence_status()[1] == 2
 
 
@@ -108,7 +118,7 @@ def test_envelope_breach_episode_rule_and_policy():
     assert tick(fs, 0, margins=(0.2, 0.1, 0.3)).texts == ()
     d = tick(fs, 1, margins=(0.2, -0.01, 0.3))
     assert d.mode is None and "envelope breach 1 on y" in d.texts[0][1] and fs.critical
-    gap = int(ENVELOPE_EPISODE_GAP_S / 0.002)
+    gap = int(EPISODE_GAP_S / 0.002)
     k = 2
     for _ in range(gap // 2):                          # back inside, then out again within the gap
         assert tick(fs, k, margins=(0.2, 0.05, 0.3)).texts == ()

@@ -9,92 +9,22 @@ from __future__ import annotations
 import json
 import os
 import signal
-import socket
 import subprocess
-import sys
 import time
 from pathlib import Path
 
 import pytest
 import yaml
 
+from fleet_harness import descendants as _descendants  # noqa: E402
+from fleet_harness import bin_path as _bin, make_fleet, pid_alive as _pid_alive, run as _run, up  # noqa: E402
+
 REPO = Path(__file__).resolve().parents[2]
 N = 4
-_handed: set[int] = set()
-
-
-def _free(n: int, kind: int) -> int:
-    """First of n consecutive ports free for ``kind`` (SOCK_STREAM / SOCK_DGRAM) on loopback."""
-    start = 22000 + (os.getpid() * 97) % 30000
-    for base in range(start, start + 20000, n):
-        block = range(base, base + n)
-        if any(p in _handed for p in block):
-            continue
-        ok = True
-        for p in block:
-            s = socket.socket(socket.AF_INET, kind)
-            try:
-                s.bind(("127.0.0.1", p))
-            except OSError:
-                ok = False
-            finally:
-                s.close()
-            if not ok:
-                break
-        if ok:
-            _handed.update(block)
-            return base
-    raise RuntimeError("no free ports")
-
-
-def _bin(name: str) -> str:
-    return str(Path(sys.executable).parent / name)
-
-
-def _run(*argv, timeout=60, check=True) -> subprocess.CompletedProcess:
-    p = subprocess.run([*argv], capture_output=True, text=True, timeout=timeout, cwd=REPO)
-    if check:
-        assert p.returncode == 0, f"{argv}: exit {p.returncode}\n{p.stdout}\n{p.stderr}"
-    return p
-
-
-def _pid_alive(pid: int) -> bool:
-    try:
-        return Path(f"/proc/{pid}/stat").read_text().split(") ", 1)[1][0] != "Z"
-    except (OSError, IndexError):
-        return False
-
-
-def _descendants(pid: int) -> list[int]:
-    out, todo = [], [pid]
-    while todo:
-        p = todo.pop()
-        for t in Path(f"/proc/{p}/task").glob("*"):
-            try:
-                kids = (t / "children").read_text().split()
-            except OSError:
-                continue
-            for k in kids:
-                out.append(int(k))
-                todo.append(int(k))
-    return out
 
 
 def _make_fleet(tmp_path, scenario: str, mission_file: str, helix_s: float):
-    lock = _free(N + 1, socket.SOCK_STREAM)
-    gcs, api, api_remote = (_free(N, socket.SOCK_DGRAM) for _ in range(3))
-    listen = _free(1, socket.SOCK_DGRAM)
-    mission = yaml.safe_load((REPO / "missions" / mission_file).read_text())
-    mission["helix"]["duration_s"] = helix_s
-    (tmp_path / "mission.yaml").write_text(yaml.safe_dump(mission))
-    scen = yaml.safe_load((REPO / "missions" / scenario).read_text())
-    scen["mission"] = str(tmp_path / "mission.yaml")
-    (tmp_path / "scenario.yaml").write_text(yaml.safe_dump(scen))
-    f = {"dir": tmp_path, "run": tmp_path / "fleet", "tlog": tmp_path / "tlog", "lock": lock,
-         "router": f"tcp/127.0.0.1:{lock + N}", "gcs": gcs, "api": api, "api_remote": api_remote, "listen": listen,
-         "mission": str(tmp_path / "mission.yaml"), "scenario": str(tmp_path / "scenario.yaml")}
-    f["gcs_args"] = ["--all", str(N), "--gcs-port-base", str(gcs)]
-    return f
+    return make_fleet(tmp_path, scenario, mission_file, helix_s, N)
 
 
 @pytest.fixture
@@ -114,10 +44,7 @@ def rigid_fleet(tmp_path):
 
 
 def _up(f) -> int:
-    _run(_bin("hexa-fleet"), "up", f["scenario"], "--run-dir", str(f["run"]), "--base-port", str(f["lock"]),
-         "--router", f["router"], "--gcs-port-base", str(f["gcs"]), "--gcs-remote-port", str(f["listen"]),
-         "--api-port-base", str(f["api"]), "--api-remote-port", str(f["api_remote"]), timeout=90)
-    return int(json.loads((f["run"] / "fleet.json").read_text())["pid"])
+    return up(f)
 
 
 def test_main_job_flies_and_reports_from_tlogs_alone(fleet):
