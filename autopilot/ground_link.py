@@ -345,13 +345,18 @@ class GroundLink:
                 if kind in ("BAD_DATA",) or kind.startswith("UNKNOWN"):
                     self.dropped_frames += 1
                     continue
+                verdict = None
                 if self.verifier is not None:
                     verdict = self.verifier.check(bytes(msg.get_msgbuf()), time.time())
                     if not verdict.passes:
                         self._rejected(verdict, msg, addr)
                         continue
                 self.received += 1
-                port.peers[addr] = now
+                # telemetry goes to senders of frames that verified: an unsigned RADIO_STATUS passes
+                # but must not enrol its sender (peers are never dropped: a stream of them from new
+                # ports would multiply every telemetry send)
+                if verdict is None or verdict is Verdict.ACCEPTED:
+                    port.peers[addr] = now
                 self._dispatch(msg, port, addr, now)
 
     def _rejected(self, verdict: Verdict, msg, addr) -> None:
@@ -368,15 +373,15 @@ class GroundLink:
         if msg.target_system != self.sysid:
             return
         if self.verifier is None:
-            port.send(M.MAVLink_statustext_message(M.MAV_SEVERITY_WARNING, b"signing: this vehicle has no key and "
-                                                   b"takes none from the network", 0, 0), addr)
+            self._emit(Step(statustext("signing: this vehicle has no key and takes none from the network",
+                                       M.MAV_SEVERITY_WARNING)), port, addr)   # > 50 chars: chunked
             print(f"hexa-autopilot {self.sysid}: SETUP_SIGNING from {addr[0]}:{addr[1]} refused (no key set)",
                   file=self.log, flush=True)
             return
         key = bytes(msg.secret_key)
         if not any(key):
-            port.send(M.MAVLink_statustext_message(M.MAV_SEVERITY_WARNING, b"signing: a zero key is refused; "
-                                                   b"restart without a key to stop signing", 0, 0), addr)
+            self._emit(Step(statustext("signing: a zero key is refused; restart without a key to stop signing",
+                                       M.MAV_SEVERITY_WARNING)), port, addr)
             return
         self.verifier.key = key
         self.signing_clock.last_sent = max(self.signing_clock.last_sent, int(msg.initial_timestamp))
