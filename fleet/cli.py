@@ -109,6 +109,19 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     return 0
 
 
+def _speed(text: str) -> float | None:
+    """``--speed`` of ``up``: a positive factor, or 'max' (None: unpaced)."""
+    if text.strip().lower() == "max":
+        return None
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a positive number or 'max', got {text!r}") from None
+    if not (v > 0.0 and math.isfinite(v)):
+        raise argparse.ArgumentTypeError(f"expected a positive number or 'max', got {text!r}")
+    return v
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="hexa-fleet", description=__doc__.split("\n\n")[0])
     sub = ap.add_subparsers(dest="cmd", required=True)
@@ -137,7 +150,10 @@ def main(argv: list[str] | None = None) -> int:
     upp.add_argument("--gcs-remote-port", type=int, default=14550, help="where GCS-link telemetry goes")
     upp.add_argument("--api-port-base", type=int, default=14580, help="vehicle i's API link binds BASE + i")
     upp.add_argument("--api-remote-port", type=int, default=14540, help="API link telemetry goes to BASE + i")
-    upp.add_argument("--speed", type=float, help="pace sim time to SPEED x wall time (default: as fast as possible)")
+    upp.add_argument("--speed", type=_speed, default=1.0, metavar="X|max",
+                     help="pace sim time to X times wall time (default 1: real time, as PX4 SITL; a person at a "
+                          "ground station sees real motion and an idle fleet leaves the cores free); "
+                          "'max': as fast as possible (the main job and the tests)")
     upp.add_argument("--signing-key", metavar="FILE",
                      help="MAVLink 2 signing on every ground link: FILE holds the passphrase (key = its SHA-256, "
                           "as MAVProxy's signing module); default: the scenario's sitl.signing_key_file")

@@ -52,9 +52,10 @@ def serve(args: dict) -> int:
 
 
 def up(scenario_path: str, run_dir: str | None, base_port: int | None, router: str | None, gcs_port: int,
-       gcs_remote: int, api_port: int, api_remote: int, speed: float | None,
+       gcs_remote: int, api_port: int, api_remote: int, speed: float | None = 1.0,
        signing_key: str | None = None) -> int:
-    """``signing_key``: a passphrase file for every vehicle (default: the scenario's
+    """``speed``: sim time paced to this many times wall time (None: as fast as possible);
+    ``signing_key``: a passphrase file for every vehicle (default: the scenario's
     sitl.signing_key_file); checked here so that a bad file fails before anything starts."""
     scenario = load_scenario(scenario_path)
     key_file = signing_key or scenario.sitl.signing_key_file
@@ -93,7 +94,8 @@ def up(scenario_path: str, run_dir: str | None, base_port: int | None, router: s
     CURRENT.parent.mkdir(parents=True, exist_ok=True)
     CURRENT.write_text(str(d.resolve()) + "\n")
     signed = f", signed with the key of {key_file}" if key_file else ""
-    print(f"hexa-fleet: up: {n} vehicles (launcher pid {proc.pid}{signed}); ground links on UDP "
+    pace = f"{speed:g}x real time" if speed else "as fast as possible"
+    print(f"hexa-fleet: up: {n} vehicles (launcher pid {proc.pid}, {pace}{signed}); ground links on UDP "
           f"{spec['gcs_ports'][0]}..{spec['gcs_ports'][-1]} (GCS, telemetry to {gcs_remote}) and "
           f"{spec['api_ports'][0]}..{spec['api_ports'][-1]} (API, to {api_remote}+i); logs in {d}")
     return 0

@@ -26,7 +26,7 @@ UP_ARGS=()
 # more than ten vehicles: instance 10's API link would send to 14540 + 10 = 14550, where the
 # logger listens (autopilot/GROUND_LINK.md); move the API block out of its way
 if [ "$N" -gt 10 ]; then UP_ARGS=(--api-remote-port 14600); fi
-hexa-fleet up "$SCENARIO" --run-dir "$RUN/fleet" "${UP_ARGS[@]}"
+hexa-fleet up "$SCENARIO" --run-dir "$RUN/fleet" --speed max "${UP_ARGS[@]}"   # max: not paced to wall time
 hexa-gcs log --out "$RUN/tlog" > "$RUN/logger.log" 2>&1 &
 LOGGER=$!
 echo "== upload $MISSION, arm, start"

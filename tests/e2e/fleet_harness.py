@@ -97,5 +97,6 @@ def up(f, *extra: str) -> int:
     """``hexa-fleet up`` of fleet ``f`` on its ports; the launcher's pid."""
     run(bin_path("hexa-fleet"), "up", f["scenario"], "--run-dir", str(f["run"]), "--base-port", str(f["lock"]),
         "--router", f["router"], "--gcs-port-base", str(f["gcs"]), "--gcs-remote-port", str(f["listen"]),
-        "--api-port-base", str(f["api"]), "--api-remote-port", str(f["api_remote"]), *extra, timeout=90)
+        "--api-port-base", str(f["api"]), "--api-remote-port", str(f["api_remote"]), "--speed", "max", *extra,
+        timeout=90)
     return int(json.loads((f["run"] / "fleet.json").read_text())["pid"])
