@@ -379,16 +379,16 @@ def test_clients_without_the_right_key_get_no_answer_and_change_nothing(keyed, t
     assert not any(keyed.monitor.armed_after(t0 - 2.0)), "armed before the test"
     n_items = mission_items(keyed)
     assert n_items == 16
-    mp = MavProxy(tmp_path, keyed.v.gcs_port, None) if HAVE_MAVPROXY else None
+    assert HAVE_MAVPROXY, MAVPROXY_MISSING
+    mp = MavProxy(tmp_path, keyed.v.gcs_port, None)
     hexa = subprocess.Popen([PY, "-m", "gcs.cli", "--gcs-port-base", str(keyed.v.gcs_port), "params", "set", PARAM,
                              "2.5"], cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
-        if mp is not None:
-            # without the key MAVProxy gets no parameter list: a file tells it the parameter, then its
-            # PARAM_SET goes out unsigned three times, a second apart, and is never answered
-            pfile = tmp_path / "one.parm"
-            pfile.write_text(f"{PARAM} {before}\n")
-            mp.send(f"param preload {pfile}", f"param set {PARAM} 1.25")
+        # without the key MAVProxy gets no parameter list: a file tells it the parameter, then its
+        # PARAM_SET goes out unsigned three times, a second apart, and is never answered
+        pfile = tmp_path / "one.parm"
+        pfile.write_text(f"{PARAM} {before}\n")
+        mp.send(f"param preload {pfile}", f"param set {PARAM} 1.25")
         results = {}
         threads = [threading.Thread(target=lambda who=who, key=key, c=c, val=val: results.__setitem__(
             who, _pymavlink_requests(keyed.v.gcs_port, c, key, val, 2 * SILENCE_S)))
@@ -407,14 +407,12 @@ def test_clients_without_the_right_key_get_no_answer_and_change_nothing(keyed, t
         assert hexa.returncode == 1 and "Traceback" not in err, err
         assert err.strip() == f"hexa-gcs: vehicle 1: params set timed out: no PARAM_VALUE for '{PARAM}' " \
                               f"after 5 retries", err
-        if mp is not None:
-            mp.expect(f"timeout setting {PARAM} to 1.25", 15)
+        mp.expect(f"timeout setting {PARAM} to 1.25", 15)
     finally:
         if hexa.poll() is None:
             hexa.kill()
             hexa.communicate()
-        if mp is not None:
-            mp.close()
+        mp.close()
     assert param_value(keyed) == before, "a PARAM_SET without the right key took effect"
     assert not any(keyed.monitor.armed_after(t0)), "the vehicle armed for a command without the right key"
     assert mission_items(keyed) == n_items, "the mission changed"
@@ -569,8 +567,7 @@ def _answers(k: Keyed, key: bytes) -> bool:
 def test_mavproxy_with_the_passphrase_sets_a_parameter(keyed, tmp_path):
     """`signing key PASSPHRASE`: MAVProxy fetches the parameter list and sets one (without the
     passphrase it changes nothing: test_clients_without_the_right_key_get_no_answer_and_change_nothing)."""
-    if not HAVE_MAVPROXY:
-        pytest.skip(MAVPROXY_MISSING)
+    assert HAVE_MAVPROXY, MAVPROXY_MISSING   # the test extra installs it: missing is a failure, not a skip
     before = param_value(keyed)
     mp = MavProxy(tmp_path, keyed.v.gcs_port, PASS)
     try:
