@@ -17,8 +17,13 @@ vehicle's measured pose (position, yaw, on the ground). What is flown is a ``Fli
       - a hexafleet plan in the air (the vehicle already at the helix start, or the paper plant,
         which has no ground): the helix from t = 0 at the start tick, then HOLD frozen at the
         helix end (zero derivatives, margins frozen at their end values), as before;
-    MISSION_ITEM_REACHED for each item when the reference completes it (waypoints after their
-    hold time, the helix at its end, a landing when the reference comes to rest);
+    MISSION_ITEM_REACHED for each item when the reference completes it (the helix at its end, a
+    landing when the reference comes to rest); a waypoint is *accepted* when the measured
+    position is inside its acceptance radius (item param2, else ``acceptance_m`` = NAV_ACC_RAD)
+    once the reference has come to rest on it: until then the plan's clock waits there (the
+    reference rests on the waypoint, so nothing jumps), then the hold time runs, then
+    MISSION_ITEM_REACHED and the next leg — progress by position, not by a timer. The helix
+    keeps its own timing;
   * a plan that lands ends when the vehicle has been on the ground for ``TOUCHDOWN_CONFIRM_S``
     after its reference reached the ground: the vehicle disarms (and waits disarmed);
   * TAKEOFF (NAV_TAKEOFF or the mode): from the ground, climb to the altitude (or
@@ -71,6 +76,7 @@ class FlightManager:
     # a mission start waits for the next multiple of this sim time [us] (0: at once), so that a
     # fleet started by one ground-station command begins its plans on the same tick
     start_quantum_us: int = 0
+    acceptance_m: float = 2.0   # NAV_ACC_RAD: waypoint acceptance radius when the item gives none [m]
     armed: bool = False
     mode: FlightMode = FlightMode.READY
     started_us: int | None = None
@@ -81,6 +87,8 @@ class FlightManager:
     reached: list[int] = field(default_factory=list)  # MISSION_ITEM_REACHED seqs to announce
     _pending: list = field(default_factory=list)      # requests that need the pose (planned next tick)
     _next_reached: int = 0
+    _next_wp: int = 0
+    _paused_s: float = 0.0   # plan time the clock waited at waypoints not yet accepted
     _ground_us: int | None = None
     _launch_w: Vec3 | None = None
     _first_tick: bool = True
@@ -137,7 +145,8 @@ class FlightManager:
 
     def _fly(self, plan: FlightPlan, mode: FlightMode, time_us: int, note: str) -> None:
         self.plan, self.mode, self.started_us, self.done, self.landed = plan, mode, time_us, False, False
-        self._next_reached = 0
+        self._next_reached = self._next_wp = 0
+        self._paused_s = 0.0
         self._ground_us = None
         self.notes.append(note)
 
@@ -148,7 +157,7 @@ class FlightManager:
 
     def _plan_t(self, time_us: int) -> float:
         assert self.plan is not None and self.started_us is not None
-        return mission_time_s(time_us, self.started_us) + self.plan.begin_s
+        return mission_time_s(time_us, self.started_us) + self.plan.begin_s - self._paused_s
 
     def _handle(self, req, time_us: int, pose: VehiclePose) -> None:
         if self._launch_w is None:
@@ -212,7 +221,16 @@ class FlightManager:
         if not self.armed or self.plan is None or self.started_us is None:
             return None
         plan = self.plan
-        t = mission_time_s(time_us, self.started_us) + plan.begin_s
+        t = self._plan_t(time_us)
+        if self._next_wp < len(plan.waypoints) and t >= plan.waypoints[self._next_wp][0]:
+            arrival, _, wp, radius = plan.waypoints[self._next_wp]
+            off = self.offset_m
+            d = sum((pose.pos_w_m[n] - off[n] - wp[n]) ** 2 for n in range(3)) ** 0.5
+            if d <= (radius or self.acceptance_m):
+                self._next_wp += 1
+            else:  # not there yet: the clock waits at the arrival, where the reference rests
+                self._paused_s += t - arrival
+                t = arrival
         while self._next_reached < len(plan.reached) and t >= plan.reached[self._next_reached][0]:
             self.reached.append(plan.reached[self._next_reached][1])
             self._next_reached += 1

@@ -119,6 +119,7 @@ def _apply_link_events(link, flight: FlightManager, cfg: VehicleControllerConfig
                 failsafes.fence = NO_FENCE
         elif isinstance(ev, ParamChanged):
             cfg = dataclasses.replace(cfg, params=with_param(cfg.params, ev.name, ev.value))
+            flight.acceptance_m = cfg.params.nav_acceptance_m
             if failsafes is not None:
                 failsafes.params = cfg.params.failsafe
         else:
@@ -150,6 +151,7 @@ def run_vehicle(client: LockstepClient, bus, cfg: VehicleControllerConfig, graph
     ``failsafes`` the vehicle's failsafe machine (with a ground link; module docstring)."""
     sysid = cfg.instance + 1
     flight = flight or FlightManager(mission, autostart=True)
+    flight.acceptance_m = cfg.params.nav_acceptance_m
     events = [0, 0, 0]
     violations = [0, 0, 0]
     announced_state = None

@@ -88,7 +88,7 @@ class FleetFlight:
         for i, c in enumerate(configs):
             opt = base if not on_ground0[i] else dataclasses.replace(base, spinup_s=base.spinup_s + begins[i] - first)
             self.managers.append(FlightManager(mission, autostart=True, options=opt, takeoff=fc.takeoff, land=fc.land,
-                                               offset_m=c.offset_m))
+                                               offset_m=c.offset_m, acceptance_m=c.params.nav_acceptance_m))
         self.offsets = np.array([c.offset_m for c in configs], dtype=float)
         span = max(p_end - b for p_end, b in zip(self._plan_ends(configs, rows0, on_ground0, base, begins, first),
                                                  begins))

@@ -250,7 +250,9 @@ Segment = Union[PolySegment, HelixSegment]
 
 @dataclass(frozen=True)
 class FlightPlan:
-    """Contiguous segments; ``reached``: (plan time, mission item seq) to announce, in order.
+    """Contiguous segments; ``reached``: (plan time, mission item seq) to announce, in order;
+    ``waypoints``: (arrival plan time, seq, position without offset, acceptance radius [m], 0 =
+    the flight manager's default) of each waypoint, where the reference comes to rest on it.
 
     ``touchdown_s``: plan time at which a landing reference reaches the ground (None: the plan
     does not land). Before the first segment the plan holds its first state; after the last it
@@ -260,6 +262,7 @@ class FlightPlan:
     segments: tuple[Segment, ...]
     reached: tuple[tuple[float, int], ...] = ()
     touchdown_s: float | None = None
+    waypoints: tuple[tuple[float, int, Vec3, float], ...] = ()
     _starts: tuple[float, ...] = field(init=False, repr=False, compare=False)
     _final: MissionSample = field(init=False, repr=False, compare=False)
 

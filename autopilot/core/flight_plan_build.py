@@ -82,9 +82,13 @@ class TakeoffStep(NamedTuple):
 
 
 class WaypointStep(NamedTuple):
+    """Fly to ``pos_w_m``, come to rest, hold ``hold_s`` once accepted (inside
+    ``acceptance_m``; 0: the flight manager's default, NAV_ACC_RAD)."""
+
     pos_w_m: Vec3
     hold_s: float = 0.0
     seq: int | None = None
+    acceptance_m: float = 0.0
 
 
 class HelixStep(NamedTuple):
@@ -141,6 +145,7 @@ class _Builder:
         self.cruise = opt.cruise_mps
         self.segs: list = []
         self.reached: list[tuple[float, int]] = []
+        self.waypoints: list[tuple[float, int, Vec3, float]] = []
         self.touchdown: float | None = None
         self.helix_t: float | None = None
         self.landed = False
@@ -270,7 +275,10 @@ class _Builder:
         if isinstance(st, TakeoffStep):
             self.takeoff(st, nxt)
         elif isinstance(st, WaypointStep):
-            self.line("waypoint", self.local(st.pos_w_m), self.cruise)
+            target = self.local(st.pos_w_m)
+            self.line("waypoint", target, self.cruise)
+            if st.seq is not None:
+                self.waypoints.append((self.t, st.seq, target, st.acceptance_m))
             self.hold("hold", st.hold_s)
             self.mark(st.seq)
         elif isinstance(st, HelixStep):
@@ -310,7 +318,8 @@ def build_plan(steps: Sequence[Step], rest_pos_w_m: Vec3, rest_yaw_rad: float,
     shift = -b.helix_t if b.helix_t is not None else 0.0
     segs = tuple(s.shifted(shift) if not isinstance(s, HelixSegment) else s for s in b.segs)
     return FlightPlan(segs, tuple((t + shift, q) for t, q in b.reached),
-                      None if b.touchdown is None else b.touchdown + shift)
+                      None if b.touchdown is None else b.touchdown + shift,
+                      tuple((t + shift, q, p, r) for t, q, p, r in b.waypoints))
 
 
 def hexafleet_steps(mission: Mission, helix_seq: int | None, takeoff: bool = True, land: bool = True) -> list[Step]:

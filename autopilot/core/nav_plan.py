@@ -13,7 +13,7 @@ Frames (MISSION_ITEM_INT: x, y = lat, lon * 1e7 in global frames, metres * 1e4 i
     LOCAL_NED (1)                                    (N, E, D) about home: W = (N, -E, -D)
     LOCAL_ENU (4)                                    (E, N, U) about home: W = (N, -E, U)
 NAV_TAKEOFF: z = altitude (x, y ignored). NAV_LAND: x = y = 0 means "here". NAV_WAYPOINT:
-param1 = hold time [s] (NaN = 0). DO_CHANGE_SPEED: param2 = speed [m/s]; -1 or NaN = no change
+param1 = hold time [s] (NaN = 0), param2 = acceptance radius [m] (0 or NaN: NAV_ACC_RAD). DO_CHANGE_SPEED: param2 = speed [m/s]; -1 or NaN = no change
 (the speed type param1 is ignored: ground speed). Anything else raises FlightPlanError.
 """
 from __future__ import annotations
@@ -84,7 +84,10 @@ def item_step(item: Any, home: GeoHome) -> Step:
         hold = _nan0(item.param1)
         if hold < 0.0:
             raise FlightPlanError(f"mission item {item.seq}: NAV_WAYPOINT hold time {hold} s < 0")
-        return WaypointStep(item_position_w(item, home), hold, item.seq)
+        acc = _nan0(item.param2)
+        if acc < 0.0 or not math.isfinite(acc):
+            raise FlightPlanError(f"mission item {item.seq}: NAV_WAYPOINT acceptance radius {acc} m must be >= 0")
+        return WaypointStep(item_position_w(item, home), hold, item.seq, acc)
     if c == CMD_TAKEOFF:
         z = item_altitude_w(item, home)
         if not math.isfinite(z):

@@ -94,6 +94,7 @@ class ControllerParams:
     rbf: RbfBasis
     disturbance_mps2: float  # POS_DIST_ACC: what an envelope must absorb (envelope_feasibility.py)
     failsafe: FailsafeParams  # COM_DL_LOSS_T, NAV_DLL_ACT, GF_*, ENV_BREACH_ACT (failsafe.py)
+    nav_acceptance_m: float   # NAV_ACC_RAD: waypoint acceptance radius (flight_manager.py)
     values: tuple[tuple[str, float], ...]
     source: str
     instance: int
@@ -251,6 +252,7 @@ def _build(v: dict[str, float], src: str, instance: int) -> ControllerParams:
                             position=position,
                             limits=limits, rates=RateParams(inner, outer), vehicle=vehicle, rbf=rbf,
                             disturbance_mps2=v["POS_DIST_ACC"], failsafe=FailsafeParams.from_values(v.__getitem__),
+                            nav_acceptance_m=v["NAV_ACC_RAD"],
                             values=tuple((name, v[name]) for name in table()), source=src, instance=instance)
 
 

@@ -211,3 +211,5 @@ ENV_BREACH_ACT:
   unit: '-'
   values: {0: 'warning', 1: 'hold', 2: 'land'}
   description: action on the first sample outside the constraint envelope in an episode (hexafleet)
+# --- navigation ---
+NAV_ACC_RAD: {group: navigation, type: float, default: 2.0, min: 0.05, max: 200.0, unit: m, description: 'waypoint acceptance radius when the item gives none (PX4 NAV_ACC_RAD); MISSION_ITEM_REACHED waits for it'}

@@ -5,7 +5,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from autopilot.core.flight_plan_build import PlanOptions
+from autopilot.core.flight_plan_build import PlanOptions, build_plan
 from autopilot.flight_manager import TOUCHDOWN_CONFIRM_S, FlightManager, VehiclePose
 from autopilot.ground.command_protocol import ArmRequested, LandRequested, ModeRequested, TakeoffRequested
 from contracts.ground.modes import FlightMode
@@ -75,3 +75,57 @@ def test_takeoff_command_climbs_and_holds_and_needs_ground_and_arming():
     assert fm.mode is FlightMode.TAKEOFF
     end = fm.reference(1000 + int(fm.plan.end_s * 1e6) + 1, AIR)
     assert end.pos_m[2] + OFF[2] == pytest.approx(3.0, abs=1e-9) and fm.mode is FlightMode.HOLD
+
+
+def to_us(t_s: float) -> int:
+    return int(round(t_s * 1e6))
+
+
+def _nav_manager(acceptance_m=2.0, radius_item=0.0):
+    """Take-off to 3 m, a waypoint 20 m north with a 1 s hold (item param2 = radius_item), land."""
+    from autopilot.core.flight_plan_build import LandStep, PlanOptions, TakeoffStep, WaypointStep
+    opt = PlanOptions(cruise_mps=2.0, accel_mps2=1.0, spinup_s=0.0)
+    fm = FlightManager(None, options=opt, acceptance_m=acceptance_m)
+    steps = [TakeoffStep(3.0, 0), WaypointStep((20.0, 0.0, 3.0), 1.0, 1, radius_item), LandStep(None, 2)]
+    fm.plan = build_plan(steps, (0.0, 0.0, 0.0), 0.0, opt)
+    fm.armed, fm.mode, fm.started_us = True, FlightMode.MISSION, 0
+    return fm
+
+
+def test_a_waypoint_is_reached_by_position_not_by_the_timer():
+    """The reference comes to rest on the waypoint at its arrival time; a vehicle still 3 m short
+    (outside NAV_ACC_RAD 2 m) holds the plan there: no MISSION_ITEM_REACHED, the reference stays
+    on the waypoint; once inside, the 1 s hold runs from then, then REACHED and the landing."""
+    fm = _nav_manager()
+    arrival = fm.plan.waypoints[0][0]
+    lag = VehiclePose((17.0, 0.0, 3.0), 0.0, False)            # 3 m short
+    us = 0
+    while us <= to_us(arrival + 5.0):
+        ref = fm.reference(us, lag if us > to_us(arrival - 1.0) else VehiclePose(
+            fm.plan.state(fm.mission_time_s(us)).pos_m, 0.0, False))
+        us += 10_000
+    assert 1 not in fm.reached
+    np.testing.assert_allclose(ref.pos_m, (20.0, 0.0, 3.0), atol=1e-9)   # resting on the waypoint
+    assert ref.vel_mps == (0.0, 0.0, 0.0)
+    inside = VehiclePose((18.5, 0.0, 3.0), 0.0, False)         # 1.5 m: inside 2 m
+    accepted_us = us
+    while 1 not in fm.reached:
+        fm.reference(us, inside)
+        us += 10_000
+    held = (us - accepted_us) / 1e6
+    assert 1.0 <= held <= 1.0 + 0.03                          # the hold runs after acceptance
+    ref = fm.reference(us + 2_000_000, inside)
+    assert ref.pos_m[2] < 3.0                                 # then the landing descends
+
+
+def test_the_items_own_radius_overrides_the_default():
+    fm = _nav_manager(acceptance_m=5.0, radius_item=0.5)
+    arrival = fm.plan.waypoints[0][0]
+    near = VehiclePose((19.0, 0.0, 3.0), 0.0, False)           # 1 m: inside 5 m, outside 0.5 m
+    for us in range(0, to_us(arrival + 4.0), 10_000):
+        fm.reference(us, near)
+    assert 1 not in fm.reached
+    fm2 = _nav_manager(acceptance_m=5.0)                       # no item radius: 5 m accepts 1 m
+    for us in range(0, to_us(arrival + 2.0), 10_000):
+        fm2.reference(us, near)
+    assert 1 in fm2.reached
