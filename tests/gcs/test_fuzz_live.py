@@ -501,6 +501,8 @@ def run_campaign(tmp: Path, seed: int = 1, ground_datagrams: int = 20_000, fligh
         for reason in ("(unsigned)", "(bad signature)"):
             if not any("signing: dropped" in line and reason in line for line in text.splitlines()):
                 failures.append(f"autopilot.log names no drop {reason}")
+    except AssertionError as err:     # a bounded wait or a ground-station operation failed
+        failures.append(f"campaign aborted: {err}")
     finally:
         if blaster is not None:
             blaster.close()
