@@ -124,7 +124,10 @@ def run(argv: list[str] | None) -> int:
         from autopilot.core.params import param_table, with_param
         from autopilot.flight_manager import FlightManager
         from autopilot.ground.param_protocol import ParamEntry
+        from autopilot.ground.telemetry import GpsModel
         from autopilot.ground_link import GroundLink, GroundLinkConfig
+
+        noise = scenario.fleet.noise
 
         view = {"params": cfg.params}
 
@@ -155,7 +158,9 @@ def run(argv: list[str] | None) -> int:
         try:
             link = GroundLink(GroundLinkConfig(a.instance, a.ground_host, a.gcs_port, a.gcs_remote_port, a.api_port,
                                                a.api_remote_port, a.home_lat, a.home_lon, a.home_alt,
-                                               ground_contact=ground_contact, signing_key=signing_key),
+                                               ground_contact=ground_contact, signing_key=signing_key,
+                                               gps=GpsModel(noise.position_std_m, noise.velocity_std_mps,
+                                                            noise.enabled)),
                               entries, setter, envelope_check,
                               link_loss_s=lambda: view["params"].value("COM_DL_LOSS_T"))
         except OSError as err:

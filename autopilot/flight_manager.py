@@ -28,9 +28,12 @@ vehicle's measured pose (position, yaw, on the ground). What is flown is a ``Fli
     after its reference reached the ground: the vehicle disarms (and waits disarmed);
   * TAKEOFF (NAV_TAKEOFF or the mode): from the ground, climb to the altitude (or
     ``options.takeoff_alt_m``) and hold; LAND (NAV_LAND or the mode): stop, descend, touch down,
-    disarm; RTL: stop, return over the launch point, land; HOLD: stop. "Stop" is a quintic from
+    disarm; RTL: stop, return to the nearest of home and the rally points (autopilot/core/rally.py,
+    PX4's RTL_TYPE 0) at the current altitude, land; HOLD: stop. "Stop" is a quintic from
     the current reference state (p, v, a, yaw, rate, acceleration) to rest, its margins blended
     from the current ones into the transit envelope, so nothing jumps;
+  * home (``home_w_m``) is where the vehicle armed, as PX4 sets it; before the first arming,
+    where the vehicle rests;
   * a new plan replaces the mission only while not flying one (the ground link answers DENIED
     to uploads meanwhile); disarming in flight needs force (the command machine asks for it).
 ``autostart`` (used by ``hexa-fleet run``) arms and starts the mission at the first tick, which
@@ -45,6 +48,7 @@ from autopilot.core.flight_plan import FlightPlan, FlightPlanError, RefState, Ve
 from autopilot.core.flight_plan_build import (LandStep, PlanOptions, ReturnStep, Step, TakeoffStep, build_plan,
                                               helix_only_plan, hexafleet_steps, stop_plan)
 from autopilot.core.nav_plan import GeoHome, steps_from_items
+from autopilot.core.rally import return_target
 from autopilot.ground.command_protocol import (ArmRequested, LandRequested, MissionStartRequested, ModeRequested,
                                                TakeoffRequested)
 from contracts.ground.modes import FlightMode
@@ -77,6 +81,8 @@ class FlightManager:
     # fleet started by one ground-station command begins its plans on the same tick
     start_quantum_us: int = 0
     acceptance_m: float = 2.0   # NAV_ACC_RAD: waypoint acceptance radius when the item gives none [m]
+    rally_w_m: tuple = ()       # the RALLY plan's points (W) a return may go to
+    home_w_m: Vec3 | None = None  # where the vehicle armed (before the first arming: where it rests)
     armed: bool = False
     mode: FlightMode = FlightMode.READY
     started_us: int | None = None
@@ -92,6 +98,8 @@ class FlightManager:
     _ground_us: int | None = None
     _launch_w: Vec3 | None = None
     _first_tick: bool = True
+    _was_armed: bool = False
+    _ever_armed: bool = False
 
     @property
     def launch_w_m(self) -> Vec3 | None:
@@ -181,9 +189,12 @@ class FlightManager:
                 return
             steps: list[Step] = {FlightMode.LAND: [LandStep()], FlightMode.RTL: [ReturnStep()],
                                  FlightMode.HOLD: []}[req]
-            launch = self._launch_w or pose.pos_w_m
-            plan = stop_plan(steps, cur, cur_margins, self.options, self.offset_m, launch)
-            self._fly(plan, req, time_us, f"mode {req.name}")
+            home = self.home_w_m or self._launch_w or pose.pos_w_m
+            target, rally = return_target(pose.pos_w_m, home, self.rally_w_m)
+            plan = stop_plan(steps, cur, cur_margins, self.options, self.offset_m, target)
+            where = "" if req is not FlightMode.RTL else (
+                " to home" if rally is None else f" to rally point {rally + 1} ({target[0]:.1f}, {target[1]:.1f}) m")
+            self._fly(plan, req, time_us, f"mode {req.name}{where}")
         except FlightPlanError as err:
             self.notes.append(f"{getattr(req, 'name', 'TAKEOFF')} refused: {err}")
 
@@ -209,6 +220,7 @@ class FlightManager:
         """The sample to fly at ``time_us``, or None when the controller must be idle.
         ``pose``: the measured pose (None: in the air at the origin, level)."""
         pose = pose or VehiclePose((0.0, 0.0, 0.0), 0.0, False)
+        self._track_home(pose)
         if self._first_tick:
             self._first_tick = False
             if self.autostart and (self.mission is not None or self.nav_items):
@@ -251,6 +263,13 @@ class FlightManager:
                 self.notes.append(f"{self.mode.name.lower()} complete at plan t = {plan.end_s:g} s: holding")
                 self.mode = FlightMode.HOLD
         return plan.sample(t)
+
+    def _track_home(self, pose: VehiclePose) -> None:
+        if self.armed and not self._was_armed:
+            self.home_w_m, self._ever_armed = pose.pos_w_m, True
+        elif not self._ever_armed:
+            self.home_w_m = pose.pos_w_m
+        self._was_armed = self.armed
 
     def planned_sample(self, time_us: int) -> MissionSample | None:
         """What the plan in force asks for at ``time_us``, without acting on it (no progress,

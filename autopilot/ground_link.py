@@ -20,33 +20,34 @@ on this thread's wall clock; LinkLost / LinkRegained go to the flight loop with 
 from __future__ import annotations
 
 import collections
-import math
 import select
 import socket
 import sys
 import threading
 import time
 from dataclasses import dataclass
-from typing import Callable, NamedTuple, TextIO
+from typing import Callable, TextIO
 
 from autopilot.ground.command_protocol import (CommandServer, MessageIntervalRequested, MissionCurrentRequested,
                                                VehicleStatus)
 from autopilot.core.geofence import NO_FENCE, Geofence, GeofenceError, fence_from_items
 from autopilot.core.nav_plan import GeoHome
 from autopilot.ground.link_loss import GcsLinkMonitor
-from autopilot.ground.mission_protocol import MissionServer, validate_fence, validate_mission
+from autopilot.core.flight_plan import FlightPlanError
+from autopilot.core.rally import rally_from_items
+from autopilot.ground.mission_protocol import MissionServer, validate_fence, validate_mission, validate_rally
 from autopilot.ground.param_protocol import ParamEntry, ParamServer
+from autopilot.ground.telemetry import GpsModel, LinkFigures, Snapshot, messages
 from contracts.ground.dialect import mavlink2 as M
 from contracts.ground.mission_items import PlanError
-from contracts.ground.mission_transfer import FENCE, MISSION
-from contracts.ground.modes import FlightMode, heartbeat
+from contracts.ground.mission_transfer import FENCE, MISSION, RALLY
+from contracts.ground.modes import FlightMode
 from contracts.ground.signing import SigningClock, SigningVerifier, Verdict, pack_signed, sign_with
 from contracts.ground.step import Step, statustext
 from contracts.mission import Mission
 from contracts.mission_check import vehicle_inside_envelope
 
 MAX_DATAGRAMS_PER_S = 2000.0
-EARTH_RADIUS_M = 6378137.0
 UID_BASE = 0x4845584100000000  # "HEXA" + sysid
 
 #: default telemetry intervals [s] (GROUND_LINK.md)
@@ -55,34 +56,10 @@ DEFAULT_INTERVALS_S = {
     M.MAVLINK_MSG_ID_LOCAL_POSITION_NED: 0.05, M.MAVLINK_MSG_ID_GLOBAL_POSITION_INT: 0.2,
     M.MAVLINK_MSG_ID_MISSION_CURRENT: 1.0, M.MAVLINK_MSG_ID_EXTENDED_SYS_STATE: 1.0,
     M.MAVLINK_MSG_ID_NAMED_VALUE_FLOAT: 0.2, M.MAVLINK_MSG_ID_NAMED_VALUE_INT: 0.2,
-    M.MAVLINK_MSG_ID_FENCE_STATUS: 1.0,
+    M.MAVLINK_MSG_ID_FENCE_STATUS: 1.0, M.MAVLINK_MSG_ID_GPS_RAW_INT: 0.2,
+    M.MAVLINK_MSG_ID_ATTITUDE_QUATERNION: 0.1, M.MAVLINK_MSG_ID_VFR_HUD: 0.25, M.MAVLINK_MSG_ID_ALTITUDE: 0.1,
+    M.MAVLINK_MSG_ID_HOME_POSITION: 2.0, M.MAVLINK_MSG_ID_BATTERY_STATUS: 1.0,
 }
-
-
-class Snapshot(NamedTuple):
-    """What the flight loop publishes each tick (W frame, z up; sim time)."""
-
-    time_us: int
-    pos_w_m: tuple[float, float, float]
-    vel_w_mps: tuple[float, float, float]
-    euler_rad: tuple[float, float, float]
-    omega_b_rps: tuple[float, float, float]
-    on_ground: bool
-    armed: bool
-    mode: FlightMode
-    mission_t_s: float
-    margin_frac: tuple[float, float, float]
-    error_m: tuple[float, float, float]
-    events: tuple[int, int, int]
-    bus_tx: int
-    bus_rx: int
-    ticks: int
-    violations: tuple[int, int, int]
-    flying_mission: bool
-    link_ok: bool = True
-    failsafe_critical: bool = False                           # a failsafe acts or a breach is current
-    fence_status: tuple[int, int, int, int] | None = None     # FENCE_STATUS fields; None: no fence
-    envelope_breaches: int = 0                                # envelope-breach episodes
 
 
 @dataclass(frozen=True)
@@ -99,6 +76,7 @@ class GroundLinkConfig:
     ground_contact: bool = True   # False for the paper plant, which has no ground
     takeoff_land: str | None = None  # None: NAV_TAKEOFF / NAV_LAND / LAND / RTL flown (flight plans)
     signing_key: bytes | None = None  # MAVLink 2 signing secret key (32 bytes); None: unsigned link
+    gps: GpsModel = GpsModel()        # the scenario's position noise (GPS_RAW_INT fix and accuracy)
 
 
 @dataclass(frozen=True)
@@ -159,7 +137,7 @@ class GroundLink:
         self.link_loss_s = link_loss_s
         self.log = log
         self.sysid = cfg.instance + 1
-        self.home = GeoHome(cfg.home_lat_deg, cfg.home_lon_deg, cfg.home_alt_m)
+        self.origin = GeoHome(cfg.home_lat_deg, cfg.home_lon_deg, cfg.home_alt_m)  # W origin
         self.verifier = SigningVerifier(cfg.signing_key) if cfg.signing_key is not None else None
         self.signing_clock = SigningClock()
         self.signing_rejected: collections.Counter = collections.Counter()
@@ -178,7 +156,8 @@ class GroundLink:
         self.events_out: collections.deque = collections.deque()  # flight loop -> link
         self.snapshot: Snapshot | None = None
         self.missions = MissionServer(self.sysid, validators={MISSION: self._validate_mission,
-                                                              FENCE: self._validate_fence})
+                                                              FENCE: self._validate_fence,
+                                                              RALLY: self._validate_rally})
         self.params = ParamServer(self.sysid, params, self._set_param(param_setter))
         no_ground = "the decoupled paper plant has no ground to take off from or land on"
         self.commands = CommandServer(self.sysid, UID_BASE + self.sysid, self._arm_check,
@@ -187,6 +166,8 @@ class GroundLink:
         self._next_due = {mid: 0.0 for mid in self.intervals}
         self.dropped_frames = 0
         self.flood_dropped = 0
+        self._last_home = None
+        self._load, self._load_t, self._load_cpu = 0, time.monotonic(), time.process_time()
         self.received = 0
         self._bucket = MAX_DATAGRAMS_PER_S
         self._bucket_t = time.monotonic()
@@ -251,9 +232,17 @@ class GroundLink:
         """The FENCE validator: the items must describe zones this vehicle can enforce."""
         validate_fence(items)
         try:
-            return fence_from_items(items, self.home)
+            return fence_from_items(items, self.origin)
         except GeofenceError as err:
             raise PlanError(M.MAV_MISSION_INVALID, err.seq, str(err)) from None
+
+    def _validate_rally(self, items):
+        """The RALLY validator: rally points the vehicle can fly to (W positions)."""
+        validate_rally(items)
+        try:
+            return rally_from_items(items, self.origin)
+        except FlightPlanError as err:
+            raise PlanError(M.MAV_MISSION_INVALID, None, str(err)) from None
 
     def _pack(self, msg, tx) -> bytes:
         return pack_signed(msg, tx, self.signing_clock, time.time(),
@@ -291,7 +280,8 @@ class GroundLink:
         return VehicleStatus(armed=bool(s and s.armed), landed=bool(landed),
                              mode=s.mode if s else FlightMode.READY,
                              mission_items=len(self.missions.plan(MISSION)),
-                             home_enu_m=(0.0, 0.0, 0.0))
+                             home=next(iter(messages(M.MAVLINK_MSG_ID_HOME_POSITION, s, self.origin, self.cfg.gps,
+                                                     LinkFigures())), None))
 
     # ------------------------------------------------------------------ the thread
 
@@ -458,65 +448,25 @@ class GroundLink:
 
     def _telemetry(self, now: float) -> None:
         s = self.snapshot
+        home = s.home_w_m if s is not None else None
+        if home != self._last_home and M.MAVLINK_MSG_ID_HOME_POSITION in self.intervals:
+            self._next_due[M.MAVLINK_MSG_ID_HOME_POSITION] = 0.0   # home moved (armed): say so at once
+            self._last_home = home
+        figures = None
         for mid, interval in self.intervals.items():
             if now < self._next_due.get(mid, 0.0):
                 continue
             self._next_due[mid] = now + interval
-            for m in self._messages(mid, s):
+            if figures is None:
+                figures = self._figures(now)
+            for m in messages(mid, s, self.origin, self.cfg.gps, figures):
                 for p in self.ports:
                     p.broadcast(m)
 
-    def _messages(self, mid: int, s: Snapshot | None) -> list:
-        if mid == M.MAVLINK_MSG_ID_HEARTBEAT:
-            return [heartbeat(bool(s and s.armed), s.mode if s else FlightMode.READY,
-                              faulted=bool(s and (not s.link_ok or s.failsafe_critical)), booting=s is None)]
-        if s is None:
-            return []
-        t_ms = (s.time_us // 1000) & 0xFFFFFFFF
-        x, y, z = s.pos_w_m
-        vx, vy, vz = s.vel_w_mps
-        if mid == M.MAVLINK_MSG_ID_ATTITUDE:
-            r, p, yw = s.euler_rad
-            wx, wy, wz = s.omega_b_rps
-            return [M.MAVLink_attitude_message(t_ms, r, -p, -yw, wx, -wy, -wz)]
-        if mid == M.MAVLINK_MSG_ID_LOCAL_POSITION_NED:
-            return [M.MAVLink_local_position_ned_message(t_ms, x, -y, -z, vx, -vy, -vz)]
-        if mid == M.MAVLINK_MSG_ID_GLOBAL_POSITION_INT:
-            c = self.cfg
-            lat = c.home_lat_deg + math.degrees(x / EARTH_RADIUS_M)
-            lon = c.home_lon_deg + math.degrees(-y / (EARTH_RADIUS_M * math.cos(math.radians(c.home_lat_deg))))
-            hdg = int(round(math.degrees(-s.euler_rad[2]) % 360.0 * 100)) % 36000
-            return [M.MAVLink_global_position_int_message(t_ms, int(round(lat * 1e7)), int(round(lon * 1e7)),
-                                                          int(round((c.home_alt_m + z) * 1000)), int(round(z * 1000)),
-                                                          int(round(vx * 100)), int(round(-vy * 100)),
-                                                          int(round(-vz * 100)), hdg)]
-        if mid == M.MAVLINK_MSG_ID_SYS_STATUS:
-            present = (M.MAV_SYS_STATUS_SENSOR_3D_GYRO | M.MAV_SYS_STATUS_SENSOR_3D_ACCEL
-                       | M.MAV_SYS_STATUS_SENSOR_GPS | M.MAV_SYS_STATUS_GEOFENCE | M.MAV_SYS_STATUS_PREARM_CHECK)
-            healthy = present if self._arm_check() is None else present & ~M.MAV_SYS_STATUS_PREARM_CHECK
-            return [M.MAVLink_sys_status_message(present, present, healthy, 0, 12000, -1, -1, 0,
-                                                 min(self.dropped_frames + self.flood_dropped, 65535), 0, 0, 0, 0)]
-        if mid == M.MAVLINK_MSG_ID_FENCE_STATUS:
-            if s.fence_status is None:
-                return []
-            st, count, kind, t_ms = s.fence_status
-            return [M.MAVLink_fence_status_message(st, count, kind, t_ms, M.FENCE_MITIGATE_NONE)]
-        if mid == M.MAVLINK_MSG_ID_MISSION_CURRENT:
-            return [self.missions.mission_current()]
-        if mid == M.MAVLINK_MSG_ID_EXTENDED_SYS_STATE:
-            landed = M.MAV_LANDED_STATE_ON_GROUND if s.on_ground else M.MAV_LANDED_STATE_IN_AIR
-            return [M.MAVLink_extended_sys_state_message(M.MAV_VTOL_STATE_UNDEFINED, landed)]
-        if mid == M.MAVLINK_MSG_ID_NAMED_VALUE_FLOAT:
-            f = [("T_MIS", s.mission_t_s)]
-            f += [(f"MRG_{a}", v) for a, v in zip("XYZ", s.margin_frac)]
-            f += [(f"ERR_{a}", v) for a, v in zip("XYZ", s.error_m)]
-            return [M.MAVLink_named_value_float_message(t_ms, n.encode(), v) for n, v in f]
-        if mid == M.MAVLINK_MSG_ID_NAMED_VALUE_INT:
-            iv = [(f"EV_{c}", v) for c, v in zip("RPY", s.events)]
-            iv += [("NB_TX", s.bus_tx), ("NB_RX", s.bus_rx), ("TICKS", s.ticks)]
-            iv += [(f"VIOL_{a}", v) for a, v in zip("XYZ", s.violations)]
-            iv += [("ENV_BRK", s.envelope_breaches), ("SIG_DROP", sum(self.signing_rejected.values()))]
-            return [M.MAVLink_named_value_int_message(t_ms, n.encode(), int(v) & 0x7FFFFFFF) for n, v in iv]
-        return []
-
-
+    def _figures(self, now: float) -> LinkFigures:
+        cpu = time.process_time()
+        if now - self._load_t >= 1.0:   # the process's CPU share over the last second or more
+            self._load = int(round(1000.0 * (cpu - self._load_cpu) / (now - self._load_t)))
+            self._load_t, self._load_cpu = now, cpu
+        return LinkFigures(self.dropped_frames + self.flood_dropped, sum(self.signing_rejected.values()),
+                           self._load, self._arm_check() is None, self.cfg.ground_contact)

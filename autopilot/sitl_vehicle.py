@@ -105,6 +105,8 @@ def _apply_link_events(link, flight: FlightManager, cfg: VehicleControllerConfig
         if isinstance(ev, PlanAccepted):
             if ev.mission_type == 1 and failsafes is not None:
                 failsafes.fence = ev.decoded
+            if ev.mission_type == 2:
+                flight.rally_w_m = tuple(ev.decoded)
             if ev.mission_type != 0:
                 continue
             mission = ev.decoded[0] if ev.decoded else None
@@ -117,6 +119,8 @@ def _apply_link_events(link, flight: FlightManager, cfg: VehicleControllerConfig
                 flight.set_plan(None)
             if ev.mission_type in (1, 255) and failsafes is not None:
                 failsafes.fence = NO_FENCE
+            if ev.mission_type in (2, 255):
+                flight.rally_w_m = ()
         elif isinstance(ev, ParamChanged):
             cfg = dataclasses.replace(cfg, params=with_param(cfg.params, ev.name, ev.value))
             flight.acceptance_m = cfg.params.nav_acceptance_m
@@ -271,7 +275,8 @@ def run_vehicle(client: LockstepClient, bus, cfg: VehicleControllerConfig, graph
                                      failsafes is not None and failsafes.critical,
                                      failsafes.fence_status() if failsafes is not None and failsafes.fence_enabled
                                      else None,
-                                     failsafes.envelope_episodes if failsafes is not None else 0)
+                                     failsafes.envelope_episodes if failsafes is not None else 0,
+                                     flight.home_w_m, sum(out.actuators) / 6.0 if cfg.mode == "cascade" else 0.0)
             if ticks == 0:
                 print(f"hexa-autopilot {sysid}: ground link ready (first state at t_sim = {tick.time_us / 1e6:.3f} s)",
                       file=log, flush=True)

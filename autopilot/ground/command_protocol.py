@@ -32,14 +32,14 @@ CAPABILITIES = M.MAV_PROTOCOL_CAPABILITY_MISSION_INT | M.MAV_PROTOCOL_CAPABILITY
 
 @dataclass(frozen=True)
 class VehicleStatus:
-    """What the command machine needs to decide; ``home_enu_m``: home in W (x North, y West,
-    z Up; the name is historical) [m]."""
+    """What the command machine needs to decide; ``home``: the HOME_POSITION message the
+    vehicle's telemetry sends now (autopilot/ground/telemetry.py), None before it has one."""
 
     armed: bool
     landed: bool
     mode: FlightMode
     mission_items: int
-    home_enu_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    home: Message | None = None
 
 
 @dataclass(frozen=True)
@@ -145,11 +145,6 @@ class CommandServer:
         return M.MAVLink_autopilot_version_message(CAPABILITIES, self.flight_sw_version, 0, 0, 0, [0] * 8, [0] * 8,
                                                    [0] * 8, 0, 0, self.uid)
 
-    def home_position(self, status: VehicleStatus) -> Message:
-        # HOME_POSITION x/y/z are local NED [m]; W is x North, y West, z Up: NED = (x, -y, -z)
-        x, y, z = status.home_enu_m
-        return M.MAVLink_home_position_message(0, 0, 0, x, -y, -z, [1.0, 0.0, 0.0, 0.0], 0.0, 0.0, 0.0)
-
     # ------------------------------------------------------------------ commands
 
     def _arm(self, p: tuple, s: VehicleStatus) -> _Outcome:
@@ -225,7 +220,7 @@ class CommandServer:
         if mid == M.MAVLINK_MSG_ID_AUTOPILOT_VERSION:
             return _Outcome(M.MAV_RESULT_ACCEPTED, extra=(self.autopilot_version(),))
         if mid == M.MAVLINK_MSG_ID_HOME_POSITION:
-            return _Outcome(M.MAV_RESULT_ACCEPTED, extra=(self.home_position(s),))
+            return self._get_home(p, s)
         return _Outcome(M.MAV_RESULT_DENIED, f"request message: {p[0]} not available")
 
     def _set_current(self, p: tuple, s: VehicleStatus) -> _Outcome:
@@ -235,7 +230,9 @@ class CommandServer:
         return _Outcome(M.MAV_RESULT_ACCEPTED, events=(MissionCurrentRequested(int(seq)),))
 
     def _get_home(self, p: tuple, s: VehicleStatus) -> _Outcome:
-        return _Outcome(M.MAV_RESULT_ACCEPTED, extra=(self.home_position(s),))
+        if s.home is None:
+            return _Outcome(M.MAV_RESULT_TEMPORARILY_REJECTED, "home position: no state from the simulator yet")
+        return _Outcome(M.MAV_RESULT_ACCEPTED, extra=(s.home,))
 
     def _capabilities(self, p: tuple, s: VehicleStatus) -> _Outcome:
         return _Outcome(M.MAV_RESULT_ACCEPTED, extra=(self.autopilot_version(),))

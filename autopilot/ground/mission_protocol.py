@@ -13,8 +13,8 @@ Design rules (after h11's state module):
    snapshot also ends after TRANSFER_TIMEOUT_S without requests.
 5. Replies are addressed to the requester's system/component; targets 0 or our ids accepted.
 
-Plans are stored per mission_type: MISSION (0) and FENCE (1); CLEAR_ALL with ALL (255) clears
-both. RALLY (2) answers UNSUPPORTED. pymavlink 2.4.50's MISSION_COUNT/ACK have no opaque_id,
+Plans are stored per mission_type: MISSION (0), FENCE (1) and RALLY (2); CLEAR_ALL with ALL
+(255) clears all three. pymavlink 2.4.50's MISSION_COUNT/ACK have no opaque_id,
 so none is sent.
 """
 from __future__ import annotations
@@ -25,14 +25,14 @@ from dataclasses import dataclass
 
 from contracts.ground.dialect import AUTOPILOT_COMPID, Message, addressed_to, mavlink2, source
 from contracts.ground.mission_items import Item, PlanError, decode_plan, readdress
-from contracts.ground.mission_transfer import (ALL, FENCE, ITEM_TIMEOUT_S, MAX_RETRIES, MISSION,
+from contracts.ground.mission_transfer import (ALL, FENCE, ITEM_TIMEOUT_S, MAX_RETRIES, MISSION, RALLY,
                                               TRANSFER_TIMEOUT_S)
 from contracts.ground.step import EMPTY, Step, statustext
 
 #: largest plan accepted per mission_type; more answers NO_SPACE.
 MAX_ITEMS = 1000
 
-STORED_TYPES = (MISSION, FENCE)
+STORED_TYPES = (MISSION, FENCE, RALLY)
 
 Validator = Callable[[tuple[Item, ...]], object]
 """Checks a complete plan; returns its decoded form or raises PlanError."""
@@ -53,6 +53,16 @@ def validate_fence(items: tuple[Item, ...]) -> object:
             raise PlanError(mavlink2.MAV_MISSION_INVALID_SEQUENCE, it.seq, f"item at position {k} has seq {it.seq}")
         if it.command not in FENCE_COMMANDS:
             raise PlanError(mavlink2.MAV_MISSION_UNSUPPORTED, it.seq, f"command {it.command} is not a fence item")
+    return tuple(items)
+
+
+def validate_rally(items: tuple[Item, ...]) -> object:
+    """Default RALLY validator: MAV_CMD_NAV_RALLY_POINT (5100) items, stored verbatim."""
+    for k, it in enumerate(items):
+        if it.seq != k:
+            raise PlanError(mavlink2.MAV_MISSION_INVALID_SEQUENCE, it.seq, f"item at position {k} has seq {it.seq}")
+        if it.command != mavlink2.MAV_CMD_NAV_RALLY_POINT:
+            raise PlanError(mavlink2.MAV_MISSION_UNSUPPORTED, it.seq, f"command {it.command} is not a rally point")
     return tuple(items)
 
 
@@ -143,7 +153,8 @@ class MissionServer:
                  validators: Mapping[int, Validator] | None = None) -> None:
         self.sysid = sysid
         self.compid = compid
-        self.validators: dict[int, Validator] = {MISSION: validate_mission, FENCE: validate_fence}
+        self.validators: dict[int, Validator] = {MISSION: validate_mission, FENCE: validate_fence,
+                                                 RALLY: validate_rally}
         self.validators.update(validators or {})
         self.uploads_denied: str | None = None
         self.state = UploadState.IDLE

@@ -13,7 +13,9 @@ from contracts.ground.modes import FlightMode
 
 NAN = math.nan
 SDK = (245, 191)
-GROUND = VehicleStatus(armed=False, landed=True, mode=FlightMode.READY, mission_items=19, home_enu_m=(1.0, 2.0, 3.0))
+HOME = M.MAVLink_home_position_message(473977420, 85455940, 488000, 1.0, -2.0, -3.0, [1.0, 0.0, 0.0, 0.0],
+                                       0.0, 0.0, 0.0, 5)
+GROUND = VehicleStatus(armed=False, landed=True, mode=FlightMode.READY, mission_items=19, home=HOME)
 ARMED = VehicleStatus(armed=True, landed=True, mode=FlightMode.READY, mission_items=19)
 FLYING = VehicleStatus(armed=True, landed=False, mode=FlightMode.HOLD, mission_items=19)
 
@@ -110,7 +112,9 @@ def test_request_message_autopilot_version_and_home():
     assert av.capabilities & 4 and av.capabilities & 8192
     st = s.handle(cmd(512, 242.0), 0.0, GROUND)
     home = wire(st.messages[-1], 1, 1)
-    assert (home.x, home.y, home.z) == (1.0, -2.0, -3.0)           # W (1, 2, 3), x N y W z U -> NED
+    assert (home.latitude, home.x, home.y, home.z) == (473977420, 1.0, -2.0, -3.0)   # the telemetry's own home
+    booting = VehicleStatus(armed=False, landed=True, mode=FlightMode.READY, mission_items=0)
+    assert ack_of(s.handle(cmd(410), 0.0, booting)).result == M.MAV_RESULT_TEMPORARILY_REJECTED
     assert wire(s.handle(cmd(410), 0.0, GROUND).messages[-1], 1, 1).get_type() == "HOME_POSITION"
     assert wire(s.handle(cmd(520, 1.0), 0.0, GROUND).messages[-1], 1, 1).get_type() == "AUTOPILOT_VERSION"
     assert ack_of(s.handle(cmd(512, 9999.0), 0.0, GROUND)).result == M.MAV_RESULT_DENIED

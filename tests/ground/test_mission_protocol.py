@@ -156,12 +156,17 @@ def test_clear_all_and_count_zero_clear_and_types_are_separate():
     assert v.plan(0) == () and v.plan(1) == ()
 
 
-def test_fence_rejects_non_fence_items_and_rally_is_unsupported():
+def test_fence_and_rally_reject_foreign_items_and_rally_is_stored():
     v = MissionServer(sysid=1)
     s = upload(v, renumber([nav(16, mission_type=1)]), mission_type=1)
     assert only(s, "MISSION_ACK").type == M.MAV_MISSION_UNSUPPORTED and v.plan(1) == ()
-    s = send(v, M.MAVLink_mission_count_message(1, 1, 2, M.MAV_MISSION_TYPE_RALLY))
-    assert only(s, "MISSION_ACK").type == M.MAV_MISSION_UNSUPPORTED
+    s = upload(v, renumber([nav(16, mission_type=2)]), mission_type=2)
+    assert only(s, "MISSION_ACK").type == M.MAV_MISSION_UNSUPPORTED and v.plan(2) == ()
+    rally = renumber([nav(M.MAV_CMD_NAV_RALLY_POINT, mission_type=2), nav(M.MAV_CMD_NAV_RALLY_POINT, mission_type=2)])
+    s = upload(v, rally, mission_type=2)
+    assert only(s, "MISSION_ACK").type == M.MAV_MISSION_ACCEPTED and len(v.plan(2)) == 2
+    s = send(v, M.MAVLink_mission_clear_all_message(1, 1, M.MAV_MISSION_TYPE_ALL))
+    assert v.plan(2) == ()
 
 
 def test_download_list_items_legacy_request_and_bad_seq():
