@@ -27,6 +27,11 @@ YAML schema (units in key names; see ``contracts/airframes/*.yaml``)::
     damping_torque_coeff_nmsprad: [dφ, dθ, dψ] # D = diag(d)·Θ̇ (eq. 1)
     channel_input_limit_radps2: u_N            # eq. (6) saturation, angular-acceleration units
     gravity_mps2: 9.81                         # optional, default 9.81
+    battery: {cells: 4, capacity_mah: 5000, ...}   # optional: the pack (contracts/battery_pack.py);
+                                               # without it the vehicle has no battery
+
+The paper airframe has none: the paper plant takes channel forces, not rotor speeds, so there
+is no rotor power to draw (its vehicles report "no battery").
 """
 from __future__ import annotations
 
@@ -36,6 +41,7 @@ from pathlib import Path
 
 import numpy as np
 
+from contracts.battery_pack import BatteryPack, parse_battery_pack
 from contracts.config_error import ConfigError
 from contracts.config_values import check_keys, load_yaml_mapping
 from contracts.config_values import number as _num
@@ -76,6 +82,7 @@ class Airframe:
     damping_torque_coeff_nmsprad: tuple[float, float, float]
     channel_input_limit_radps2: float
     gravity_mps2: float = 9.81
+    battery: BatteryPack | None = None  # None: the vehicle has no battery
 
     @property
     def n_rotors(self) -> int:
@@ -133,8 +140,8 @@ class Airframe:
 _KEYS = {"name", "mass_kg", "inertia_kgm2", "rotors", "lift_constant_n_per_radps2",
          "drag_torque_constant_nm_per_radps2", "rotor_inertia_kgm2", "rotor_speed_min_radps",
          "rotor_speed_max_radps", "motor_time_constant_s", "drag_coeff_nspm",
-         "damping_torque_coeff_nmsprad", "channel_input_limit_radps2", "gravity_mps2"}
-_REQUIRED = _KEYS - {"gravity_mps2", "name"}
+         "damping_torque_coeff_nmsprad", "channel_input_limit_radps2", "gravity_mps2", "battery"}
+_REQUIRED = _KEYS - {"gravity_mps2", "name", "battery"}
 _ROTOR_KEYS = {"azimuth_deg", "arm_m", "spin"}
 
 
@@ -196,6 +203,7 @@ def parse_airframe(data: dict, where: str = "<airframe>") -> Airframe:
         channel_input_limit_radps2=_num(f"{where}: channel_input_limit_radps2",
                                         data["channel_input_limit_radps2"], positive=True),
         gravity_mps2=_num(f"{where}: gravity_mps2", data.get("gravity_mps2", 9.81), positive=True),
+        battery=parse_battery_pack(f"{where}: battery", data["battery"]) if data.get("battery") is not None else None,
     )
     # The mixer must reach every wrench direction: rank 4 (e.g. not all rotors on one line).
     if np.linalg.matrix_rank(af.mixing_matrix()) < 4:

@@ -43,6 +43,10 @@ Schema (units in the key names; frames: world z up, controller-spec §1.1)::
                                     # relative to this file (autopilot/GROUND_LINK.md "Signing")
     vehicles:
       - {position_m: [0.1, 0.4, 0.0], euler_rad: [0.1, 0.2, 0.2]}
+      - {position_m: [2.0, 0.4, 0.0], battery: {capacity_mah: 300, initial_soc: 0.6}}
+                                    # battery (optional, rigid plant only): this vehicle's pack
+                                    # capacity (default: the airframe's) and charge at t = 0
+                                    # (default 1); contracts/battery_pack.py
     flight:                         # optional: fly a whole flight (autopilot/core/flight_plan*.py)
       takeoff: true                 # vehicles resting on the ground take off to the helix entry
       land: true                    # after the helix: exit to rest, descend, touch down, disarm
@@ -62,6 +66,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from contracts.battery_pack import BatteryOverride, parse_battery_override
 from contracts.config_error import ConfigError
 from contracts.config_values import check_keys as _check_keys
 from contracts.config_values import load_yaml_mapping
@@ -123,6 +128,9 @@ class FleetConfig:
     #: autopilots exchange state and commands once per K steps; the plant integrates K steps in
     #: between with the answered command held; noise is drawn once per exchange
     exchange_steps: int = 1
+    #: the scenario's ``vehicles[i].battery``, one per spawn; empty (e.g. hexa-sim --vehicles): every
+    #: vehicle flies the airframe's pack, full
+    batteries: tuple[BatteryOverride, ...] = ()
 
     @property
     def exchange_dt_s(self) -> float:
@@ -284,8 +292,14 @@ def parse_scenario(data: dict, path: str = "<scenario>") -> Scenario:
     if not isinstance(vehicles, list) or not vehicles:
         raise ConfigError(f"{f}: vehicles: expected a non-empty list of spawn poses")
     spawns = []
+    batteries = []
     for k, v in enumerate(vehicles):
-        _check_keys(f"{f}: vehicles[{k}]", v, {"position_m", "euler_rad"})
+        _check_keys(f"{f}: vehicles[{k}]", v, {"position_m", "euler_rad", "battery"})
+        if v.get("battery") is not None and kind == "paper":
+            raise ConfigError(f"{f}: vehicles[{k}].battery: the paper plant has no battery (no rotor speeds to "
+                              "draw power); plant.kind rigid takes its pack from the airframe")
+        batteries.append(parse_battery_override(f"{f}: vehicles[{k}].battery", v["battery"])
+                         if v.get("battery") is not None else BatteryOverride())
         e = _vec3(f"{f}: vehicles[{k}].euler_rad", v.get("euler_rad", [0, 0, 0]))
         if abs(e[0]) >= math.pi / 2 or abs(e[1]) >= math.pi / 2:
             raise ConfigError(f"{f}: vehicles[{k}].euler_rad: |roll| and |pitch| must be < pi/2 (Assumption of §1.1)")
@@ -361,7 +375,7 @@ def parse_scenario(data: dict, path: str = "<scenario>") -> Scenario:
     if exchange > 0.1:
         raise ConfigError(f"{f}: exchange_dt_s: {exchange} s is slower than any loop of the controller (max 0.1 s)")
     fleet = FleetConfig(plant=plant, spawns=tuple(spawns), dt_s=dt_s, seed=seed, wind=wind, noise=noise,
-                        exchange_steps=steps)
+                        exchange_steps=steps, batteries=tuple(batteries))
     if data.get("flight") is not None and kind != "rigid":
         raise ConfigError(f"{f}: flight: take-off and landing need plant.kind 'rigid' (the paper plant has no ground)")
     return Scenario(path=path, name=str(data.get("name", Path(path).stem)), mode=mode,

@@ -42,3 +42,48 @@ drag_coeff_nspm: [0.2, 0.2, 0.25]
 damping_torque_coeff_nmsprad: [-0.02, -0.02, -0.005]
 channel_input_limit_radps2: 40.0
 gravity_mps2: 9.81
+# Battery (contracts/battery_pack.py; model: simulator/battery.py):
+#  * 4S 5000 mAh LiPo: the pack class F550-size hexas fly (3S-4S, 4000-6000 mAh; a 4S 5000 mAh
+#    pack weighs ~0.55 kg, inside the 2.0 kg above); x500's 10" props are sized for 4S.
+#  * Pack resistance 0.03 ohm: chargers measure 3-6 mOhm per cell on new 5000 mAh 30-50C packs
+#    (12-24 mOhm for 4S) plus ~5 mOhm of leads, XT60 and power module; 0.03 is a used pack.
+#  * OCV per cell: the widely published resting-voltage chart of LiPo cells (4.20 V full,
+#    3.85 V at half charge, 3.27 V empty, the knee below 10 %), the chart LiPo chargers and
+#    hobby battery checkers use; PX4's BAT_V_CHARGED 4.05 / BAT_V_EMPTY 3.5-3.6 V are the same
+#    cells under load.
+#  * Drive efficiency 0.75: ESC ~0.95 x outrunner motor ~0.8 at part load (motor data sheets put
+#    400-900 KV outrunners at 75-85 % near hover), i.e. rotor shaft power υ Ω³ per rotor / 0.75.
+#  * Avionics 0.3 A at the pack: flight controller, GNSS, telemetry radio and receiver draw
+#    ~3.5-4.5 W through the 5 V BEC (no companion computer).
+# Hover (Ω_h = 707 rad/s): shaft power 6 υ Ω_h³ = 223 W (37 W per rotor; the ideal induced power
+# of a 10" rotor at 3.3 N is 17 W, i.e. figure of merit ~0.45), 297 W electrical: 18.6 A at full
+# charge, 21.8 A at 5 %, ~14.8 min from full to empty in hover (10-15 min is what such hexas fly).
+# Full throttle (all rotors at Ω_max): 630 W shaft, 840 W electrical, ~60 A at 14 V (12C).
+battery:
+  cells: 4
+  capacity_mah: 5000
+  internal_resistance_ohm: 0.03
+  ocv_per_cell_v:
+    - [0.00, 3.27]
+    - [0.05, 3.61]
+    - [0.10, 3.69]
+    - [0.15, 3.71]
+    - [0.20, 3.73]
+    - [0.25, 3.75]
+    - [0.30, 3.77]
+    - [0.35, 3.79]
+    - [0.40, 3.80]
+    - [0.45, 3.82]
+    - [0.50, 3.84]
+    - [0.55, 3.85]
+    - [0.60, 3.87]
+    - [0.65, 3.91]
+    - [0.70, 3.95]
+    - [0.75, 3.98]
+    - [0.80, 4.02]
+    - [0.85, 4.08]
+    - [0.90, 4.11]
+    - [0.95, 4.15]
+    - [1.00, 4.20]
+  drive_efficiency: 0.75
+  avionics_current_a: 0.3

@@ -2,6 +2,8 @@
 # Given in the paper: m, J, u_N. Not given (spec §5.2 choices): K, d, J_r, b, L, υ, g.
 # The paper's inertia (J ≈ 1.24 kg·m²) and u_N = 40 rad/s² do not match a real 2 kg
 # hexarotor (spec §1.6): this table reproduces the paper, not a vehicle.
+# No battery: the paper plant takes channel forces (eqs. 6, 24), not rotor speeds, so there is no
+# rotor power to draw; its vehicles report "no battery" (contracts/LOCKSTEP.md, BAT_PER_US 0).
 name: paper
 mass_kg: 2.0
 inertia_kgm2: [1.2416, 1.2416, 2.4832]
