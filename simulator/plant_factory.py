@@ -5,15 +5,22 @@ bundles them for callers that want one object (the in-process runner, the lockst
 Random streams: two independent children of the passed generator (``rng.spawn(2)``): the
 first drives the wind, the second the measurement noise. Turning noise on or off therefore
 never changes the wind sequence (and vice versa); the same seed gives the same run.
+
+Battery (simulator/battery.py): the rigid plant's vehicles carry the airframe's pack (with the
+scenario's per-vehicle overrides), drawn once per physics step from the rotor speeds at the
+step's start, right before the plant's step; the paper plant, or an airframe without
+``battery:``, has none (``battery`` is None). It uses no random stream.
 """
 from __future__ import annotations
 
 import numpy as np
 
 from contracts.airframe import load_airframe
+from contracts.battery_pack import BatteryOverride
 from contracts.config_error import ConfigError
 from contracts.fleet_state import FleetState
 from contracts.scenario import FleetConfig
+from simulator.battery import FleetBattery
 from simulator.disturbances import MeasurementNoise, WindGust
 from simulator.fleet_plant import FleetPlant
 from simulator.paper_plant import PaperFleetPlant
@@ -40,13 +47,30 @@ def make_fleet_plant(fleet: FleetConfig, rng: np.random.Generator
     return plant, wind, noise
 
 
+def make_fleet_battery(fleet: FleetConfig, plant: FleetPlant) -> FleetBattery | None:
+    """The fleet's packs (module docstring), or None when its plant has no battery."""
+    airframe = getattr(plant, "airframe", None)
+    pack = airframe.battery if airframe is not None and fleet.plant.kind == "rigid" else None
+    if pack is None:
+        for k, b in enumerate(fleet.batteries):
+            if b != BatteryOverride():
+                raise ConfigError(f"vehicles[{k}].battery: the {fleet.plant.kind} plant of airframe "
+                                  f"'{fleet.plant.airframe}' has no battery (the airframe has no battery: section)")
+        return None
+    return FleetBattery(pack, airframe.drag_torque_constant_nm_per_radps2, fleet.n_vehicles, fleet.dt_s,
+                        fleet.batteries)
+
+
 class FleetSimulation:
-    """Plant + wind + noise, stepped together. One ``step`` per tick:
-    the wind is sampled (advancing its gust state) and held over the plant step."""
+    """Plant + wind + noise + battery, stepped together. One ``step`` per physics step: the
+    battery draws the step (rotor speeds at its start), the wind is sampled (advancing its gust
+    state) and held over the plant step."""
 
     def __init__(self, fleet: FleetConfig, rng: np.random.Generator) -> None:
         self.fleet = fleet
         self.plant, self.wind, self.noise = make_fleet_plant(fleet, rng)
+        self.battery = make_fleet_battery(fleet, self.plant)
+        self._rotor_speeds = self.plant.rotor_speeds_view_radps() if self.battery is not None else None
 
     @property
     def time_us(self) -> int:
@@ -55,6 +79,8 @@ class FleetSimulation:
     def step(self, actuators: np.ndarray, armed: np.ndarray | None = None) -> None:
         """Advance one dt with the actuator rows of the plant's ``actuator_mode``; ``armed``
         (N,) bool from the answers' mode flag (None = all armed)."""
+        if self.battery is not None:
+            self.battery.step(self._rotor_speeds, armed)
         self.plant.step(actuators, self.wind.sample(), armed)  # type: ignore[call-arg]
 
     def true_state(self) -> FleetState:

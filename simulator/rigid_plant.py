@@ -289,6 +289,13 @@ class RigidFleetPlant:
         """(N, 6) current rotor speeds [rad/s] (a copy)."""
         return self._state[:, _R:_R + 6].copy()
 
+    def rotor_speeds_view_radps(self) -> np.ndarray:
+        """(N, 6) rotor speeds [rad/s] as a read-only view of the live state: it follows every
+        step (for the battery, which reads them once per physics step without a copy)."""
+        view = self._state[:, _R:_R + 6]
+        view.flags.writeable = False
+        return view
+
     def true_state(self) -> FleetState:
         """Exact state at ``time_us`` (copies; Euler angles and rates derived from q, ω)."""
         s = self._state
