@@ -5,8 +5,12 @@ Usage (one vehicle, instance i, MAVLink system id i + 1)::
     client = LockstepClient(instance=i, base_port=4560)
     ann = client.connect()                  # retries connect, sends HEARTBEAT, reads announcement
     while True:
-        tick = client.recv_state()          # TickState(time_us, FleetState with one row, extras)
+        tick = client.recv_state()          # TickState(time_us, FleetState with one row, extras, battery)
         client.send_actuators(tick.time_us, controls)   # answers exactly this tick
+
+Battery: ``tick.battery`` is the latest ``BatteryState`` the simulator sent (BATTERY_STATUS on
+tick 0 and every 100 ms of sim time; its ``time_us`` says which tick carried it), None when the
+plant has no battery (``announcement.has_battery``; the frame is also kept in ``extras``).
 
 Blocking socket with timeouts; every failure raises ``LockstepClientError`` with one line.
 Contract: contracts/LOCKSTEP.md.
@@ -21,9 +25,10 @@ from typing import NamedTuple
 
 import numpy as np
 
+from contracts.battery_state import MSG_BATTERY_STATUS, BatteryState, decode_battery_status
 from contracts.fleet_state import FleetState
-from contracts.lockstep_codec import (ACT_MODE_CODE, AUTOPILOT_COMPID, EULER_RATE_NAME, LOCKSTEP_PROTOCOL_VERSION,
-                                      MAV_AUTOPILOT_GENERIC,
+from contracts.lockstep_codec import (ACT_MODE_CODE, AUTOPILOT_COMPID, BATTERY_PERIODS_US, EULER_RATE_NAME,
+                                      LOCKSTEP_PROTOCOL_VERSION, MAV_AUTOPILOT_GENERIC,
                                       MAV_MODE_FLAG_SAFETY_ARMED, MAV_TYPE_HEXAROTOR, MSG_ATTITUDE,
                                       MSG_DEBUG_VECT, MSG_EXTENDED_SYS_STATE, MSG_HEARTBEAT, MSG_NAMED_VALUE_INT,
                                       MSG_ODOMETRY, actuator_frame, decode_attitude, decode_debug_vect,
@@ -32,7 +37,7 @@ from contracts.lockstep_codec import (ACT_MODE_CODE, AUTOPILOT_COMPID, EULER_RAT
 from contracts.mavlink_frame import Frame, FrameError, FrameParser
 
 _MODE_BY_CODE = {v: k for k, v in ACT_MODE_CODE.items()}
-_REQUIRED = ("LS_VER", "ACT_MODE", "PHYS_DT_US", "XCHG_DT_US", "N_VEH")
+_REQUIRED = ("LS_VER", "ACT_MODE", "PHYS_DT_US", "XCHG_DT_US", "N_VEH", "BAT_PER_US")
 
 
 class LockstepClientError(RuntimeError):
@@ -52,11 +57,16 @@ class Announcement:
     dt_us: int           # the physics step [us]
     exchange_us: int     # the lockstep exchange period [us], a whole multiple of dt_us
     n_vehicles: int
+    battery_period_us: int = 0  # BATTERY_STATUS period in sim time [us]; 0: the plant has no battery
 
     @property
     def exchange_steps(self) -> int:
         """Physics steps per exchange."""
         return self.exchange_us // self.dt_us
+
+    @property
+    def has_battery(self) -> bool:
+        return self.battery_period_us > 0
 
 
 class VehicleTick(NamedTuple):
@@ -71,16 +81,18 @@ class VehicleTick(NamedTuple):
     omega_b_rps: tuple[float, float, float]
     on_ground: bool
     extras: tuple[Frame, ...]
+    battery: BatteryState | None = None  # the latest BATTERY_STATUS received (module docstring)
 
 
 @dataclass(frozen=True)
 class TickState:
-    """One received tick bundle: its time [us], the vehicle's state (FleetState, one row, W/FLU)
-    and any other frames of the bundle (room for relayed data, issue 4)."""
+    """One received tick bundle: its time [us], the vehicle's state (FleetState, one row, W/FLU),
+    any other frames of the bundle (room for relayed data, issue 4) and the latest battery state."""
 
     time_us: int
     state: FleetState
     extras: tuple[Frame, ...] = ()
+    battery: BatteryState | None = None
 
 
 class LockstepClient:
@@ -99,6 +111,7 @@ class LockstepClient:
         self._frames: list[Frame] = []
         self._seq = 0
         self.announcement: Announcement | None = None
+        self.battery: BatteryState | None = None  # the latest BATTERY_STATUS, decoded
 
     # ------------------------------------------------------------------ link
 
@@ -141,8 +154,12 @@ class LockstepClient:
                                       f"of the physics step {values['PHYS_DT_US']} us")
         if values["ACT_MODE"] not in _MODE_BY_CODE:
             raise LockstepClientError(f"announced ACT_MODE {values['ACT_MODE']} is neither 0 (rotor) nor 1 (channel)")
+        if values["BAT_PER_US"] not in BATTERY_PERIODS_US:
+            raise LockstepClientError(f"announced BAT_PER_US {values['BAT_PER_US']} is neither 0 (no battery) nor "
+                                      f"{BATTERY_PERIODS_US[1]} (BATTERY_STATUS every 100 ms)")
         self.announcement = Announcement(values["LS_VER"], _MODE_BY_CODE[values["ACT_MODE"]],
-                                         values["PHYS_DT_US"], values["XCHG_DT_US"], values["N_VEH"])
+                                         values["PHYS_DT_US"], values["XCHG_DT_US"], values["N_VEH"],
+                                         values["BAT_PER_US"])
         return self.announcement
 
     def close(self) -> None:
@@ -195,6 +212,13 @@ class LockstepClient:
             elif f.msg_id != MSG_HEARTBEAT:
                 extras.append(f)
 
+    def _take_battery(self, time_us: int, extras) -> BatteryState | None:
+        """Decode a BATTERY_STATUS among the bundle's extras (it becomes the latest); the latest."""
+        for f in extras:
+            if f.msg_id == MSG_BATTERY_STATUS:
+                self.battery = decode_battery_status(f.payload, time_us)
+        return self.battery
+
     def recv_time(self) -> int:
         """Next tick's time_usec only (no state decoding: for trivial clients and benches)."""
         odo, _, _ = self._next_bundle()
@@ -212,7 +236,7 @@ class LockstepClient:
             raise LockstepClientError(f"tick bundle of t={t} us has DEBUG_VECT {name!r} stamped {t_rate} us")
         state = vehicle_state_from_wire(t, odometry, decode_attitude(parts[MSG_ATTITUDE]), euler_rate,
                                         decode_landed(parts[MSG_EXTENDED_SYS_STATE]))
-        return TickState(t, state, tuple(extras))
+        return TickState(t, state, tuple(extras), self._take_battery(t, extras))
 
     def recv_vehicle(self) -> VehicleTick:
         """Next tick bundle as ``VehicleTick`` (no numpy; for the per-tick loop). Fast path: one
@@ -224,7 +248,8 @@ class LockstepClient:
             if fast is not None:
                 t, o, (r, p, y), on_ground, extras = fast
                 return VehicleTick(t, (o[0], -o[1], -o[2]), (o[7], -o[8], -o[9]), (r, -p, -y),
-                                   (o[10], -o[11], -o[12]), on_ground, extras)
+                                   (o[10], -o[11], -o[12]), on_ground, extras,
+                                   self._take_battery(t, extras) if extras else self.battery)
             self._feed(data)
         odo, parts, extras = self._next_bundle()
         att = parts.get(MSG_ATTITUDE)
@@ -234,7 +259,7 @@ class LockstepClient:
         r, p, y = decode_attitude(att)
         # NED/FRD -> W/FLU: F = diag(1, -1, -1) on vectors; roll kept, pitch and yaw negated
         return VehicleTick(t, (o[0], -o[1], -o[2]), (o[7], -o[8], -o[9]), (r, -p, -y), (o[10], -o[11], -o[12]),
-                           decode_landed(parts[MSG_EXTENDED_SYS_STATE]), tuple(extras))
+                           decode_landed(parts[MSG_EXTENDED_SYS_STATE]), tuple(extras), self._take_battery(t, extras))
 
     # ------------------------------------------------------------------ send
 

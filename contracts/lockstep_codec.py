@@ -9,8 +9,9 @@ every conversion is an exact sign flip (no rounding):
 
 Per tick k the simulator sends vehicle i one *tick bundle*, in this order:
 EXTENDED_SYS_STATE (landed state), ATTITUDE (Euler angles), DEBUG_VECT "EUL_RATE" (Euler
-rates), ODOMETRY (time_usec = t_k: position, quaternion, velocity, body rates). ODOMETRY
-closes the bundle. The autopilot answers HIL_ACTUATOR_CONTROLS (time_usec = t_k, flags bit 0
+rates), [DEBUG_FLOAT_ARRAY "BUS_SEQ"], [BATTERY_STATUS every 100 ms of sim time,
+``contracts.battery_state``], ODOMETRY (time_usec = t_k: position, quaternion, velocity, body
+rates). ODOMETRY closes the bundle. The autopilot answers HIL_ACTUATOR_CONTROLS (time_usec = t_k, flags bit 0
 = lockstep). Euler angles and rates are sent, not derived from the quaternion, because their
 meaning is the plant's (the paper plant integrates x_{q1} directly and its Euler rate is
 x_{q2} + f_{q1}, not T(Theta) omega).
@@ -28,6 +29,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from contracts.battery_state import BATTERY_STATUS_LEN, BATTERY_STATUS_PERIOD_US, MSG_BATTERY_STATUS
 from contracts.fleet_state import ActuatorMode, FleetState
 from contracts.mavlink_frame import Frame, clean_frames, encode_frame
 from contracts.rotation import euler_w_to_ned, quat_w_to_ned, vec_flu_to_frd, vec_w_to_ned
@@ -56,7 +58,9 @@ SIM_COMPID = 25  # MAV_COMP_ID_USER1: the simulator's component id on the lockst
 AUTOPILOT_COMPID = 1
 
 ACT_MODE_CODE: dict[str, int] = {"rotor": 0, "channel": 1}
-LOCKSTEP_PROTOCOL_VERSION = 2  # 2: the physics step and the exchange period announced apart
+# 2: the physics step and the exchange period announced apart; 3: BATTERY_STATUS in the bundle
+# and BAT_PER_US in the announcement
+LOCKSTEP_PROTOCOL_VERSION = 3
 N_ACTUATORS = 6
 
 # Payload layouts in MAVLink 2 wire order (fields sorted by type size).
@@ -96,7 +100,8 @@ BUS_SEQ_MAX = 1 << 24  # float32 carries every integer below 2^24 exactly
 # What the simulator's bundle encoder (simulator/bundle_encoder.py) lays out: full payload sizes
 # and the constant bytes of the layouts above.
 BUNDLE_PAYLOAD_LEN = {MSG_EXTENDED_SYS_STATE: _ESS.size, MSG_ATTITUDE: _ATT.size, MSG_DEBUG_VECT: _DVEC.size,
-                      MSG_DEBUG_FLOAT_ARRAY: _DFA.size, MSG_ODOMETRY: ODOMETRY_LEN}
+                      MSG_DEBUG_FLOAT_ARRAY: _DFA.size, MSG_BATTERY_STATUS: BATTERY_STATUS_LEN,
+                      MSG_ODOMETRY: ODOMETRY_LEN}
 EULER_RATE_NAME_RAW = _EUL_RATE_RAW
 BUS_SEQ_NAME_RAW = _BUS_SEQ_RAW
 ODOMETRY_TAIL = _ODOM_TAIL  # covariances unknown, frame ids, reset counter, estimator, quality
@@ -155,14 +160,17 @@ def named_value_int_frame(seq: int, sysid: int, compid: int, name: str, value: i
 
 
 #: frames of the connect-time announcement (seq 0 .. ANNOUNCEMENT_FRAMES - 1)
-ANNOUNCEMENT_FRAMES = 6
+ANNOUNCEMENT_FRAMES = 7
+#: the values BAT_PER_US may announce: no battery, or BATTERY_STATUS every 100 ms of sim time
+BATTERY_PERIODS_US = (0, BATTERY_STATUS_PERIOD_US)
 
 
 def announcement_frames(sysid: int, actuator_mode: ActuatorMode, physics_dt_us: int, exchange_dt_us: int,
-                        n_vehicles: int) -> bytes:
+                        n_vehicles: int, battery: bool = False) -> bytes:
     """Connect-time announcement (simulator -> autopilot), in this order: HEARTBEAT, then
     NAMED_VALUE_INT LS_VER, ACT_MODE (0 rotor / 1 channel), PHYS_DT_US (the physics step),
-    XCHG_DT_US (the lockstep exchange period, a whole multiple of the step), N_VEH. Seq 0..5."""
+    XCHG_DT_US (the lockstep exchange period, a whole multiple of the step), N_VEH, BAT_PER_US
+    (the BATTERY_STATUS period in sim time, 0 = the plant has no battery). Seq 0..6."""
     if physics_dt_us <= 0 or exchange_dt_us <= 0 or exchange_dt_us % physics_dt_us:
         raise ValueError(f"exchange period {exchange_dt_us} us is not a whole multiple of the physics step "
                          f"{physics_dt_us} us")
@@ -170,7 +178,8 @@ def announcement_frames(sysid: int, actuator_mode: ActuatorMode, physics_dt_us: 
     for k, (name, value) in enumerate((("LS_VER", LOCKSTEP_PROTOCOL_VERSION),
                                        ("ACT_MODE", ACT_MODE_CODE[actuator_mode]),
                                        ("PHYS_DT_US", physics_dt_us), ("XCHG_DT_US", exchange_dt_us),
-                                       ("N_VEH", n_vehicles))):
+                                       ("N_VEH", n_vehicles),
+                                       ("BAT_PER_US", BATTERY_STATUS_PERIOD_US if battery else 0))):
         frames.append(named_value_int_frame(k + 1, sysid, SIM_COMPID, name, value))
     return b"".join(frames)
 
@@ -222,20 +231,22 @@ def decode_actuators(frame: Frame) -> ActuatorAnswer:
 
 
 _BUNDLE_HEAD = (MSG_EXTENDED_SYS_STATE, MSG_ATTITUDE, MSG_DEBUG_VECT)
+#: the optional frames between the head and ODOMETRY, in this order
+_BUNDLE_EXTRAS = ((), (MSG_DEBUG_FLOAT_ARRAY,), (MSG_BATTERY_STATUS,), (MSG_DEBUG_FLOAT_ARRAY, MSG_BATTERY_STATUS))
 
 
 def decode_vehicle_bundle(data: bytes) -> tuple[int, tuple[float, ...], tuple[float, float, float], bool,
                                                  tuple[Frame, ...]] | None:
     """The autopilot's per-tick fast path: ``data`` exactly one clean tick bundle
-    (EXTENDED_SYS_STATE, ATTITUDE, DEBUG_VECT, [DEBUG_FLOAT_ARRAY], ODOMETRY) -> (time_usec,
-    ODOMETRY's 13 floats, ATTITUDE's roll pitch yaw, on ground, the DEBUG_FLOAT_ARRAY frame as
-    extras); anything else -> None, for the generic parser to report. The values are those of
-    the per-frame decoders (the same structs)."""
+    (EXTENDED_SYS_STATE, ATTITUDE, DEBUG_VECT, [DEBUG_FLOAT_ARRAY], [BATTERY_STATUS], ODOMETRY)
+    -> (time_usec, ODOMETRY's 13 floats, ATTITUDE's roll pitch yaw, on ground, the
+    DEBUG_FLOAT_ARRAY and BATTERY_STATUS frames as extras); anything else -> None, for the
+    generic parser to report. The values are those of the per-frame decoders (the same structs)."""
     frames = clean_frames(data)
-    if frames is None or len(frames) not in (4, 5) or frames[-1].msg_id != MSG_ODOMETRY:
+    if frames is None or not 4 <= len(frames) <= 6 or frames[-1].msg_id != MSG_ODOMETRY:
         return None
     ess, att, dvec, *extras, odo = frames
-    if (ess.msg_id, att.msg_id, dvec.msg_id) != _BUNDLE_HEAD or (extras and extras[0].msg_id != MSG_DEBUG_FLOAT_ARRAY):
+    if (ess.msg_id, att.msg_id, dvec.msg_id) != _BUNDLE_HEAD or tuple(f.msg_id for f in extras) not in _BUNDLE_EXTRAS:
         return None
     o = odo.payload
     if len(o) < ODOMETRY_LEN:

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from contracts.battery_state import BATTERY_STATUS_LEN, MSG_BATTERY_STATUS
 from contracts.fleet_state import FleetState
 from contracts.lockstep_codec import (BUNDLE_PAYLOAD_LEN, BUS_RELAY_MAX_VEHICLES, BUS_SEQ_NAME_RAW,
                                       EULER_RATE_NAME_RAW, MAV_LANDED_STATE_IN_AIR, MAV_LANDED_STATE_ON_GROUND,
@@ -19,14 +20,15 @@ from simulator.bundle_kernel import FRAME_OVERHEAD, encode_bundles
 
 # Constants of the bundle kernel, all from the layouts above and pymavlink's dialect.
 _BUNDLE_MSG_IDS = np.array([MSG_EXTENDED_SYS_STATE, MSG_ATTITUDE, MSG_DEBUG_VECT, MSG_DEBUG_FLOAT_ARRAY,
-                            MSG_ODOMETRY], dtype=np.int64)
+                            MSG_BATTERY_STATUS, MSG_ODOMETRY], dtype=np.int64)
 _BUNDLE_CRC_EXTRAS = np.array([CRC_EXTRA[m] for m in _BUNDLE_MSG_IDS], dtype=np.int64)
 _EUL_RATE_U8 = np.frombuffer(EULER_RATE_NAME_RAW, dtype=np.uint8)
 _BUS_SEQ_U8 = np.frombuffer(BUS_SEQ_NAME_RAW, dtype=np.uint8)
 _ODOM_TAIL_U8 = np.frombuffer(ODOMETRY_TAIL, dtype=np.uint8)
 _NO_RELAY = np.zeros(0, dtype=np.uint8)
+_NO_BATTERY = np.zeros((0, BATTERY_STATUS_LEN), dtype=np.uint8)
 _LANDED_CODES = np.array([MAV_LANDED_STATE_IN_AIR, MAV_LANDED_STATE_ON_GROUND], dtype=np.uint8)
-BUNDLE_MAX_LEN = 5 * FRAME_OVERHEAD + sum(BUNDLE_PAYLOAD_LEN.values())
+BUNDLE_MAX_LEN = len(BUNDLE_PAYLOAD_LEN) * FRAME_OVERHEAD + sum(BUNDLE_PAYLOAD_LEN.values())
 
 
 class BundleEncoder:
@@ -41,10 +43,11 @@ class BundleEncoder:
         self._lens = np.zeros(n_vehicles, dtype=np.int64)
         self._relay = np.zeros(BUS_RELAY_MAX_VEHICLES, dtype="<f4")
 
-    def encode(self, state: FleetState, wire: np.ndarray,
-               relay: list[int] | None = None) -> tuple[np.ndarray, np.ndarray]:
+    def encode(self, state: FleetState, wire: np.ndarray, relay: list[int] | None = None,
+               battery: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """``wire``: ``ned_wire_values`` rows of these vehicles; ``relay``: the fleet's bus
-        sequence numbers of the previous tick (None: no bus in use)."""
+        sequence numbers of the previous tick (None: no bus in use); ``battery``: (N, 54) uint8
+        BATTERY_STATUS payloads of these vehicles (``contracts.battery_state``), None: no frame."""
         if relay is None:
             relay_u8 = _NO_RELAY
         else:
@@ -57,18 +60,20 @@ class BundleEncoder:
         encode_bundles(np.ascontiguousarray(wire, dtype="<f4").view(np.uint8), on_ground, _LANDED_CODES,
                        int(state.time_us),
                        self.seqs, self.first_sysid, SIM_COMPID, _BUNDLE_MSG_IDS, _BUNDLE_CRC_EXTRAS,
-                       _EUL_RATE_U8, _BUS_SEQ_U8, relay_u8, _ODOM_TAIL_U8, self._out, self._lens)
+                       _EUL_RATE_U8, _BUS_SEQ_U8, relay_u8, _NO_BATTERY if battery is None else battery,
+                       _ODOM_TAIL_U8, self._out, self._lens)
         return self._out, self._lens
 
 
-def tick_bundle(state: FleetState, wire: np.ndarray, i: int, seq: int,
-                relay: list[int] | None = None) -> tuple[bytes, int]:
+def tick_bundle(state: FleetState, wire: np.ndarray, i: int, seq: int, relay: list[int] | None = None,
+                battery: np.ndarray | None = None) -> tuple[bytes, int]:
     """The tick bundle of vehicle i (sysid i+1) from ``ned_wire_values``; returns (bytes, next seq).
-    ``relay``: the fleet's bus sequence numbers of the previous tick (None: no bus in use).
+    ``relay``: the fleet's bus sequence numbers of the previous tick (None: no bus in use);
+    ``battery``: the fleet's (N, 54) BATTERY_STATUS payloads (None: no frame).
     (One vehicle of ``BundleEncoder``: the same kernel.)"""
     enc = BundleEncoder(1, first_sysid=i + 1)
     enc.seqs[0] = seq & 0xFF
-    out, lens = enc.encode(state.vehicle(i), wire[i:i + 1], relay)
+    out, lens = enc.encode(state.vehicle(i), wire[i:i + 1], relay, None if battery is None else battery[i:i + 1])
     return out[0, :lens[0]].tobytes(), int(enc.seqs[0])
 
 

@@ -2,7 +2,7 @@
 
 Layouts and meaning: ``contracts.lockstep_codec`` (module doc) and contracts/LOCKSTEP.md. This
 module only lays bytes out: per vehicle, the frames EXTENDED_SYS_STATE, ATTITUDE, DEBUG_VECT
-"EUL_RATE", [DEBUG_FLOAT_ARRAY "BUS_SEQ"], ODOMETRY, each a MAVLink 2 frame (zero-truncated
+"EUL_RATE", [DEBUG_FLOAT_ARRAY "BUS_SEQ"], [BATTERY_STATUS], ODOMETRY, each a MAVLink 2 frame (zero-truncated
 payload, X.25 CRC with the message's CRC_EXTRA). The codec passes in every constant that comes
 from the dialect (message ids, CRC_EXTRA, names, the ODOMETRY tail) so nothing here is typed in
 twice.
@@ -18,7 +18,7 @@ import numpy as np
 
 MAGIC_V2 = 0xFD
 # frame slots in a bundle, in wire order
-SLOT_ESS, SLOT_ATT, SLOT_DVEC, SLOT_DFA, SLOT_ODO = range(5)
+SLOT_ESS, SLOT_ATT, SLOT_DVEC, SLOT_DFA, SLOT_BAT, SLOT_ODO = range(6)
 FRAME_OVERHEAD = 12  # 10 header + 2 CRC
 
 
@@ -72,11 +72,12 @@ def _put_floats(buf, o, wire_row_u8, first, count):
 
 @numba.njit(cache=True)
 def encode_bundles(wire_u8, on_ground, landed_codes, time_us, seqs, first_sysid, compid, msg_ids, crc_extras,
-                   eul_rate_name, bus_seq_name, relay_u8, odom_tail, out, lens):
+                   eul_rate_name, bus_seq_name, relay_u8, battery_u8, odom_tail, out, lens):
     """Bundles of every row of ``wire_u8`` ((N, 76) bytes of the (N, 19) float32 wire values).
 
     on_ground (N,) 0/1; landed_codes: (MAV_LANDED_STATE_IN_AIR, ..._ON_GROUND); seqs (N,) int64: each vehicle's next frame
     sequence number, advanced in place; relay_u8: 58 float32 as bytes, or empty (no relay frame);
+    battery_u8: (N, len) BATTERY_STATUS payloads, or (0, len) (no battery frame);
     out (N, >= max bundle) uint8, lens (N,) int64: bundle i is out[i, :lens[i]]."""
     scratch = np.zeros(256, dtype=np.uint8)
     t_ms = (time_us // 1000) & 0xFFFFFFFF
@@ -113,6 +114,11 @@ def encode_bundles(wire_u8, on_ground, landed_codes, time_us, seqs, first_sysid,
                 scratch[20 + k] = relay_u8[k]
             o = _put_frame(out[i], o, msg_ids[SLOT_DFA], crc_extras[SLOT_DFA], scratch,
                            20 + relay_u8.shape[0], seq, sysid, compid)
+            seq += 1
+        if battery_u8.shape[0] > 0:
+            # BATTERY_STATUS: the payload as laid out by contracts.battery_state
+            o = _put_frame(out[i], o, msg_ids[SLOT_BAT], crc_extras[SLOT_BAT], battery_u8[i],
+                           battery_u8.shape[1], seq, sysid, compid)
             seq += 1
         # ODOMETRY: time_usec, x y z, q[4], vx vy vz, rates (wire 0..12), then the constant tail
         _put_int(scratch, 0, time_us, 8)

@@ -17,6 +17,7 @@ import sys
 
 import numpy as np
 
+from contracts.battery_state import BATTERY_STATUS_PERIOD_US
 from contracts.config_error import ConfigError
 from contracts.scenario import FleetConfig, PlantConfig, Spawn, load_scenario
 from simulator.lockstep_server import LockstepError, LockstepServer, ServerConfig
@@ -145,12 +146,12 @@ def run(argv: list[str] | None = None) -> int:
                        exchange_steps=fleet.exchange_steps)
     recorder = RunRecorder(fleet.exchange_steps) if a.record else None
     server = LockstepServer(sim.plant, cfg, measure=sim.noise.apply if fleet.noise.enabled else None,
-                            advance=sim.step, record=recorder)
+                            advance=sim.step, record=recorder, battery=sim.battery)
     server.listen()
     ports = server.ports
     print(f"hexa-sim: ready: {fleet.n_vehicles} vehicles, plant {fleet.plant.kind} ({sim.plant.actuator_mode} "
           f"actuators), dt {round(fleet.dt_s * 1e6)} us, exchange every {fleet.exchange_steps} step(s), "
-          f"listening on {a.host} ports {ports[0]}..{ports[-1]}",
+          f"listening on {a.host} ports {ports[0]}..{ports[-1]}, {_battery_line(sim)}",
           file=sys.stderr, flush=True)
     try:
         summary = server.run()
@@ -159,6 +160,15 @@ def run(argv: list[str] | None = None) -> int:
             recorder.save(a.record)
     print(summary.line(), file=sys.stderr, flush=True)
     return 0
+
+
+def _battery_line(sim: FleetSimulation) -> str:
+    b = sim.battery
+    if b is None:
+        return "no battery"
+    p = b.pack
+    return (f"battery {p.cells}S {p.capacity_mah:g} mAh (BATTERY_STATUS every "
+            f"{BATTERY_STATUS_PERIOD_US // 1000} ms of sim time)")
 
 
 def _terminate(signum, frame) -> None:

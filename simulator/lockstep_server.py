@@ -4,7 +4,8 @@ Contract: contracts/LOCKSTEP.md. In short, for vehicle i (MAVLink system id i + 
 listens on ``host:base_port + i``; once all N links are connected it runs, per exchange k
 (every ``exchange_steps`` physics steps):
 
-    write   send every active vehicle its tick bundle stamped t_k (state after noise)
+    write   send every active vehicle its tick bundle stamped t_k (state after noise; with a
+            battery, BATTERY_STATUS on tick 0 and every 100 ms of sim time)
     read    wait until every active vehicle answered HIL_ACTUATOR_CONTROLS(time_usec = t_k)
     compute advance all vehicles through exchange_steps physics steps to t_{k+1} with the (N, 6)
             actuator array held (zero-order hold)
@@ -36,6 +37,8 @@ from contracts.lockstep_codec import (ANNOUNCEMENT_FRAMES, BUS_RELAY_MAX_VEHICLE
                                       ActuatorAnswer, announcement_frames, decode_actuators, decode_answer,
                                       decode_named_value_int, ned_wire_values)
 from contracts.mavlink_frame import Frame, FrameError, FrameParser
+from simulator.battery import FleetBattery
+from simulator.battery_status import BatteryStatusFrames
 from simulator.bundle_encoder import BundleEncoder, tick_bundle
 from simulator.fleet_plant import FleetPlant
 from simulator.lockstep_answers import AnswerTracker, Verdict
@@ -131,13 +134,16 @@ class LockstepServer:
     record:  called once per physics step with (step, truth, actuators): the truth at every
              step of the exchange and the answers held over it (the run record of
              ``hexa-sim --record``)
+    battery: the fleet's packs (drawn by ``advance``), None: the plant has no battery; the
+             announcement says which (BAT_PER_US) and the bundles carry BATTERY_STATUS
     """
 
     def __init__(self, plant: FleetPlant, config: ServerConfig,
                  measure: Callable[[FleetState], FleetState] | None = None,
                  advance: Callable[[np.ndarray], None] | None = None,
                  log: TextIO | None = None,
-                 record: Callable[[int, FleetState, np.ndarray], None] | None = None) -> None:
+                 record: Callable[[int, FleetState, np.ndarray], None] | None = None,
+                 battery: FleetBattery | None = None) -> None:
         if config.on_fault not in ("exit", "drop"):
             raise ConfigError(f"on_fault: expected 'exit' or 'drop', got {config.on_fault!r}")
         if config.speed is not None and not config.speed > 0.0:
@@ -165,6 +171,8 @@ class LockstepServer:
         # bus relay: last published bus sequence number per vehicle (None until a vehicle uses it)
         self._bus_seqs: list[int] | None = None
         self._encoder = BundleEncoder(self.n)  # owns each link's outgoing frame sequence number
+        self._battery_frames = BatteryStatusFrames(battery) if battery is not None else None
+        self._battery_payloads: np.ndarray | None = None  # this tick's BATTERY_STATUS payloads, if due
 
     # ------------------------------------------------------------------ setup
 
@@ -277,7 +285,7 @@ class LockstepServer:
         link.connected_at = time.monotonic()
         self._sel.register(conn, selectors.EVENT_READ, ("link", i))
         self._send(link, announcement_frames(link.sysid, self.plant.actuator_mode, self.dt_us, self.exchange_us,
-                                             self.n))
+                                             self.n, battery=self._battery_frames is not None))
         self._encoder.seqs[i] = ANNOUNCEMENT_FRAMES
 
     def _receive(self, link: _Link) -> None:
@@ -403,7 +411,7 @@ class LockstepServer:
 
     def _send_tick(self, state: FleetState) -> None:
         """Every bundle is encoded first (one kernel call), then sent in one burst."""
-        out, lens = self._encoder.encode(state, ned_wire_values(state), self._bus_seqs)
+        out, lens = self._encoder.encode(state, ned_wire_values(state), self._bus_seqs, self._battery_payloads)
         now = time.monotonic()
         for link in self._links:
             if link.dropped:
@@ -415,7 +423,8 @@ class LockstepServer:
     def _send_tick_to(self, link: _Link, state: FleetState) -> None:
         """Vehicle ``link``'s bundle of ``state`` again (free-wheel at tick 0: no relay yet)."""
         data, self._encoder.seqs[link.index] = tick_bundle(state, ned_wire_values(state), link.index,
-                                                           int(self._encoder.seqs[link.index]))
+                                                           int(self._encoder.seqs[link.index]),
+                                                           battery=self._battery_payloads)
         self._send(link, data)
 
     def _await_answers(self, state: FleetState, first: bool) -> None:
@@ -473,6 +482,8 @@ class LockstepServer:
                     # write: the state at t_k (after measurement noise: one draw per exchange)
                     truth = self.plant.true_state()
                     state = self._measure(truth) if self._measure else truth
+                    if self._battery_frames is not None:
+                        self._battery_payloads = self._battery_frames.at_exchange(self._tick_us)
                     self._answered = [link.dropped for link in self._links]
                     self._send_tick(state)
                     for rec in pending:  # the vehicles compute meanwhile

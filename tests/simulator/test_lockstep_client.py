@@ -77,9 +77,12 @@ def _named(seq: int, name: str, value: int) -> bytes:
 
 
 @pytest.mark.parametrize("values, message", [
-    ((("LS_VER", 1),), "lockstep protocol 1, this autopilot 2"),
-    ((("LS_VER", 2), ("ACT_MODE", 1), ("PHYS_DT_US", 1000), ("XCHG_DT_US", 2500), ("N_VEH", 1)),
+    ((("LS_VER", 1),), "lockstep protocol 1, this autopilot 3"),
+    ((("LS_VER", 2),), "lockstep protocol 2, this autopilot 3: run matching versions"),
+    ((("LS_VER", 3), ("ACT_MODE", 1), ("PHYS_DT_US", 1000), ("XCHG_DT_US", 2500), ("N_VEH", 1), ("BAT_PER_US", 0)),
      "2500 us is not a whole multiple of the physics step 1000 us"),
+    ((("LS_VER", 3), ("ACT_MODE", 0), ("PHYS_DT_US", 1000), ("XCHG_DT_US", 1000), ("N_VEH", 1), ("BAT_PER_US", 50_000)),
+     "announced BAT_PER_US 50000 is neither 0 \\(no battery\\) nor 100000"),
 ])
 def test_a_bad_announcement_is_refused_in_one_line(values, message):
     data = b"".join(_named(k + 1, n, v) for k, (n, v) in enumerate(values))
