@@ -24,6 +24,9 @@ class RunHistory:
     events:         (T, N, 3) bool, an actuator event fired at this sample
     actuators:      (T, N, 6) what was sent to the plant (channel or rotor mode)
     barrier:        (T, N, 3) bool, the controller's barrier guard was active
+    battery:        per exchange (not per tick), each vehicle's latest ``BatteryState`` as its
+                    autopilot holds it (contracts/LOCKSTEP.md "Battery"); None: no battery
+                    (or a history not from the in-process runner)
     """
 
     t_s: np.ndarray
@@ -36,6 +39,7 @@ class RunHistory:
     actuators: np.ndarray
     barrier: np.ndarray
     n_ticks: int = 0
+    battery: list | None = None
 
     @classmethod
     def allocate(cls, n_ticks: int, n_vehicles: int) -> "RunHistory":
@@ -50,4 +54,4 @@ class RunHistory:
         k = self.n_ticks
         return RunHistory(self.t_s[:k], self.pos_w_m[:k], self.ref_w_m[:k], self.euler_rad[:k],
                           self.att_ref_rad[:k], self.held_cmd[:k], self.events[:k],
-                          self.actuators[:k], self.barrier[:k], k)
+                          self.actuators[:k], self.barrier[:k], k, self.battery)

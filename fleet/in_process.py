@@ -6,7 +6,12 @@ It applies exactly the SITL's rules, so that the two agree sample for sample:
     rounded to float32 (``lockstep_codec.quantise_state``), and the plant receives the
     actuator values rounded to float32 (``quantise_actuators``);
   * neighbour data published at tick k is used from tick k+1 (``NeighbourState``);
-  * a vehicle publishes when its broadcast trigger fires (every tick by default).
+  * a vehicle publishes when its broadcast trigger fires (every tick by default);
+  * the battery (rigid plant): the packs are drawn at every physics step from the rotor speeds,
+    the armed flag held over the exchange (a disarmed vehicle draws its avionics only), and each
+    exchange has every vehicle's latest ``BatteryState`` as its autopilot would hold it, from the
+    same BATTERY_STATUS bytes (``BatteryStatusFrames``; ``battery_now`` in the loop, for the
+    failsafes; the per-exchange list is ``history.battery``).
 Mission time t = 0 is the first tick (the paper's scenario starts on the helix). With the
 scenario's ``flight`` section the run is a whole flight instead (take-off -> helix -> landing,
 mission time t = 0 at the helix start; rules and report: fleet/in_process_flight.py).
@@ -28,6 +33,7 @@ from contracts.scenario import Scenario
 from fleet.history import RunHistory
 from fleet.in_process_flight import IDLE_OUTPUT, FleetFailsafeSetup, FleetFlight
 from fleet.report import vehicle_report
+from simulator.battery_status import BatteryStatusFrames
 from simulator.plant_factory import FleetSimulation
 
 #: a run is declared diverged when a position error exceeds this [m] or a state is non-finite
@@ -73,6 +79,8 @@ def run_strategy(scenario: Scenario, mission: Mission, strategy: str, duration_s
     rec_act: list[np.ndarray] = []
     in_nbrs = [c.in_neighbours for c in configs]
     noise = sim.noise
+    battery_frames = BatteryStatusFrames(sim.battery) if sim.battery is not None else None
+    battery_log: list = []  # per exchange: each vehicle's latest BatteryState (None: no battery)
     f32, f64 = np.float32, np.float64
     concatenate, isfinite, absolute = np.concatenate, np.isfinite, np.abs
     flight = None
@@ -102,6 +110,9 @@ def run_strategy(scenario: Scenario, mission: Mission, strategy: str, duration_s
                 if x * K >= flight.max_ticks or flight.finished:  # the tick after the last disarm is not flown
                     break
                 refs = flight.refs(time_us, rows, true.on_ground)
+            # what each autopilot holds of its pack at this exchange (BATTERY_STATUS, every 100 ms)
+            battery_now = battery_frames.states_at_exchange(time_us) if battery_frames is not None else None
+            battery_log.append(battery_now)
             inbox = list(published)  # what was published up to the previous exchange
             for i in range(n):  # received: neighbour messages that entered this exchange's computation
                 for m in in_nbrs[i]:
@@ -133,6 +144,8 @@ def run_strategy(scenario: Scenario, mission: Mission, strategy: str, duration_s
             if flight is not None:
                 flight.after_step(time_us, rows, refs, [rec_out[i][-1] for i in range(n)])
             act = np.array(acts, dtype=f32).astype(f64)  # = quantise_actuators: the plant's float32 view
+            # the answers' armed bit, held over the exchange: a flight's idle vehicle is disarmed
+            armed = None if flight is None else np.array([r is not None for r in refs], dtype=bool)
             for j in range(K):  # the plant through the exchange, the answers held; truth at every step
                 if j:
                     true = sim.true_state()
@@ -150,7 +163,7 @@ def run_strategy(scenario: Scenario, mission: Mission, strategy: str, duration_s
                         absolute(true.pos_w_m - ref_w).max() > DIVERGENCE_ERROR_M:
                     diverged_at = mission_time_s(true.time_us) if flight is None else flight.rec_t[-1]
                     break
-                sim.step(act)
+                sim.step(act, armed)
             if diverged_at is not None:
                 break
     finally:
@@ -177,6 +190,7 @@ def run_strategy(scenario: Scenario, mission: Mission, strategy: str, duration_s
         else:
             flight.fill(hist, ticks)
     wall = time.perf_counter() - t0
+    hist.battery = battery_log if battery_frames is not None else None
     h = hist.trimmed()
     hv = h if flight is None else flight.helix_window(h)  # helix figures: 0 <= t < duration
     report = {
@@ -187,7 +201,7 @@ def run_strategy(scenario: Scenario, mission: Mission, strategy: str, duration_s
                                    sent[i], received[i]) for i in range(n)],
     }
     if flight is not None:
-        report["flight"] = flight.report(h, sim.true_state())
+        report["flight"] = flight.report(h, sim.true_state(), sim.battery)
         return report, h
     for i in range(n):
         assert tuple(report["vehicles"][i]["events"].values()) == event_counts(states[i])

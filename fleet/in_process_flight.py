@@ -17,8 +17,10 @@ Rules (the same as autopilot/flight_manager.py, which decides everything):
 Report: the standard per-vehicle figures (``vehicles``) cover the helix only, 0 <= t < duration,
 against the helix envelope; ``flight`` reports the whole flight per vehicle: plan-envelope
 violations and margins (transit + helix envelope, i.e. the margins the controller flew), errors,
-events, MISSION_ITEM_REACHED order, landing time and final state, and the failsafe texts with
-their mission times, fence and envelope breach counts and the final mode.
+events, MISSION_ITEM_REACHED order, landing time and final state, the failsafe texts with
+their mission times, fence and envelope breach counts and the final mode, and the battery use
+(the pack's true state, simulator/battery.py: charge drawn [mAh], state of charge at the end
+[%], lowest terminal voltage of any physics step [V]; None without a battery).
 """
 from __future__ import annotations
 
@@ -182,8 +184,9 @@ class FleetFlight:
         return RunHistory(h.t_s[a:b], h.pos_w_m[a:b], h.ref_w_m[a:b], h.euler_rad[a:b], h.att_ref_rad[a:b],
                           h.held_cmd[a:b], h.events[a:b], h.actuators[a:b], h.barrier[a:b], b - a)
 
-    def report(self, h: RunHistory, final_state) -> dict:
-        """The whole-flight figures per vehicle (module docstring)."""
+    def report(self, h: RunHistory, final_state, battery=None) -> dict:
+        """The whole-flight figures per vehicle (module docstring); ``battery``: the run's
+        ``FleetBattery`` at the end, or None."""
         T = h.n_ticks
         margins = np.asarray(self.rec_margin[:T], dtype=float)     # (T, N, 3, 2): k_a, k_b
         armed = np.asarray(self.rec_armed[:T], dtype=bool)          # (T, N)
@@ -215,6 +218,10 @@ class FleetFlight:
                 "failsafe": [{"t_s": round(t, 3), "text": text} for t, text in self.failsafe_log[i]],
                 "fence_breaches": self.failsafes[i].breach_count,
                 "envelope_breaches": self.failsafes[i].envelope_episodes,
+                "battery": None if battery is None else {
+                    "consumed_mah": float(battery.consumed_mah[i]),
+                    "final_remaining_pct": float(100.0 * battery.soc[i]),
+                    "min_voltage_v": float(battery.min_voltage_v[i])},
             })
         return {"helix_figures": "0 <= t < helix duration; take-off and landing in 'flight'",
                 "mission_time_begin_s": float(h.t_s[0]) if T else None,

@@ -86,3 +86,36 @@ def test_ends_with_every_vehicle_resting_on_the_ground_disarmed(flown):
         assert after.sum() >= 1 and v["landed_at_s"] > mission.helix.duration_s
         np.testing.assert_array_equal(h.actuators[after, i], 0.0)
         np.testing.assert_array_equal(h.pos_w_m[after, i, 2], 0.0)
+
+
+def test_battery_use_is_reported_and_follows_the_flight(flown):
+    """The flight report's battery figures (fleet/in_process_flight.py) against the airframe's
+    constants: while armed the packs drew about the hover current computed from m g = 6 b Ω² and
+    P = 6 υ Ω³ / η alone (a little more: the flight climbs and turns), after the touchdown only the
+    avionics current; the state of charge follows the charge drawn from the 5000 mAh pack."""
+    import math
+
+    from contracts.airframe import load_airframe
+    sc, mission, report, h = flown
+    a = load_airframe(sc.fleet.plant.airframe)
+    bat = a.battery
+    omega_h = math.sqrt(a.mass_kg * a.gravity_mps2 / (6 * a.lift_constant_n_per_radps2))
+    p_motor = 6 * a.drag_torque_constant_nm_per_radps2 * omega_h ** 3 / bat.drive_efficiency
+    soc, volts = np.array(bat.ocv_per_cell_v).T
+    e = bat.cells * np.interp(0.97, soc, volts)
+    r = bat.internal_resistance_ohm
+    i_hover = min(np.roots([r, -(e + r * bat.avionics_current_a), e * bat.avionics_current_a + p_motor]).real)
+    f = report["flight"]
+    disarmed_states = 0
+    for i, v in enumerate(f["vehicles"]):
+        b = v["battery"]
+        mean_armed_a = b["consumed_mah"] * 3.6 / (v["armed_samples"] * sc.fleet.dt_s)
+        assert 1.0 < mean_armed_a / i_hover < 1.05, (i, mean_armed_a, i_hover)
+        assert b["final_remaining_pct"] == pytest.approx(100.0 * (1.0 - b["consumed_mah"] / bat.capacity_mah), rel=1e-12)
+        seen = [s[i] for s in h.battery]                       # what the autopilot held, per exchange
+        assert abs(seen[-1].consumed_mah - b["consumed_mah"]) <= 1.0
+        assert b["min_voltage_v"] <= min(s.voltage_v for s in seen) + 5e-4 and 15.5 < b["min_voltage_v"] < 16.5
+        after = [s for s in seen if f["mission_time_begin_s"] + s.time_us / 1e6 > v["landed_at_s"] + 0.01]
+        assert all(s.current_a == bat.avionics_current_a for s in after)
+        disarmed_states += len(after)
+    assert disarmed_states >= 1
