@@ -4,7 +4,7 @@
       upload PLAN.yaml|PLAN.json      mission + envelope + per-vehicle offsets, to every vehicle at once
       download [--out FILE.yaml|FILE.json]   (several vehicles: FILE-<sysid>.ext)
       clear | arm | disarm | start | land
-      status [--once] [--wait S]      table per vehicle, refreshed at 2 Hz (--once: one table)
+      status [--once] [--wait S]      fleet view, one row per vehicle, 2 Hz (--once: one table)
       params list | get NAME | set NAME VALUE
       log --out DIR [--listen-port 14550] [--listen-host H] [--duration S]
       report LOG.tlog... [--json OUT] [--plots DIR]
@@ -225,32 +225,40 @@ def _params(a: argparse.Namespace, sysids: list[int]) -> int:
 
 
 def _status(a: argparse.Namespace, sysids: list[int]) -> int:
-    from gcs.status_table import VehicleRow, fold, format_table
+    """The fleet view (gcs/status_table.py folds, this loop receives and prints): a terminal gets
+    one table redrawn in place at 2 Hz; a pipe or file one stamped table per refresh; --once one
+    table as soon as every vehicle sent every column (or --wait passed), exit 1 if one sent nothing."""
+    from shutil import get_terminal_size
+
+    from gcs.status_table import TableWriter, VehicleRow, fold, format_table, table_lines
     rows = {s: VehicleRow(s) for s in sysids}
+    out = TableWriter(sys.stdout, width=lambda: get_terminal_size().columns)
     with _link(a, sysids) as link:
         start = time.monotonic()
         next_print = start + 0.5
-        while True:
-            now = time.monotonic()
-            link.heartbeat(now)
-            for msg in link.recv(0.05):
-                s = msg.get_srcSystem()
-                if s in rows and msg.get_srcComponent() == 1:
-                    rows[s] = fold(rows[s], msg)
-            now = time.monotonic()
+        try:
+            while True:
+                now = time.monotonic()
+                link.heartbeat(now)
+                for msg in link.recv(0.05):
+                    s = msg.get_srcSystem()
+                    if s in rows and msg.get_srcComponent() == 1:
+                        rows[s] = fold(rows[s], msg, time.monotonic())
+                now = time.monotonic()
+                if a.once:
+                    if all(r.complete for r in rows.values()) or now - start >= a.wait:
+                        print(format_table([rows[s] for s in sysids], now))
+                        silent = [s for s in sysids if not rows[s].heard]
+                        for s in silent:
+                            print(f"{PROG}: vehicle {s}: no data (no telemetry within {a.wait:g} s)", file=sys.stderr)
+                        return 1 if silent else 0
+                elif now >= next_print:
+                    next_print = now + 0.5
+                    out.show(table_lines([rows[s] for s in sysids], now), time.strftime("-- %Y-%m-%dT%H:%M:%S"))
+        except KeyboardInterrupt:       # Ctrl-C / SIGTERM is how the live view ends: not an error
             if a.once:
-                complete = all(r.heard and r.mode != "?" and not math.isnan(r.mission_time_s) for r in rows.values())
-                if complete or now - start >= a.wait:
-                    print(format_table([rows[s] for s in sysids]))
-                    silent = [s for s in sysids if not rows[s].heard]
-                    for s in silent:
-                        print(f"{PROG}: vehicle {s}: status timed out (no telemetry within {a.wait:g} s)",
-                              file=sys.stderr)
-                    return 1 if silent else 0
-            elif now >= next_print:
-                next_print = now + 0.5
-                sys.stdout.write("\x1b[H\x1b[2J" + format_table([rows[s] for s in sysids]) + "\n")
-                sys.stdout.flush()
+                raise
+            return 0
 
 
 def _wait(a: argparse.Namespace, sysids: list[int]) -> int:
