@@ -33,7 +33,8 @@ vehicle's measured pose (position, yaw, on the ground). What is flown is a ``Fli
     the current reference state (p, v, a, yaw, rate, acceleration) to rest, its margins blended
     from the current ones into the transit envelope, so nothing jumps;
   * home (``home_w_m``) is where the vehicle armed, as PX4 sets it; before the first arming,
-    where the vehicle rests;
+    where it was at its first state (a vehicle waits at rest; a home that followed the
+    measurement noise would move every tick);
   * a new plan replaces the mission only while not flying one (the ground link answers DENIED
     to uploads meanwhile); disarming in flight needs force (the command machine asks for it).
 ``autostart`` (used by ``hexa-fleet run``) arms and starts the mission at the first tick, which
@@ -99,7 +100,6 @@ class FlightManager:
     _launch_w: Vec3 | None = None
     _first_tick: bool = True
     _was_armed: bool = False
-    _ever_armed: bool = False
 
     @property
     def launch_w_m(self) -> Vec3 | None:
@@ -265,9 +265,7 @@ class FlightManager:
         return plan.sample(t)
 
     def _track_home(self, pose: VehiclePose) -> None:
-        if self.armed and not self._was_armed:
-            self.home_w_m, self._ever_armed = pose.pos_w_m, True
-        elif not self._ever_armed:
+        if (self.armed and not self._was_armed) or self.home_w_m is None:
             self.home_w_m = pose.pos_w_m
         self._was_armed = self.armed
 

@@ -48,6 +48,8 @@ from contracts.mission import Mission
 from contracts.mission_check import vehicle_inside_envelope
 
 MAX_DATAGRAMS_PER_S = 2000.0
+#: a peer that sent nothing the link accepted for this long gets no more telemetry [s] (wall)
+PEER_TIMEOUT_S = 10.0
 UID_BASE = 0x4845584100000000  # "HEXA" + sysid
 
 #: default telemetry intervals [s] (GROUND_LINK.md)
@@ -114,6 +116,9 @@ class _Port:
 
     def broadcast(self, msg) -> None:
         data = self._pack(msg, self.tx)
+        now = time.monotonic()
+        for addr in [a for a, t in self.peers.items() if now - t > PEER_TIMEOUT_S]:
+            del self.peers[addr]   # gone quiet: a ground station beats at 1 Hz, a dead one is dropped
         for addr in {self.default_peer, *self.peers}:
             try:
                 self.sock.sendto(data, addr)
@@ -406,7 +411,7 @@ class GroundLink:
             nak[3] = 129       # NAK
             nak[4] = 1         # size
             nak[5] = payload[3]  # req_opcode
-            nak[12] = 8        # error: UnknownCommand
+            nak[12] = 7        # error: MAV_FTP_ERR_UNKNOWNCOMMAND (8 is FILEEXISTS)
             port.send(M.MAVLink_file_transfer_protocol_message(0, msg.get_srcSystem(), msg.get_srcComponent(),
                                                                list(nak)), addr)
 
@@ -454,9 +459,15 @@ class GroundLink:
             self._last_home = home
         figures = None
         for mid, interval in self.intervals.items():
-            if now < self._next_due.get(mid, 0.0):
+            due = self._next_due.get(mid, 0.0)
+            if now < due:
                 continue
-            self._next_due[mid] = now + interval
+            # the next slot one interval after this one (no drift from the loop's lateness), or
+            # one interval from now after a stall
+            self._next_due[mid] = due + interval if now - due < interval else now + interval
+            if mid == M.MAVLINK_MSG_ID_MISSION_CURRENT:
+                self._emit(Step((self.missions.mission_current(),)), None, None)
+                continue
             if figures is None:
                 figures = self._figures(now)
             for m in messages(mid, s, self.origin, self.cfg.gps, figures):

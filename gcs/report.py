@@ -14,6 +14,8 @@ Per vehicle (sysid s, instance s - 1):
 - neighbour messages NB_TX / NB_RX against one per tick.
 - real-time factor = (sim stamp span) / (wall span) over the records (stamps: epoch + sim time;
   wall: the ``.wall`` side file written by ``hexa-gcs log``); None without a side file.
+- telemetry consistency: every position-bearing message against every other, and the message
+  rates (``gcs/telemetry_check.py``);
 - failsafe: the STATUSTEXTs of failsafes, breaches, link and neighbour losses with their sim
   times, the flight-mode / armed / system-status changes of the HEARTBEATs, and the vehicle's
   ENV_BRK (envelope-breach episodes) and SIG_DROP (frames refused by signing) counters.
@@ -29,6 +31,7 @@ from contracts.ground.dialect import mavlink2
 from contracts.ground.mission_items import PlanError, decode_plan
 from contracts.ground.modes import mode_from_custom
 from contracts.mission import AXES, Mission
+from gcs.telemetry_check import telemetry_consistency
 from gcs.tlog_load import VehicleLog
 
 
@@ -144,6 +147,7 @@ def vehicle_report(log: VehicleLog) -> dict[str, Any]:
     rep["neighbours"] = {"tx": tx, "rx": rx, "tx_per_tick": tx / ticks if tx is not None and ticks else None,
                          "rx_per_tick": rx / ticks if rx is not None and ticks else None}
     rep["failsafe"] = fs
+    rep["telemetry_consistency"] = telemetry_consistency(log)
     return rep
 
 
@@ -194,6 +198,12 @@ def format_report(reports: list[dict[str, Any]]) -> str:
             f"{_fmt(nb['tx_per_tick'], '.3f') + '/' + _fmt(nb['rx_per_tick'], '.3f'):>18}")
         if r["note"]:
             lines.append(f"    note: {r['note']}")
+        tc = r.get("telemetry_consistency")
+        if tc is not None and not tc["ok"]:
+            bad = [k for k, v in tc.items() if isinstance(v, dict) and v.get("ok") is False]
+            bad += [f"{k}.{a}" for k in ("global_position", "gps_raw") if k in tc
+                    for a, v in tc[k].items() if not v["ok"]]
+            lines.append(f"    telemetry consistency FAILED: {', '.join(bad) or 'no HOME_POSITION'}")
         for x in r.get("failsafe", {}).get("texts", []):
             lines.append(f"    t_sim {x['t_s']:8.3f} s  {x['text']}")
     return "\n".join(lines)

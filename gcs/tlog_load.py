@@ -40,8 +40,17 @@ class VehicleLog:
     texts: list[tuple[float, str]] = field(default_factory=list)   # STATUSTEXT, chunks joined
     # HEARTBEAT transitions: (t_s, custom_mode, armed, system_status), one row per change
     modes: list[tuple[float, int, bool, int]] = field(default_factory=list)
+    # the messages the telemetry-consistency check reads (gcs/telemetry_check.py): type ->
+    # [(t_s, message)] in log order; t_s from the message's own stamp, else the previous one's
+    raw: dict[str, list] = field(default_factory=dict)
     stamp_sim_s: np.ndarray = field(default_factory=lambda: np.zeros(0))
     wall_s: np.ndarray = field(default_factory=lambda: np.zeros(0))
+
+
+#: kept whole for gcs/telemetry_check.py
+RAW_TYPES = frozenset({"LOCAL_POSITION_NED", "GLOBAL_POSITION_INT", "GPS_RAW_INT", "HOME_POSITION", "ALTITUDE",
+                       "VFR_HUD", "ATTITUDE", "ATTITUDE_QUATERNION", "SYS_STATUS", "BATTERY_STATUS", "HEARTBEAT",
+                       "EXTENDED_SYS_STATE", "MISSION_CURRENT", "FENCE_STATUS"})
 
 
 def _arrays(rows: list[tuple[float, ...]], width: int) -> tuple[np.ndarray, np.ndarray]:
@@ -64,14 +73,18 @@ def load_vehicle_log(path: str | Path) -> VehicleLog:
     modes: list[tuple[float, int, bool, int]] = []
     count, items = -1, {}
     t_last = 0.0
+    raw: dict[str, list] = defaultdict(list)
     while (m := conn.recv_match()) is not None:
         kind = m.get_type()
         if kind == "BAD_DATA":
             continue
         sysids[m.get_srcSystem()] += 1
         ms = getattr(m, "time_boot_ms", None)
-        t = ms / 1000.0 if isinstance(ms, int) else t_last
+        us = getattr(m, "time_usec", None)
+        t = ms / 1000.0 if isinstance(ms, int) else us / 1e6 if isinstance(us, int) and us > 0 else t_last
         t_last = t
+        if kind in RAW_TYPES and m.get_srcComponent() == 1:
+            raw[kind].append((t, m))
         if kind in ("NAMED_VALUE_FLOAT", "NAMED_VALUE_INT"):
             named[value_name(m)].append((t, float(m.value)))
         elif kind == "LOCAL_POSITION_NED":
@@ -110,6 +123,7 @@ def load_vehicle_log(path: str | Path) -> VehicleLog:
     log.named = {k: (np.array([r[0] for r in v]), np.array([r[1] for r in v])) for k, v in named.items()}
     log.pos_w, log.euler_w = _arrays(pos, 3), _arrays(eul, 3)
     log.plan, log.texts, log.modes = plan, texts + [(t0, acc) for t0, acc in chunks.values()], modes
+    log.raw = dict(raw)
     log.stamp_sim_s = np.array([(s - TLOG_EPOCH_US) / 1e6 for s, _ in recs[:n]])
     log.wall_s = np.array(wall[:n], dtype=float) / 1e6
     return log

@@ -1,0 +1,159 @@
+"""The report's telemetry-consistency section: does every position-bearing message agree with
+every other, at rest and in flight, to its documented precision? (pure numpy on VehicleLog)
+
+The table it checks against is autopilot/GROUND_LINK.md "Telemetry". Each check pairs a message
+with LOCAL_POSITION_NED (20 Hz) interpolated at the message's own sim-time stamp, or with the
+message of the other kind carrying the same stamp, and reports n, the largest deviation and its
+tolerance (wire quantisation + interpolation at the vehicle's speed):
+  * global_position / gps_raw: lat, lon, alt of GLOBAL_POSITION_INT and GPS_RAW_INT against
+    LOCAL_POSITION_NED through HOME_POSITION (which gives the same point in both frames): north
+    and east [m], altitude [m]; GLOBAL_POSITION_INT.relative_alt = alt - home alt;
+  * altitude: ALTITUDE amsl / local / relative against the same;
+  * vfr_hud: alt and groundspeed (VFR_HUD has no stamp: paired with the stamp before it);
+  * home: HOME_POSITION's lat/lon/alt and x/y/z describe one point (the W origin they imply is
+    the same in every frame); home moves only when the vehicle arms, and then to where it is;
+  * attitude: ATTITUDE_QUATERNION as Euler angles = ATTITUDE at the same stamp;
+  * battery: SYS_STATUS battery fields = BATTERY_STATUS (the nearest in log order).
+Rates: messages per wall second over the log (the ``.wall`` side file), against the default.
+"""
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from gcs.tlog_load import VehicleLog
+
+EARTH_RADIUS_M = 6378137.0
+LATLON_STEP_M = EARTH_RADIUS_M * math.radians(1e-7)   # one unit of lat * 1e7 [m] (~1.1 cm)
+#: documented default rates [Hz] (autopilot/ground_link.py DEFAULT_INTERVALS_S)
+DEFAULT_RATES_HZ = {"HEARTBEAT": 1.0, "SYS_STATUS": 1.0, "ATTITUDE": 20.0, "ATTITUDE_QUATERNION": 10.0,
+                    "LOCAL_POSITION_NED": 20.0, "GLOBAL_POSITION_INT": 5.0, "GPS_RAW_INT": 5.0, "VFR_HUD": 4.0,
+                    "ALTITUDE": 10.0, "HOME_POSITION": 0.5, "EXTENDED_SYS_STATE": 1.0, "MISSION_CURRENT": 1.0,
+                    "BATTERY_STATUS": 1.0}
+
+
+def _local(log: VehicleLog) -> dict[float, Any]:
+    """LOCAL_POSITION_NED by its stamp [s]."""
+    return {t: m for t, m in log.raw.get("LOCAL_POSITION_NED", [])}
+
+
+def _result(dev: list[float], tol: float, min_n: int = 5) -> dict[str, Any]:
+    worst = float(max(dev)) if dev else None
+    return {"n": len(dev), "max_dev": worst, "tolerance": tol, "ok": bool(len(dev) >= min_n and worst <= tol)}
+
+
+def _home_frame(log: VehicleLog):
+    """(origin lat, origin lon, origin alt [deg, deg, m]) implied by each HOME_POSITION, and the
+    homes as (t, lat, lon, alt_m, x, y, z)."""
+    homes = [(t, m.latitude * 1e-7, m.longitude * 1e-7, m.altitude / 1000.0, m.x, m.y, m.z)
+             for t, m in log.raw.get("HOME_POSITION", [])]
+    origins = []
+    for _, lat, lon, alt, x, y, z in homes:
+        lat0 = lat - math.degrees(x / EARTH_RADIUS_M)
+        lon0 = lon - math.degrees(y / (EARTH_RADIUS_M * math.cos(math.radians(lat0))))
+        origins.append((lat0, lon0, alt + z))
+    return origins, homes
+
+
+def _geo_vs_local(log: VehicleLog, kind: str, origin, local: dict) -> dict[str, Any]:
+    """lat/lon/alt of ``kind`` against LOCAL_POSITION_NED of the same stamp (the same snapshot)."""
+    lat0, lon0, alt0 = origin
+    dn, dalt = [], []
+    for t, m in log.raw.get(kind, []):
+        p = local.get(t)
+        if p is None:
+            continue
+        north = EARTH_RADIUS_M * math.radians(m.lat * 1e-7 - lat0)
+        east = EARTH_RADIUS_M * math.cos(math.radians(lat0)) * math.radians(m.lon * 1e-7 - lon0)
+        dn.append(max(abs(north - p.x), abs(east - p.y)))
+        dalt.append(abs(m.alt / 1000.0 - (alt0 - p.z)))
+    return {"horizontal_m": _result(dn, 2.0 * LATLON_STEP_M), "altitude_m": _result(dalt, 0.0025)}
+
+
+def telemetry_consistency(log: VehicleLog) -> dict[str, Any]:
+    """The section (module docstring); ``ok`` when every check with samples passed."""
+    out: dict[str, Any] = {}
+    local = _local(log)
+    lt = np.array(sorted(local))
+    lv = np.array([(local[t].vx, local[t].vy) for t in lt]).reshape(-1, 2)
+    origins, homes = _home_frame(log)
+    if origins:
+        o = np.array(origins)
+        spread_m = float(max(np.ptp(o[:, 0]) * EARTH_RADIUS_M * math.pi / 180.0,
+                             np.ptp(o[:, 1]) * EARTH_RADIUS_M * math.pi / 180.0 * math.cos(math.radians(o[0, 0])),
+                             np.ptp(o[:, 2])))
+        out["home_one_point"] = {"n": len(origins), "max_dev": spread_m, "tolerance": 2.0 * LATLON_STEP_M,
+                                 "ok": spread_m <= 2.0 * LATLON_STEP_M}
+        origin = tuple(np.median(o, axis=0))
+        distinct = sorted({(h[4], h[5], h[6]) for h in homes})
+        arms = sum(1 for a, b in zip(log.modes, log.modes[1:]) if b[2] and not a[2])
+        out["home_changes"] = {"homes": len(distinct), "armings": arms, "ok": len(distinct) <= arms + 1}
+        out["global_position"] = _geo_vs_local(log, "GLOBAL_POSITION_INT", origin, local)
+        out["gps_raw"] = _geo_vs_local(log, "GPS_RAW_INT", origin, local)
+        rel = []
+        for t, m in log.raw.get("GLOBAL_POSITION_INT", []):
+            h = [hh for hh in homes if hh[0] <= t]   # the home in force: the last one logged by then
+            if not h:
+                continue
+            rel.append(abs(m.relative_alt - (m.alt - round(h[-1][3] * 1000))) / 1000.0)
+        out["relative_alt"] = _result(rel, 0.002)
+        alt = []
+        for t, m in log.raw.get("ALTITUDE", []):
+            p = local.get(t)
+            if p is None:
+                continue
+            h = [hh for hh in homes if hh[0] <= t]
+            if not h:
+                continue
+            alt.append(max(abs(m.altitude_amsl - (origin[2] - p.z)), abs(m.altitude_local + p.z),
+                           abs(m.altitude_relative - (-p.z + h[-1][6]))))
+        out["altitude"] = _result(alt, 0.0025)
+    att = {t: m for t, m in log.raw.get("ATTITUDE", [])}
+    dq = []
+    for t, q in log.raw.get("ATTITUDE_QUATERNION", []):
+        a = att.get(t)
+        if a is None:
+            continue
+        w, x, y, z = q.q1, q.q2, q.q3, q.q4
+        roll = math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
+        pitch = math.asin(max(-1.0, min(1.0, 2 * (w * y - z * x))))
+        yaw = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+        dq.append(max(abs(math.remainder(roll - a.roll, 2 * math.pi)), abs(pitch - a.pitch),
+                      abs(math.remainder(yaw - a.yaw, 2 * math.pi))))
+    out["attitude"] = _result(dq, 1e-5)
+    # VFR_HUD has no stamp: paired with the stamp before it in the log, i.e. a telemetry pass
+    # apart at most; tolerances: what 0.25 s of climb / 1.5 m/s^2 acceleration can change
+    hud_alt, hud_gs = [], []
+    gpos = log.raw.get("GLOBAL_POSITION_INT", [])
+    gt = np.array([t for t, _ in gpos])
+    ga = np.array([m.alt / 1000.0 for _, m in gpos])
+    for t, m in log.raw.get("VFR_HUD", []):
+        if len(gt) < 2 or not gt[0] <= t <= gt[-1] or len(lt) < 2 or not lt[0] <= t <= lt[-1]:
+            continue
+        hud_alt.append(max(0.0, abs(m.alt - float(np.interp(t, gt, ga))) - 0.25 * abs(m.climb)))
+        v = (float(np.interp(t, lt, lv[:, 0])), float(np.interp(t, lt, lv[:, 1])))
+        hud_gs.append(abs(m.groundspeed - math.hypot(*v)))
+    out["vfr_hud_alt"] = _result(hud_alt, 0.05)
+    out["vfr_hud_groundspeed"] = _result(hud_gs, 0.4)
+    bat = log.raw.get("BATTERY_STATUS", [])
+    if bat:
+        sys_rows = log.raw.get("SYS_STATUS", [])
+        db = []
+        for t, b in bat:
+            near = min(sys_rows, key=lambda r: abs(r[0] - t), default=None)
+            if near is None:
+                continue
+            s = near[1]
+            db.append(max(abs(s.voltage_battery - b.voltages[0]) / 1000.0, abs(s.battery_remaining - b.battery_remaining)
+                          / 100.0))
+        out["battery"] = _result(db, 0.05)
+    span = float(log.wall_s[-1] - log.wall_s[0]) if len(log.wall_s) > 1 else 0.0
+    if span > 0:
+        out["rates_hz"] = {k: {"measured": len(log.raw.get(k, [])) / span, "default": r}
+                           for k, r in DEFAULT_RATES_HZ.items()}
+    checks = [v for k, v in out.items() if isinstance(v, dict) and "ok" in v]
+    checks += [v for k in ("global_position", "gps_raw") if k in out for v in out[k].values()]
+    out["ok"] = all(c["ok"] for c in checks if c.get("n", 1)) and "home_one_point" in out
+    return out
