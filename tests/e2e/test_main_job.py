@@ -131,6 +131,39 @@ def test_rigid_fleet_takes_off_flies_the_helix_lands_and_disarms(rigid_fleet):
     for v in vehicles:
         assert v["envelope_telemetry"]["violations"] == [0, 0, 0], v["envelope_telemetry"]
         assert v["envelope"]["violation_samples"] == [0, 0, 0], v["envelope"]
+    check_telemetry(f, vehicles)
+
+
+def check_telemetry(f, vehicles) -> None:
+    """A map-based ground station's view (issue 16): at rest and in flight every position-bearing
+    message agrees with every other (the report's check), home is where each vehicle armed, the
+    vehicle at rest is where the scenario put it on the ground plane z = 0 (within the noise
+    model), and the messages arrive at their documented rates."""
+    from gcs.tlog_load import load_vehicle_log
+    scen = yaml.safe_load(Path(f["scenario"]).read_text())
+    std = scen["noise"]["position_std_m"]
+    for v in vehicles:
+        tc = v["telemetry_consistency"]
+        assert tc["ok"], (v["sysid"], tc)
+        for key in ("global_position", "gps_raw"):
+            assert tc[key]["horizontal_m"]["n"] >= 20 and tc[key]["altitude_m"]["n"] >= 20
+        assert tc["attitude"]["n"] >= 20 and tc["altitude"]["n"] >= 20
+        assert tc["home_changes"]["ok"] and tc["home_changes"]["homes"] <= 2   # first state, then arming
+        for name, r in tc["rates_hz"].items():
+            if name in ("MISSION_CURRENT", "BATTERY_STATUS", "HOME_POSITION") or r["default"] > 10.0:
+                continue   # on change / only with a pack; 20 Hz streams share the link thread with the rest
+            assert 0.6 * r["default"] <= r["measured"] <= 1.3 * r["default"], (v["sysid"], name, r)
+        log = load_vehicle_log(v["file"])
+        spawn = scen["vehicles"][v["sysid"] - 1]["position_m"]
+        local = log.raw["LOCAL_POSITION_NED"]
+        armed_at = min((t for t, m in log.raw["HEARTBEAT"] if m.base_mode & 128), default=0.0)
+        rest = [m for t, m in local if t < armed_at]            # disarmed, resting (the log may start later)
+        for m in rest:
+            assert abs(m.x - spawn[0]) < 5 * std and abs(-m.y - spawn[1]) < 5 * std and abs(m.z) < 5 * std
+        home = log.raw["HOME_POSITION"][-1][1]
+        assert abs(home.x - spawn[0]) < 5 * std and abs(-home.y - spawn[1]) < 5 * std and abs(home.z) < 5 * std
+        fix = log.raw["GPS_RAW_INT"][-1][1]
+        assert fix.fix_type == 6 and fix.h_acc == round(std * 1000) and fix.satellites_visible == 20
 
 
 def test_killed_autopilot_ends_the_flight_with_a_reason_and_no_orphans(fleet):
