@@ -23,13 +23,17 @@ drag torque υ Ω² per rotor):
                                        module measures; the pack's own heat R I² comes on top:
                                        E I = V I + R I²)
 Below soc 0 the pack goes on at OCV(0) and q goes on counting (the deep discharge is reported).
+Left out: the power that spins the rotors up (J_r Ω Ω̇: ~19 J per rotor from rest to hover,
+~0.4 s of hover power), the pack's temperature and its slow polarisation (R is one
+DC resistance), the ESCs' own idle draw.
 
 Integration: one explicit (left-point) step per physics step, the lockstep's zero-order hold:
 the step from t_k to t_k + dt draws I_k, computed from the rotor speeds at t_k, soc(t_k) and
 the armed flag held over the step; q_{k+1} = q_k + I_k dt, e_{k+1} = e_k + V_k I_k dt. The
 current and voltage reported at t_k are those of the step that ended there (at t = 0: the
 avionics alone). ``FleetSimulation.step`` calls ``step`` right before the plant's step, for the
-lockstep server and the in-process runner alike, so both integrate the same numbers.
+lockstep server and the in-process runner alike, so both integrate the same numbers. Cost:
+~0.7 us per physics step for 4 vehicles, ~0.9 us for 16 (bench/bench_battery.py).
 """
 from __future__ import annotations
 
