@@ -270,6 +270,8 @@ class GroundLink:
         breach = self.fence.breach(s.pos_w_m, None)
         if breach is not None:
             return f"geofence: {breach.reason}"
+        if s.arm_block is not None:
+            return s.arm_block
         # a vehicle on the ground that can take off flies into its envelope (flight plan): no check
         takes_off = s.on_ground and self.cfg.ground_contact and self.cfg.takeoff_land is None
         if mission is not None and not takes_off and not nav:

@@ -247,8 +247,9 @@ def run_vehicle(client: LockstepClient, bus, cfg: VehicleControllerConfig, graph
         # bookkeeping after the answer is on its way: the simulator steps the fleet meanwhile
         recorder.add(tick.time_us, out)
         if failsafes is not None:
-            decision = failsafes.step(tick.time_us, flight.armed, ref is not None, tick.pos_w_m, flight.launch_w_m,
-                                      out.margin_frac if ref is not None else None)
+            bat = tick.battery.remaining_frac if tick.battery is not None else None
+            decision = failsafes.step(tick.time_us, flight.armed, ref is not None, tick.pos_w_m, flight.home_w_m,
+                                      out.margin_frac if ref is not None else None, bat)
             if decision.mode is not None:
                 flight.apply(ModeRequested(decision.mode), tick.time_us)
             for severity, text in decision.texts:
@@ -276,7 +277,10 @@ def run_vehicle(client: LockstepClient, bus, cfg: VehicleControllerConfig, graph
                                      failsafes.fence_status() if failsafes is not None and failsafes.fence_enabled
                                      else None,
                                      failsafes.envelope_episodes if failsafes is not None else 0,
-                                     flight.home_w_m, sum(out.actuators) / 6.0 if cfg.mode == "cascade" else 0.0)
+                                     flight.home_w_m, sum(out.actuators) / 6.0 if cfg.mode == "cascade" else 0.0,
+                                     tick.battery,
+                                     failsafes.arming_problem(tick.pos_w_m, tick.battery.remaining_frac)
+                                     if failsafes is not None and tick.battery is not None else None)
             if ticks == 0:
                 print(f"hexa-autopilot {sysid}: ground link ready (first state at t_sim = {tick.time_us / 1e6:.3f} s)",
                       file=log, flush=True)

@@ -142,7 +142,7 @@ def run_strategy(scenario: Scenario, mission: Mission, strategy: str, duration_s
                     since_sent[i] = 0
                     published[i] = NeighbourState(i + 1, sent[i], time_us, e, angles)
             if flight is not None:
-                flight.after_step(time_us, rows, refs, [rec_out[i][-1] for i in range(n)])
+                flight.after_step(time_us, rows, refs, [rec_out[i][-1] for i in range(n)], battery_now)
             act = np.array(acts, dtype=f32).astype(f64)  # = quantise_actuators: the plant's float32 view
             # the answers' armed bit, held over the exchange: a flight's idle vehicle is disarmed
             armed = None if flight is None else np.array([r is not None for r in refs], dtype=bool)

@@ -137,8 +137,10 @@ class FleetFlight:
         self._record(t, out)
         return out
 
-    def after_step(self, time_us: int, rows: list, refs: list[MissionSample | None], outs: list) -> None:
-        """Each vehicle's failsafes after its controller step (module rules)."""
+    def after_step(self, time_us: int, rows: list, refs: list[MissionSample | None], outs: list,
+                   batteries: list | None = None) -> None:
+        """Each vehicle's failsafes after its controller step (module rules); ``batteries``: each
+        vehicle's latest BatteryState (None: the plant has none)."""
         t = mission_time_s(time_us, self.start_us) + self.begin_s
         for i, (fs, m) in enumerate(zip(self.failsafes, self.managers)):
             lost_at = self.link_lost_at_s.get(i)
@@ -146,8 +148,10 @@ class FleetFlight:
                 fs.on_link_lost(0.0)
                 self.failsafe_log[i].append((t, "ground station link lost (injected)"))
             r = rows[i]
-            d = fs.step(time_us, m.armed, refs[i] is not None, (r[0], r[1], r[2]), m.launch_w_m,
-                        outs[i].margin_frac if refs[i] is not None else None)
+            b = batteries[i] if batteries is not None else None
+            d = fs.step(time_us, m.armed, refs[i] is not None, (r[0], r[1], r[2]), m.home_w_m,
+                        outs[i].margin_frac if refs[i] is not None else None,
+                        b.remaining_frac if b is not None else None)
             if d.mode is not None:
                 m.apply(ModeRequested(d.mode), time_us)
             self.failsafe_log[i].extend((t, text) for _, text in d.texts)

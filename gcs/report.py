@@ -14,6 +14,8 @@ Per vehicle (sysid s, instance s - 1):
 - neighbour messages NB_TX / NB_RX against one per tick.
 - real-time factor = (sim stamp span) / (wall span) over the records (stamps: epoch + sim time;
   wall: the ``.wall`` side file written by ``hexa-gcs log``); None without a side file.
+- battery, from BATTERY_STATUS: charge drawn [mAh], energy [J], remaining at the start and the
+  end [%], the lowest pack voltage [V] and the highest current [A]; None without a pack;
 - telemetry consistency: every position-bearing message against every other, and the message
   rates (``gcs/telemetry_check.py``);
 - failsafe: the STATUSTEXTs of failsafes, breaches, link and neighbour losses with their sim
@@ -147,12 +149,24 @@ def vehicle_report(log: VehicleLog) -> dict[str, Any]:
     rep["neighbours"] = {"tx": tx, "rx": rx, "tx_per_tick": tx / ticks if tx is not None and ticks else None,
                          "rx_per_tick": rx / ticks if rx is not None and ticks else None}
     rep["failsafe"] = fs
+    rep["battery"] = battery_report(log)
     rep["telemetry_consistency"] = telemetry_consistency(log)
     return rep
 
 
 #: STATUSTEXT words that mark a failsafe-related announcement (autopilot/core/failsafe.py, sitl_vehicle.py)
 FAILSAFE_WORDS = ("failsafe", "geofence", "envelope breach", "link lost", "link regained", "neighbour")
+
+
+def battery_report(log: VehicleLog) -> dict[str, Any] | None:
+    """Battery use over the log (module docstring)."""
+    rows = [m for _, m in log.raw.get("BATTERY_STATUS", [])]
+    if not rows:
+        return None
+    return {"consumed_mah": float(rows[-1].current_consumed), "energy_j": float(rows[-1].energy_consumed) * 100.0,
+            "remaining_start_pct": int(rows[0].battery_remaining), "remaining_end_pct": int(rows[-1].battery_remaining),
+            "min_voltage_v": min(m.voltages[0] for m in rows) / 1000.0,
+            "max_current_a": max(m.current_battery for m in rows) / 100.0}
 
 
 def mission_left_s(log: VehicleLog) -> float:
@@ -198,6 +212,11 @@ def format_report(reports: list[dict[str, Any]]) -> str:
             f"{_fmt(nb['tx_per_tick'], '.3f') + '/' + _fmt(nb['rx_per_tick'], '.3f'):>18}")
         if r["note"]:
             lines.append(f"    note: {r['note']}")
+        b = r.get("battery")
+        if b is not None:
+            lines.append(f"    battery: {b['consumed_mah']:.0f} mAh ({b['energy_j'] / 3600:.1f} Wh), "
+                         f"{b['remaining_start_pct']} % -> {b['remaining_end_pct']} %, min {b['min_voltage_v']:.2f} V, "
+                         f"max {b['max_current_a']:.1f} A")
         tc = r.get("telemetry_consistency")
         if tc is not None and not tc["ok"]:
             bad = [k for k, v in tc.items() if isinstance(v, dict) and v.get("ok") is False]

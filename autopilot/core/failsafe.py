@@ -9,6 +9,10 @@ Parameters (PX4's names and meanings where PX4 has them; autopilot/params/params
                   4 terminate is not offered)
   GF_MAX_HOR_DIST / GF_MAX_VER_DIST   horizontal distance from / height above home [m] (0 off)
   ENV_BREACH_ACT  constraint-envelope breach: 0 warning, 1 hold, 2 land (hexafleet's own)
+  BAT_LOW_THR / BAT_CRIT_THR / BAT_EMERGEN_THR   battery levels (remaining fraction), and
+  COM_LOW_BAT_ACT the action at the critical level: 0 warning, 1 return, 2 land, 3 return at
+                  critical and land at emergency (PX4's values; 1 is PX4's earlier "return");
+                  at the emergency level every action but 0 lands. Levels only rise in a flight.
 
 Rules
   * A failsafe acts only while the vehicle is armed and flying a plan (``flying``); each source
@@ -65,6 +69,10 @@ class FailsafeParams:
     gf_max_hor_m: float = 0.0
     gf_max_ver_m: float = 0.0
     env_action: Action = Action.WARN
+    bat_low_frac: float = 0.15
+    bat_crit_frac: float = 0.07
+    bat_emergency_frac: float = 0.05
+    bat_action: int = 0
 
     @classmethod
     def from_values(cls, value) -> "FailsafeParams":
@@ -72,7 +80,9 @@ class FailsafeParams:
         has already checked every value against its enum."""
         return cls(dl_loss_t_s=value("COM_DL_LOSS_T"), dll_action=NAV_DLL_ACTIONS[int(value("NAV_DLL_ACT"))],
                    gf_action=GF_ACTIONS[int(value("GF_ACTION"))], gf_max_hor_m=value("GF_MAX_HOR_DIST"),
-                   gf_max_ver_m=value("GF_MAX_VER_DIST"), env_action=ENV_ACTIONS[int(value("ENV_BREACH_ACT"))])
+                   gf_max_ver_m=value("GF_MAX_VER_DIST"), env_action=ENV_ACTIONS[int(value("ENV_BREACH_ACT"))],
+                   bat_low_frac=value("BAT_LOW_THR"), bat_crit_frac=value("BAT_CRIT_THR"),
+                   bat_emergency_frac=value("BAT_EMERGEN_THR"), bat_action=int(value("COM_LOW_BAT_ACT")))
 
 
 @dataclass(frozen=True)
@@ -100,6 +110,7 @@ class Failsafes:
     envelope_outside: bool = False
     envelope_episodes: int = 0
     envelope_samples_outside: int = 0
+    battery_level: int = 0              # 0 ok, 1 low, 2 critical, 3 emergency (highest reached)
     _silent_s: float = 0.0
     _was_armed: bool = False
     _inside_since_us: int | None = None
@@ -112,7 +123,8 @@ class Failsafes:
 
     @property
     def critical(self) -> bool:
-        return self.in_force >= Action.HOLD or self.breach is not None or self.envelope_outside
+        return (self.in_force >= Action.HOLD or self.breach is not None or self.envelope_outside
+                or self.battery_level >= 2)
 
     # ------------------------------------------------------------------ events from the shell
 
@@ -142,18 +154,26 @@ class Failsafes:
         self.breach, self._fence_inside_since_us = None, None
         self.envelope_outside, self._inside_since_us = False, None
 
-    def arming_problem(self, pos_w_m: Sequence[float]) -> str | None:
-        """Why the vehicle may not arm here (a fence zone breached), or None. The distance limits
-        are about home, which arming sets here: they cannot be breached at arming."""
+    def arming_problem(self, pos_w_m: Sequence[float], battery_frac: float | None = None) -> str | None:
+        """Why the vehicle may not arm here (a fence zone breached, the battery at or below
+        BAT_CRIT_THR), or None. The distance limits are about home, which arming sets here:
+        they cannot be breached at arming."""
         b = self.fence.breach(pos_w_m, None)
-        return None if b is None else f"geofence: {b.reason}"
+        if b is not None:
+            return f"geofence: {b.reason}"
+        if battery_frac is not None and battery_frac <= self.params.bat_crit_frac:
+            return (f"battery critical: {100 * battery_frac:.0f} % remaining (BAT_CRIT_THR "
+                    f"{100 * self.params.bat_crit_frac:.0f} %)")
+        return None
 
     # ------------------------------------------------------------------ per tick
 
     def step(self, time_us: int, armed: bool, flying: bool, pos_w_m: Sequence[float],
-             home_w_m: Sequence[float] | None, margin_frac: Sequence[float] | None) -> Decision:
+             home_w_m: Sequence[float] | None, margin_frac: Sequence[float] | None,
+             battery_frac: float | None = None) -> Decision:
         """One tick: ``flying``: armed with a plan; ``margin_frac``: the controller's normalised
-        margins (None while idle); ``home_w_m``: where the flight started."""
+        margins (None while idle); ``home_w_m``: where the flight started; ``battery_frac``: the
+        pack's remaining fraction (None: no battery)."""
         if self._was_armed and not armed:
             self.disarmed()
         self._was_armed = armed
@@ -202,6 +222,23 @@ class Failsafes:
                     self._inside_since_us = time_us
                 elif time_us - self._inside_since_us >= EPISODE_GAP_S * 1e6:
                     self.envelope_outside, self._inside_since_us = False, None
+        if battery_frac is not None and battery_frac == battery_frac and armed:
+            level = 3 if battery_frac <= p.bat_emergency_frac else 2 if battery_frac <= p.bat_crit_frac else \
+                1 if battery_frac <= p.bat_low_frac else 0
+            if level > self.battery_level:
+                self.battery_level = level
+                name = ("", "low", "critical", "emergency")[level]
+                thr = (0.0, p.bat_low_frac, p.bat_crit_frac, p.bat_emergency_frac)[level]
+                text = f"battery {name}: {100 * battery_frac:.0f} % remaining (threshold {100 * thr:.0f} %)"
+                act = Action.NONE
+                if level == 2:
+                    act = {0: Action.NONE, 1: Action.RETURN, 2: Action.LAND, 3: Action.RETURN}[p.bat_action]
+                elif level == 3 and p.bat_action:
+                    act = Action.LAND
+                if act >= Action.HOLD and flying and act > want:
+                    want, why = act, text
+                else:
+                    self._texts.append((SEVERITY_CRITICAL if level >= 2 else SEVERITY_WARNING, text))
         mode = None
         if want >= Action.HOLD and want > self.in_force:
             act = want

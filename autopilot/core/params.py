@@ -209,6 +209,9 @@ def _build(v: dict[str, float], src: str, instance: int) -> ControllerParams:
     if outer % inner:
         raise ConfigError(f"{src}: RATE_OUTER_DIV: {outer} ticks is not a multiple of RATE_INNER_DIV = {inner}"
                           f" (the outer loop must run on inner-loop ticks)")
+    if not v["BAT_LOW_THR"] > v["BAT_CRIT_THR"] > v["BAT_EMERGEN_THR"]:
+        raise ConfigError(f"{src}: BAT_LOW_THR {v['BAT_LOW_THR']:g} > BAT_CRIT_THR {v['BAT_CRIT_THR']:g} > "
+                          f"BAT_EMERGEN_THR {v['BAT_EMERGEN_THR']:g} must hold (PX4's order)")
     tmin, tmax = v["LIM_THR_MIN_N"], v["LIM_THR_MAX_N"]
     if tmin > 0.0 and tmax > 0.0 and tmin >= tmax:
         raise ConfigError(f"{src}: LIM_THR_MIN_N: {tmin:g} N must be below LIM_THR_MAX_N = {tmax:g} N")

@@ -51,6 +51,7 @@ class Snapshot(NamedTuple):
     home_w_m: Vec3 | None = None                              # where the vehicle armed (or rests)
     throttle_frac: float = 0.0                                # mean rotor command (rotor plant) [0, 1]
     battery: object | None = None                             # contracts BatteryState, None: no battery
+    arm_block: str | None = None                              # a failsafe's reason not to arm (battery)
 
 
 class GpsModel(NamedTuple):

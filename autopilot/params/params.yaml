@@ -213,3 +213,16 @@ ENV_BREACH_ACT:
   description: action on the first sample outside the constraint envelope in an episode (hexafleet)
 # --- navigation ---
 NAV_ACC_RAD: {group: navigation, type: float, default: 2.0, min: 0.05, max: 200.0, unit: m, description: 'waypoint acceptance radius when the item gives none (PX4 NAV_ACC_RAD); MISSION_ITEM_REACHED waits for it'}
+# --- battery failsafe (PX4's names and meanings; the simulator's BATTERY_STATUS remaining %) ---
+BAT_LOW_THR: {group: failsafe, type: float, default: 0.15, min: 0.12, max: 0.5, unit: '-', description: 'low battery: a warning at this remaining fraction (PX4 BAT_LOW_THR)'}
+BAT_CRIT_THR: {group: failsafe, type: float, default: 0.07, min: 0.05, max: 0.45, unit: '-', description: 'critical battery: COM_LOW_BAT_ACT at this remaining fraction (PX4 BAT_CRIT_THR)'}
+BAT_EMERGEN_THR: {group: failsafe, type: float, default: 0.05, min: 0.03, max: 0.4, unit: '-', description: 'emergency battery: land at this remaining fraction unless COM_LOW_BAT_ACT is 0 (PX4 BAT_EMERGEN_THR)'}
+COM_LOW_BAT_ACT:
+  group: failsafe
+  type: int
+  default: 0
+  min: 0
+  max: 3
+  unit: '-'
+  values: {0: 'warning', 1: 'return', 2: 'land', 3: 'return at critical, land at emergency'}
+  description: action at the critical battery level (PX4 COM_LOW_BAT_ACT; 1 is PX4's earlier return mode)

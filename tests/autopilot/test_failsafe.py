@@ -145,3 +145,23 @@ def test_disarming_ends_every_episode_and_arming_check_names_the_zone():
     assert fs.in_force is Action.HOLD
     tick(fs, 1, armed=False, flying=False)
     assert fs.in_force is Action.NONE and fs.breach is None and not fs.critical
+
+
+def test_battery_levels_rise_once_and_act_per_com_low_bat_act():
+    p = FailsafeParams(bat_low_frac=0.2, bat_crit_frac=0.12, bat_emergency_frac=0.05, bat_action=3)
+    fs = Failsafes(p)
+    assert tick(fs, 0).texts == () and fs.battery_level == 0
+    d = fs.step(2000, True, True, (0.0, 0.0, 2.0), HOME, (0.5, 0.5, 0.5), 0.20)
+    assert d.mode is None and d.texts[0][1].startswith("battery low: 20 %") and fs.battery_level == 1
+    assert fs.step(4000, True, True, (0.0, 0.0, 2.0), HOME, (0.5, 0.5, 0.5), 0.25).texts == ()   # never falls
+    d = fs.step(6000, True, True, (0.0, 0.0, 2.0), HOME, (0.5, 0.5, 0.5), 0.11)
+    assert d.mode is FlightMode.RTL and "battery critical" in d.texts[0][1] and fs.critical   # 3: return ...
+    d = fs.step(8000, True, True, (0.0, 0.0, 2.0), HOME, (0.5, 0.5, 0.5), 0.04)
+    assert d.mode is FlightMode.LAND and "battery emergency" in d.texts[0][1]                  # ... land
+    assert "battery critical" in fs.arming_problem((0.0, 0.0, 0.0), 0.04)
+    for action, mode in ((0, None), (1, FlightMode.RTL), (2, FlightMode.LAND)):
+        f = Failsafes(FailsafeParams(bat_action=action))
+        d = f.step(0, True, True, (0.0, 0.0, 2.0), HOME, (0.5, 0.5, 0.5), 0.06)    # below the default 7 %
+        assert d.mode is mode and "battery" in d.texts[0][1]
+    f = Failsafes(FailsafeParams(bat_action=1))
+    assert f.step(0, True, True, (0.0, 0.0, 2.0), HOME, None, float("nan")).texts == ()   # unknown: nothing

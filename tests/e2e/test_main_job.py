@@ -150,8 +150,8 @@ def check_telemetry(f, vehicles) -> None:
         assert tc["attitude"]["n"] >= 20 and tc["altitude"]["n"] >= 20
         assert tc["home_changes"]["ok"] and tc["home_changes"]["homes"] <= 2   # first state, then arming
         for name, r in tc["rates_hz"].items():
-            if name in ("MISSION_CURRENT", "BATTERY_STATUS", "HOME_POSITION") or r["default"] > 10.0:
-                continue   # on change / only with a pack; 20 Hz streams share the link thread with the rest
+            if name in ("MISSION_CURRENT", "HOME_POSITION") or r["default"] > 10.0:
+                continue   # also on change; 20 Hz streams share the link thread with the rest
             assert 0.6 * r["default"] <= r["measured"] <= 1.3 * r["default"], (v["sysid"], name, r)
         log = load_vehicle_log(v["file"])
         spawn = scen["vehicles"][v["sysid"] - 1]["position_m"]
@@ -162,6 +162,10 @@ def check_telemetry(f, vehicles) -> None:
             assert abs(m.x - spawn[0]) < 5 * std and abs(-m.y - spawn[1]) < 5 * std and abs(m.z) < 5 * std
         home = log.raw["HOME_POSITION"][-1][1]
         assert abs(home.x - spawn[0]) < 5 * std and abs(-home.y - spawn[1]) < 5 * std and abs(home.z) < 5 * std
+        assert tc["battery"]["ok"], tc["battery"]                   # BATTERY_STATUS = SYS_STATUS's fields
+        b = v["battery"]                                            # the default 5000 mAh pack, a short flight
+        assert b["remaining_start_pct"] == 100 and 90 <= b["remaining_end_pct"] < 100 and b["consumed_mah"] > 20
+        assert 14.0 < b["min_voltage_v"] < 16.8 and 10.0 < b["max_current_a"] < 60.0
         fix = log.raw["GPS_RAW_INT"][-1][1]
         assert fix.fix_type == 6 and fix.h_acc == round(std * 1000) and fix.satellites_visible == 20
 
