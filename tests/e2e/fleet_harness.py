@@ -93,10 +93,12 @@ def make_fleet(tmp_path, scenario: str, mission_file: str, helix_s: float, n: in
     return f
 
 
-def up(f, *extra: str) -> int:
-    """``hexa-fleet up`` of fleet ``f`` on its ports; the launcher's pid."""
+def up(f, *extra: str, speed: str | None = "max") -> int:
+    """``hexa-fleet up`` of fleet ``f`` on its ports (``speed`` None: the default pacing); the
+    launcher's pid."""
+    pace = ("--speed", speed) if speed is not None else ()
     run(bin_path("hexa-fleet"), "up", f["scenario"], "--run-dir", str(f["run"]), "--base-port", str(f["lock"]),
         "--router", f["router"], "--gcs-port-base", str(f["gcs"]), "--gcs-remote-port", str(f["listen"]),
-        "--api-port-base", str(f["api"]), "--api-remote-port", str(f["api_remote"]), "--speed", "max", *extra,
+        "--api-port-base", str(f["api"]), "--api-remote-port", str(f["api_remote"]), *pace, *extra,
         timeout=90)
     return int(json.loads((f["run"] / "fleet.json").read_text())["pid"])
