@@ -129,3 +129,39 @@ def test_the_items_own_radius_overrides_the_default():
     for us in range(0, to_us(arrival + 2.0), 10_000):
         fm2.reference(us, near)
     assert 1 in fm2.reached
+
+
+def test_home_is_where_it_armed_and_rtl_goes_to_the_nearest_rally_point():
+    """PX4's RTL_TYPE 0: the closest of home and the rally points, horizontally, from where the
+    vehicle is when the return starts; it lands there."""
+    from autopilot.core.flight_plan_build import PlanOptions as Opt
+    fm = FlightManager(MISSION, options=Opt(spinup_s=0.0), takeoff=True, land=True, offset_m=OFF)
+    rest = VehiclePose((0.0, 0.5, 0.0), 0.0, True)
+    fm.reference(0, rest)
+    assert fm.home_w_m == rest.pos_w_m                      # before arming: where it was first seen
+    fm.reference(10_000, VehiclePose((0.01, 0.49, 0.0), 0.0, True))
+    assert fm.home_w_m == rest.pos_w_m                      # does not follow the noise
+    fm.apply(ArmRequested(True, False), 20_000)
+    armed_at = VehiclePose((0.02, 0.5, 0.0), 0.0, True)
+    fm.reference(20_000, armed_at)
+    assert fm.home_w_m == armed_at.pos_w_m                  # home = where it armed
+    fm.apply(TakeoffRequested(3.0), 30_000)
+    fm.reference(30_000, armed_at)
+    assert fm.mode is FlightMode.TAKEOFF
+    us = 50_000
+    while us < 20_000_000:
+        fm.reference(us, VehiclePose(tuple(np.add(fm.plan.state(fm.mission_time_s(us)).pos_m, OFF)), 0.0, False))
+        us += 20_000
+    fm.rally_w_m = ((20.0, 0.0, 0.0), (1.0, 4.0, 0.0), (-30.0, 0.0, 0.0))
+    here = (0.0, 3.0, 3.0)                                  # 1.4 m from rally point 2, 2.5 m from home
+    fm.apply(ModeRequested(FlightMode.RTL), us)
+    fm.reference(us, VehiclePose(here, 0.0, False))
+    assert fm.notes[-1] == "mode RTL to rally point 2 (1.0, 4.0) m"
+    end = fm.plan.state(fm.plan.end_s)
+    np.testing.assert_allclose(np.add(end.pos_m, OFF)[:2], (1.0, 4.0), atol=1e-9)   # lands at the rally point
+    fm.rally_w_m = ((20.0, 0.0, 0.0),)
+    fm.apply(ModeRequested(FlightMode.HOLD), us + 20_000)
+    fm.reference(us + 20_000, VehiclePose(here, 0.0, False))
+    fm.apply(ModeRequested(FlightMode.RTL), us + 40_000)
+    fm.reference(us + 40_000, VehiclePose(here, 0.0, False))
+    assert fm.notes[-1] == "mode RTL to home"
