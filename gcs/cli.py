@@ -104,8 +104,14 @@ def _fail_lines(results: dict[int, object], sysids: list[int], what: str) -> lis
     return lines
 
 
-def _report(results: dict[int, object], sysids: list[int], what: str) -> int:
+def _report(results: dict[int, object], sysids: list[int], what: str, link=None) -> int:
     lines = _fail_lines(results, sysids, what)
+    if lines and link is not None:
+        for s in sysids:
+            r = results.get(s)
+            if (r is None or not r.ok) and link.unsigned_from.get(s):
+                lines.append(f"{PROG}: vehicle {s} sends unsigned frames ({link.unsigned_from[s]} refused): it has "
+                             f"no signing key; run without --signing-key")
     for line in lines:
         print(line, file=sys.stderr)
     return 1 if lines else 0
@@ -151,7 +157,7 @@ def _missions(a: argparse.Namespace, sysids: list[int], op: str) -> int:
         results = dict(drive(link, sessions, a.timeout))
     if op == "download":
         _write_downloads(results, sysids, out)
-    code = _report(results, sysids, op)
+    code = _report(results, sysids, op, link)
     if code == 0 and op != "download":
         print(f"{PROG}: {op} accepted by vehicle(s) {','.join(map(str, sysids))}"
               + (f" ({len(items)} items)" if op == "upload" else ""))
@@ -187,7 +193,7 @@ def _command(a: argparse.Namespace, sysids: list[int]) -> int:
         sessions.append(Session(s, c, lambda now, c=c: c.start(cmd, params, now)))
     with _link(a, sysids) as link:
         results = dict(drive(link, sessions, a.timeout))
-    code = _report(results, sysids, a.command)
+    code = _report(results, sysids, a.command, link)
     if code == 0:
         print(f"{PROG}: {a.command} accepted by vehicle(s) {','.join(map(str, sysids))}")
     return code
@@ -221,7 +227,7 @@ def _params(a: argparse.Namespace, sysids: list[int]) -> int:
         if r is not None and r.values:
             for name, v in r.values:
                 print(f"{s}\t{name}\t{v:.9g}")
-    return _report(results, sysids, f"params {a.action}")
+    return _report(results, sysids, f"params {a.action}", link)
 
 
 def _status(a: argparse.Namespace, sysids: list[int]) -> int:

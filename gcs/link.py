@@ -6,8 +6,11 @@ port. Frames that do not parse (bad CRC, truncated, unknown id) are dropped and 
 ``bad_frames``. Time is ``time.monotonic()`` [s]: the sans-I/O clients get it as ``now_s``.
 
 Signing (``signing_key``): every frame sent is MAVLink 2 signed (link id 0, timestamps from the
-wall clock, never going back: contracts/ground/signing.py); received frames are taken as they
-come (the vehicle is the side that refuses).
+wall clock, never going back: contracts/ground/signing.py), and a received frame counts only if
+it verifies with the same key (RADIO_STATUS also unsigned), as MAVProxy does with a key: a forged
+COMMAND_ACK or PARAM_VALUE from elsewhere is not believed. Refused frames are counted per
+system id (``refused``), so a command that times out can say that the vehicle sends unsigned
+frames, i.e. has no key.
 
 ``drive`` runs any set of sans-I/O clients (gcs/mission_client.py, command_client.py,
 param_client.py: ``handle(msg, now_s)``, ``tick(now_s)`` -> Step, ``result`` once done)
@@ -20,12 +23,13 @@ import select
 import socket
 import struct
 import time
+from collections import Counter
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
 from typing import Protocol
 
 from contracts.ground.dialect import Message, mavlink2
-from contracts.ground.signing import SigningClock, pack_signed, sign_with
+from contracts.ground.signing import SigningClock, SigningVerifier, Verdict, pack_signed, sign_with
 from contracts.ground.step import Step
 from gcs.mission_client import GCS_COMPID, GCS_SYSID
 
@@ -97,6 +101,9 @@ class GcsLink:
         self.sock.bind((host if host.startswith("127.") else "", 0))   # loopback stays loopback
         self.sock.setblocking(False)
         self._signer = Signer(sysid, compid, signing_key)
+        self._verifier = SigningVerifier(signing_key) if signing_key is not None else None
+        self.refused: Counter = Counter()            # sysid -> frames refused by the key
+        self.unsigned_from: Counter = Counter()      # sysid -> unsigned frames among them
         self._parsers: dict[tuple[str, int], FrameParser] = {}
         self.received = 0
         self._next_heartbeat_s = 0.0
@@ -134,9 +141,20 @@ class GcsLink:
                 continue
             parser = self._parsers.setdefault(addr, FrameParser())
             msgs = parser.parse(data)
+            if self._verifier is not None:
+                msgs = [m for m in msgs if self._accept(m)]
             self.received += len(msgs)
             out.extend(msgs)
         return out
+
+    def _accept(self, m: Message) -> bool:
+        verdict = self._verifier.check(bytes(m.get_msgbuf()), time.time())
+        if verdict.passes:
+            return True
+        self.refused[m.get_srcSystem()] += 1
+        if verdict is Verdict.UNSIGNED:
+            self.unsigned_from[m.get_srcSystem()] += 1
+        return False
 
     def close(self) -> None:
         self.sock.close()

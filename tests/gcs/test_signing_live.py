@@ -340,11 +340,40 @@ def test_an_unkeyed_vehicle_answers_setup_signing_with_a_statustext_and_takes_no
                 pass
         assert any(r[7] == M.MAVLINK_MSG_ID_PARAM_VALUE for r in raw), "no PARAM_VALUE after SETUP_SIGNING"
         assert raw and all(r[0] == 0xFD and not r[2] & 0x01 for r in raw), "the unkeyed vehicle started signing"
+        # a keyed hexa-gcs refuses the unkeyed vehicle's unsigned answers and says why
+        key_file = tmp_path / "key"
+        key_file.write_text(PASS + "\n")
+        r = subprocess.run([PY, "-m", "gcs.cli", "--gcs-port-base", str(v.gcs_port), "--signing-key", str(key_file),
+                            "--timeout", "4", "params", "get", PARAM], cwd=REPO, capture_output=True, text=True,
+                           timeout=30)
+        assert r.returncode == 1 and "Traceback" not in r.stderr, r.stderr
+        assert "vehicle 1 sends unsigned frames" in r.stderr and "run without --signing-key" in r.stderr, r.stderr
     finally:
         g.close()
         stop_vehicle(v)
     log = (tmp_path / "autopilot.log").read_text()
     assert "SETUP_SIGNING from 127.0.0.1:" in log and "refused (no key set)" in log, log[-2000:]
+
+
+def test_a_keyed_ground_station_believes_only_frames_signed_with_its_key():
+    """GcsLink with a key: a forged PARAM_VALUE (unsigned, or signed with another key) from the
+    vehicle's address is not taken as an answer; one signed with the key is."""
+    link = GcsLink([1], gcs_port_base=0, signing_key=KEY)
+    fake = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    try:
+        fake.bind(("127.0.0.1", 0))
+        dest = link.sock.getsockname()
+        msg = M.MAVLink_param_value_message(PARAM.encode(), 9.0, M.MAV_PARAM_TYPE_REAL32, 1, 0)
+        for key in (None, WRONG, KEY):
+            tx = M.MAVLink(None, srcSystem=1, srcComponent=1)
+            sign_with(tx, key, 0)
+            fake.sendto(pack_signed(msg, tx, SigningClock(), time.time()), dest)
+            got = link.recv(1.0)
+            assert [m.get_type() for m in got] == ([] if key is not KEY else ["PARAM_VALUE"]), key
+        assert link.refused[1] == 2 and link.unsigned_from[1] == 1
+    finally:
+        fake.close()
+        link.close()
 
 
 # ----------------------------------------------------------------------------- the keyed vehicle
