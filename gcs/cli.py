@@ -59,11 +59,13 @@ def parser() -> argparse.ArgumentParser:
                         "as MAVProxy's signing module, so both share a key by sharing the passphrase")
     p.add_argument("--timeout", type=float, default=60.0, help="backstop for one operation [s]")
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
-    up = sub.add_parser("upload", help="upload a mission YAML or items JSON (a FENCE plan: JSON, mission_type 1)")
+    up = sub.add_parser("upload", help="upload a mission YAML or items JSON (FENCE / RALLY plans: JSON, "
+                                       "mission_type 1 / 2)")
     up.add_argument("plan")
     dn = sub.add_parser("download", help="download the plan")
     dn.add_argument("--out", help="FILE.yaml (mission) or FILE.json (items); default: JSON on stdout")
-    dn.add_argument("--type", choices=("mission", "fence"), default="mission", help="which plan (default mission)")
+    dn.add_argument("--type", choices=("mission", "fence", "rally"), default="mission",
+                    help="which plan (default mission)")
     for name in ("clear", "arm", "disarm", "start", "land"):
         sub.add_parser(name)
     st = sub.add_parser("status", help="live table per vehicle")
@@ -136,7 +138,7 @@ def _missions(a: argparse.Namespace, sysids: list[int], op: str) -> int:
     from gcs.link import Session, drive
     from gcs.mission_client import MissionClient
     items = []
-    mtype = {"mission": 0, "fence": 1}[getattr(a, "type", "mission")]
+    mtype = {"mission": 0, "fence": 1, "rally": 2}[getattr(a, "type", "mission")]
     if op == "upload":
         from gcs.plan_file import load_plan
         items = load_plan(a.plan)

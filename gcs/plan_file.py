@@ -5,7 +5,7 @@
 - ``*.json``: the raw plan, ``{"mission_type": 0, "items": [{seq, frame, command, current,
   autocontinue, param1..param4, x, y, z}, ...]}``, every wire field verbatim; NaN is written
   as null (JSON has no NaN). Used to upload plans the YAML schema cannot express (nav items,
-  FENCE plans with ``mission_type: 1``, deliberately invalid plans) and to keep a download
+  FENCE / RALLY plans with ``mission_type: 1`` / ``2``, deliberately invalid plans) and to keep a download
   exactly as the vehicle returned it.
 """
 from __future__ import annotations
@@ -109,8 +109,8 @@ def load_items_json(path: str | Path) -> list[Item]:
     if unknown:
         raise ConfigError(f"{path}: unknown key '{sorted(unknown)[0]}'")
     mtype = data.get("mission_type", 0)
-    if isinstance(mtype, bool) or mtype not in (0, 1):
-        raise ConfigError(f"{path}: mission_type: expected 0 (MISSION) or 1 (FENCE), got {mtype!r}")
+    if isinstance(mtype, bool) or mtype not in (0, 1, 2):
+        raise ConfigError(f"{path}: mission_type: expected 0 (MISSION), 1 (FENCE) or 2 (RALLY), got {mtype!r}")
     if not isinstance(data["items"], list):
         raise ConfigError(f"{path}: items: expected a list")
     return [_item_from_dict(f"{path}: items[{k}]", d, mtype) for k, d in enumerate(data["items"])]
@@ -154,7 +154,7 @@ def save_plan(path: str | Path, items: Sequence[Item]) -> None:
     if not _is_yaml(path):
         raise ConfigError(f"{path}: unknown plan file type (expected .yaml, .yml or .json)")
     if items and items[0].mission_type != 0:
-        raise ConfigError(f"{path}: a FENCE plan has no YAML form: save it as .json")
+        raise ConfigError(f"{path}: a FENCE or RALLY plan has no YAML form: save it as .json")
     mission, nav = decode_plan(items)
     if mission is None or nav:
         raise ConfigError(f"{path}: the vehicle's plan has {len(nav)} nav item(s) and "
