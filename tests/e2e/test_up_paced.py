@@ -63,13 +63,16 @@ def _pace(f, launcher: int, window_s: float = 4.0) -> tuple[float, float]:
 
 @pytest.mark.parametrize("speed, factor", [(None, 1.0), ("3", 3.0)])
 def test_up_paces_sim_time_to_wall_time(tmp_path, speed, factor):
-    f = make_fleet(tmp_path, "fleet_flight.yaml", "paper_helix_fleet.yaml", 3.0)
+    def one(d):   # UAV1 alone: pacing is the simulator's, one vehicle shows it
+        d["vehicles"] = d["vehicles"][:1]
+        d["graph"] = {"leader_gains": [1], "adjacency": [[0.0]]}
+    f = make_fleet(tmp_path, "fleet_flight.yaml", "paper_helix_fleet.yaml", 3.0, n=1, edit=one)
     launcher = up(f, speed=speed)
     try:
         rate, cores = _pace(f, launcher)
         assert rate <= 1.12 * factor, f"sim ran at {rate:.2f}x wall time, paced to {factor}x"
         assert rate >= 0.1 * factor, f"sim ran at only {rate:.2f}x wall time, paced to {factor}x"  # loaded box
         if speed is None:
-            assert cores < 1.3, f"an idle fleet at real time used {cores:.2f} cores"
+            assert cores < 0.8, f"an idle vehicle at real time used {cores:.2f} cores"
     finally:
         run(bin_path("hexa-fleet"), "down", str(f["run"]), check=False)
