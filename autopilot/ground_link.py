@@ -28,8 +28,8 @@ import time
 from dataclasses import dataclass
 from typing import Callable, TextIO
 
-from autopilot.ground.command_protocol import (CommandServer, MessageIntervalRequested, MissionCurrentRequested,
-                                               VehicleStatus)
+from autopilot.ground.command_protocol import (ArmRequested, CommandServer, MessageIntervalRequested,
+                                               MissionCurrentRequested, VehicleStatus)
 from autopilot.core.geofence import NO_FENCE, Geofence, GeofenceError, fence_from_items
 from autopilot.core.nav_plan import GeoHome
 from autopilot.ground.link_loss import GcsLinkMonitor
@@ -172,6 +172,7 @@ class GroundLink:
         self.dropped_frames = 0
         self.flood_dropped = 0
         self._last_home = None
+        self._arm_pending: tuple[bool, int] | None = None   # (armed, snapshot tick when accepted)
         self._load, self._load_t, self._load_cpu = 0, time.monotonic(), time.process_time()
         self.received = 0
         self._bucket = MAX_DATAGRAMS_PER_S
@@ -282,9 +283,19 @@ class GroundLink:
 
     def _status(self) -> VehicleStatus:
         s = self.snapshot
+        armed = bool(s and s.armed)
+        # an accepted arm / disarm the flight loop has not applied yet (it drains events at its next
+        # tick, then publishes): the next command must see it, or an ARM then DISARM in quick
+        # succession would ACK the disarm as a no-op and leave the vehicle armed
+        if self._arm_pending is not None and s is not None:
+            want, at_tick = self._arm_pending
+            if s.ticks <= at_tick:
+                armed = want
+            else:
+                self._arm_pending = None
         # the decoupled paper plant has no ground: a vehicle not flying a mission counts as landed
-        landed = s is None or s.on_ground or not s.armed or (not self.cfg.ground_contact and not s.flying_mission)
-        return VehicleStatus(armed=bool(s and s.armed), landed=bool(landed),
+        landed = s is None or s.on_ground or not armed or (not self.cfg.ground_contact and not s.flying_mission)
+        return VehicleStatus(armed=armed, landed=bool(landed),
                              mode=s.mode if s else FlightMode.READY,
                              mission_items=len(self.missions.plan(MISSION)),
                              home=next(iter(messages(M.MAVLINK_MSG_ID_HOME_POSITION, s, self.origin, self.cfg.gps,
@@ -437,6 +448,8 @@ class GroundLink:
             elif isinstance(ev, MissionCurrentRequested):
                 self._emit(self.missions.set_current(ev.seq), None, None)
             else:
+                if isinstance(ev, ArmRequested) and self.snapshot is not None:
+                    self._arm_pending = (ev.arm, self.snapshot.ticks)
                 self.events.append(ev)
 
     def _flush_flight_events(self) -> None:

@@ -52,6 +52,7 @@ class Snapshot(NamedTuple):
     throttle_frac: float = 0.0                                # mean rotor command (rotor plant) [0, 1]
     battery: object | None = None                             # contracts BatteryState, None: no battery
     arm_block: str | None = None                              # a failsafe's reason not to arm (battery)
+    battery_level: int = 0                                    # failsafes: 0 ok, 1 low, 2 critical, 3 emergency
 
 
 class GpsModel(NamedTuple):
@@ -185,9 +186,13 @@ def messages(mid: int, s: Snapshot | None, origin: GeoHome, gps: GpsModel, link:
             return []
         mv, ca, pct = _battery_fields(s)
         cells = [mv] + [65535] * 9
+        charge = (M.MAV_BATTERY_CHARGE_STATE_OK, M.MAV_BATTERY_CHARGE_STATE_LOW, M.MAV_BATTERY_CHARGE_STATE_CRITICAL,
+                  M.MAV_BATTERY_CHARGE_STATE_EMERGENCY)[max(0, min(3, s.battery_level))]
+        faults = (M.MAV_BATTERY_FAULT_DEEP_DISCHARGE if b.deep_discharge else 0) | (
+            M.MAV_BATTERY_FAULT_OVER_CURRENT if b.power_limited else 0)
         return [M.MAVLink_battery_status_message(0, M.MAV_BATTERY_FUNCTION_ALL, M.MAV_BATTERY_TYPE_LIPO, 32767, cells,
                                                  ca, int(round(b.consumed_mah)), int(round(b.energy_consumed_j / 100)),
-                                                 pct)]
+                                                 pct, 0, charge, [0, 0, 0, 0], 0, faults)]
     if mid == M.MAVLINK_MSG_ID_FENCE_STATUS:
         if s.fence_status is None:
             return []
@@ -202,7 +207,7 @@ def messages(mid: int, s: Snapshot | None, origin: GeoHome, gps: GpsModel, link:
             landed = M.MAV_LANDED_STATE_LANDING
         else:
             landed = M.MAV_LANDED_STATE_IN_AIR
-        return [M.MAVLink_extended_sys_state_message(M.MAV_VTOL_STATE_MC, landed)]
+        return [M.MAVLink_extended_sys_state_message(M.MAV_VTOL_STATE_UNDEFINED, landed)]   # not a VTOL
     if mid == M.MAVLINK_MSG_ID_NAMED_VALUE_FLOAT:
         f = [("T_MIS", s.mission_t_s)]
         f += [(f"MRG_{a}", v) for a, v in zip("XYZ", s.margin_frac)]

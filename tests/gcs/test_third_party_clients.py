@@ -444,13 +444,17 @@ def test_mavsdk_armed_and_in_air_after_take_off_agree_with_the_gcs_link(vehicle,
     mission = _transfer(v, lambda c, now: c.start_download(now, M.MAV_MISSION_TYPE_MISSION))
     if not mission.items:
         assert _transfer(v, lambda c, now: c.start_upload(_items(WP_ROWS, 0), now, 0)).ok
+    # an accepted ARM then DISARM sent at once leave the vehicle disarmed (the ground link sees
+    # the accepted arm before the flight loop applies it: the disarm is not ACKed as a no-op)
+    for arm in (1.0, 0.0):
+        ack = lis.command(M.MAV_CMD_COMPONENT_ARM_DISARM, arm)
+        assert ack is not None and ack.result == M.MAV_RESULT_ACCEPTED, (arm, ack)
+    t_disarm = time.monotonic()
+    wait_for(lambda: any(not hb.base_mode & M.MAV_MODE_FLAG_SAFETY_ARMED
+                         for hb in lis.since("HEARTBEAT", t_disarm + 1.2)), 10, "a disarmed HEARTBEAT after the disarm")
+    # MAVSDK's pattern: action.arm(), then action.takeoff() at once
     ack = lis.command(M.MAV_CMD_COMPONENT_ARM_DISARM, 1.0)
     assert ack is not None and ack.result == M.MAV_RESULT_ACCEPTED, ack
-    # the ACK comes before the flight loop has armed (the request is queued for its next tick):
-    # a take-off sent at once can be TEMPORARILY_REJECTED "not armed"; wait for the heartbeat
-    t_arm = time.monotonic()
-    wait_for(lambda: any(hb.base_mode & M.MAV_MODE_FLAG_SAFETY_ARMED for hb in lis.since("HEARTBEAT", t_arm)), 10,
-             "an armed HEARTBEAT")
     ack = lis.command(M.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, math.nan, math.nan, math.nan, 1.0)
     assert ack is not None and ack.result == M.MAV_RESULT_ACCEPTED, ack
     wait_for(lambda: any(m.landed_state == M.MAV_LANDED_STATE_IN_AIR
