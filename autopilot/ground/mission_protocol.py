@@ -12,6 +12,10 @@ Design rules (after h11's state module):
    the snapshot or, without one, from the stored plan. MAVProxy never sends the final ACK, so a
    snapshot also ends after TRANSFER_TIMEOUT_S without requests.
 5. Replies are addressed to the requester's system/component; targets 0 or our ids accepted.
+6. Uploads ask with MISSION_REQUEST_INT; a re-request after a timeout switches between it and
+   the legacy MISSION_REQUEST (MAVProxy 1.8 answers only the legacy one), and the kind that got
+   an answer stays. A legacy MISSION_ITEM is stored as the MISSION_ITEM_INT it stands for (global
+   frames: lat/lon * 1e7 from its float32 degrees; local: metres * 1e4).
 
 Plans are stored per mission_type: MISSION (0), FENCE (1) and RALLY (2); CLEAR_ALL with ALL
 (255) clears all three. pymavlink 2.4.50's MISSION_COUNT/ACK have no opaque_id,
@@ -20,6 +24,7 @@ so none is sent.
 from __future__ import annotations
 
 import enum
+import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 
@@ -66,6 +71,24 @@ def validate_rally(items: tuple[Item, ...]) -> object:
     return tuple(items)
 
 
+GLOBAL_FRAMES = frozenset({0, 3, 5, 6, 10, 11})   # lat/lon frames (common.xml MAV_FRAME)
+LOCAL_FRAMES = frozenset({1, 4, 7, 8, 9, 12, 13, 14, 15, 16, 20, 21, 22, 23})
+
+
+def int_item(m: Message) -> Item:
+    """The MISSION_ITEM_INT a legacy MISSION_ITEM stands for (x, y: lat/lon * 1e7 in global
+    frames, metres * 1e4 in local ones, as they are otherwise)."""
+    scale = 1e7 if m.frame in GLOBAL_FRAMES else 1e4 if m.frame in LOCAL_FRAMES else 1.0
+    x, y = (round(v * scale) if math.isfinite(v) else 0 for v in (m.x, m.y))
+    lim = 2 ** 31 - 1
+    x, y = max(-lim, min(lim, x)), max(-lim, min(lim, y))
+    it = mavlink2.MAVLink_mission_item_int_message(m.target_system, m.target_component, m.seq, m.frame, m.command,
+                                                    m.current, m.autocontinue, m.param1, m.param2, m.param3,
+                                                    m.param4, x, y, m.z, m.mission_type)
+    it._header = m._header        # keep the sender: replies and the partner check use it
+    return it
+
+
 # ----------------------------------------------------------------------------- events
 
 @dataclass(frozen=True)
@@ -109,6 +132,7 @@ class _Upload:
     items: list[Item]
     deadline_s: float
     retries: int = 0
+    legacy: bool = False           # ask with MISSION_REQUEST (the partner answered MISSION_ITEM)
 
 
 @dataclass(frozen=True)
@@ -127,6 +151,8 @@ _TRANSITIONS: dict[tuple[UploadState, str], str] = {
     (UploadState.RECEIVING, "MISSION_COUNT"): "_count_while_receiving",
     (UploadState.RECEIVING, "MISSION_ITEM_INT"): "_item",
     (UploadState.IDLE, "MISSION_ITEM_INT"): "_item_after_done",
+    (UploadState.RECEIVING, "MISSION_ITEM"): "_legacy_item",       # MAVProxy 1.8 uploads these
+    (UploadState.IDLE, "MISSION_ITEM"): "_item_after_done",
     (UploadState.RECEIVING, "MISSION_ACK"): "_ack_while_receiving",
     (UploadState.IDLE, "MISSION_ACK"): "_ack_download",
     (UploadState.IDLE, "MISSION_CLEAR_ALL"): "_clear",
@@ -200,6 +226,7 @@ class MissionServer:
         if up.retries < MAX_RETRIES:
             up.retries += 1
             up.deadline_s = now_s + ITEM_TIMEOUT_S
+            up.legacy = not up.legacy   # perhaps a partner that answers only the other kind
             return Step((self._request(up),))
         return self._fail(up, mavlink2.MAV_MISSION_OPERATION_CANCELLED,
                           f"mission upload timed out waiting for item {len(up.items)}", now_s)
@@ -236,6 +263,9 @@ class MissionServer:
         return Step((statustext(reason, sev) if reason else ()) + (ack,))
 
     def _request(self, up: _Upload) -> Message:
+        if up.legacy:
+            return mavlink2.MAVLink_mission_request_message(up.partner[0], up.partner[1], len(up.items),
+                                                            up.mission_type)
         return mavlink2.MAVLink_mission_request_int_message(up.partner[0], up.partner[1], len(up.items),
                                                             up.mission_type)
 
@@ -289,11 +319,20 @@ class MissionServer:
         self._upload, self.state = None, UploadState.IDLE   # the GCS started over
         return self._start_upload(msg, now_s)
 
-    def _item(self, msg: Message, now_s: float) -> Step:
+    def _legacy_item(self, msg: Message, now_s: float) -> Step:
         up = self._upload
         assert up is not None
         if source(msg) != up.partner or msg.mission_type != up.mission_type:
             return EMPTY
+        return self._item(int_item(msg), now_s, legacy=True)
+
+    def _item(self, msg: Message, now_s: float, legacy: bool = False) -> Step:
+        up = self._upload
+        assert up is not None
+        if source(msg) != up.partner or msg.mission_type != up.mission_type:
+            return EMPTY
+        if legacy:
+            up.legacy = True            # a legacy partner: ask it the legacy way
         expected = len(up.items)
         if msg.seq < expected:          # duplicate of an item we hold
             return EMPTY

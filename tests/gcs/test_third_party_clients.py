@@ -55,12 +55,6 @@ ALT_TOL = 1e-3              # mm
 LOOKBACK_S = 4.0
 #: MAVProxy's `wp list` / `rally list` line: command frame x y z p1.. cur auto (mission_item_protocol)
 LIST_LINE = re.compile(r"(?<![\d.])(\d+) (\d+) (-?\d+\.\d{10}) (-?\d+\.\d{10}) (-?\d+\.\d+) p1=")
-MAVPROXY_UPLOAD_XFAIL = (
-    "MAVProxy 1.8.70 answers only MISSION_REQUEST (mission_item_protocol.py handles 'MISSION_REQUEST' "
-    "and 'WAYPOINT_REQUEST', never 'MISSION_REQUEST_INT'), and the vehicle's mission machine asks for "
-    "every item with MISSION_REQUEST_INT only: the upload stalls at item 0 and the vehicle cancels it "
-    "(STATUSTEXT 'mission upload timed out waiting for item 0', MISSION_ACK OPERATION_CANCELLED)")
-
 
 def _wpl(rows) -> str:
     return "QGC WPL 110\n" + "".join("\t".join(f"{v:.7f}" if k in (8, 9) else f"{v:.3f}" if k == 10 else str(v)
@@ -273,7 +267,6 @@ def test_mavproxy_lists_the_vehicles_mission_and_rally_plans(vehicle, mavproxy, 
         _points_match(_stored(v, mtype), rows)
 
 
-@pytest.mark.xfail(strict=True, reason=MAVPROXY_UPLOAD_XFAIL)
 @pytest.mark.parametrize("name", ["wp", "rally"])
 def test_mavproxy_loads_waypoint_and_rally_files_into_the_vehicle(vehicle, mavproxy, tmp_path, name):
     """`wp load FILE` / `rally load FILE` (QGC WPL 110): the vehicle's stored plan is the file's points."""

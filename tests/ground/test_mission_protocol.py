@@ -4,6 +4,7 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
+import numpy as np
 import pytest
 from ground_link_sim import item_fields
 from ground_wire import wire
@@ -91,9 +92,9 @@ def test_item_timeout_re_requests_five_times_then_cancels_keeping_old_plan():
     old = v.plan()
     send(v, M.MAVLink_mission_count_message(1, 1, 4, 0), t=10.0)
     assert v.tick(10.0 + ITEM_TIMEOUT_S - 1e-6).messages == ()
-    for k in range(1, MAX_RETRIES + 1):
+    for k in range(1, MAX_RETRIES + 1):   # nothing came: the re-requests alternate with the legacy kind
         s = v.tick(10.0 + k * ITEM_TIMEOUT_S)
-        assert kinds(s) == ["MISSION_REQUEST_INT"] and s.messages[0].seq == 0
+        assert kinds(s) == ["MISSION_REQUEST" if k % 2 else "MISSION_REQUEST_INT"] and s.messages[0].seq == 0
     s = v.tick(10.0 + (MAX_RETRIES + 1) * ITEM_TIMEOUT_S)      # 1.5 s after the COUNT
     assert kinds(s) == ["STATUSTEXT", "MISSION_ACK"]
     assert only(s, "MISSION_ACK").type == M.MAV_MISSION_OPERATION_CANCELLED
@@ -249,3 +250,25 @@ def test_too_many_items_is_no_space():
     v = MissionServer(sysid=1)
     s = send(v, M.MAVLink_mission_count_message(1, 1, 5000, 0))
     assert only(s, "MISSION_ACK").type == M.MAV_MISSION_NO_SPACE
+
+
+def test_a_partner_that_answers_only_the_legacy_request_uploads_with_mission_item():
+    """MAVProxy 1.8: MISSION_REQUEST_INT goes unanswered; the re-request is MISSION_REQUEST, the
+    answer a float MISSION_ITEM; from then on legacy requests; stored as the ITEM_INT it means."""
+    v = MissionServer(sysid=1)
+    plan = nav_plan(3)
+    s = send(v, M.MAVLink_mission_count_message(1, 1, 3, 0), t=0.0)
+    assert kinds(s) == ["MISSION_REQUEST_INT"]
+    s = v.tick(ITEM_TIMEOUT_S)
+    assert kinds(s) == ["MISSION_REQUEST"] and s.messages[0].seq == 0
+    for k, it in enumerate(plan):
+        legacy = M.MAVLink_mission_item_message(1, 1, k, it.frame, it.command, 0, 1, it.param1, it.param2,
+                                                it.param3, it.param4, it.x / 1e7, it.y / 1e7, it.z, 0)
+        s = send(v, legacy, t=ITEM_TIMEOUT_S + 0.01 * (k + 1))
+        if k < 2:
+            assert kinds(s) == ["MISSION_REQUEST"] and s.messages[0].seq == k + 1
+    assert only(s, "MISSION_ACK").type == M.MAV_MISSION_ACCEPTED
+    got = v.plan()
+    f32 = lambda e7: round(float(np.float32(e7 / 1e7)) * 1e7)   # MISSION_ITEM carries float32 degrees  # noqa: E731
+    assert [(g.seq, g.frame, g.command, g.x, g.y, g.z) for g in got] == \
+        [(k, it.frame, it.command, f32(it.x), f32(it.y), it.z) for k, it in enumerate(plan)]
