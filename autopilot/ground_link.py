@@ -167,8 +167,9 @@ class GroundLink:
         no_ground = "the decoupled paper plant has no ground to take off from or land on"
         self.commands = CommandServer(self.sysid, UID_BASE + self.sysid, self._arm_check,
                                       takeoff_land=cfg.takeoff_land or (None if cfg.ground_contact else no_ground))
-        self.intervals = dict(DEFAULT_INTERVALS_S)
-        self._next_due = {mid: 0.0 for mid in self.intervals}
+        for p in self.ports:   # telemetry rates are per link, as PX4's (SET_MESSAGE_INTERVAL on one link)
+            p.intervals = dict(DEFAULT_INTERVALS_S)
+            p.next_due = {mid: 0.0 for mid in p.intervals}
         self.dropped_frames = 0
         self.flood_dropped = 0
         self._last_home = None
@@ -307,7 +308,7 @@ class GroundLink:
         socks = {p.sock: p for p in self.ports}
         while not self._stop.is_set():
             now = time.monotonic()
-            wait = max(0.0, min(self._next_due.values(), default=now + 0.05) - now)
+            wait = max(0.0, min((t for p in self.ports for t in p.next_due.values()), default=now + 0.05) - now)
             try:
                 ready, _, _ = select.select(list(socks), [], [], min(wait, 0.05))
             except (OSError, ValueError):
@@ -437,14 +438,16 @@ class GroundLink:
                 port.send(m, addr)
         for ev in step.events:
             if isinstance(ev, MessageIntervalRequested):
-                if ev.interval_us < 0:
-                    self.intervals.pop(ev.message_id, None)
-                elif ev.interval_us == 0:
-                    if ev.message_id in DEFAULT_INTERVALS_S:
-                        self.intervals[ev.message_id] = DEFAULT_INTERVALS_S[ev.message_id]
-                else:
-                    self.intervals[ev.message_id] = ev.interval_us / 1e6
-                self._next_due = {mid: self._next_due.get(mid, 0.0) for mid in self.intervals}
+                # the link the request came on (PX4 scopes message intervals per link)
+                for p in ([port] if port is not None else self.ports):
+                    if ev.interval_us < 0:
+                        p.intervals.pop(ev.message_id, None)
+                    elif ev.interval_us == 0:
+                        if ev.message_id in DEFAULT_INTERVALS_S:
+                            p.intervals[ev.message_id] = DEFAULT_INTERVALS_S[ev.message_id]
+                    else:
+                        p.intervals[ev.message_id] = ev.interval_us / 1e6
+                    p.next_due = {mid: p.next_due.get(mid, 0.0) for mid in p.intervals}
             elif isinstance(ev, MissionCurrentRequested):
                 self._emit(self.missions.set_current(ev.seq), None, None)
             else:
@@ -469,24 +472,29 @@ class GroundLink:
     def _telemetry(self, now: float) -> None:
         s = self.snapshot
         home = s.home_w_m if s is not None else None
-        if home != self._last_home and M.MAVLINK_MSG_ID_HOME_POSITION in self.intervals:
-            self._next_due[M.MAVLINK_MSG_ID_HOME_POSITION] = 0.0   # home moved (armed): say so at once
+        if home != self._last_home:
+            for p in self.ports:
+                if M.MAVLINK_MSG_ID_HOME_POSITION in p.intervals:
+                    p.next_due[M.MAVLINK_MSG_ID_HOME_POSITION] = 0.0   # home moved (armed): say so at once
             self._last_home = home
         figures = None
-        for mid, interval in self.intervals.items():
-            due = self._next_due.get(mid, 0.0)
-            if now < due:
-                continue
-            # the next slot one interval after this one (no drift from the loop's lateness), or
-            # one interval from now after a stall
-            self._next_due[mid] = due + interval if now - due < interval else now + interval
-            if mid == M.MAVLINK_MSG_ID_MISSION_CURRENT:
-                self._emit(Step((self.missions.mission_current(),)), None, None)
-                continue
-            if figures is None:
-                figures = self._figures(now)
-            for m in messages(mid, s, self.origin, self.cfg.gps, figures):
-                for p in self.ports:
+        made: dict[int, list] = {}      # one composition per message per pass, shared by the links
+        for p in self.ports:
+            for mid, interval in p.intervals.items():
+                due = p.next_due.get(mid, 0.0)
+                if now < due:
+                    continue
+                # the next slot one interval after this one (no drift from the loop's lateness), or
+                # one interval from now after a stall
+                p.next_due[mid] = due + interval if now - due < interval else now + interval
+                if mid not in made:
+                    if mid == M.MAVLINK_MSG_ID_MISSION_CURRENT:
+                        made[mid] = [self.missions.mission_current()]
+                    else:
+                        if figures is None:
+                            figures = self._figures(now)
+                        made[mid] = messages(mid, s, self.origin, self.cfg.gps, figures)
+                for m in made[mid]:
                     p.broadcast(m)
 
     def _figures(self, now: float) -> LinkFigures:

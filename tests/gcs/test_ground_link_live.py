@@ -120,3 +120,36 @@ def test_set_message_interval_changes_the_rate(vehicle):
     g.collect(0.3)
     n = len(_of(g.collect(2.0), "ATTITUDE"))
     assert n >= 30, n              # back to the default 20 Hz
+
+
+def test_message_intervals_are_per_link(vehicle):
+    """PX4 scopes SET_MESSAGE_INTERVAL to the link it came on: turning ATTITUDE off on the GCS
+    link leaves the API link's stream (a MAVSDK there) untouched."""
+    v, g = vehicle
+    api = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    api.bind(("127.0.0.1", v.api_remote_port))
+    api.settimeout(0.05)
+
+    def attitudes(sock_collect) -> int:
+        return len(_of(sock_collect, "ATTITUDE"))
+
+    def api_collect(seconds: float):
+        out, end = [], time.monotonic() + seconds
+        while time.monotonic() < end:
+            try:
+                data, _ = api.recvfrom(65535)
+            except socket.timeout:
+                continue
+            rx = M.MAVLink(None)
+            rx.robust_parsing = True
+            out += [(time.monotonic(), m) for m in rx.parse_buffer(data) or []]
+        return out
+    try:
+        g.send(M.MAVLink_command_long_message(1, 1, 511, 0, M.MAVLINK_MSG_ID_ATTITUDE, -1, 0, 0, 0, 0, 0))
+        g.collect(0.3)
+        api_collect(0.1)
+        assert attitudes(g.collect(1.5)) == 0                 # off on the GCS link
+        assert attitudes(api_collect(1.5)) >= 15              # still 20 Hz on the API link
+    finally:
+        g.send(M.MAVLink_command_long_message(1, 1, 511, 0, M.MAVLINK_MSG_ID_ATTITUDE, 0, 0, 0, 0, 0, 0))
+        api.close()
