@@ -17,7 +17,9 @@ recomputed, so the frame still parses but the key never reaches a log.
 """
 from __future__ import annotations
 
+import signal
 import struct
+import threading
 from collections.abc import Iterator
 from pathlib import Path
 from typing import BinaryIO
@@ -77,6 +79,17 @@ def encode_record(stamp_us: int, frame: bytes) -> bytes:
     return STAMP.pack(stamp_us) + mask_signing_key(frame)
 
 
+_STOP_SIGNALS = {signal.SIGINT, signal.SIGTERM}
+
+
+def _hold_signals() -> bool:
+    """Block the stop signals in this thread (POSIX main thread); False where that is not possible."""
+    if not hasattr(signal, "pthread_sigmask") or threading.current_thread() is not threading.main_thread():
+        return False
+    signal.pthread_sigmask(signal.SIG_BLOCK, _STOP_SIGNALS)
+    return True
+
+
 class TlogWriter:
     """Appends records to ``path`` and wall stamps to ``path + '.wall'``, each flushed at once."""
 
@@ -87,10 +100,17 @@ class TlogWriter:
         self.records = 0
 
     def write(self, stamp_us: int, frame: bytes, wall_us: int) -> None:
-        """Write one record (stamp [us] since 1970, raw frame) and its wall time [us since 1970]."""
-        self._f.write(encode_record(stamp_us, frame))
-        self._wall.write(STAMP.pack(wall_us))
-        self.records += 1
+        """Write one record (stamp [us] since 1970, raw frame) and its wall time [us since 1970].
+        SIGINT / SIGTERM are held for the two writes (delivered right after), so a logger stopped by
+        them never leaves a record without its wall stamp."""
+        held = _hold_signals()
+        try:
+            self._f.write(encode_record(stamp_us, frame))
+            self._wall.write(STAMP.pack(wall_us))
+            self.records += 1
+        finally:
+            if held:
+                signal.pthread_sigmask(signal.SIG_UNBLOCK, _STOP_SIGNALS)
 
     def close(self) -> None:
         self._f.close()
