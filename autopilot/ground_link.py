@@ -174,6 +174,7 @@ class GroundLink:
         self.flood_dropped = 0
         self._last_home = None
         self._arm_pending: tuple[bool, int] | None = None   # (armed, snapshot tick when accepted)
+        self._prearm_ok, self._prearm_due = False, 0.0
         self._load, self._load_t, self._load_cpu = 0, time.monotonic(), time.process_time()
         self.received = 0
         self._bucket = MAX_DATAGRAMS_PER_S
@@ -502,5 +503,7 @@ class GroundLink:
         if now - self._load_t >= 1.0:   # the process's CPU share over the last second or more
             self._load = int(round(1000.0 * (cpu - self._load_cpu) / (now - self._load_t)))
             self._load_t, self._load_cpu = now, cpu
+        if now >= self._prearm_due:     # the arm check (envelope check included) once a second, for SYS_STATUS
+            self._prearm_ok, self._prearm_due = self._arm_check() is None, now + 1.0
         return LinkFigures(self.dropped_frames + self.flood_dropped, sum(self.signing_rejected.values()),
-                           self._load, self._arm_check() is None, self.cfg.ground_contact)
+                           self._load, self._prearm_ok, self.cfg.ground_contact)
