@@ -12,7 +12,7 @@ from __future__ import annotations
 import hashlib
 import importlib.util
 import os
-import queue
+import re
 import signal
 import socket
 import subprocess
@@ -34,6 +34,7 @@ from gcs.param_client import ParamClient  # noqa: E402
 from gcs.plan_file import load_plan  # noqa: E402
 from gcs.tlog import frame_length, read_records  # noqa: E402
 from gcs_harness import PY, REPO, start_vehicle, stop_vehicle, wait_for  # noqa: E402
+from mavproxy_driver import MavProxy as MavProxyDriver  # noqa: E402
 
 PASS = "hexa-live-signing-passphrase"
 KEY = hashlib.sha256(PASS.encode("ascii")).digest()          # MAVProxy's rule, by hand
@@ -255,63 +256,9 @@ def statustext_of(msgs) -> str:
     raise AssertionError(f"no whole STATUSTEXT in {[m.get_type() for m in msgs]}")
 
 
-class MavProxy:
-    """MAVProxy 1.8.70 on the keyed vehicle's GCS port, driven through its stdin (no GUI modules,
-    no state files); ``close`` asks it to exit, then terminates, then kills."""
-
-    def __init__(self, tmp: Path, port: int, passphrase: str | None) -> None:
-        argv = [PY, "-m", "MAVProxy.mavproxy", f"--master=udpout:127.0.0.1:{port}", "--mav20", "--no-state",
-                "--default-modules=signing,param", "--source-system=255", "--source-component=230"]
-        if passphrase is not None:
-            argv.append(f"--cmd=signing key {passphrase}")
-        home = tmp / "mavproxy-home"
-        home.mkdir(exist_ok=True)
-        self.p = subprocess.Popen(argv, cwd=tmp, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
-                                  stderr=subprocess.STDOUT, text=True,
-                                  env={**os.environ, "HOME": str(home), "MAVLINK20": "1", "PYTHONUNBUFFERED": "1"})
-        self.lines: list[str] = []
-        self._q: queue.Queue = queue.Queue()
-        self._t = threading.Thread(target=self._read, daemon=True)
-        self._t.start()
-
-    def _read(self) -> None:
-        for line in self.p.stdout:
-            self._q.put(line)
-
-    def send(self, *commands: str) -> None:
-        self.p.stdin.write("".join(c + "\n" for c in commands))
-        self.p.stdin.flush()
-
-    def expect(self, needle: str, timeout_s: float) -> str:
-        end = time.monotonic() + timeout_s
-        while time.monotonic() < end:
-            try:
-                line = self._q.get(timeout=0.05)
-            except queue.Empty:
-                assert self.p.poll() is None, "MAVProxy exited:\n" + "".join(self.lines)
-                continue
-            self.lines.append(line)
-            if needle in line:
-                return line
-        raise AssertionError(f"MAVProxy printed no {needle!r} within {timeout_s} s:\n" + "".join(self.lines))
-
-    def close(self) -> None:
-        if self.p.poll() is None:
-            try:
-                self.send("exit")
-                self.p.stdin.close()
-            except OSError:
-                pass
-            try:
-                self.p.wait(5)
-            except subprocess.TimeoutExpired:
-                self.p.terminate()
-                try:
-                    self.p.wait(5)
-                except subprocess.TimeoutExpired:
-                    self.p.kill()
-                    self.p.wait(5)
-        self._t.join(2)
+def MavProxy(tmp: Path, port: int, passphrase: str | None) -> MavProxyDriver:
+    """MAVProxy with the signing and param modules, keyed with `signing key PASSPHRASE` if given."""
+    return MavProxyDriver(tmp, port, "signing,param", (f"signing key {passphrase}",) if passphrase else ())
 
 
 # ----------------------------------------------------------------------------- an unkeyed vehicle
@@ -436,7 +383,7 @@ def test_clients_without_the_right_key_get_no_answer_and_change_nothing(keyed, t
         assert hexa.returncode == 1 and "Traceback" not in err, err
         assert err.strip() == f"hexa-gcs: vehicle 1: params set timed out: no PARAM_VALUE for '{PARAM}' " \
                               f"after 5 retries", err
-        mp.expect(f"timeout setting {PARAM} to 1.25", 15)
+        mp.expect(re.escape(f"timeout setting {PARAM} to 1.25"), 15)
     finally:
         if hexa.poll() is None:
             hexa.kill()

@@ -16,14 +16,11 @@ from __future__ import annotations
 
 import math
 import os
-import queue
 import re
-import subprocess
 import threading
 import time
 from pathlib import Path
 
-import numpy as np
 import pytest
 
 os.environ["MAVLINK20"] = "1"
@@ -32,7 +29,8 @@ from pymavlink import mavutil  # noqa: E402
 from contracts.ground.dialect import mavlink2 as M  # noqa: E402
 from gcs.link import GcsLink, Session, drive  # noqa: E402
 from gcs.mission_client import MissionClient  # noqa: E402
-from gcs_harness import PY, start_vehicle, stop_vehicle, wait_for  # noqa: E402
+from mavproxy_driver import MavProxy as MavProxyDriver  # noqa: E402
+from gcs_harness import start_vehicle, stop_vehicle, wait_for  # noqa: E402
 
 LAT0, LON0 = 47.397742, 8.545594
 REL = M.MAV_FRAME_GLOBAL_RELATIVE_ALT
@@ -126,44 +124,11 @@ class Listener:
         self.m.close()
 
 
-class MavProxy:
-    """MAVProxy 1.8.70 on the vehicle's GCS port, driven through its stdin (wp and rally modules
-    only, no state files); ``close`` asks it to exit, then terminates, then kills."""
+class MavProxy(MavProxyDriver):
+    """MAVProxy with the wp and rally modules; ``listed`` reads `wp list` / `rally list` lines."""
 
     def __init__(self, tmp: Path, port: int) -> None:
-        home = tmp / "mavproxy-home"
-        home.mkdir(exist_ok=True)
-        argv = [PY, "-m", "MAVProxy.mavproxy", f"--master=udpout:127.0.0.1:{port}", "--mav20", "--no-state",
-                "--default-modules=wp,rally", "--source-system=255", "--source-component=230"]
-        self.p = subprocess.Popen(argv, cwd=tmp, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
-                                  stderr=subprocess.STDOUT, text=True,
-                                  env={**os.environ, "HOME": str(home), "MAVLINK20": "1", "PYTHONUNBUFFERED": "1"})
-        self.lines: list[str] = []
-        self._q: queue.Queue = queue.Queue()
-        self._t = threading.Thread(target=self._read, daemon=True)
-        self._t.start()
-
-    def _read(self) -> None:
-        for line in self.p.stdout:
-            self._q.put(line)
-
-    def send(self, *commands: str) -> None:
-        self.p.stdin.write("".join(c + "\n" for c in commands))
-        self.p.stdin.flush()
-
-    def expect(self, pattern: str, timeout_s: float) -> re.Match:
-        end = time.monotonic() + timeout_s
-        while time.monotonic() < end:
-            try:
-                line = self._q.get(timeout=0.05)
-            except queue.Empty:
-                assert self.p.poll() is None, "MAVProxy exited:\n" + "".join(self.lines)
-                continue
-            self.lines.append(line)
-            m = re.search(pattern, line)
-            if m:
-                return m
-        raise AssertionError(f"MAVProxy printed no /{pattern}/ within {timeout_s} s:\n" + "".join(self.lines[-30:]))
+        super().__init__(tmp, port, "wp,rally")
 
     def listed(self, n: int, timeout_s: float) -> list[tuple]:
         """The next ``n`` item lines of a `wp list` / `rally list`: (command, frame, lat, lon, alt)."""
@@ -172,24 +137,6 @@ class MavProxy:
             m = self.expect(LIST_LINE.pattern, timeout_s)
             out.append((int(m[1]), int(m[2]), float(m[3]), float(m[4]), float(m[5])))
         return out
-
-    def close(self) -> None:
-        if self.p.poll() is None:
-            try:
-                self.send("exit")
-                self.p.stdin.close()
-            except OSError:
-                pass
-            try:
-                self.p.wait(5)
-            except subprocess.TimeoutExpired:
-                self.p.terminate()
-                try:
-                    self.p.wait(5)
-                except subprocess.TimeoutExpired:
-                    self.p.kill()
-                    self.p.wait(5)
-        self._t.join(2)
 
 
 @pytest.fixture(scope="module")
