@@ -201,7 +201,7 @@ class FlightManager:
     def _start_mission(self, time_us: int, pose: VehiclePose) -> None:
         if self.nav_items:
             steps = steps_from_items(self.nav_items, self.home, self.mission, self.helix_seq)
-            plan = build_plan(steps, pose.pos_w_m, pose.yaw_rad, self.options, self.offset_m)
+            plan = build_plan(steps, pose.pos_w_m, pose.yaw_rad, self.options, self.offset_m, self.rally_w_m)
         elif self.mission is not None and pose.on_ground and (self.takeoff or self.land):
             steps = hexafleet_steps(self.mission, self.helix_seq, self.takeoff, self.land)
             plan = build_plan(steps, pose.pos_w_m, pose.yaw_rad, self.options, self.offset_m)

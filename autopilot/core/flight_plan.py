@@ -59,6 +59,11 @@ class RefState(NamedTuple):
     yaw_acc_rps2: float
 
 
+def nearest_horizontal(pos_m, points) -> int:
+    """Index of the point of ``points`` nearest to ``pos_m`` in (x, y) (the first of equals)."""
+    return min(range(len(points)), key=lambda k: math.hypot(points[k][0] - pos_m[0], points[k][1] - pos_m[1]))
+
+
 def rest_state(pos_m: Vec3, yaw_rad: float) -> RefState:
     """At rest at ``pos_m`` with heading ``yaw_rad``."""
     return RefState((float(pos_m[0]), float(pos_m[1]), float(pos_m[2])), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0),

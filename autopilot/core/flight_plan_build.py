@@ -31,7 +31,7 @@ from dataclasses import dataclass
 from typing import NamedTuple, Sequence, Union
 
 from autopilot.core.flight_plan import (BlendMargin, FlightPlan, FlightPlanError, HelixSegment, PolySegment,
-                                        RefState, TransitMargin, Vec3, rest_state)
+                                        RefState, TransitMargin, Vec3, nearest_horizontal, rest_state)
 from contracts.mission import Mission
 
 
@@ -104,7 +104,8 @@ class LandStep(NamedTuple):
 
 
 class ReturnStep(NamedTuple):
-    """Return over the launch point at the current altitude, then land."""
+    """Return over the nearest of the launch point and the rally points (build_plan) at the
+    current altitude, then land."""
 
     seq: int | None = None
 
@@ -137,7 +138,8 @@ def helix_exit_end(helix: HelixSegment, entry_s: float) -> RefState:
 
 
 class _Builder:
-    def __init__(self, start: RefState, opt: PlanOptions, offset_m: Vec3, launch_local: Vec3) -> None:
+    def __init__(self, start: RefState, opt: PlanOptions, offset_m: Vec3, launch_local: Vec3,
+                 rally_local: Sequence[Vec3] = ()) -> None:
         self.opt = opt
         self.off = offset_m
         self.cur = start
@@ -150,6 +152,7 @@ class _Builder:
         self.helix_t: float | None = None
         self.landed = False
         self.launch = launch_local
+        self.returns = [launch_local, *rally_local]   # where a ReturnStep may go: launch, rally points
         self.ground = opt.ground_z_m - offset_m[2]
         self.transit = TransitMargin(opt.transit_margin_m)
 
@@ -286,7 +289,7 @@ class _Builder:
         elif isinstance(st, LandStep):
             self.land(st)
         elif isinstance(st, ReturnStep):
-            x, y, _ = self.launch
+            x, y, _ = self.returns[nearest_horizontal(self.cur.pos_m, self.returns)]
             self.line("return", (x, y, self.cur.pos_m[2]), self.cruise)
             self.land(LandStep(None, st.seq))
         elif isinstance(st, SpeedStep):
@@ -302,15 +305,18 @@ class _Builder:
 
 
 def build_plan(steps: Sequence[Step], rest_pos_w_m: Vec3, rest_yaw_rad: float,
-               options: PlanOptions = PlanOptions(), offset_m: Vec3 = (0.0, 0.0, 0.0)) -> FlightPlan:
+               options: PlanOptions = PlanOptions(), offset_m: Vec3 = (0.0, 0.0, 0.0),
+               rally_w_m: Sequence[Vec3] = ()) -> FlightPlan:
     """The plan that flies ``steps`` in order from rest at ``rest_pos_w_m`` (W, with offset) and
     heading ``rest_yaw_rad``; plan time 0 = helix start if the steps contain a helix, else the
-    start. The launch point (for ReturnStep) is the rest position."""
+    start. A ReturnStep goes to the nearest (from where it starts) of the launch point (the rest
+    position) and the rally points ``rally_w_m`` (W), PX4's RTL_TYPE 0."""
     if not steps:
         raise FlightPlanError("no flight steps")
     off = (float(offset_m[0]), float(offset_m[1]), float(offset_m[2]))
     start = rest_state((rest_pos_w_m[0] - off[0], rest_pos_w_m[1] - off[1], rest_pos_w_m[2] - off[2]), rest_yaw_rad)
-    b = _Builder(start, options, off, start.pos_m)
+    rally = [(r[0] - off[0], r[1] - off[1], r[2] - off[2]) for r in rally_w_m]
+    b = _Builder(start, options, off, start.pos_m, rally)
     for k, st in enumerate(steps):
         b.step(st, steps[k + 1] if k + 1 < len(steps) else None)
     if not b.segs:

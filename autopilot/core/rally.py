@@ -9,10 +9,9 @@ point's altitude is not used: the return transits at the current altitude and la
 """
 from __future__ import annotations
 
-import math
 from typing import Any, Sequence
 
-from autopilot.core.flight_plan import FlightPlanError, Vec3
+from autopilot.core.flight_plan import FlightPlanError, Vec3, nearest_horizontal
 from autopilot.core.nav_plan import GeoHome, item_position_w
 
 CMD_RALLY_POINT = 5100
@@ -31,10 +30,7 @@ def rally_from_items(items: Sequence[Any], origin: GeoHome) -> tuple[Vec3, ...]:
 def return_target(pos_w_m: Sequence[float], home_w_m: Sequence[float],
                   rally_w_m: Sequence[Sequence[float]]) -> tuple[Vec3, int | None]:
     """(target, rally index or None for home): the nearest safe point horizontally (module rule)."""
-    best = (float(home_w_m[0]), float(home_w_m[1]), float(home_w_m[2]))
-    best_d, which = math.hypot(pos_w_m[0] - best[0], pos_w_m[1] - best[1]), None
-    for k, r in enumerate(rally_w_m):
-        d = math.hypot(pos_w_m[0] - r[0], pos_w_m[1] - r[1])
-        if d < best_d:
-            best, best_d, which = (float(r[0]), float(r[1]), float(r[2])), d, k
-    return best, which
+    points = [tuple(home_w_m), *(tuple(r) for r in rally_w_m)]
+    k = nearest_horizontal(pos_w_m, points)
+    p = points[k]
+    return (float(p[0]), float(p[1]), float(p[2])), (None if k == 0 else k - 1)

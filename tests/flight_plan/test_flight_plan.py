@@ -208,3 +208,18 @@ def test_bad_options_and_plans_are_loud():
         build_plan([LandStep(), WaypointStep((1.0, 0.0, 1.0))], (0.0, 0.0, 2.0), 0.0)
     with pytest.raises(FlightPlanError, match="not above the ground"):
         build_plan([TakeoffStep(0.05)], (0.0, 0.0, 0.0), 0.0)
+
+
+def test_a_return_item_goes_to_the_nearest_of_launch_and_rally_points():
+    """NAV_RETURN_TO_LAUNCH in a mission: PX4's RTL_TYPE 0, the nearest safe point from where the
+    return starts (horizontally), at the current altitude, then the landing there."""
+    steps = [TakeoffStep(3.0, 0), WaypointStep((20.0, 0.0, 3.0), 0.0, 1), ReturnStep(2)]
+    opt = PlanOptions(spinup_s=0.0)
+    far = build_plan(steps, (0.0, 0.0, 0.0), 0.0, opt, rally_w_m=((-40.0, 0.0, 0.0),))
+    near = build_plan(steps, (0.0, 0.0, 0.0), 0.0, opt, rally_w_m=((-40.0, 0.0, 0.0), (18.0, 5.0, 0.0)))
+    for plan, xy in ((far, (0.0, 0.0)), (near, (18.0, 5.0))):
+        end = plan.state(plan.end_s)
+        np.testing.assert_allclose(end.pos_m[:2], xy, atol=1e-9)
+        assert end.pos_m[2] < 0.0                               # landed (pressed just under the ground)
+        ret = [s for s in plan.segments if s.label == "return"]
+        assert ret and all(abs(s.state(s.start_s + 0.5 * s.duration_s).pos_m[2] - 3.0) < 1e-9 for s in ret)
