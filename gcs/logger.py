@@ -11,8 +11,8 @@ link-loss failsafe) and downloads the vehicle's plan on its first heartbeat and 
 changes, so the plan's MISSION_ITEM_INT frames are in the log for ``hexa-gcs report``. Its
 MAVLink identity is 255/MAV_COMP_ID_LOG (155), not the 255/190 of ``hexa-gcs upload``, so an
 upload running at the same time never takes the logger's answers for its own. With a signing
-key it signs what it sends; what it logs is every frame as it came, signature and all (the key
-itself is never written).
+key it signs what it sends and acts (plan downloads, heartbeats) only on frames that verify with
+it; what it logs is every frame as it came, signature and all (the key itself is never written).
 """
 from __future__ import annotations
 
@@ -23,6 +23,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from contracts.ground.dialect import Message, mavlink2
+from contracts.ground.signing import SigningVerifier
 from gcs.link import HEARTBEAT_PERIOD_S, FrameParser, Signer, gcs_heartbeat
 from gcs.mission_client import GCS_SYSID, ClientState, MissionClient
 from gcs.tlog import TlogWriter
@@ -55,6 +56,7 @@ class FleetLogger:
         self.sock.bind((listen_host, listen_port))
         self.sock.setblocking(False)
         self._signer = Signer(GCS_SYSID, LOGGER_COMPID, signing_key)
+        self._verifier = SigningVerifier(signing_key) if signing_key is not None else None
         self._parsers: dict[tuple[str, int], FrameParser] = {}
         self.vehicles: dict[int, _VehicleLog] = {}
 
@@ -89,9 +91,12 @@ class FleetLogger:
         self._send(v, v.client.start_download(now_s).messages)
 
     def _on_message(self, v: _VehicleLog, msg: Message, now_s: float) -> None:
-        v.writer.write(v.stamper.stamp(msg), bytes(msg.get_msgbuf()), time.time_ns() // 1000)
+        raw = bytes(msg.get_msgbuf())
+        v.writer.write(v.stamper.stamp(msg), raw, time.time_ns() // 1000)
         if msg.get_srcComponent() != 1:
             return
+        if self._verifier is not None and not self._verifier.check(raw, time.time()).passes:
+            return                   # logged as it came, but not believed (a forged plan item, say)
         kind = msg.get_type()
         if kind == "HEARTBEAT" and v.downloads == 0:
             v.next_heartbeat_s = 0.0

@@ -595,7 +595,8 @@ def test_hexa_gcs_log_keeps_signatures_and_never_the_key(keyed, tmp_path, capsys
             if not tl.exists():
                 return False
             ids = [f[7] | f[8] << 8 | f[9] << 16 for _, f in read_records(tl)]
-            return ids.count(M.MAVLINK_MSG_ID_MISSION_ITEM_INT) >= 16 and M.MAVLINK_MSG_ID_ATTITUDE in ids
+            return (ids.count(M.MAVLINK_MSG_ID_MISSION_ITEM_INT) >= 16 and M.MAVLINK_MSG_ID_ATTITUDE in ids
+                    and len(ids) > 50)
         # the logger downloads the plan with signed requests: its items in the log show it is heard
         wait_for(plan_logged, 20, "the keyed logger's tlog to hold the plan's 16 MISSION_ITEM_INT")
     finally:
@@ -623,3 +624,26 @@ def test_hexa_gcs_log_keeps_signatures_and_never_the_key(keyed, tmp_path, capsys
     row = out.strip().splitlines()[1].split()
     assert row[0] == "1" and int(row[1]) == len(recs), out
 
+
+
+def test_a_keyed_logger_logs_everything_but_acts_only_on_verified_frames(tmp_path):
+    """hexa-gcs log --signing-key: an unsigned HEARTBEAT is logged as it came but starts no plan
+    download (a forged vehicle cannot feed it a plan); a signed one does."""
+    from gcs.logger import FleetLogger
+    from gcs_harness import free_port
+    port = free_port()
+    logger = FleetLogger(tmp_path / "logs", "127.0.0.1", port, signing_key=KEY)
+    fake = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    try:
+        fake.bind(("127.0.0.1", 0))
+        hb = M.MAVLink_heartbeat_message(M.MAV_TYPE_HEXAROTOR, M.MAV_AUTOPILOT_GENERIC, 0, 0, M.MAV_STATE_STANDBY, 3)
+        for key in (None, KEY):
+            tx = M.MAVLink(None, srcSystem=9, srcComponent=1)
+            sign_with(tx, key, 0)
+            fake.sendto(pack_signed(hb, tx, SigningClock(), time.time()), ("127.0.0.1", port))
+            logger.step(0.5)
+            assert logger.vehicles[9].downloads == (0 if key is None else 1), key
+        assert logger.vehicles[9].writer.records == 2           # both logged as they came
+    finally:
+        fake.close()
+        logger.close()
