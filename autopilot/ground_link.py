@@ -20,6 +20,7 @@ on this thread's wall clock; LinkLost / LinkRegained go to the flight loop with 
 from __future__ import annotations
 
 import collections
+import math
 import select
 import socket
 import sys
@@ -485,9 +486,10 @@ class GroundLink:
                 due = p.next_due.get(mid, 0.0)
                 if now < due:
                     continue
-                # the next slot one interval after this one (no drift from the loop's lateness), or
-                # one interval from now after a stall
-                p.next_due[mid] = due + interval if now - due < interval else now + interval
+                # the next slot of this message's grid (no drift from the loop's lateness; after a stall
+                # the missed slots are skipped, not sent in a burst): streams with commensurate
+                # intervals keep meeting in the same pass, so they share a snapshot and a stamp
+                p.next_due[mid] = due + (math.floor((now - due) / interval) + 1) * interval
                 if mid not in made:
                     if mid == M.MAVLINK_MSG_ID_MISSION_CURRENT:
                         made[mid] = [self.missions.mission_current()]

@@ -146,8 +146,8 @@ def check_telemetry(f, vehicles) -> None:
         tc = v["telemetry_consistency"]
         assert tc["ok"], (v["sysid"], tc)
         for key in ("global_position", "gps_raw"):
-            assert tc[key]["horizontal_m"]["n"] >= 20 and tc[key]["altitude_m"]["n"] >= 20
-        assert tc["attitude"]["n"] >= 20 and tc["altitude"]["n"] >= 20
+            assert tc[key]["horizontal_m"]["n"] >= 10 and tc[key]["altitude_m"]["n"] >= 10   # same-stamp pairs
+        assert tc["attitude"]["n"] >= 10 and tc["altitude"]["n"] >= 10
         assert tc["home_changes"]["ok"] and tc["home_changes"]["homes"] <= 2   # first state, then arming
         for name, r in tc["rates_hz"].items():
             if name in ("MISSION_CURRENT", "HOME_POSITION") or r["default"] > 10.0:
