@@ -1,5 +1,4 @@
 """FlightManager (autopilot/flight_manager.py) on sim time, driven with hand-made poses."""
-import dataclasses
 from pathlib import Path
 
 import numpy as np

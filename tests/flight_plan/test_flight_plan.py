@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from autopilot.core.flight_plan import (BlendMargin, FlightPlanError, HelixSegment, PolySegment, quintic_coeffs,
+from autopilot.core.flight_plan import (BlendMargin, FlightPlanError, HelixSegment, quintic_coeffs,
                                         smoothstep5)
 from autopilot.core.flight_plan_build import (LandStep, PlanOptions, ReturnStep, SpeedStep, TakeoffStep,
                                               WaypointStep, build_plan, helix_only_plan, hexafleet_steps, stop_plan)
