@@ -102,11 +102,6 @@ class FlightManager:
     _was_armed: bool = False
 
     @property
-    def launch_w_m(self) -> Vec3 | None:
-        """Where the mission or take-off in force started (home; None before the first)."""
-        return self._launch_w
-
-    @property
     def flying_mission(self) -> bool:
         return self.mode is FlightMode.MISSION and self.plan is not None and not self.done
 

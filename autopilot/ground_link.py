@@ -45,6 +45,7 @@ from contracts.ground.mission_transfer import FENCE, MISSION, RALLY
 from contracts.ground.modes import FlightMode
 from contracts.ground.signing import SigningClock, SigningVerifier, Verdict, pack_signed, sign_with
 from contracts.ground.step import Step, statustext
+from contracts.ground.telemetry_rates import DEFAULT_INTERVALS_S
 from contracts.mission import Mission
 from contracts.mission_check import vehicle_inside_envelope
 
@@ -53,16 +54,6 @@ MAX_DATAGRAMS_PER_S = 2000.0
 PEER_TIMEOUT_S = 10.0
 UID_BASE = 0x4845584100000000  # "HEXA" + sysid
 
-#: default telemetry intervals [s] (GROUND_LINK.md)
-DEFAULT_INTERVALS_S = {
-    M.MAVLINK_MSG_ID_HEARTBEAT: 1.0, M.MAVLINK_MSG_ID_SYS_STATUS: 1.0, M.MAVLINK_MSG_ID_ATTITUDE: 0.05,
-    M.MAVLINK_MSG_ID_LOCAL_POSITION_NED: 0.05, M.MAVLINK_MSG_ID_GLOBAL_POSITION_INT: 0.2,
-    M.MAVLINK_MSG_ID_MISSION_CURRENT: 1.0, M.MAVLINK_MSG_ID_EXTENDED_SYS_STATE: 1.0,
-    M.MAVLINK_MSG_ID_NAMED_VALUE_FLOAT: 0.2, M.MAVLINK_MSG_ID_NAMED_VALUE_INT: 0.2,
-    M.MAVLINK_MSG_ID_FENCE_STATUS: 1.0, M.MAVLINK_MSG_ID_GPS_RAW_INT: 0.2,
-    M.MAVLINK_MSG_ID_ATTITUDE_QUATERNION: 0.1, M.MAVLINK_MSG_ID_VFR_HUD: 0.25, M.MAVLINK_MSG_ID_ALTITUDE: 0.1,
-    M.MAVLINK_MSG_ID_HOME_POSITION: 2.0, M.MAVLINK_MSG_ID_BATTERY_STATUS: 1.0,
-}
 
 
 @dataclass(frozen=True)
@@ -92,8 +83,7 @@ class _Port:
     """One UDP socket of the link with its MAVLink sender and the peers that talked to it."""
 
     def __init__(self, name: str, host: str, local: int, remote: int, sysid: int,
-                 pack: Callable[[object, object], bytes] | None = None, link_id: int = 0,
-                 key: bytes | None = None) -> None:
+                 pack: Callable[[object, object], bytes], link_id: int, key: bytes | None) -> None:
         self.name = name
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         try:
@@ -107,7 +97,7 @@ class _Port:
         self.peers: dict[tuple[str, int], float] = {}
         self.tx = M.MAVLink(None, srcSystem=sysid, srcComponent=1)
         sign_with(self.tx, key, link_id)
-        self._pack = pack or (lambda msg, tx: msg.pack(tx))
+        self._pack = pack
 
     def send(self, msg, addr) -> None:
         try:
@@ -271,9 +261,9 @@ class GroundLink:
             return "no state from the simulator yet"
         if not s.link_ok:
             return "the lockstep link to the simulator is down"
-        breach = self.fence.breach(s.pos_w_m, None)
-        if breach is not None:
-            return f"geofence: {breach.reason}"
+        fence = self.fence.arming_problem(s.pos_w_m)   # this link's fence: fresh even before the flight loop has it
+        if fence is not None:
+            return fence
         if s.arm_block is not None:
             return s.arm_block
         # a vehicle on the ground that can take off flies into its envelope (flight plan): no check

@@ -280,7 +280,8 @@ def run_vehicle(client: LockstepClient, bus, cfg: VehicleControllerConfig, graph
                                      flight.home_w_m, sum(out.actuators) / 6.0 if cfg.mode == "cascade" else 0.0,
                                      tick.battery,
                                      failsafes.arming_problem(tick.pos_w_m, tick.battery.remaining_frac)
-                                     if failsafes is not None and tick.battery is not None else None,
+                                     if failsafes is not None and tick.battery is not None and not flight.armed
+                                     else None,   # only read to arm: not computed in flight
                                      failsafes.battery_level if failsafes is not None else 0)
             if ticks == 0:
                 print(f"hexa-autopilot {sysid}: ground link ready (first state at t_sim = {tick.time_us / 1e6:.3f} s)",

@@ -23,15 +23,11 @@ from typing import Any
 
 import numpy as np
 
-from gcs.tlog_load import VehicleLog
+from contracts.ground.telemetry_rates import default_rates_hz
+from gcs.tlog_load import RAW_TYPES, VehicleLog
 
 EARTH_RADIUS_M = 6378137.0
 LATLON_STEP_M = EARTH_RADIUS_M * math.radians(1e-7)   # one unit of lat * 1e7 [m] (~1.1 cm)
-#: documented default rates [Hz] (autopilot/ground_link.py DEFAULT_INTERVALS_S)
-DEFAULT_RATES_HZ = {"HEARTBEAT": 1.0, "SYS_STATUS": 1.0, "ATTITUDE": 20.0, "ATTITUDE_QUATERNION": 10.0,
-                    "LOCAL_POSITION_NED": 20.0, "GLOBAL_POSITION_INT": 5.0, "GPS_RAW_INT": 5.0, "VFR_HUD": 4.0,
-                    "ALTITUDE": 10.0, "HOME_POSITION": 0.5, "EXTENDED_SYS_STATE": 1.0, "MISSION_CURRENT": 1.0,
-                    "BATTERY_STATUS": 1.0}
 
 
 def _local(log: VehicleLog) -> dict[float, Any]:
@@ -152,7 +148,7 @@ def telemetry_consistency(log: VehicleLog) -> dict[str, Any]:
     span = float(log.wall_s[-1] - log.wall_s[0]) if len(log.wall_s) > 1 else 0.0
     if span > 0:
         out["rates_hz"] = {k: {"measured": len(log.raw.get(k, [])) / span, "default": r}
-                           for k, r in DEFAULT_RATES_HZ.items()}
+                           for k, r in default_rates_hz().items() if k in RAW_TYPES}
     checks = [v for k, v in out.items() if isinstance(v, dict) and "ok" in v]
     checks += [v for k in ("global_position", "gps_raw") if k in out for v in out[k].values()]
     out["ok"] = all(c["ok"] for c in checks if c.get("n", 1)) and "home_one_point" in out

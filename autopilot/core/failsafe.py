@@ -156,11 +156,10 @@ class Failsafes:
 
     def arming_problem(self, pos_w_m: Sequence[float], battery_frac: float | None = None) -> str | None:
         """Why the vehicle may not arm here (a fence zone breached, the battery at or below
-        BAT_CRIT_THR), or None. The distance limits are about home, which arming sets here:
-        they cannot be breached at arming."""
-        b = self.fence.breach(pos_w_m, None)
-        if b is not None:
-            return f"geofence: {b.reason}"
+        BAT_CRIT_THR), or None."""
+        fence = self.fence.arming_problem(pos_w_m)
+        if fence is not None:
+            return fence
         if battery_frac is not None and battery_frac <= self.params.bat_crit_frac:
             return (f"battery critical: {100 * battery_frac:.0f} % remaining (BAT_CRIT_THR "
                     f"{100 * self.params.bat_crit_frac:.0f} %)")

@@ -120,6 +120,12 @@ class Geofence:
                 return Breach(BREACH_BOUNDARY, f"{d:.1f} m from home > GF_MAX_HOR_DIST {max_hor_m:g} m")
         return None
 
+    def arming_problem(self, pos_w_m: Sequence[float]) -> str | None:
+        """Why a vehicle at ``pos_w_m`` may not arm (a zone breached), or None. The distance
+        limits are about home, which arming sets there: they cannot be breached at arming."""
+        b = self.breach(pos_w_m, None)
+        return None if b is None else f"geofence: {b.reason}"
+
 
 NO_FENCE = Geofence()
 

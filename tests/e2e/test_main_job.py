@@ -150,8 +150,8 @@ def check_telemetry(f, vehicles) -> None:
         assert tc["attitude"]["n"] >= 10 and tc["altitude"]["n"] >= 10
         assert tc["home_changes"]["ok"] and tc["home_changes"]["homes"] <= 2   # first state, then arming
         for name, r in tc["rates_hz"].items():
-            if name in ("MISSION_CURRENT", "HOME_POSITION") or r["default"] > 10.0:
-                continue   # also on change; 20 Hz streams share the link thread with the rest
+            if name in ("MISSION_CURRENT", "HOME_POSITION", "FENCE_STATUS") or r["default"] > 10.0:
+                continue   # also on change / only with a fence; 20 Hz streams share the link thread
             assert 0.6 * r["default"] <= r["measured"] <= 1.3 * r["default"], (v["sysid"], name, r)
         log = load_vehicle_log(v["file"])
         spawn = scen["vehicles"][v["sysid"] - 1]["position_m"]
