@@ -145,9 +145,15 @@ def run(argv: list[str] | None) -> int:
         if scenario.mode == "cascade":  # the decoupled paper loop has no attitude loop to outrun
             from autopilot.core.envelope_feasibility import envelope_problem
 
+            checked = {}   # (mission, params) -> reason: both immutable, the check depends on nothing else
+
             def envelope_check(m):
                 p = view["params"]
-                return envelope_problem(m, p, p.rates.outer_divisor * scenario.fleet.dt_s)
+                key = (id(m), id(p))
+                if checked.get("key") != key:
+                    checked.update(key=key, held=(m, p),  # held: the ids stay theirs while cached
+                                   reason=envelope_problem(m, p, p.rates.outer_divisor * scenario.fleet.dt_s))
+                return checked["reason"]
 
         key_file = a.signing_key or sitl.signing_key_file
         signing_key = None

@@ -495,7 +495,10 @@ class GroundLink:
         if now - self._load_t >= 1.0:   # the process's CPU share over the last second or more
             self._load = int(round(1000.0 * (cpu - self._load_cpu) / (now - self._load_t)))
             self._load_t, self._load_cpu = now, cpu
-        if now >= self._prearm_due:     # the arm check (envelope check included) once a second, for SYS_STATUS
+        # the arm check (envelope check included) for SYS_STATUS's PREARM bit: once a second while
+        # disarmed; armed, the bit keeps the verdict the vehicle armed on
+        s = self.snapshot
+        if now >= self._prearm_due and not (s is not None and s.armed):
             self._prearm_ok, self._prearm_due = self._arm_check() is None, now + 1.0
         return LinkFigures(self.dropped_frames + self.flood_dropped, sum(self.signing_rejected.values()),
                            self._load, self._prearm_ok, self.cfg.ground_contact)
