@@ -1,6 +1,13 @@
 """The SITL fleet launcher: a Zenoh router, the simulator and N autopilots, started in that
 order, watched, and stopped in reverse order (autopilots, simulator, router).
 
+Autopilots (Linux): forked from one fork server per launch (``autopilot/fork_server.py``), which
+imports the autopilot stack and loads its compiled code once instead of once per vehicle.
+The launcher makes itself a child subreaper while the server forks, so every vehicle is the
+launcher's own child (its own pid, waited for, signalled and reported as if started here),
+and the server exits once the fleet is forked. Elsewhere, or with
+``LaunchConfig.fork_server=False``, each autopilot is its own ``python -m autopilot.cli``.
+
 Run folder: every process's log (``router.log``, ``sim.log``, ``autopilot-<sysid>.log``) and
 run records (``sim.npz``, ``autopilot-<sysid>.npz``) from which the report is built. If any
 child dies before the simulator ends the run, the launcher names it and its exit status,
@@ -13,17 +20,22 @@ message crosses the router process.
 """
 from __future__ import annotations
 
+import ctypes
+import json
+import os
 import re
 import signal
 import socket
+import subprocess
 import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
 
+from autopilot.fork_server import TITLE_ROOM, wait_line
 from contracts.config_error import ConfigError
 from contracts.scenario import Scenario
-from fleet.processes import Child, child_env, exit_description, wait_until
+from fleet.processes import Child, _die_with_parent, child_env, exit_description, wait_until
 
 START_TIMEOUT_S = 30.0
 
@@ -47,6 +59,119 @@ class LaunchConfig:
     python: str = sys.executable
     autopilot_args: tuple[str, ...] = ()  # appended to every hexa-autopilot argv, e.g. ("--ground", ...)
     bus_mode: str | None = None   # "peer" | "client"; None: the scenario's sitl.bus_mode
+    fork_server: bool = True      # autopilots forked from a warm fork server (Linux); False: one exec each
+
+
+_PR_SET_CHILD_SUBREAPER = 36
+_PR_GET_CHILD_SUBREAPER = 37
+
+
+def _subreaper(on: int | None) -> int | None:
+    """Set this process's child-subreaper flag; returns the previous value (None: unsupported)."""
+    if sys.platform != "linux":
+        return None
+    try:
+        prctl = ctypes.CDLL(None, use_errno=True).prctl
+    except (OSError, AttributeError):
+        return None
+    was = ctypes.c_int(0)
+    if prctl(_PR_GET_CHILD_SUBREAPER, ctypes.byref(was), 0, 0, 0) != 0:
+        return None
+    if on is not None and prctl(_PR_SET_CHILD_SUBREAPER, int(on), 0, 0, 0) != 0:
+        return None
+    return was.value
+
+
+class ForkedProc:
+    """Popen-like handle of a vehicle the fork server forked. It is a child of this process
+    (re-parented here while this process was a child subreaper), so ``waitpid`` gives its exit
+    status and its pid cannot be reused before it is waited for: signalling it is as safe as a
+    Popen's. ``returncode`` follows Popen: the exit status, or -N when killed by signal N."""
+
+    def __init__(self, pid: int, args: list[str]) -> None:
+        self.pid = pid
+        self.args = args
+        self.returncode: int | None = None
+
+    def poll(self) -> int | None:
+        if self.returncode is None:
+            try:
+                pid, status = os.waitpid(self.pid, os.WNOHANG)
+            except ChildProcessError:  # waited for elsewhere: the status is lost
+                self.returncode = 255
+                return self.returncode
+            if pid:
+                self.returncode = os.waitstatus_to_exitcode(status)
+        return self.returncode
+
+    def wait(self, timeout: float | None = None) -> int:
+        deadline = None if timeout is None else time.monotonic() + timeout
+        while self.poll() is None:
+            if deadline is not None and time.monotonic() >= deadline:
+                raise subprocess.TimeoutExpired(self.args, timeout)
+            time.sleep(0.005)
+        return self.returncode
+
+    def send_signal(self, sig: int) -> None:
+        if self.poll() is None:
+            os.kill(self.pid, sig)
+
+    def terminate(self) -> None:
+        self.send_signal(signal.SIGTERM)
+
+    def kill(self) -> None:
+        self.send_signal(signal.SIGKILL)
+
+
+class ForkServer(Child):
+    """The fork server process: requests on its stdin, replies on its stdout, log on stderr."""
+
+    def start(self, env: dict[str, str] | None = None) -> "ForkServer":
+        self._log = open(self.log_path, "wb")
+        self.proc = subprocess.Popen(self.argv, stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=self._log,
+                                     preexec_fn=_die_with_parent, env=env)
+        self._buf = bytearray()
+        return self
+
+    def _failure(self, what: str) -> FleetFailure:
+        code = self.poll()
+        if code is not None:
+            return FleetFailure(f"{self.name} (pid {self.pid}) died: {exit_description(code)}: {self.log_tail()}")
+        return FleetFailure(f"{self.name} (pid {self.pid}) {what}: {self.log_tail()}")
+
+    def wait_ready(self, timeout_s: float) -> dict:
+        msg = wait_line(self.proc.stdout.fileno(), self._buf, timeout_s)
+        if not msg or not msg.get("ready"):
+            raise self._failure(f"not ready within {timeout_s} s")
+        return msg
+
+    def spawn(self, child: Child, timeout_s: float) -> ForkedProc:
+        """Fork ``child`` (argv ``python -m autopilot.cli ARGS``) from the server."""
+        req = {"argv": child.argv[3:], "title": child.argv, "log": str(child.log_path), "parent": os.getpid()}
+        try:
+            self.proc.stdin.write((json.dumps(req) + "\n").encode())
+            self.proc.stdin.flush()
+        except OSError:
+            raise self._failure("does not take requests") from None
+        msg = wait_line(self.proc.stdout.fileno(), self._buf, timeout_s)
+        if not msg or "pid" not in msg:
+            raise self._failure(f"did not fork {child.name}: {(msg or {}).get('error', f'no answer in {timeout_s} s')}")
+        return ForkedProc(int(msg["pid"]), child.argv)
+
+    def finish(self, timeout_s: float = 5.0) -> None:
+        """End of requests: the server exits; wait for it (then terminate -> kill)."""
+        if self.proc is None:
+            return
+        try:
+            self.proc.stdin.close()
+        except OSError:
+            pass
+        try:
+            self.proc.wait(timeout_s)
+        except subprocess.TimeoutExpired:
+            pass
+        self.stop(1.0)
+        self.proc.stdout.close()
 
 
 class FleetLauncher:
@@ -88,6 +213,9 @@ class FleetLauncher:
                 argv += ["--set", ov]
             argv += list(cfg.autopilot_args)
             self.autopilots.append(Child(f"autopilot sysid {i + 1}", argv, d / f"autopilot-{i + 1}.log"))
+        self.fork_server = ForkServer("autopilot fork server", [py, "-m", "autopilot.fork_server",
+                                                                 "title-room=" + "." * TITLE_ROOM],
+                                      d / "fork-server.log") if cfg.fork_server else None
         self._stopping = False
         self.launched_at = 0.0
         #: wall seconds from launch until every vehicle answered tick 0 (None until then)
@@ -116,12 +244,32 @@ class FleetLauncher:
             raise FleetFailure(f"zenoh router did not start within {START_TIMEOUT_S} s")
         self._check_alive([self.router])
         self.sim.start(env)
-        for a in self.autopilots:
-            a.start(env)
+        self._start_autopilots(env)
         if not wait_until(lambda: self.sim.log_has("hexa-sim: ready") or self.sim.poll() is not None,
                           START_TIMEOUT_S):
             raise FleetFailure(f"simulator did not start within {START_TIMEOUT_S} s")
         self._check_alive([self.router, self.sim])
+
+    def _start_autopilots(self, env: dict[str, str]) -> None:
+        """Through the fork server when it can be used (Linux: this process can be a child
+        subreaper), else one process each; a fork server that fails is a FleetFailure."""
+        previous = _subreaper(None) if self.fork_server is not None else None
+        if previous is None:
+            for a in self.autopilots:
+                a.start(env)
+            return
+        server = self.fork_server
+        server.start(env)
+        try:
+            server.wait_ready(START_TIMEOUT_S)
+            _subreaper(1)
+            try:
+                for a in self.autopilots:
+                    a.proc = server.spawn(a, START_TIMEOUT_S)
+            finally:
+                _subreaper(previous)
+        finally:
+            server.finish()
 
     def watch(self, progress=None) -> None:
         """Until the simulator ends the run: any child death first is a FleetFailure naming it."""
@@ -174,6 +322,8 @@ class FleetLauncher:
         deadline = time.monotonic() + grace_s
         for a in self.autopilots:
             a.stop(max(0.0, deadline - time.monotonic()))
+        if self.fork_server is not None:
+            self.fork_server.stop(grace_s)
         self.sim.stop(grace_s)
         self.router.stop(grace_s)
 
