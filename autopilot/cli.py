@@ -4,11 +4,15 @@
                    [--router tcp/127.0.0.1:7447] [--bus-mode peer|client] [--bus-listen ENDPOINT]
                    [--record OUT.npz] [--strategy S] [--set NAME=V] [--sched batch|normal]
 
-Connects to the simulator's TCP base_port + I (retrying for --connect-timeout), checks that the
-simulator's plant matches the scenario (rotor vs channel actuators, physics step), joins the
-Zenoh fleet bus (client: all data through the router; peer: direct links to the other vehicles,
-listening on --bus-listen, default an ephemeral loopback port, tcp/127.0.0.1:0), and runs one
-controller tick per lockstep state until the simulator ends the run. Exit codes: 0 the simulator ended the run; 1 a fault (link lost, a
+Joins the Zenoh fleet bus (client: all data through the router; peer: direct links to the other
+vehicles, listening on --bus-listen, default an ephemeral loopback port, tcp/127.0.0.1:0) and
+waits until every in-neighbour's liveliness token is on it (at most --connect-timeout), then
+connects to the simulator's TCP base_port + I (retrying for --connect-timeout), checks that the
+simulator's plant matches the scenario (rotor vs channel actuators, physics step), waits for
+tick 0 (at most --connect-timeout: the simulator starts once every vehicle is connected), and
+runs one controller tick per lockstep state until the simulator ends the run. Bus first: when
+tick 0 comes, every vehicle's links from its in-neighbours are up, so no first message is lost.
+Exit codes: 0 the simulator ended the run; 1 a fault (link lost, a
 neighbour's message missing, no router); 2 a user error (bad file, key or value); 130 interrupted.
 
 --sched batch (the default) puts the process and every thread it starts (zenoh's included) under
@@ -24,6 +28,7 @@ import dataclasses
 import os
 import signal
 import sys
+import time
 
 from contracts.config_error import ConfigError
 
@@ -51,7 +56,9 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--record", help="write this vehicle's per-tick record (.npz) here at the end")
     p.add_argument("--sched", choices=("batch", "normal"), default="batch",
                    help="CPU scheduling policy of this process (default batch: never pre-empts the simulator)")
-    p.add_argument("--connect-timeout", type=float, default=30.0, help="wall seconds to reach the simulator")
+    p.add_argument("--connect-timeout", type=float, default=30.0,
+                   help="wall seconds for each start-up step: the in-neighbours on the bus, reaching the "
+                        "simulator, its tick 0")
     p.add_argument("--neighbour-timeout", type=float, default=5.0,
                    help="wall seconds to wait for a neighbour's announced message")
     g = p.add_argument_group("MAVLink ground link (autopilot/GROUND_LINK.md)")
@@ -78,6 +85,17 @@ def set_batch_scheduling() -> None:
     Lowering one's own policy needs no privilege."""
     if hasattr(os, "sched_setscheduler") and hasattr(os, "SCHED_BATCH"):
         os.sched_setscheduler(0, os.SCHED_BATCH, os.sched_param(0))
+
+
+def wait_for_neighbours(bus, timeout_s: float, poll_s: float = 0.005) -> list[int]:
+    """Wait (wall-clock bounded) until every in-neighbour's liveliness token is on the bus;
+    returns the sysids still missing after ``timeout_s`` (empty: all present)."""
+    deadline = time.monotonic() + timeout_s
+    while True:
+        missing = sorted(set(bus.in_neighbours) - bus.alive_neighbours())
+        if not missing or time.monotonic() >= deadline:
+            return missing
+        time.sleep(poll_s)
 
 
 def _terminate(signum, frame) -> None:
@@ -185,6 +203,24 @@ def run(argv: list[str] | None) -> int:
             print(f"{tag}: ground link signed (MAVLink 2 signing, key from {key_file})", file=sys.stderr, flush=True)
         link.start()
     try:
+        # the bus first: the simulator's tick 0 comes once every vehicle is connected, so by then
+        # each vehicle's links from its in-neighbours are up and no first message is missed
+        fleet_size = scenario.fleet.n_vehicles
+        talks = bool(cfg.in_neighbours) or any(graph.adjacency[j][a.instance] > 0 for j in range(fleet_size))
+        if talks:
+            from autopilot.fleet_bus import BusError, FleetBus
+            try:
+                bus = FleetBus(sitl.fleet_name, sysid, [m + 1 for m in cfg.in_neighbours], routers, bus_listen,
+                               mode=bus_mode)
+            except BusError as err:
+                print(f"{tag}: {err}", file=sys.stderr)
+                return 1
+            missing = wait_for_neighbours(bus, a.connect_timeout)
+            if missing:
+                print(f"{tag}: fleet bus: in-neighbour(s) sysid {', '.join(map(str, missing))} not on the bus "
+                      f"within {a.connect_timeout} s (no liveliness token): not connecting to the simulator",
+                      file=sys.stderr)
+                return 1
         try:
             ann = client.connect()
         except LockstepClientError as err:
@@ -201,16 +237,12 @@ def run(argv: list[str] | None) -> int:
                               f"{cfg.exchange_steps * dt_us} us: refusing to fly")
         if ann.n_vehicles != scenario.fleet.n_vehicles:
             raise ConfigError(f"the simulator runs {ann.n_vehicles} vehicles, the scenario {scenario.fleet.n_vehicles}")
-        fleet_size = scenario.fleet.n_vehicles
-        talks = bool(cfg.in_neighbours) or any(graph.adjacency[j][a.instance] > 0 for j in range(fleet_size))
-        if talks:
-            from autopilot.fleet_bus import BusError, FleetBus
-            try:
-                bus = FleetBus(sitl.fleet_name, sysid, [m + 1 for m in cfg.in_neighbours], routers, bus_listen,
-                               mode=bus_mode)
-            except BusError as err:
-                print(f"{tag}: {err}", file=sys.stderr)
-                return 1
+        # tick 0 comes once the whole fleet is connected (and the simulator has compiled its
+        # kernels): a slow start is waited for as long as connecting, not one receive's bound
+        if not client.wait_readable(a.connect_timeout):
+            print(f"{tag}: no tick 0 from the simulator within {a.connect_timeout} s of connecting",
+                  file=sys.stderr)
+            return 1
         print(f"{tag}: flying ({scenario.mode}, {ann.actuator_mode} actuators, in-neighbours "
               f"{[m + 1 for m in cfg.in_neighbours]}, bus {bus_mode if bus else 'off'})", file=sys.stderr, flush=True)
         try:

@@ -17,6 +17,7 @@ Contract: contracts/LOCKSTEP.md.
 """
 from __future__ import annotations
 
+import select
 import socket
 import struct
 import time
@@ -161,6 +162,15 @@ class LockstepClient:
                                          values["PHYS_DT_US"], values["XCHG_DT_US"], values["N_VEH"],
                                          values["BAT_PER_US"])
         return self.announcement
+
+    def wait_readable(self, timeout_s: float) -> bool:
+        """True once data from the simulator waits to be read (frames already parsed, or a
+        readable socket) within ``timeout_s`` wall seconds. For the start-up wait for tick 0,
+        which the simulator sends only once every vehicle is connected: longer than the bound
+        of one receive."""
+        if self._frames:
+            return True
+        return bool(select.select([self._sock], [], [], max(0.0, timeout_s))[0])
 
     def close(self) -> None:
         if self._sock is not None:

@@ -1,10 +1,14 @@
 """hexa-autopilot as a process (issue 4 acceptance 6-7): a plant of the wrong actuator mode is
 refused at connect time; user errors are one line with exit 2; an unreachable simulator is one
-line with exit 1 within the connect timeout."""
+line with exit 1 within the connect timeout; so is an in-neighbour that never joins the bus, and
+then the vehicle never connects to the simulator (the bus comes first). Vehicle 1 of the paper
+scenario has out-neighbours only: it opens its bus (a router is up) and waits for no one."""
 from __future__ import annotations
 
+import socket
 import subprocess
 import time
+from contextlib import contextmanager
 
 import yaml
 
@@ -23,8 +27,24 @@ def one_line(r: subprocess.CompletedProcess, code: int) -> str:
     return lines[0]
 
 
+@contextmanager
+def router(tmp_path, endpoint: str):
+    r = Proc([PY, "-m", "fleet.zenoh_router", "--listen", endpoint], tmp_path / "router.log")
+    try:
+        wait_for(lambda: "listening" in r.text or r.proc.poll() is not None, 30, "the router's ready line")
+        assert r.proc.poll() is None, r.text
+        yield r
+    finally:
+        r.close()
+
+
 def test_channel_autopilot_refuses_a_rotor_plant(tmp_path, ports):
     p = ports(1)
+    with router(tmp_path, p.router):
+        _refuses_a_rotor_plant(tmp_path, p)
+
+
+def _refuses_a_rotor_plant(tmp_path, p):
     sim = Proc([PY, "-m", "simulator.cli", "--vehicles", "1", "--plant", "rigid", "--base-port", str(p.base),
                 "--connect-timeout", "20"], tmp_path / "sim.log")
     try:
@@ -41,15 +61,38 @@ def test_channel_autopilot_refuses_a_rotor_plant(tmp_path, ports):
         sim.close()
 
 
-def test_unreachable_simulator_is_one_line_exit_1_within_the_timeout(ports):
-    p = ports(1)  # nothing listens there
-    t0 = time.monotonic()
-    r = autopilot("--instance", "0", "--scenario", str(PAPER_SCENARIO), "--base-port", str(p.base),
-                  "--router", p.router, "--connect-timeout", "1.5")
-    took = time.monotonic() - t0
+def test_unreachable_simulator_is_one_line_exit_1_within_the_timeout(tmp_path, ports):
+    p = ports(1)  # no simulator listens there
+    with router(tmp_path, p.router):
+        t0 = time.monotonic()
+        r = autopilot("--instance", "0", "--scenario", str(PAPER_SCENARIO), "--base-port", str(p.base),
+                      "--router", p.router, "--connect-timeout", "1.5")
+        took = time.monotonic() - t0
     line = one_line(r, 1)
     assert f"127.0.0.1:{p.base}" in line and "1.5 s" in line, line
     assert 1.5 <= took < 1.5 + 8.0  # it retried for the timeout, then gave up (+ interpreter start)
+
+
+def test_missing_in_neighbour_is_one_line_exit_1_and_the_simulator_is_never_reached(tmp_path, ports):
+    p = ports(4)
+    with router(tmp_path, p.router), socket.socket() as sim_port:
+        sim_port.bind(("127.0.0.1", p.base + 3))  # vehicle 4's lockstep port: a connect would be queued
+        sim_port.listen(1)
+        sim_port.setblocking(False)
+        t0 = time.monotonic()
+        # UAV4 receives from UAV1 and UAV3 (spec section 6); neither is up
+        r = autopilot("--instance", "3", "--scenario", str(PAPER_SCENARIO), "--base-port", str(p.base),
+                      "--router", p.router, "--connect-timeout", "1.5")
+        took = time.monotonic() - t0
+        line = one_line(r, 1)
+        assert "in-neighbour(s) sysid 1, 3 not on the bus within 1.5 s" in line, line
+        assert 1.5 <= took < 1.5 + 10.0
+        try:
+            sim_port.accept()
+            connected = True
+        except BlockingIOError:
+            connected = False
+        assert not connected, "the autopilot connected to the simulator before its in-neighbours were up"
 
 
 def test_bad_scenario_is_one_line_exit_2(tmp_path):
