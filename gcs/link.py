@@ -2,8 +2,12 @@
 
 Vehicle sysid s listens for ground stations at ``host:gcs_port_base + (s - 1)`` (GROUND_LINK.md,
 PX4's 18570 + i) and answers whoever talks to it, so the GCS sends from one ephemeral local
-port. Frames that do not parse (bad CRC, truncated, unknown id) are dropped and counted in
-``bad_frames``. Time is ``time.monotonic()`` [s]: the sans-I/O clients get it as ``now_s``.
+port. Datagrams are split into frames by gcs/frames.py (as pymavlink's robust parser splits
+them); frames that do not parse (bad CRC, unknown id, bad incompat flags, bytes between frames)
+are dropped and counted in ``bad_frames``. ``recv(timeout_s, wants)`` decodes with pymavlink
+only the frames for which ``wants(frame)`` is true (None: all); the others come back undecoded as
+``gcs.frames.Frame`` (header accessors and time fields), so a command that reads a few kinds
+pays for those alone. Time is ``time.monotonic()`` [s]: the sans-I/O clients get it as ``now_s``.
 
 Signing (``signing_key``): every frame sent is MAVLink 2 signed (link id 0, timestamps from the
 wall clock, never going back: contracts/ground/signing.py), and a received frame counts only if
@@ -31,6 +35,7 @@ from typing import Protocol
 from contracts.ground.dialect import Message, mavlink2
 from contracts.ground.signing import SigningClock, SigningVerifier, Verdict, pack_signed, sign_with
 from contracts.ground.step import Step
+from gcs.frames import Decoder, Frame, FrameReader
 from gcs.mission_client import GCS_COMPID, GCS_SYSID
 
 DEFAULT_HOST = "127.0.0.1"
@@ -66,27 +71,42 @@ class Client(Protocol):
 
 
 class FrameParser:
-    """Parses datagrams from one peer; counts frames that do not parse."""
+    """Frames of the datagrams from one peer; counts the bytes that are not frames (``bad_frames``)."""
 
     def __init__(self) -> None:
-        self._mav = mavlink2.MAVLink(None)
-        self._mav.robust_parsing = True
+        self._reader = FrameReader()
+        self._decoder = Decoder()
         self.bad_frames = 0
 
-    def parse(self, data: bytes) -> list[Message]:
+    def frames(self, data: bytes) -> list[Frame]:
+        """The whole, CRC-correct frames completed by ``data`` (undecoded)."""
+        out = []
+        for f in self._reader.feed(data):
+            if isinstance(f, Frame):
+                out.append(f)
+            else:
+                self.bad_frames += 1
+        return out
+
+    def decode(self, frame: Frame) -> Message | None:
+        """``frame`` decoded by pymavlink; None (counted bad) if pymavlink refuses it."""
         try:
-            msgs = self._mav.parse_buffer(data) or []
+            return self._decoder.decode(frame)
         except (mavlink2.MAVError, struct.error):
             self.bad_frames += 1
-            return []
-        good = []
-        for m in msgs:
-            kind = m.get_type()
-            if kind == "BAD_DATA" or kind.startswith("UNKNOWN"):
-                self.bad_frames += 1
+            return None
+
+    def parse(self, data: bytes, wants: Callable[[Frame], bool] | None = None) -> list[Message | Frame]:
+        """Frames of ``data``: decoded when ``wants(frame)`` (None: every frame), else as they are."""
+        out: list[Message | Frame] = []
+        for f in self.frames(data):
+            if wants is None or wants(f):
+                m = self.decode(f)
+                if m is not None:
+                    out.append(m)
             else:
-                good.append(m)
-        return good
+                out.append(f)
+        return out
 
 
 class GcsLink:
@@ -126,9 +146,10 @@ class GcsLink:
             for s in self.sysids:
                 self.send(s, (gcs_heartbeat(),))
 
-    def recv(self, timeout_s: float) -> list[Message]:
-        """Messages that arrive within ``timeout_s`` [s] (all queued ones after the first)."""
-        out: list[Message] = []
+    def recv(self, timeout_s: float, wants: Callable[[Frame], bool] | None = None) -> list[Message | Frame]:
+        """Messages that arrive within ``timeout_s`` [s] (all queued ones after the first); those
+        ``wants`` declines (None: decode all) as undecoded ``Frame``s."""
+        out: list[Message | Frame] = []
         ready, _, _ = select.select([self.sock], [], [], max(0.0, timeout_s))
         if not ready:
             return out
@@ -139,15 +160,15 @@ class GcsLink:
                 break
             except OSError:       # ICMP port unreachable from a previous send
                 continue
-            parser = self._parsers.setdefault(addr, FrameParser())
-            msgs = parser.parse(data)
+            parser = self._parsers.get(addr) or self._parsers.setdefault(addr, FrameParser())
+            msgs = parser.parse(data, wants)
             if self._verifier is not None:
                 msgs = [m for m in msgs if self._accept(m)]
             self.received += len(msgs)
             out.extend(msgs)
         return out
 
-    def _accept(self, m: Message) -> bool:
+    def _accept(self, m: Message | Frame) -> bool:
         verdict = self._verifier.check(bytes(m.get_msgbuf()), time.time())
         if verdict.passes:
             return True
