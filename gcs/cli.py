@@ -238,7 +238,7 @@ def _status(a: argparse.Namespace, sysids: list[int]) -> int:
     table as soon as every vehicle sent every column (or --wait passed), exit 1 if one sent nothing."""
     from shutil import get_terminal_size
 
-    from gcs.status_table import TableWriter, VehicleRow, fold, format_table, table_lines
+    from gcs.status_table import TableWriter, VehicleRow, fold, format_table, table_lines, wants
     rows = {s: VehicleRow(s) for s in sysids}
     out = TableWriter(sys.stdout, width=lambda: get_terminal_size().columns)
     with _link(a, sysids) as link:
@@ -248,7 +248,7 @@ def _status(a: argparse.Namespace, sysids: list[int]) -> int:
             while True:
                 now = time.monotonic()
                 link.heartbeat(now)
-                for msg in link.recv(0.05):
+                for msg in link.recv(0.05, wants):
                     s = msg.get_srcSystem()
                     if s in rows and msg.get_srcComponent() == 1:
                         rows[s] = fold(rows[s], msg, time.monotonic())
@@ -270,7 +270,7 @@ def _status(a: argparse.Namespace, sysids: list[int]) -> int:
 
 
 def _wait(a: argparse.Namespace, sysids: list[int]) -> int:
-    from gcs.progress import FleetProgress
+    from gcs.progress import FleetProgress, wants
     prog = FleetProgress(sysids)
     with _link(a, sysids) as link:
         start = time.monotonic()
@@ -279,7 +279,7 @@ def _wait(a: argparse.Namespace, sysids: list[int]) -> int:
         while True:
             now = time.monotonic()
             link.heartbeat(now)
-            for msg in link.recv(0.05):
+            for msg in link.recv(0.05, wants):
                 prog.fold(msg, time.monotonic())
             now = time.monotonic()
             gone = prog.silent(now, 3.0, start)

@@ -7,6 +7,21 @@ import math
 from dataclasses import dataclass
 
 from contracts.ground.dialect import Message, mavlink2
+from gcs.frames import Frame
+
+
+_MISSION_CURRENT = mavlink2.MAVLINK_MSG_ID_MISSION_CURRENT
+_NAMED_VALUES = frozenset({mavlink2.MAVLINK_MSG_ID_NAMED_VALUE_FLOAT, mavlink2.MAVLINK_MSG_ID_NAMED_VALUE_INT})
+
+
+def wants(frame: Frame) -> bool:
+    """Whether ``FleetProgress.fold`` reads this frame's fields: MISSION_CURRENT, and NAMED_VALUE_*
+    named T_MIS, EV_* or VIOL_*. Of any other frame it reads only the source and ``time_boot_ms``,
+    so those may be folded undecoded (gcs/frames.py ``Frame``)."""
+    if frame.msgid in _NAMED_VALUES:
+        name = frame.chars("name")
+        return name == b"T_MIS" or name.startswith((b"EV_", b"VIOL_"))
+    return frame.msgid == _MISSION_CURRENT
 
 
 @dataclass
@@ -19,7 +34,7 @@ class FleetProgress:
         self.mission_s = {s: math.nan for s in self.sysids}
         self.events = {s: 0 for s in self.sysids}
         self.violations = {s: 0 for s in self.sysids}
-        self._parts: dict[tuple[int, str], int] = {}  # latest EV_* / VIOL_* value per (sysid, name)
+        self._parts: dict[tuple[int, str], dict[str, int]] = {}  # (sysid, prefix) -> latest value per name
         self.last_heard: dict[int, float] = {}  # wall time [s] of the last message per vehicle
 
     def fold(self, msg: Message, now_s: float = 0.0) -> None:
@@ -34,7 +49,7 @@ class FleetProgress:
         if kind == "MISSION_CURRENT" and getattr(msg, "mission_state", 0) == mavlink2.MISSION_STATE_COMPLETE:
             self.complete[s] = True
         elif kind in ("NAMED_VALUE_FLOAT", "NAMED_VALUE_INT"):
-            raw = msg.name
+            raw = msg.chars("name") if isinstance(msg, Frame) else msg.name
             name = (raw.decode("ascii", "replace") if isinstance(raw, bytes) else str(raw)).split("\x00", 1)[0]
             if name == "T_MIS":
                 self.mission_s[s] = float(msg.value)
@@ -44,9 +59,9 @@ class FleetProgress:
                 self._acc(self.violations, s, name, int(msg.value))
 
     def _acc(self, table: dict, s: int, name: str, v: int) -> None:
-        self._parts[(s, name)] = v
-        prefix = name.split("_", 1)[0]
-        table[s] = sum(val for (ss, n), val in self._parts.items() if ss == s and n.startswith(prefix + "_"))
+        parts = self._parts.setdefault((s, name.split("_", 1)[0]), {})
+        parts[name] = v
+        table[s] = sum(parts.values())
 
     def silent(self, now_s: float, after_s: float, since_s: float) -> list[int]:
         """Vehicles not heard for ``after_s`` (MAVSDK's 3 s connection rule); a vehicle never

@@ -45,6 +45,7 @@ from typing import TextIO
 from contracts.ground.dialect import Message, mavlink2
 from contracts.ground.modes import mode_from_custom
 from gcs.command_client import statustext_of
+from gcs.frames import Frame
 
 #: a vehicle (or its sim time) silent this long [s, wall clock] is flagged in the failsafe column
 STALE_S = 3.0
@@ -53,9 +54,9 @@ STATUSTEXT_CHARS = 50
 NAN3 = (math.nan, math.nan, math.nan)
 
 
-def value_name(msg: Message) -> str:
-    """NAMED_VALUE_* name as str, NUL padding removed."""
-    raw = msg.name
+def value_name(msg: Message | Frame) -> str:
+    """NAMED_VALUE_* name as str, NUL padding removed (of a decoded message or a ``Frame``)."""
+    raw = msg.chars("name") if isinstance(msg, Frame) else msg.name
     text = raw.decode("ascii", "replace") if isinstance(raw, bytes) else str(raw)
     return text.split("\x00", 1)[0]
 
@@ -203,9 +204,26 @@ def _heartbeat(ch: dict, row: VehicleRow, msg: Message) -> None:
 _AXIS = {"X": 0, "Y": 1, "Z": 2}
 
 
+#: the message kinds whose fields ``fold`` reads (NAMED_VALUE_*: only some names, ``wants``)
+READS = frozenset({"HEARTBEAT", "GPS_RAW_INT", "SYS_STATUS", "BATTERY_STATUS", "LOCAL_POSITION_NED",
+                   "GLOBAL_POSITION_INT", "MISSION_CURRENT", "FENCE_STATUS", "STATUSTEXT"})
+_READ_IDS = frozenset(mid for mid, cls in mavlink2.mavlink_map.items() if cls.msgname in READS)
+_NAMED_VALUES = frozenset({mavlink2.MAVLINK_MSG_ID_NAMED_VALUE_FLOAT, mavlink2.MAVLINK_MSG_ID_NAMED_VALUE_INT})
+
+
+def wants(frame: Frame) -> bool:
+    """Whether ``fold`` reads this frame's fields: the kinds of READS, and NAMED_VALUE_* named MRG_*,
+    ENV_BRK or SIG_DROP. Of any other frame it reads only the type and ``time_boot_ms``, so those
+    may be folded undecoded (gcs/frames.py ``Frame``)."""
+    if frame.msgid in _NAMED_VALUES:
+        name = frame.chars("name")
+        return name.startswith(b"MRG_") or name in (b"ENV_BRK", b"SIG_DROP")
+    return frame.msgid in _READ_IDS
+
+
 def fold(row: VehicleRow, msg: Message, now_s: float = math.nan) -> VehicleRow:
-    """``row`` updated with one message from its vehicle; ``now_s``: the shell's clock [s] (for
-    SILENT / SIM STALLED; NaN: not tracked)."""
+    """``row`` updated with one message from its vehicle (decoded if ``wants`` it, else it may be
+    a ``Frame``); ``now_s``: the shell's clock [s] (for SILENT / SIM STALLED; NaN: not tracked)."""
     kind = msg.get_type()
     ch: dict = {"heard": True, "heard_s": now_s}
     key = kind
