@@ -13,6 +13,12 @@ MAVLink identity is 255/MAV_COMP_ID_LOG (155), not the 255/190 of ``hexa-gcs upl
 upload running at the same time never takes the logger's answers for its own. With a signing
 key it signs what it sends and acts (plan downloads, heartbeats) only on frames that verify with
 it; what it logs is every frame as it came, signature and all (the key itself is never written).
+
+Cost: datagrams are split into frames by the pure framing reader (gcs/frames.py, the frames
+pymavlink's robust parser would decode, no payload decoding); a record's stamp reads the frame's
+``time_boot_ms`` / ``time_usec`` at its wire offset. Only the frames it acts on from a vehicle's
+autopilot component (``ACTS_ON``: HEARTBEAT, MISSION_CURRENT and what a plan download reads) are
+decoded by pymavlink; with a key, every autopilot frame is verified, as before a decode.
 """
 from __future__ import annotations
 
@@ -22,15 +28,18 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from contracts.ground.dialect import Message, mavlink2
+from contracts.ground.dialect import mavlink2
 from contracts.ground.signing import SigningVerifier
+from gcs.frames import Frame, ids_of
 from gcs.link import HEARTBEAT_PERIOD_S, FrameParser, Signer, gcs_heartbeat
-from gcs.mission_client import GCS_SYSID, ClientState, MissionClient
-from gcs.tlog import TlogWriter
+from gcs.mission_client import GCS_SYSID, READS as MISSION_READS, ClientState, MissionClient
+from gcs.tlog import TlogWriter, hold_stop_signals, release_stop_signals
 from gcs.tlog_stamps import Stamper
 
 LOGGER_COMPID = mavlink2.MAV_COMP_ID_LOG
 DEFAULT_LISTEN_PORT = 14550
+#: message ids the logger decodes and acts on (from a vehicle's autopilot component, verified when keyed)
+ACTS_ON = ids_of({"HEARTBEAT", "MISSION_CURRENT"} | MISSION_READS)
 
 
 @dataclass
@@ -90,13 +99,18 @@ class FleetLogger:
         v.downloads += 1
         self._send(v, v.client.start_download(now_s).messages)
 
-    def _on_message(self, v: _VehicleLog, msg: Message, now_s: float) -> None:
-        raw = bytes(msg.get_msgbuf())
-        v.writer.write(v.stamper.stamp(msg), raw, time.time_ns() // 1000)
-        if msg.get_srcComponent() != 1:
+    def _on_frame(self, v: _VehicleLog, parser: FrameParser, frame: Frame, now_s: float) -> None:
+        raw = frame.raw
+        v.writer.write(v.stamper.stamp(frame), raw, time.time_ns() // 1000, hold_signals=False)   # step holds them
+        if frame.compid != 1:
             return
         if self._verifier is not None and not self._verifier.check(raw, time.time()).passes:
             return                   # logged as it came, but not believed (a forged plan item, say)
+        if frame.msgid not in ACTS_ON:
+            return
+        msg = parser.decode(frame)
+        if msg is None:
+            return
         kind = msg.get_type()
         if kind == "HEARTBEAT" and v.downloads == 0:
             v.next_heartbeat_s = 0.0
@@ -121,15 +135,20 @@ class FleetLogger:
         ready, _, _ = select.select([self.sock], [], [], max(0.0, timeout_s))
         now = time.monotonic()
         if ready:
-            for _ in range(1024):
-                try:
-                    data, addr = self.sock.recvfrom(65535)
-                except (BlockingIOError, InterruptedError):
-                    break
-                except OSError:
-                    continue
-                for msg in self._parsers.setdefault(addr, FrameParser()).parse(data):
-                    self._on_message(self._vehicle(msg.get_srcSystem(), addr), msg, now)
+            held = hold_stop_signals()        # SIGINT / SIGTERM wait for the batch: no record without its wall stamp
+            try:
+                for _ in range(1024):
+                    try:
+                        data, addr = self.sock.recvfrom(65535)
+                    except (BlockingIOError, InterruptedError):
+                        break
+                    except OSError:
+                        continue
+                    parser = self._parsers.get(addr) or self._parsers.setdefault(addr, FrameParser())
+                    for frame in parser.frames(data):
+                        self._on_frame(self._vehicle(frame.sysid, addr), parser, frame, now)
+            finally:
+                release_stop_signals(held)
         for v in self.vehicles.values():
             if self.heartbeat and now >= v.next_heartbeat_s:
                 v.next_heartbeat_s = now + HEARTBEAT_PERIOD_S

@@ -61,6 +61,8 @@ _TRANSITIONS: dict[tuple[ClientState, str], str] = {
     (ClientState.DOWNLOADING, "STATUSTEXT"): "_statustext",
     (ClientState.CLEARING, "STATUSTEXT"): "_statustext",
 }
+#: the message kinds ``handle`` reads (it ignores every other kind)
+READS = frozenset(kind for _, kind in _TRANSITIONS)
 
 
 class MissionClient:

@@ -82,12 +82,19 @@ def encode_record(stamp_us: int, frame: bytes) -> bytes:
 _STOP_SIGNALS = {signal.SIGINT, signal.SIGTERM}
 
 
-def _hold_signals() -> bool:
-    """Block the stop signals in this thread (POSIX main thread); False where that is not possible."""
+def hold_stop_signals() -> bool:
+    """Block SIGINT / SIGTERM in this thread (POSIX main thread); False where that is not possible.
+    Pass the answer to ``release_stop_signals``."""
     if not hasattr(signal, "pthread_sigmask") or threading.current_thread() is not threading.main_thread():
         return False
     signal.pthread_sigmask(signal.SIG_BLOCK, _STOP_SIGNALS)
     return True
+
+
+def release_stop_signals(held: bool) -> None:
+    """Unblock what ``hold_stop_signals`` blocked (a pending signal is delivered now)."""
+    if held:
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, _STOP_SIGNALS)
 
 
 class TlogWriter:
@@ -99,18 +106,18 @@ class TlogWriter:
         self._wall: BinaryIO = open(str(self.path) + WALL_SUFFIX, "ab", buffering=0)
         self.records = 0
 
-    def write(self, stamp_us: int, frame: bytes, wall_us: int) -> None:
+    def write(self, stamp_us: int, frame: bytes, wall_us: int, hold_signals: bool = True) -> None:
         """Write one record (stamp [us] since 1970, raw frame) and its wall time [us since 1970].
         SIGINT / SIGTERM are held for the two writes (delivered right after), so a logger stopped by
-        them never leaves a record without its wall stamp."""
-        held = _hold_signals()
+        them never leaves a record without its wall stamp; ``hold_signals=False`` when the caller
+        already holds them (``hold_stop_signals`` around a batch of records)."""
+        held = hold_stop_signals() if hold_signals else False
         try:
             self._f.write(encode_record(stamp_us, frame))
             self._wall.write(STAMP.pack(wall_us))
             self.records += 1
         finally:
-            if held:
-                signal.pthread_sigmask(signal.SIG_UNBLOCK, _STOP_SIGNALS)
+            release_stop_signals(held)
 
     def close(self) -> None:
         self._f.close()
