@@ -38,6 +38,8 @@ from contracts.scenario import Scenario
 from fleet.processes import Child, _die_with_parent, child_env, exit_description, wait_until
 
 START_TIMEOUT_S = 30.0
+#: the fork server's import and warm-up (compiling on a cold numba cache is slow on a loaded machine)
+FORK_SERVER_TIMEOUT_S = 120.0
 
 
 class FleetFailure(RuntimeError):
@@ -261,7 +263,7 @@ class FleetLauncher:
         server = self.fork_server
         server.start(env)
         try:
-            server.wait_ready(START_TIMEOUT_S)
+            server.wait_ready(FORK_SERVER_TIMEOUT_S)
             _subreaper(1)
             try:
                 for a in self.autopilots:
