@@ -59,6 +59,9 @@ def warm() -> None:
     K.step_kernel.compile(SIGNATURE)
 
 
+warm_up = warm  # the name autopilot/fork_server.py calls in every autopilot module that defines it
+
+
 def _rbf_row(basis: RbfBasis, width: int) -> np.ndarray:
     row = np.zeros(width)
     gpow = basis._gpow
