@@ -81,10 +81,19 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def set_batch_scheduling() -> None:
-    """SCHED_BATCH for this thread and the threads it starts later (Linux; a no-op elsewhere).
-    Lowering one's own policy needs no privilege."""
+    """SCHED_BATCH for every thread of this process and the threads they start later (Linux; a
+    no-op elsewhere): a process forked from the fork server may already hold threads a library
+    re-created after the fork. Lowering one's own policy needs no privilege."""
     if hasattr(os, "sched_setscheduler") and hasattr(os, "SCHED_BATCH"):
-        os.sched_setscheduler(0, os.SCHED_BATCH, os.sched_param(0))
+        try:
+            tids = [int(t) for t in os.listdir("/proc/self/task")]
+        except OSError:
+            tids = [0]
+        for tid in tids:
+            try:
+                os.sched_setscheduler(tid, os.SCHED_BATCH, os.sched_param(0))
+            except (ProcessLookupError, PermissionError):
+                pass  # a thread that ended meanwhile
 
 
 def wait_for_neighbours(bus, timeout_s: float, poll_s: float = 0.005) -> list[int]:

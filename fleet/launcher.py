@@ -40,6 +40,10 @@ from fleet.processes import Child, _die_with_parent, child_env, exit_description
 START_TIMEOUT_S = 30.0
 #: the fork server's import and warm-up (compiling on a cold numba cache is slow on a loaded machine)
 FORK_SERVER_TIMEOUT_S = 120.0
+#: each autopilot's start-up bound (--connect-timeout: in-neighbours on the bus, the simulator, its
+#: tick 0): the launcher watches every process, so a slow start (a simulator compiling on a cold
+#: numba cache, a loaded machine) is waited for; a dead process still ends the launch at once
+AUTOPILOT_START_TIMEOUT_S = 120.0
 
 
 class FleetFailure(RuntimeError):
@@ -62,6 +66,7 @@ class LaunchConfig:
     autopilot_args: tuple[str, ...] = ()  # appended to every hexa-autopilot argv, e.g. ("--ground", ...)
     bus_mode: str | None = None   # "peer" | "client"; None: the scenario's sitl.bus_mode
     fork_server: bool = True      # autopilots forked from a warm fork server (Linux); False: one exec each
+    until_landed: bool = False    # the simulator also ends once every vehicle has flown and disarmed
 
 
 _PR_SET_CHILD_SUBREAPER = 36
@@ -190,6 +195,8 @@ class FleetLauncher:
                     "--silent-timeout", repr(cfg.silent_timeout_s)]
         if cfg.duration_s is not None:
             sim_argv += ["--duration", repr(cfg.duration_s), "--record", str(d / "sim.npz")]
+            if cfg.until_landed:
+                sim_argv += ["--until-landed"]
         else:
             sim_argv += ["--forever"]
         if cfg.speed:
@@ -204,7 +211,8 @@ class FleetLauncher:
         for i in range(self.n):
             argv = [py, "-m", "autopilot.cli", "--instance", str(i), "--scenario", cfg.scenario_path,
                     "--base-port", str(cfg.base_port), "--sim-host", scenario.sitl.sim_host,
-                    "--router", cfg.router_endpoint, "--bus-mode", self.bus_mode]
+                    "--router", cfg.router_endpoint, "--bus-mode", self.bus_mode,
+                    "--connect-timeout", repr(AUTOPILOT_START_TIMEOUT_S)]
             if listen:
                 argv += ["--bus-listen", f"tcp/127.0.0.1:{listen[i]}"]
             if cfg.duration_s is not None:
