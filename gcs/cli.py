@@ -232,6 +232,17 @@ def _params(a: argparse.Namespace, sysids: list[int]) -> int:
     return _report(results, sysids, f"params {a.action}", link)
 
 
+#: shortest time between two receives of the long-running views [s]: the datagrams of a fleet are
+#: handled in batches, not one wake-up each (they wait in the socket buffer meanwhile)
+BATCH_S = 0.02
+
+
+def _pace(since_s: float) -> None:
+    rest = BATCH_S - (time.monotonic() - since_s)
+    if rest > 0:
+        time.sleep(rest)
+
+
 def _status(a: argparse.Namespace, sysids: list[int]) -> int:
     """The fleet view (gcs/status_table.py folds, this loop receives and prints): a terminal gets
     one table redrawn in place at 2 Hz; a pipe or file one stamped table per refresh; --once one
@@ -245,7 +256,9 @@ def _status(a: argparse.Namespace, sysids: list[int]) -> int:
         start = time.monotonic()
         next_print = start + 0.5
         try:
+            now = -math.inf
             while True:
+                _pace(now)
                 now = time.monotonic()
                 link.heartbeat(now)
                 for msg in link.recv(0.05, wants):
@@ -276,7 +289,9 @@ def _wait(a: argparse.Namespace, sysids: list[int]) -> int:
         start = time.monotonic()
         next_print = start + 1.0
         sim0 = None
+        now = -math.inf
         while True:
+            _pace(now)
             now = time.monotonic()
             link.heartbeat(now)
             for msg in link.recv(0.05, wants):

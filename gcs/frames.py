@@ -62,12 +62,12 @@ FIELDS: dict[int, dict[str, tuple[int, int, str]]] = {mid: _field_offsets(cls) f
 _INT_CODES = "BbHhIiQq"
 
 
-def _int_fields(field: str) -> dict[int, tuple[int, int, bool]]:
-    return {mid: (off, size, code.islower()) for mid, f in FIELDS.items() if field in f
+def _int_fields(field: str) -> dict[int, tuple[int, int, struct.Struct]]:
+    return {mid: (off, size, struct.Struct("<" + code)) for mid, f in FIELDS.items() if field in f
             for off, size, code in (f[field],) if code in _INT_CODES}
 
 
-#: message id -> (payload offset, size, signed) of time_boot_ms / time_usec
+#: message id -> (payload offset, size, its struct) of time_boot_ms / time_usec
 TIME_BOOT_MS = _int_fields("time_boot_ms")
 TIME_USEC = _int_fields("time_usec")
 
@@ -100,14 +100,15 @@ class Frame:
     def signed(self) -> bool:
         return self.raw[0] == MAGIC_V2 and bool(self.raw[2] & IFLAG_SIGNED)
 
-    def _int_field(self, where: tuple[int, int, bool] | None) -> int | None:
+    def _int_field(self, where: tuple[int, int, struct.Struct] | None) -> int | None:
         if where is None:
             return None
-        off, size, signed = where
+        off, size, fmt = where
         start = self.header_len + off
+        if off + size <= self.payload_len:
+            return fmt.unpack_from(self.raw, start)[0]
         # MAVLink 2 drops trailing zero bytes of the payload: what is missing reads 0
-        chunk = self.raw[start:min(start + size, self.header_len + self.payload_len)]
-        return int.from_bytes(chunk, "little", signed=signed and len(chunk) == size)
+        return fmt.unpack(self.raw[start:self.header_len + self.payload_len].ljust(size, b"\0"))[0]
 
     def chars(self, field: str) -> bytes:
         """A char-array field's bytes up to its first NUL (KeyError if the message has no such field)."""

@@ -42,6 +42,8 @@ DEFAULT_HOST = "127.0.0.1"
 DEFAULT_GCS_PORT_BASE = 18570
 #: GCS heartbeat period [s] (MAVLink: 1 Hz)
 HEARTBEAT_PERIOD_S = 1.0
+#: receive buffer asked for [bytes] (the kernel caps it at net.core.rmem_max)
+RCVBUF_BYTES = 1 << 20
 
 
 def gcs_heartbeat() -> Message:
@@ -118,6 +120,7 @@ class GcsLink:
         self.sysids = tuple(sysids)
         self.addr = {s: (host, gcs_port_base + s - 1) for s in self.sysids}
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, RCVBUF_BYTES)   # a fleet's telemetry, batched
         self.sock.bind((host if host.startswith("127.") else "", 0))   # loopback stays loopback
         self.sock.setblocking(False)
         self._signer = Signer(sysid, compid, signing_key)

@@ -31,13 +31,15 @@ from pathlib import Path
 from contracts.ground.dialect import mavlink2
 from contracts.ground.signing import SigningVerifier
 from gcs.frames import Frame, ids_of
-from gcs.link import HEARTBEAT_PERIOD_S, FrameParser, Signer, gcs_heartbeat
+from gcs.link import HEARTBEAT_PERIOD_S, RCVBUF_BYTES, FrameParser, Signer, gcs_heartbeat
 from gcs.mission_client import GCS_SYSID, READS as MISSION_READS, ClientState, MissionClient
 from gcs.tlog import TlogWriter, hold_stop_signals, release_stop_signals
 from gcs.tlog_stamps import Stamper
 
 LOGGER_COMPID = mavlink2.MAV_COMP_ID_LOG
 DEFAULT_LISTEN_PORT = 14550
+#: shortest time between two receive steps [s] (telemetry waits in the socket buffer meanwhile)
+BATCH_S = 0.02
 #: message ids the logger decodes and acts on (from a vehicle's autopilot component, verified when keyed)
 ACTS_ON = ids_of({"HEARTBEAT", "MISSION_CURRENT"} | MISSION_READS)
 
@@ -62,6 +64,7 @@ class FleetLogger:
         self.out_dir = Path(out_dir)
         self.out_dir.mkdir(parents=True, exist_ok=True)
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, RCVBUF_BYTES)
         self.sock.bind((listen_host, listen_port))
         self.sock.setblocking(False)
         self._signer = Signer(GCS_SYSID, LOGGER_COMPID, signing_key)
@@ -158,10 +161,16 @@ class FleetLogger:
                 self._settle(v)
 
     def run(self, duration_s: float | None) -> None:
-        """Log until ``duration_s`` [s] of wall time has passed (None: until interrupted)."""
+        """Log until ``duration_s`` [s] of wall time has passed (None: until interrupted). Steps
+        are at least BATCH_S apart, so the datagrams of 16 vehicles come in batches, not one
+        wake-up each (the socket buffer holds them meanwhile)."""
         end = None if duration_s is None else time.monotonic() + duration_s
         while end is None or time.monotonic() < end:
-            self.step(0.05 if end is None else max(0.0, min(0.05, end - time.monotonic())))
+            t = time.monotonic()
+            self.step(0.05 if end is None else max(0.0, min(0.05, end - t)))
+            rest = BATCH_S - (time.monotonic() - t)
+            if rest > 0 and (end is None or time.monotonic() + rest < end):
+                time.sleep(rest)
 
     def close(self) -> None:
         for v in self.vehicles.values():
