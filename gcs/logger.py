@@ -54,6 +54,7 @@ class _VehicleLog:
     downloaded_total: int | None = None     # MISSION_CURRENT total of the last started download
     next_heartbeat_s: float = 0.0
     downloads: int = 0
+    pending: list = field(default_factory=list)   # (stamp, frame, wall) records of this step, not yet written
 
 
 class FleetLogger:
@@ -104,7 +105,7 @@ class FleetLogger:
 
     def _on_frame(self, v: _VehicleLog, parser: FrameParser, frame: Frame, now_s: float) -> None:
         raw = frame.raw
-        v.writer.write(v.stamper.stamp(frame), raw, time.time_ns() // 1000, hold_signals=False)   # step holds them
+        v.pending.append((v.stamper.stamp(frame), raw, time.time_ns() // 1000))
         if frame.compid != 1:
             return
         if self._verifier is not None and not self._verifier.check(raw, time.time()).passes:
@@ -151,6 +152,10 @@ class FleetLogger:
                     for frame in parser.frames(data):
                         self._on_frame(self._vehicle(frame.sysid, addr), parser, frame, now)
             finally:
+                for v in self.vehicles.values():      # the step's records, one write per file
+                    if v.pending:
+                        v.writer.write_batch(v.pending)
+                        v.pending = []
                 release_stop_signals(held)
         for v in self.vehicles.values():
             if self.heartbeat and now >= v.next_heartbeat_s:
@@ -168,8 +173,9 @@ class FleetLogger:
         while end is None or time.monotonic() < end:
             t = time.monotonic()
             self.step(0.05 if end is None else max(0.0, min(0.05, end - t)))
-            rest = BATCH_S - (time.monotonic() - t)
-            if rest > 0 and (end is None or time.monotonic() + rest < end):
+            now = time.monotonic()
+            rest = min(BATCH_S - (now - t), end - now) if end is not None else BATCH_S - (now - t)
+            if rest > 0:
                 time.sleep(rest)
 
     def close(self) -> None:

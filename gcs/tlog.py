@@ -8,9 +8,9 @@ vehicle's sim time (see ``gcs/tlog_stamps.py``), never the wall clock. The wall 
 record goes to a side file ``<log>.wall`` instead: one 8-byte big-endian unsigned
 microseconds-since-1970 value per record, in record order (record k of the tlog <-> entry k).
 
-Crash safety: each record is written with one ``write`` call on an unbuffered file, so a
-killed writer leaves at most the record being written incomplete; ``read_records`` stops at
-the last whole record.
+Crash safety: each record (or batch of records, ``write_batch``) is written with one ``write``
+call on an unbuffered file, so a killed writer leaves at most the record being written
+incomplete; ``read_records`` stops at the last whole record.
 
 SETUP_SIGNING (256) frames are stored with the 32-byte secret key zeroed and the CRC
 recomputed, so the frame still parses but the key never reaches a log.
@@ -118,6 +118,14 @@ class TlogWriter:
             self.records += 1
         finally:
             release_stop_signals(held)
+
+    def write_batch(self, records: list[tuple[int, bytes, int]]) -> None:
+        """Write (stamp [us], raw frame, wall [us]) records in order with one write per file; the
+        caller holds SIGINT / SIGTERM (``hold_stop_signals``) over the call."""
+        if records:
+            self._f.write(b"".join([encode_record(stamp, frame) for stamp, frame, _ in records]))
+            self._wall.write(b"".join([STAMP.pack(wall) for _, _, wall in records]))
+            self.records += len(records)
 
     def close(self) -> None:
         self._f.close()

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import os
 import socket
+import time
 from collections import defaultdict
 
 import numpy as np
@@ -80,9 +81,10 @@ def test_tlogs_hold_what_full_decoding_logged_byte_for_byte_among_hostile_datagr
     assert 0 < len(decoded) < 0.05 * n, (len(decoded), n)
 
 
-def test_a_stop_signal_mid_batch_waits_for_the_batch(tmp_path):
-    """SIGTERM raised by a write in the middle of a batch is delivered after it (the logger holds
-    the stop signals for the batch): every record has its wall stamp, and the batch is whole."""
+def test_a_stop_signal_mid_batch_waits_for_the_batch(tmp_path, monkeypatch):
+    """SIGTERM arriving while a batch is handled is delivered after it (the logger holds the stop
+    signals for the batch and writes its records before letting them through): every record of
+    the batch is written, each with its wall stamp."""
     import signal
     import threading
 
@@ -91,28 +93,38 @@ def test_a_stop_signal_mid_batch_waits_for_the_batch(tmp_path):
     tx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     got = []
     old = signal.signal(signal.SIGTERM, lambda *a: got.append(log.vehicles[1].writer.records))
+    seen = []
+    real = FleetLogger._on_frame
+
+    def on_frame(self, v, parser, frame, now_s):
+        real(self, v, parser, frame, now_s)
+        seen.append(frame)
+        if len(seen) == 10:
+            signal.pthread_kill(threading.main_thread().ident, signal.SIGTERM)   # to this thread
+
+    monkeypatch.setattr(FleetLogger, "_on_frame", on_frame)
     try:
         tx.bind(("127.0.0.1", 0))
-        frames = one_vehicle_second(1, 0.0, False)[:40]
-        for f in frames:
+        for f in one_vehicle_second(1, 0.0, False)[:40]:
             tx.sendto(f, ("127.0.0.1", port))
-        writer_cls = type(log._vehicle(1, ("127.0.0.1", 1)).writer)
-        real = writer_cls.write
-
-        def write(self, *a, **k):
-            real(self, *a, **k)
-            if self.records == 10:
-                signal.pthread_kill(threading.main_thread().ident, signal.SIGTERM)   # to this thread
-
-        writer_cls.write = write
-        try:
-            log.step(0.5)
-        finally:
-            writer_cls.write = real
+        time.sleep(0.2)
+        log.step(0.5)
     finally:
         signal.signal(signal.SIGTERM, old)
         tx.close()
         log.close()
-    assert got == [40]
+    assert len(seen) == 40 and got == [40]
     path = tmp_path / "logs" / "vehicle-1.tlog"
     assert len(read_records(path)) == len(read_wall_us(path)) == 40
+
+
+def test_run_steps_at_most_once_per_batch_period(tmp_path, monkeypatch):
+    """``run`` receives in batches: steps are BATCH_S apart however soon datagrams arrive."""
+    log = FleetLogger(tmp_path / "logs", "127.0.0.1", free_port(), heartbeat=False)
+    calls = []
+    monkeypatch.setattr(log, "step", lambda timeout_s: calls.append(timeout_s))   # returns at once
+    try:
+        log.run(0.5)
+    finally:
+        log.close()
+    assert 5 <= len(calls) <= 0.5 / logger_mod.BATCH_S + 2, len(calls)      # a loaded machine sleeps longer
