@@ -2,7 +2,8 @@
 
 Listens on UDP ``listen_host:listen_port`` (default 14550, where every vehicle's GCS link sends,
 GROUND_LINK.md). For each vehicle system id s it writes ``vehicle-<s>.tlog`` (records: stamp +
-raw frame as received, gcs/tlog.py) and ``vehicle-<s>.tlog.wall`` (wall clock per record).
+raw frame as received, gcs/tlog.py) and ``vehicle-<s>.tlog.wall`` (wall clock per record, when
+the record's datagram was handled).
 Stamps are TLOG_EPOCH_US + the vehicle's latest sim time (gcs/tlog_stamps.py).
 
 It answers each vehicle with a 1 Hz GCS heartbeat (so the vehicle keeps streaming to it; with
@@ -18,7 +19,11 @@ Cost: datagrams are split into frames by the pure framing reader (gcs/frames.py,
 pymavlink's robust parser would decode, no payload decoding); a record's stamp reads the frame's
 ``time_boot_ms`` / ``time_usec`` at its wire offset. Only the frames it acts on from a vehicle's
 autopilot component (``ACTS_ON``: HEARTBEAT, MISSION_CURRENT and what a plan download reads) are
-decoded by pymavlink; with a key, every autopilot frame is verified, as before a decode.
+decoded by pymavlink; with a key, every autopilot frame is verified first (a refused one is
+logged, never acted on).
+``run`` receives in steps at least BATCH_S apart (the socket buffer holds a fleet's datagrams
+meanwhile); a step's records go to each vehicle's files with one write per file, SIGINT /
+SIGTERM held until they are written.
 """
 from __future__ import annotations
 
