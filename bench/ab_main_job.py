@@ -189,9 +189,10 @@ def warm_up(tree: Path, venv: Path, scenario: str, run_dir: Path) -> float:
     t0 = time.monotonic()
     fleet = str(venv / "bin" / "hexa-fleet")
     # in one process first: no lockstep time-outs while numba compiles (a loaded machine took > 10 s)
+    # (its report may fail on so short a flight: not fatal, the kernels are compiled by then)
     rc = _run_logged([fleet, "run", scenario, "--in-process", "--duration", "0.2"], tree, env, out, 600)
     if rc != 0:
-        raise RuntimeError(f"warm-up in {tree}: {'timed out' if rc is None else f'exit {rc}'}\n" + tail(out))
+        log(f"warm-up in-process run in {tree}: {'timed out' if rc is None else f'exit {rc}'} (continuing)")
     rc = _run_logged([fleet, "run", scenario, "--duration", "1", "--base-port", str(base),
                       "--router", f"tcp/127.0.0.1:{base + n}", "--run-dir", str(run_dir)], tree, env, out, 300)
     if rc != 0:  # not fatal: the kernels it missed compile in the first main job
