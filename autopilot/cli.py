@@ -118,7 +118,8 @@ def run(argv: list[str] | None) -> int:
     from contracts.mission_file import load_mission
     from autopilot.sitl_vehicle import VehicleRunError, run_vehicle
     from autopilot.vehicle_record import VehicleRecorder
-    from autopilot.vehicle_setup import broadcast_params, build_vehicle, plan_options, scenario_graph
+    from autopilot.vehicle_setup import (broadcast_params, build_vehicle, plan_options, scenario_graph,
+                                        talks_on_bus)
     from autopilot.core.params import parse_overrides
     from autopilot.lockstep_client import LinkClosed, LockstepClient, LockstepClientError
     from contracts.scenario import load_scenario
@@ -138,7 +139,7 @@ def run(argv: list[str] | None) -> int:
     bus_listen = (a.bus_listen or [DEFAULT_PEER_LISTEN]) if bus_mode == "peer" else []
     expected_mode = "channel" if scenario.mode == "decoupled" else "rotor"
     dt_us = round(scenario.fleet.dt_s * 1e6)
-    recorder = VehicleRecorder(sysid, keep=bool(a.record))
+    recorder = VehicleRecorder(sysid, keep=bool(a.record), exchange_steps=cfg.exchange_steps, dt_us=dt_us)
     tag = f"hexa-autopilot {sysid}"
     client = LockstepClient(a.instance, host, base_port, connect_timeout_s=a.connect_timeout,
                             recv_timeout_s=max(10.0, a.neighbour_timeout + 5.0))
@@ -211,11 +212,21 @@ def run(argv: list[str] | None) -> int:
         if signing_key is not None:
             print(f"{tag}: ground link signed (MAVLink 2 signing, key from {key_file})", file=sys.stderr, flush=True)
         link.start()
+    elif scenario.flight is not None:  # hexa-fleet run of a whole flight: as the in-process runner flies it
+        from autopilot.core.failsafe import Failsafes
+        from autopilot.flight_manager import FlightManager
+        from autopilot.vehicle_setup import flight_timing
+
+        fc = scenario.flight
+        timing = flight_timing(scenario, mission)
+        flight = FlightManager(mission, autostart=True, options=timing.options, takeoff=fc.takeoff, land=fc.land,
+                               offset_m=cfg.offset_m, helix_lead_s=timing.helix_lead_s)
+        failsafes = Failsafes(cfg.params.failsafe)
     try:
         # the bus first: the simulator's tick 0 comes once every vehicle is connected, so by then
         # each vehicle's links from its in-neighbours are up and no first message is missed
         fleet_size = scenario.fleet.n_vehicles
-        talks = bool(cfg.in_neighbours) or any(graph.adjacency[j][a.instance] > 0 for j in range(fleet_size))
+        talks = talks_on_bus(graph, a.instance)
         if talks:
             from autopilot.fleet_bus import BusError, FleetBus
             try:

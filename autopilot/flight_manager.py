@@ -42,6 +42,7 @@ is what the in-process runner does.
 """
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 from typing import NamedTuple, Sequence
 
@@ -82,6 +83,10 @@ class FlightManager:
     # fleet started by one ground-station command begins its plans on the same tick
     start_quantum_us: int = 0
     acceptance_m: float = 2.0   # NAV_ACC_RAD: waypoint acceptance radius when the item gives none [m]
+    # a hexafleet plan from the ground starts its helix this long after the mission start, the
+    # spin-up hold lengthened to make it so (0: as soon as the take-off allows) [s]: a fleet started
+    # together then enters the helix on one tick whatever each vehicle measured at rest
+    helix_lead_s: float = 0.0
     rally_w_m: tuple = ()       # the RALLY plan's points (W) a return may go to
     home_w_m: Vec3 | None = None  # where the vehicle armed (before the first arming: where it rests)
     armed: bool = False
@@ -200,6 +205,10 @@ class FlightManager:
         elif self.mission is not None and pose.on_ground and (self.takeoff or self.land):
             steps = hexafleet_steps(self.mission, self.helix_seq, self.takeoff, self.land)
             plan = build_plan(steps, pose.pos_w_m, pose.yaw_rad, self.options, self.offset_m)
+            pad = self.helix_lead_s + plan.begin_s   # begin_s < 0: the take-off runs before the helix
+            if self.takeoff and pad > 0.0:
+                longer = dataclasses.replace(self.options, spinup_s=self.options.spinup_s + pad)
+                plan = build_plan(steps, pose.pos_w_m, pose.yaw_rad, longer, self.offset_m)
         elif self.mission is not None:
             plan = helix_only_plan(self.mission, self.helix_seq)
         else:

@@ -4,7 +4,8 @@ Per lockstep tick (read -> compute -> write):
   read     the tick bundle (state at t_k, float32 on the wire) and the relayed bus sequence
            numbers of tick k-1; wait (bounded) until the fleet bus holds exactly the message
            each in-neighbour announced (delivery rule, autopilot/fleet_bus.py);
-  compute  ``vehicle_step`` (outer loop, eq. 25, consensus, trigger) and the broadcast trigger;
+  compute  ``VehicleTick.step`` (autopilot/vehicle_tick.py: flight manager, controller, broadcast
+           trigger), the same exchange the in-process runners call;
   write    publish the neighbour state if the trigger fired, then NAMED_VALUE_INT BUS_SEQ and
            HIL_ACTUATOR_CONTROLS(time_usec = t_k) in one TCP write.
 
@@ -15,8 +16,8 @@ it then tracks its own reference directly (controller-spec §9 item 5) — and r
 Loss handling is driven by wall-clock liveliness, so a run with a loss is not reproducible
 tick for tick; a run without one is. With a ground link the loss is also announced (STATUSTEXT).
 
-Failsafes (with a ground link; autopilot/core/failsafe.py): each tick after the controller step,
-``Failsafes.step`` sees the pose, home (where the mission or take-off started), the margins and
+Failsafes (with a ground link; autopilot/core/failsafe.py): each tick after the answer is sent,
+``VehicleTick.after`` runs ``Failsafes.step``, which sees the pose, home (where the mission or take-off started), the margins and
 the link-loss events the ground link queued; a mode it asks for is applied to the flight manager
 like a ground station's (flown from the next tick by the same stop / return / land segments),
 and its texts go out as STATUSTEXT and to the log.
@@ -27,15 +28,14 @@ import dataclasses
 import sys
 from typing import TextIO
 
-from autopilot.core.broadcast_trigger import BroadcastTriggerParams, broadcast_due
+from autopilot.core.broadcast_trigger import BroadcastTriggerParams
 from autopilot.core.failsafe import Failsafes
 from autopilot.core.geofence import NO_FENCE
 from autopilot.core.graph import CommunicationGraph
 from autopilot.core.params import with_param
-from autopilot.core.vehicle_controller import (Measurement, NeighbourState, VehicleControllerConfig,
-                                               VehicleControllerOutput, initial_state, vehicle_step)
+from autopilot.core.vehicle_controller import Measurement, NeighbourState, VehicleControllerConfig
 from autopilot.fleet_bus import NeighbourLost, NeighbourTimeout
-from autopilot.flight_manager import FlightManager, VehiclePose
+from autopilot.flight_manager import FlightManager
 from autopilot.ground.command_protocol import (ArmRequested, LandRequested, MissionStartRequested, ModeRequested,
                                                TakeoffRequested)
 from autopilot.ground.link_loss import LinkLost, LinkRegained
@@ -43,6 +43,7 @@ from autopilot.ground.mission_protocol import PlanAccepted, PlanCleared
 from autopilot.ground_link import ParamChanged, Snapshot
 from autopilot.lockstep_client import LockstepClient
 from autopilot.vehicle_record import VehicleRecorder
+from autopilot.vehicle_tick import VehicleTick
 from contracts.ground.dialect import mavlink2 as M
 from contracts.lockstep_codec import (BUS_SEQ_NAME, MSG_DEBUG_FLOAT_ARRAY, actuator_frame, bus_seq_frame,
                                       decode_bus_seqs)
@@ -66,11 +67,6 @@ def drop_neighbour(cfg: VehicleControllerConfig, graph: CommunicationGraph, lost
               f"flying its own reference (leader gain set to 1)", file=log, flush=True)
     return dataclasses.replace(cfg, in_neighbours=tuple(m for m, _ in keep), weights=tuple(w for _, w in keep),
                                leader_gain=leader_gain)
-
-
-_IDLE_OUTPUT = VehicleControllerOutput((0.0,) * 6, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0),
-                                       (False, False, False), 0.0, (0.0, 0.0, 0.0), (1.0, 1.0, 1.0),
-                                       (False, False, False))
 
 
 def _helix_seq(items) -> int:
@@ -146,25 +142,21 @@ def run_vehicle(client: LockstepClient, bus, cfg: VehicleControllerConfig, graph
                 mission: Mission, broadcast: BroadcastTriggerParams, n_vehicles: int,
                 recorder: VehicleRecorder, neighbour_timeout_s: float = 5.0,
                 log: TextIO = sys.stderr, max_ticks: int | None = None, link=None,
-                flight: FlightManager | None = None, failsafes: Failsafes | None = None) -> int:
+                flight: FlightManager | None = None, failsafes: Failsafes | None = None,
+                controller=None) -> int:
     """Lockstep until the simulator closes the link (normal end) or ``max_ticks``; returns ticks run.
 
     ``bus`` is a FleetBus or None (a vehicle with no neighbours in a fleet of one); ``link`` the
     GroundLink or None; ``flight`` decides when the controller flies (default: autostart, i.e.
     the scenario's mission from the first tick, as ``hexa-fleet run`` and the in-process runner);
-    ``failsafes`` the vehicle's failsafe machine (with a ground link; module docstring)."""
+    ``failsafes`` the vehicle's failsafe machine (with a ground link; module docstring);
+    ``controller`` the controller object (autopilot/vehicle_tick.py; default the reference one)."""
     sysid = cfg.instance + 1
     flight = flight or FlightManager(mission, autostart=True)
-    flight.acceptance_m = cfg.params.nav_acceptance_m
-    events = [0, 0, 0]
-    violations = [0, 0, 0]
+    vt = VehicleTick(cfg, flight, broadcast, failsafes, publishes=bus is not None, controller=controller)
     announced_state = None
-    st = initial_state()
-    last_sent = None
-    since_sent = 0
-    pub_seq = 0
     lost: set[int] = set()
-    sysid_of = {m: m + 1 for m in cfg.in_neighbours}
+    sysid_of = {m: m + 1 for m in range(n_vehicles)}
     prev_used: dict[int, int] = {}
     ticks = 0
     last_answer = b""
@@ -177,7 +169,7 @@ def run_vehicle(client: LockstepClient, bus, cfg: VehicleControllerConfig, graph
             continue
         last_us = tick.time_us
         if link is not None:
-            cfg = _apply_link_events(link, flight, cfg, tick.time_us, log, failsafes)
+            vt.cfg = _apply_link_events(link, flight, vt.cfg, tick.time_us, log, failsafes)
         # relayed sequence numbers of tick k-1 (absent at tick 0 or without a bus)
         seqs = None
         for f in tick.extras:
@@ -185,77 +177,62 @@ def run_vehicle(client: LockstepClient, bus, cfg: VehicleControllerConfig, graph
                 _, seqs = decode_bus_seqs(f, n_vehicles)
         if bus is not None:
             for ev in bus.poll_events():
-                if ev.kind == "lost" and (ev.sysid - 1) in cfg.in_neighbours:
+                if ev.kind == "lost" and (ev.sysid - 1) in vt.cfg.in_neighbours:
                     note = (f"neighbour sysid {ev.sysid} lost (liveliness gone) at t_sim = {tick.time_us / 1e6:.3f} s; "
                             f"dropping it from the consensus")
                     print(f"hexa-autopilot {sysid}: {note}", file=log, flush=True)
                     if link is not None:
                         link.announce(note, M.MAV_SEVERITY_WARNING)
                     lost.add(ev.sysid - 1)
-                    cfg = drop_neighbour(cfg, graph, lost, log)
+                    vt.cfg = drop_neighbour(vt.cfg, graph, lost, log)
         neighbours: list[NeighbourState | None] = []
-        if cfg.in_neighbours:
-            required = {sysid_of[m]: (seqs[m] if seqs is not None else 0) for m in cfg.in_neighbours}
+        in_neighbours = vt.cfg.in_neighbours
+        if in_neighbours:
+            required = {sysid_of[m]: (seqs[m] if seqs is not None else 0) for m in in_neighbours}
             try:
                 got = bus.wait_for(required, neighbour_timeout_s)
             except NeighbourTimeout as err:  # NeighbourLost is a NeighbourTimeout
                 if isinstance(err, NeighbourLost):
-                    gone = {m for m in cfg.in_neighbours if sysid_of[m] in err.missing}
+                    gone = {m for m in in_neighbours if sysid_of[m] in err.missing}
                     print(f"hexa-autopilot {sysid}: {err}; dropping {sorted(s + 1 for s in gone)}",
                           file=log, flush=True)
                     if link is not None:
                         link.announce(f"neighbour(s) {sorted(s + 1 for s in gone)} lost at t_sim = "
                                       f"{tick.time_us / 1e6:.3f} s; dropped from the consensus", M.MAV_SEVERITY_WARNING)
                     lost |= gone
-                    cfg = drop_neighbour(cfg, graph, lost, log)
-                    continue_required = {sysid_of[m]: required[sysid_of[m]] for m in cfg.in_neighbours}
+                    vt.cfg = drop_neighbour(vt.cfg, graph, lost, log)
+                    in_neighbours = vt.cfg.in_neighbours
+                    continue_required = {sysid_of[m]: required[sysid_of[m]] for m in in_neighbours}
                     got = bus.wait_for(continue_required, neighbour_timeout_s)
                 else:
                     raise VehicleRunError(f"tick t={tick.time_us / 1e6:.6f} s: {err}") from None
-            for m in cfg.in_neighbours:
+            for m in in_neighbours:
                 s = sysid_of[m]
                 neighbours.append(got[s])
                 if got[s] is not None and prev_used.get(s) != got[s].seq:
                     recorder.bus_received += 1
                     prev_used[s] = got[s].seq
         meas = Measurement(tick.pos_w_m, tick.vel_w_mps, tick.euler_rad, tick.omega_b_rps)
-        flight.offset_m = cfg.offset_m  # plans are built without the controller's offset
-        ref = flight.reference(tick.time_us, VehiclePose(tick.pos_w_m, tick.euler_rad[2], tick.on_ground))
-        if ref is None:  # idle: disarmed or not started; the next mission starts from scratch
-            out, st = _IDLE_OUTPUT, initial_state()
-        else:
-            out, st = vehicle_step(cfg, st, meas, ref, neighbours)
-            for q in range(3):
-                if out.fired[q]:
-                    events[q] += 1
-                if out.margin_frac[q] <= 0.0:
-                    violations[q] += 1
-        since_sent += 1
-        if ref is not None and bus is not None and broadcast_due(broadcast, last_sent, out.att_error_rad, since_sent):
-            pub_seq += 1
-            bus.publish(NeighbourState(sysid, pub_seq, tick.time_us, out.att_error_rad, tick.euler_rad))
-            last_sent = out.att_error_rad
-            since_sent = 0
-            recorder.bus_published = pub_seq
+        message = vt.step(tick.time_us, meas, tick.on_ground, neighbours)
+        out, ref = vt.out, vt.ref
+        if message is not None:
+            bus.publish(message)
+            recorder.bus_published = vt.pub_seq
         data = b""
         if bus is not None:
-            data = bus_seq_frame(pub_seq, client.next_seq(), sysid)
+            data = bus_seq_frame(vt.pub_seq, client.next_seq(), sysid)
         # mode bit 7: the controller drives the actuators (armed and flying); clear while idle
         data += actuator_frame(tick.time_us, out.actuators, client.next_seq(), sysid, armed=ref is not None)
         client.send_raw(data)
         last_answer = data
         # bookkeeping after the answer is on its way: the simulator steps the fleet meanwhile
-        recorder.add(tick.time_us, out)
-        if failsafes is not None:
-            bat = tick.battery.remaining_frac if tick.battery is not None else None
-            decision = failsafes.step(tick.time_us, flight.armed, ref is not None, tick.pos_w_m, flight.home_w_m,
-                                      out.margin_frac if ref is not None else None, bat)
-            if decision.mode is not None:
-                flight.apply(ModeRequested(decision.mode), tick.time_us)
-            for severity, text in decision.texts:
-                print(f"hexa-autopilot {sysid}: {text}", file=log, flush=True)
-                if link is not None:
-                    link.announce(text, severity)
+        texts = vt.after(tick.time_us, tick.pos_w_m,
+                         tick.battery.remaining_frac if tick.battery is not None else None)
+        for severity, text in texts:
+            print(f"hexa-autopilot {sysid}: {text}", file=log, flush=True)
+            if link is not None:
+                link.announce(text, severity)
+        recorder.add(tick.time_us, out, ref, flight)
         if link is not None:
             while flight.notes:
                 note = flight.notes.pop(0)
@@ -268,16 +245,17 @@ def run_vehicle(client: LockstepClient, bus, cfg: VehicleControllerConfig, graph
                 link.mission_state(state)
                 announced_state = state
             link.missions.uploads_denied = "flying a mission" if flight.flying_mission else None
+            ev, vi = vt.events, vt.violations
             link.snapshot = Snapshot(tick.time_us, tick.pos_w_m, tick.vel_w_mps, tick.euler_rad, tick.omega_b_rps,
                                      tick.on_ground, flight.armed, flight.mode, flight.mission_time_s(tick.time_us),
-                                     out.margin_frac, out.s1_m, (events[0], events[1], events[2]), pub_seq,
-                                     recorder.bus_received, ticks + 1, (violations[0], violations[1], violations[2]),
+                                     out.margin_frac, out.s1_m, (ev[0], ev[1], ev[2]), vt.pub_seq,
+                                     recorder.bus_received, ticks + 1, (vi[0], vi[1], vi[2]),
                                      flight.flying_mission, True,
                                      failsafes is not None and failsafes.critical,
                                      failsafes.fence_status() if failsafes is not None and failsafes.fence_enabled
                                      else None,
                                      failsafes.envelope_episodes if failsafes is not None else 0,
-                                     flight.home_w_m, sum(out.actuators) / 6.0 if cfg.mode == "cascade" else 0.0,
+                                     flight.home_w_m, sum(out.actuators) / 6.0 if vt.cfg.mode == "cascade" else 0.0,
                                      tick.battery,
                                      failsafes.arming_problem(tick.pos_w_m, tick.battery.remaining_frac)
                                      if failsafes is not None and tick.battery is not None and not flight.armed

@@ -10,9 +10,10 @@ airframe config, which may differ from the simulator's truth on purpose).
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 from autopilot.core.broadcast_trigger import BroadcastTriggerParams
-from autopilot.core.flight_plan_build import PlanOptions
+from autopilot.core.flight_plan_build import PlanOptions, build_plan, hexafleet_steps
 from autopilot.core.graph import CommunicationGraph
 from autopilot.core.mixer import Mixer, build_mixer
 from autopilot.core.params import load_params
@@ -80,3 +81,46 @@ def build_vehicle(scenario: Scenario, mission: Mission, instance: int, strategy:
                                    leader_gain=graph.leader_gains[instance], in_neighbours=nbrs,
                                    weights=tuple(graph.adjacency[instance][m] for m in nbrs),
                                    dt_s=fleet.dt_s, mixer=mixer, exchange_steps=k)
+
+
+def talks_on_bus(graph: CommunicationGraph, instance: int) -> bool:
+    """The vehicle has a fleet-bus edge (an in- or out-neighbour): only such a vehicle opens a
+    bus and publishes its state."""
+    n = len(graph.adjacency)
+    return any(graph.adjacency[instance][m] > 0 for m in range(n)) or \
+        any(graph.adjacency[j][instance] > 0 for j in range(n))
+
+
+#: the helix lead of a whole flight beyond its longest take-off from the spawn poses [s]: room for
+#: what the vehicles measure at rest (a take-off planned from a pose 1 cm lower climbs 20 ms longer)
+HELIX_LEAD_MARGIN_S = 0.25
+
+
+@dataclass(frozen=True)
+class FlightTiming:
+    """The shared timing of a scenario's whole flight (its ``flight`` section), the same in every
+    process: ``options`` the plan options, ``helix_lead_s`` the time from the mission start
+    (the first tick) to the helix start — every vehicle that takes off pads its spin-up hold to
+    it (``FlightManager.helix_lead_s``), so the fleet enters the helix on one tick; ``begin_s``
+    the mission time of the first tick (t = 0 at the helix start); ``span_s`` the longest plan
+    from the first tick [s]. Computed from the scenario's spawn poses, which every autopilot
+    knows; each vehicle plans from its measured pose, within ``HELIX_LEAD_MARGIN_S``."""
+
+    options: PlanOptions
+    helix_lead_s: float
+    begin_s: float
+    span_s: float
+
+
+def flight_timing(scenario: Scenario, mission: Mission) -> FlightTiming:
+    fc = scenario.flight
+    if fc is None:
+        raise ConfigError(f"{scenario.path}: no 'flight' section (a whole flight needs one)")
+    base = plan_options(fc)
+    steps = hexafleet_steps(mission, 0, fc.takeoff, fc.land)
+    ground = [i for i, sp in enumerate(scenario.fleet.spawns) if sp.position_m[2] <= 0.0]  # these take off
+    plans = {i: build_plan(steps, scenario.fleet.spawns[i].position_m, scenario.fleet.spawns[i].euler_rad[2], base,
+                           mission.offset(i)) for i in ground}
+    lead = (max(-p.begin_s for p in plans.values()) + HELIX_LEAD_MARGIN_S) if fc.takeoff and plans else 0.0
+    span = max([lead + p.end_s for p in plans.values()] + [mission.helix.duration_s])
+    return FlightTiming(base, lead, -lead, span)

@@ -19,19 +19,21 @@ mission time t = 0 at the helix start; rules and report: fleet/in_process_flight
 from __future__ import annotations
 
 import gc
+import math
 import time
 
 import numpy as np
 
-from autopilot.core.broadcast_trigger import BroadcastTriggerParams, broadcast_due
-from autopilot.core.vehicle_controller import (Measurement, NeighbourState, VehicleControllerConfig,
-                                               event_counts, initial_state, vehicle_step)
-from autopilot.vehicle_setup import broadcast_params, build_vehicle, scenario_graph
+from autopilot.core.broadcast_trigger import BroadcastTriggerParams
+from autopilot.core.vehicle_controller import Measurement, NeighbourState, VehicleControllerConfig
+from autopilot.flight_manager import FlightManager
+from autopilot.vehicle_setup import broadcast_params, build_vehicle, flight_timing, scenario_graph, talks_on_bus
+from autopilot.vehicle_tick import VehicleTick
 from contracts.mission import Mission, mission_time_s
 from contracts.mission_file import load_mission
 from contracts.scenario import Scenario
 from fleet.history import RunHistory
-from fleet.in_process_flight import IDLE_OUTPUT, FleetFailsafeSetup, FleetFlight
+from fleet.in_process_flight import FleetFailsafeSetup, FleetFlight
 from fleet.report import vehicle_report
 from simulator.battery_status import BatteryStatusFrames
 from simulator.plant_factory import FleetSimulation
@@ -48,7 +50,7 @@ def build_vehicles(scenario: Scenario, mission: Mission, strategy: str,
             for i in range(scenario.fleet.n_vehicles)]
 
 
-def run_strategy(scenario: Scenario, mission: Mission, strategy: str, duration_s: float,
+def run_strategy(scenario: Scenario, mission: Mission, strategy: str, duration_s: float | None,
                  broadcast: BroadcastTriggerParams | None = None,
                  extra_overrides: dict[str, float] | None = None,
                  failsafe: FleetFailsafeSetup | None = None) -> tuple[dict, RunHistory]:
@@ -56,7 +58,9 @@ def run_strategy(scenario: Scenario, mission: Mission, strategy: str, duration_s
     ``failsafe``: fences and injected link losses of a whole flight (in_process_flight.py)."""
     fleet = scenario.fleet
     n = fleet.n_vehicles
+    duration_s = flight_duration_s(scenario, mission, duration_s)
     configs = build_vehicles(scenario, mission, strategy, extra_overrides)
+    graph = scenario_graph(scenario)
     broadcast = broadcast or broadcast_params(scenario)
     sim = FleetSimulation(fleet, np.random.default_rng(fleet.seed))
     dt = fleet.dt_s
@@ -64,12 +68,9 @@ def run_strategy(scenario: Scenario, mission: Mission, strategy: str, duration_s
     n_exchanges = int(round(duration_s / (K * dt)))  # as hexa-sim --duration
     n_ticks = n_exchanges * K
     hist = RunHistory.allocate(n_ticks, n)
-    states = [initial_state() for _ in range(n)]
+    vehicles: list[VehicleTick] = []   # each vehicle's exchange (autopilot/vehicle_tick.py), as in SITL
     published: list[NeighbourState | None] = [None] * n
     prev_inbox: list[NeighbourState | None] = [None] * n
-    last_sent: list[tuple[float, float, float] | None] = [None] * n
-    since_sent = [0] * n
-    sent = [0] * n
     received = [0] * n
     diverged_at = None
     offsets_arr = np.array([mission.offset(i) for i in range(n)], dtype=float)
@@ -84,8 +85,9 @@ def run_strategy(scenario: Scenario, mission: Mission, strategy: str, duration_s
     f32, f64 = np.float32, np.float64
     concatenate, isfinite, absolute = np.concatenate, np.isfinite, np.abs
     flight = None
-    if scenario.flight is not None:  # a whole flight (in_process_flight.py), planned at tick 0
-        n_exchanges = 1 << 40             # ends when all have landed, or at FleetFlight.max_ticks
+    if scenario.flight is None:  # the paper's run: every vehicle flies the helix from the first tick, as hexa-fleet run's autopilots
+        vehicles = [VehicleTick(c, FlightManager(mission, autostart=True), broadcast,
+                                publishes=talks_on_bus(graph, i)) for i, c in enumerate(configs)]
     t0 = time.perf_counter()
     # The loop creates no reference cycles (tuples, NamedTuples, arrays: freed by refcount), so
     # the cyclic GC only re-scans the growing per-tick records; off for the loop (~5 % of it).
@@ -95,21 +97,19 @@ def run_strategy(scenario: Scenario, mission: Mission, strategy: str, duration_s
         for x in range(n_exchanges):
             true = sim.true_state()
             time_us = true.time_us
-            t = mission_time_s(time_us)
             # the wire's state: noisy (noise model, one draw per exchange), rounded to float32 =
             # quantise_state, as rows of 12 Python floats (pos, vel, euler, omega) per vehicle
             noisy = noise.apply(true)
             rows = concatenate([noisy.pos_w_m, noisy.vel_w_mps, noisy.euler_rad, noisy.omega_b_rps],
                                axis=1).astype(f32).tolist()
-            if scenario.flight is None:
-                ref = mission.sample(t)
-            else:
+            on_ground = true.on_ground.tolist()
+            if scenario.flight is not None:
                 if flight is None:  # from the wire's tick-0 state, as each vehicle's manager plans
-                    flight = FleetFlight(scenario.flight, mission, configs, rows, true.on_ground, dt, failsafe)
-                    hist = RunHistory.allocate(flight.max_ticks + K, n)
-                if x * K >= flight.max_ticks or flight.finished:  # the tick after the last disarm is not flown
+                    flight = FleetFlight(flight_timing(scenario, mission), scenario.flight, mission, configs, failsafe)
+                    vehicles = [VehicleTick(c, flight.managers[i], broadcast, flight.failsafes[i],
+                                            publishes=talks_on_bus(graph, i)) for i, c in enumerate(configs)]
+                if flight.finished:  # the exchange after the last disarm is not flown (hexa-sim --until-landed)
                     break
-                refs = flight.refs(time_us, rows, true.on_ground)
             # what each autopilot holds of its pack at this exchange (BATTERY_STATUS, every 100 ms)
             battery_now = battery_frames.states_at_exchange(time_us) if battery_frames is not None else None
             battery_log.append(battery_now)
@@ -122,27 +122,17 @@ def run_strategy(scenario: Scenario, mission: Mission, strategy: str, duration_s
             acts = []
             for i in range(n):
                 r = rows[i]
-                angles = (r[6], r[7], r[8])
-                meas_i = Measurement((r[0], r[1], r[2]), (r[3], r[4], r[5]), angles, (r[9], r[10], r[11]))
-                if flight is None:
-                    out, states[i] = vehicle_step(configs[i], states[i], meas_i, ref, [inbox[m] for m in in_nbrs[i]])
-                elif refs[i] is None:  # idle (disarmed): rotors stopped, controller reset
-                    out, states[i] = IDLE_OUTPUT, initial_state()
-                else:
-                    out, states[i] = vehicle_step(configs[i], states[i], meas_i, refs[i],
-                                                  [inbox[m] for m in in_nbrs[i]])
-                acts.append(out.actuators)
-                rec_out[i].append(out)
-                # neighbour broadcast (its own trigger; spec §9 item 2, issue 4)
-                e = out.att_error_rad
-                since_sent[i] += 1
-                if broadcast_due(broadcast, last_sent[i], e, since_sent[i]):
-                    sent[i] += 1
-                    last_sent[i] = e
-                    since_sent[i] = 0
-                    published[i] = NeighbourState(i + 1, sent[i], time_us, e, angles)
+                meas_i = Measurement((r[0], r[1], r[2]), (r[3], r[4], r[5]), (r[6], r[7], r[8]), (r[9], r[10], r[11]))
+                vt = vehicles[i]
+                message = vt.step(time_us, meas_i, on_ground[i], [inbox[m] for m in in_nbrs[i]])
+                if message is not None:
+                    published[i] = message
+                acts.append(vt.out.actuators)
+                rec_out[i].append(vt.out)
+            refs = [vt.ref for vt in vehicles]
             if flight is not None:
-                flight.after_step(time_us, rows, refs, [rec_out[i][-1] for i in range(n)], battery_now)
+                flight.record_exchange(time_us, refs)
+                flight.after_step(time_us, rows, vehicles, battery_now)
             act = np.array(acts, dtype=f32).astype(f64)  # = quantise_actuators: the plant's float32 view
             # the answers' armed bit, held over the exchange: a flight's idle vehicle is disarmed
             armed = None if flight is None else np.array([r is not None for r in refs], dtype=bool)
@@ -157,7 +147,7 @@ def run_strategy(scenario: Scenario, mission: Mission, strategy: str, duration_s
                 if flight is not None:
                     ref_w = flight.ref_positions(refs, true.pos_w_m)
                 else:
-                    ref_w = np.asarray(ref.pos_m if j == 0 else mission.helix.position(mission_time_s(true.time_us)))
+                    ref_w = np.asarray(refs[0].pos_m if j == 0 else mission.helix.position(mission_time_s(true.time_us)))
                     ref_w = ref_w + offsets_arr
                 if not (isfinite(act).all() and isfinite(true_rows).all()) or \
                         absolute(true.pos_w_m - ref_w).max() > DIVERGENCE_ERROR_M:
@@ -198,14 +188,30 @@ def run_strategy(scenario: Scenario, mission: Mission, strategy: str, duration_s
         "diverged_at_s": diverged_at,
         "wall_s": wall,
         "vehicles": [vehicle_report(hv, mission, i, tuple(a.u_n for a in configs[i].params.attitude),
-                                   sent[i], received[i]) for i in range(n)],
+                                   vehicles[i].pub_seq, received[i]) for i in range(n)],
     }
     if flight is not None:
         report["flight"] = flight.report(h, sim.true_state(), sim.battery)
         return report, h
     for i in range(n):
-        assert tuple(report["vehicles"][i]["events"].values()) == event_counts(states[i])
+        assert tuple(report["vehicles"][i]["events"].values()) == vehicles[i].controller.event_counts()
     return report, h
+
+
+def flight_duration_s(scenario: Scenario, mission: Mission, duration_s: float | None = None) -> float:
+    """The sim seconds a run flies (SITL and in process alike): ``duration_s`` if given, else the
+    scenario's; without either, the helix, or a whole flight's longest plan and its settling time
+    (``flight_timing``) rounded up to whole exchanges (a whole flight ends earlier once every
+    vehicle has landed and disarmed)."""
+    if duration_s or scenario.duration_s:
+        return duration_s or scenario.duration_s
+    if scenario.flight is None:
+        return mission.helix.duration_s
+    fleet = scenario.fleet
+    dt_us = int(round(fleet.dt_s * 1e6))
+    ticks = int(math.ceil((flight_timing(scenario, mission).span_s + scenario.flight.settle_s) / fleet.dt_s))
+    exchanges = -(-ticks // fleet.exchange_steps)
+    return exchanges * fleet.exchange_steps * dt_us / 1e6
 
 
 def run_scenario(scenario: Scenario, strategies: list[str], duration_s: float | None = None,
@@ -213,7 +219,7 @@ def run_scenario(scenario: Scenario, strategies: list[str], duration_s: float | 
                  overrides: dict[str, float] | None = None) -> tuple[dict, dict[str, RunHistory]]:
     """All requested strategies; the JSON report of issue 3 and the histories for plots."""
     mission = load_mission(scenario.mission_path)
-    duration = duration_s or scenario.duration_s or mission.helix.duration_s
+    duration = flight_duration_s(scenario, mission, duration_s)
     t0 = time.perf_counter()
     runs, hists = [], {}
     for s in strategies:

@@ -5,10 +5,12 @@ Rules (the same as autopilot/flight_manager.py, which decides everything):
   * every vehicle autostarts its mission at tick 0 and plans from its measured pose (the wire's
     float32 state) and ground contact; a vehicle resting on the ground takes off;
   * the fleet shares one mission clock: a vehicle whose plan is shorter before the helix gets a
-    longer spin-up hold, so every helix starts at the same tick (mission time t = 0);
+    longer spin-up hold, so every helix starts at the same tick (mission time t = 0): the helix
+    lead from the scenario's spawn poses, as each SITL autopilot pads (autopilot/vehicle_setup.py
+    ``flight_timing``);
   * a vehicle that has landed disarms: its controller is idle (rotors stopped) and reset;
   * the run ends when every vehicle has landed and disarmed, or ``settle_s`` after the longest
-    plan's end;
+    plan's end (``flight_timing``), or at ``duration_s`` of sim time when the run is given one;
   * failsafes (autopilot/core/failsafe.py) run per vehicle after each exchange's controller step,
     as in the SITL autopilot: the fence and the link loss come from ``FleetFailsafeSetup`` (the
     in-process runner has no ground link: a link loss is injected at a mission time), the
@@ -24,7 +26,6 @@ their mission times, fence and envelope breach counts and the final mode, and th
 """
 from __future__ import annotations
 
-import dataclasses
 import math
 from dataclasses import dataclass, field
 from typing import Mapping
@@ -32,21 +33,13 @@ from typing import Mapping
 import numpy as np
 
 from autopilot.core.failsafe import Failsafes
-from autopilot.core.flight_plan_build import build_plan, hexafleet_steps
 from autopilot.core.geofence import NO_FENCE, Geofence
-from autopilot.ground.command_protocol import ModeRequested
-from autopilot.core.vehicle_controller import VehicleControllerConfig, VehicleControllerOutput
-from autopilot.flight_manager import FlightManager, VehiclePose
-from autopilot.vehicle_setup import plan_options
+from autopilot.core.vehicle_controller import VehicleControllerConfig
+from autopilot.flight_manager import FlightManager
+from autopilot.vehicle_setup import FlightTiming
 from contracts.mission import Mission, MissionSample, mission_time_s
 from contracts.scenario import FlightConfig
 from fleet.history import RunHistory
-
-#: what a disarmed (idle) vehicle outputs: rotors stopped / channel inputs zero
-IDLE_OUTPUT = VehicleControllerOutput((0.0,) * 6, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0),
-                                      (False, False, False), 0.0, (0.0, 0.0, 0.0), (1.0, 1.0, 1.0),
-                                      (False, False, False))
-
 
 @dataclass(frozen=True)
 class FleetFailsafeSetup:
@@ -57,104 +50,66 @@ class FleetFailsafeSetup:
     link_lost_at_s: Mapping[int, float] = field(default_factory=dict)
 
 
-def _pose(row, on_ground: bool) -> VehiclePose:
-    return VehiclePose((row[0], row[1], row[2]), row[8], bool(on_ground))
-
-
 class FleetFlight:
     """Per-vehicle flight managers of one in-process run, and their record."""
 
-    def __init__(self, fc: FlightConfig, mission: Mission, configs: list[VehicleControllerConfig],
-                 rows0: list, on_ground0, dt_s: float, failsafe: FleetFailsafeSetup | None = None) -> None:
+    def __init__(self, timing: FlightTiming, fc: FlightConfig, mission: Mission,
+                 configs: list[VehicleControllerConfig], failsafe: FleetFailsafeSetup | None = None) -> None:
         self.fc = fc
         setup = failsafe or FleetFailsafeSetup()
         self.failsafes = [Failsafes(c.params.failsafe, setup.fences.get(i, NO_FENCE)) for i, c in enumerate(configs)]
         self.link_lost_at_s = dict(setup.link_lost_at_s)
         self.failsafe_log: list[list[tuple[float, str]]] = [[] for _ in configs]
         self.mission = mission
-        base = plan_options(fc)
         n = len(configs)
-        # pad the spin-up so that every helix starts at the same tick (module rule)
-        begins = []
-        for i, c in enumerate(configs):
-            if on_ground0[i]:
-                p = build_plan(hexafleet_steps(mission, 0, fc.takeoff, fc.land), tuple(rows0[i][0:3]), rows0[i][8],
-                               base, c.offset_m)
-                begins.append(p.begin_s)
-            else:
-                begins.append(0.0)
-        first = min(begins)
-        self.begin_s = first   # mission time of tick 0 (every ground vehicle's plan begins there)
+        self.begin_s = timing.begin_s   # mission time of tick 0 (vehicle_setup.flight_timing)
         self.start_us: int | None = None
-        self.managers = []
-        for i, c in enumerate(configs):
-            opt = base if not on_ground0[i] else dataclasses.replace(base, spinup_s=base.spinup_s + begins[i] - first)
-            self.managers.append(FlightManager(mission, autostart=True, options=opt, takeoff=fc.takeoff, land=fc.land,
-                                               offset_m=c.offset_m, acceptance_m=c.params.nav_acceptance_m))
+        self.managers = [FlightManager(mission, autostart=True, options=timing.options, takeoff=fc.takeoff,
+                                       land=fc.land, offset_m=c.offset_m, acceptance_m=c.params.nav_acceptance_m,
+                                       helix_lead_s=timing.helix_lead_s)
+                         for c in configs]
         self.offsets = np.array([c.offset_m for c in configs], dtype=float)
-        span = max(p_end - b for p_end, b in zip(self._plan_ends(configs, rows0, on_ground0, base, begins, first),
-                                                 begins))
-        self.max_ticks = int(math.ceil((span + fc.settle_s) / dt_s))
         self.n = n
         self.rec_t: list[float] = []
         self.rec_ref: list[list] = []
         self.rec_margin: list[list] = []
-        self.rec_armed: list[list[bool]] = []
         self.landed_at: list[float | None] = [None] * n
         self.reached: list[list[int]] = [[] for _ in range(n)]
-
-    def _plan_ends(self, configs, rows0, on_ground0, base, begins, first):
-        ends = []
-        for i, c in enumerate(configs):
-            if on_ground0[i]:
-                opt = dataclasses.replace(base, spinup_s=base.spinup_s + begins[i] - first)
-                ends.append(build_plan(hexafleet_steps(self.mission, 0, self.fc.takeoff, self.fc.land),
-                                       tuple(rows0[i][0:3]), rows0[i][8], opt, c.offset_m).end_s)
-            else:
-                ends.append(self.mission.helix.duration_s)
-        return ends
 
     @property
     def finished(self) -> bool:
         """Every vehicle has landed and disarmed."""
         return all(m.landed and not m.armed for m in self.managers)
 
-    def refs(self, time_us: int, rows: list, on_ground) -> list[MissionSample | None]:
-        """Each vehicle's reference at ``time_us`` (None: idle), recorded for the report."""
+    def record_exchange(self, time_us: int, refs: list[MissionSample | None]) -> None:
+        """The references the vehicles flew at this exchange (None: idle; ``VehicleTick.ref``),
+        with each manager's progress, recorded for the report."""
         if self.start_us is None:
             self.start_us = time_us
         t = mission_time_s(time_us, self.start_us) + self.begin_s
-        out = []
         for i, m in enumerate(self.managers):
-            r = m.reference(time_us, _pose(rows[i], on_ground[i]))
             m.notes.clear()
             if m.reached:
                 self.reached[i].extend(m.reached)
                 m.reached.clear()
             if m.landed and self.landed_at[i] is None:
                 self.landed_at[i] = t
-            out.append(r)
-        self._record(t, out)
-        return out
+        self._record(t, refs)
 
-    def after_step(self, time_us: int, rows: list, refs: list[MissionSample | None], outs: list,
-                   batteries: list | None = None) -> None:
-        """Each vehicle's failsafes after its controller step (module rules); ``batteries``: each
-        vehicle's latest BatteryState (None: the plant has none)."""
+    def after_step(self, time_us: int, rows: list, vehicles: list, batteries: list | None = None) -> None:
+        """Each vehicle's failsafes after its controller step (``VehicleTick.after``, module rules),
+        an injected link loss first; ``batteries``: each vehicle's latest BatteryState (None: the
+        plant has none)."""
         t = mission_time_s(time_us, self.start_us) + self.begin_s
-        for i, (fs, m) in enumerate(zip(self.failsafes, self.managers)):
+        for i, (fs, vt) in enumerate(zip(self.failsafes, vehicles)):
             lost_at = self.link_lost_at_s.get(i)
             if lost_at is not None and t >= lost_at and not fs.link_lost:
                 fs.on_link_lost(0.0)
                 self.failsafe_log[i].append((t, "ground station link lost (injected)"))
             r = rows[i]
             b = batteries[i] if batteries is not None else None
-            d = fs.step(time_us, m.armed, refs[i] is not None, (r[0], r[1], r[2]), m.home_w_m,
-                        outs[i].margin_frac if refs[i] is not None else None,
-                        b.remaining_frac if b is not None else None)
-            if d.mode is not None:
-                m.apply(ModeRequested(d.mode), time_us)
-            self.failsafe_log[i].extend((t, text) for _, text in d.texts)
+            texts = vt.after(time_us, (r[0], r[1], r[2]), b.remaining_frac if b is not None else None)
+            self.failsafe_log[i].extend((t, text) for _, text in texts)
 
     def between(self, time_us: int) -> list[MissionSample | None]:
         """Each vehicle's planned reference at a physics step between two exchanges (the
@@ -169,7 +124,6 @@ class FleetFlight:
         self.rec_ref.append([r.pos_m if r is not None else (math.nan,) * 3 for r in out])
         self.rec_margin.append([tuple((g[0], g[1]) for g in r.margins) if r is not None else ((math.nan,) * 2,) * 3
                                 for r in out])
-        self.rec_armed.append([r is not None for r in out])
 
     def ref_positions(self, refs: list[MissionSample | None], true_pos: np.ndarray) -> np.ndarray:
         """(N, 3) references with offsets; an idle vehicle counts as on its reference."""
@@ -183,34 +137,18 @@ class FleetFlight:
 
     def helix_window(self, h: RunHistory) -> RunHistory:
         """The samples of the helix, 0 <= t < duration (what the helix figures cover)."""
-        k = np.flatnonzero((h.t_s >= 0.0) & (h.t_s < self.mission.helix.duration_s))
-        a, b = (int(k[0]), int(k[-1]) + 1) if len(k) else (0, 0)
-        return RunHistory(h.t_s[a:b], h.pos_w_m[a:b], h.ref_w_m[a:b], h.euler_rad[a:b], h.att_ref_rad[a:b],
-                          h.held_cmd[a:b], h.events[a:b], h.actuators[a:b], h.barrier[a:b], b - a)
+        return helix_window(h, self.mission.helix.duration_s)
 
     def report(self, h: RunHistory, final_state, battery=None) -> dict:
         """The whole-flight figures per vehicle (module docstring); ``battery``: the run's
         ``FleetBattery`` at the end, or None."""
         T = h.n_ticks
         margins = np.asarray(self.rec_margin[:T], dtype=float)     # (T, N, 3, 2): k_a, k_b
-        armed = np.asarray(self.rec_armed[:T], dtype=bool)          # (T, N)
-        s = h.pos_w_m - h.ref_w_m                                   # (T, N, 3)
         out = []
         for i in range(self.n):
-            a = armed[:, i]
-            si, ka, kb = s[a, i, :], margins[a, i, :, 0], margins[a, i, :, 1]
-            with np.errstate(divide="ignore", invalid="ignore"):
-                frac = np.where(si > 0.0, 1.0 - si / kb, 1.0 + si / ka)
-            viol = ((si <= -ka) | (si >= kb)).sum(axis=0) if a.any() else np.zeros(3)
             m = self.managers[i]
             out.append({
-                "sysid": i + 1,
-                "armed_samples": int(a.sum()),
-                "plan_envelope_violations": {ax: int(viol[n]) for n, ax in enumerate("xyz")},
-                "min_plan_margin": {ax: float(frac[:, n].min()) if a.any() else None for n, ax in enumerate("xyz")},
-                "max_abs_error_m": {ax: float(np.abs(si[:, n]).max()) if a.any() else None
-                                    for n, ax in enumerate("xyz")},
-                "events": {c: int(h.events[:, i, q].sum()) for q, c in enumerate(("roll", "pitch", "yaw"))},
+                **plan_envelope_figures(h, margins, i),
                 "reached": list(self.reached[i]),
                 "landed": bool(m.landed),
                 "landed_at_s": self.landed_at[i],
@@ -231,3 +169,31 @@ class FleetFlight:
                 "mission_time_begin_s": float(h.t_s[0]) if T else None,
                 "mission_time_end_s": float(h.t_s[-1]) if T else None,
                 "all_landed": self.finished, "vehicles": out}
+
+
+def helix_window(h: RunHistory, duration_s: float) -> RunHistory:
+    """The samples of the helix, 0 <= t < duration (what the helix figures cover)."""
+    k = np.flatnonzero((h.t_s >= 0.0) & (h.t_s < duration_s))
+    a, b = (int(k[0]), int(k[-1]) + 1) if len(k) else (0, 0)
+    return RunHistory(h.t_s[a:b], h.pos_w_m[a:b], h.ref_w_m[a:b], h.euler_rad[a:b], h.att_ref_rad[a:b],
+                      h.held_cmd[a:b], h.events[a:b], h.actuators[a:b], h.barrier[a:b], b - a)
+
+
+def plan_envelope_figures(h: RunHistory, margins: np.ndarray, i: int) -> dict:
+    """Vehicle i's whole-flight envelope figures against the margins it flew: ``margins`` (T, N,
+    3, 2) its (k_a, k_b) per sample and axis, NaN while idle (disarmed); ``h.ref_w_m`` its reference
+    (NaN while idle). The same for the in-process and the SITL report."""
+    a = np.isfinite(h.ref_w_m[:, i, 0])                       # armed: the vehicle flew a reference
+    si = (h.pos_w_m - h.ref_w_m)[a, i, :]
+    ka, kb = margins[a, i, :, 0], margins[a, i, :, 1]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        frac = np.where(si > 0.0, 1.0 - si / kb, 1.0 + si / ka)
+    viol = ((si <= -ka) | (si >= kb)).sum(axis=0) if a.any() else np.zeros(3)
+    return {
+        "sysid": i + 1,
+        "armed_samples": int(a.sum()),
+        "plan_envelope_violations": {ax: int(viol[n]) for n, ax in enumerate("xyz")},
+        "min_plan_margin": {ax: float(frac[:, n].min()) if a.any() else None for n, ax in enumerate("xyz")},
+        "max_abs_error_m": {ax: float(np.abs(si[:, n]).max()) if a.any() else None for n, ax in enumerate("xyz")},
+        "events": {c: int(h.events[:, i, q].sum()) for q, c in enumerate(("roll", "pitch", "yaw"))},
+    }

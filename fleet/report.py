@@ -91,7 +91,8 @@ def vehicle_report(h: RunHistory, mission: Mission, i: int, u_limit: tuple[float
         "event_fraction": _per_channel(events / max(T, 1)),
         "envelope_violations": {AXES[n]: int(violations[n]) for n in range(3)},
         "first_violation_s": {AXES[n]: first[n] for n in range(3)},
-        "min_normalised_margin": _per_axis(np.nanmin(np.where(np.isfinite(margin), margin, -np.inf), axis=0)),
+        "min_normalised_margin": _per_axis(np.nanmin(np.where(np.isfinite(margin), margin, -np.inf), axis=0)
+                                           if T else np.full(3, math.nan)),   # no sample: a flight cut before the helix
         "max_abs_error_m": _per_axis(mx(err)),
         "rms_error_m": _per_axis(rms(s)),
         "rms_error_m_after_5s": _per_axis(rms(s[late])),

@@ -10,6 +10,7 @@ from autopilot.vehicle_setup import build_vehicle, scenario_graph
 from contracts.mission_file import load_mission
 from contracts.scenario import Scenario
 from fleet.history import RunHistory
+from fleet.in_process import flight_duration_s
 from fleet.launcher import FleetLauncher, LaunchConfig, check_ports
 from fleet.sitl_report import sitl_run_report
 
@@ -22,7 +23,7 @@ def run_sitl(scenario: Scenario, scenario_path: str, strategies: list[str], dura
     n = scenario.fleet.n_vehicles
     for i in range(n):  # validate every vehicle's configuration here, before any process starts
         build_vehicle(scenario, mission, i, strategies[0], None, graph)
-    duration = duration_s or scenario.duration_s or mission.helix.duration_s
+    duration = flight_duration_s(scenario, mission, duration_s)
     base = base_port if base_port is not None else scenario.sitl.base_port
     check_ports(base, n)
     endpoint = router or scenario.sitl.router_endpoint
@@ -35,13 +36,13 @@ def run_sitl(scenario: Scenario, scenario_path: str, strategies: list[str], dura
         d = root / s if len(strategies) > 1 else root
         cfg = LaunchConfig(scenario_path=str(Path(scenario_path).resolve()), run_dir=d, base_port=base,
                            router_endpoint=endpoint, duration_s=duration, strategy=s, overrides=tuple(sets),
-                           on_silent=on_silent)
+                           on_silent=on_silent, until_landed=scenario.flight is not None)
         print(f"hexa-fleet: {s}: router {endpoint}, simulator ports {base}..{base + n - 1}, logs in {d}",
               file=sys.stderr, flush=True)
         w0 = time.perf_counter()
         launcher = FleetLauncher(scenario, cfg)
         launcher.run()
-        report, h = sitl_run_report(d, mission, n, s, u_limits, time.perf_counter() - w0, launcher.lost)
+        report, h = sitl_run_report(d, scenario, mission, n, s, u_limits, time.perf_counter() - w0, launcher.lost)
         runs.append(report)
         hists[s] = h
     return ({"scenario": scenario.path, "mode": scenario.mode, "runner": "sitl", "duration_s": duration,

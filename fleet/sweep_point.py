@@ -15,7 +15,7 @@ from contracts.config_error import ConfigError
 from contracts.mission_file import load_mission
 from contracts.scenario import parse_scenario
 from fleet.envelope_scale import scale_envelope
-from fleet.in_process import run_strategy
+from fleet.in_process import flight_duration_s, run_strategy
 from fleet.sweep_file import SweepPoint
 
 AXES = ("x", "y", "z")
@@ -64,7 +64,7 @@ def run_point(point: SweepPoint) -> dict[str, Any]:
         mission = load_mission(sc.mission_path)
         if point.envelope_scale != 1.0:
             mission = scale_envelope(mission, point.envelope_scale)
-        duration = point.duration_s or sc.duration_s or mission.helix.duration_s
+        duration = flight_duration_s(sc, mission, point.duration_s)
         report, hist = run_strategy(sc, mission, point.strategy, duration, extra_overrides=point.overrides)
     except (ConfigError, ValueError, ArithmeticError) as err:  # a result of the point, one line
         return {**row, "status": "error", "error": f"{type(err).__name__}: {err}".splitlines()[0],

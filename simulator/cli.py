@@ -51,6 +51,9 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--connect-timeout", type=float, default=60.0,
                    help="wall seconds for all vehicles to connect (and each to answer tick 0)")
     p.add_argument("--forever", action="store_true", help="run until stopped, ignoring the scenario's duration")
+    p.add_argument("--until-landed", action="store_true",
+                   help="also end after the first exchange in which every vehicle, having flown, answers disarmed "
+                        "(a whole flight: take-off, mission, landing)")
     p.add_argument("--record", help="write the run record (true states and actuators per tick, .npz) here on exit")
     return p
 
@@ -143,7 +146,7 @@ def run(argv: list[str] | None = None) -> int:
     cfg = ServerConfig(host=a.host, base_port=a.base_port, connect_timeout_s=a.connect_timeout,
                        silent_timeout_s=a.silent_timeout, on_fault=a.on_silent, speed=a.speed,
                        duration_s=None if a.forever else (a.duration if a.duration is not None else scenario_duration),
-                       exchange_steps=fleet.exchange_steps)
+                       exchange_steps=fleet.exchange_steps, until_landed=a.until_landed)
     recorder = RunRecorder(fleet.exchange_steps) if a.record else None
     server = LockstepServer(sim.plant, cfg, measure=sim.noise.apply if fleet.noise.enabled else None,
                             advance=sim.step, record=recorder, battery=sim.battery)

@@ -61,7 +61,9 @@ class ServerConfig:
     duration_s: sim seconds to run (None = forever).
     freewheel_period_s: resend period of the tick-0 state before the first answer [s].
     exchange_steps: physics steps per lockstep exchange (the exchange period / the plant's dt);
-        the plant integrates that many steps between two exchanges with the answers held."""
+        the plant integrates that many steps between two exchanges with the answers held.
+    until_landed: also end after the first exchange whose answers are all disarmed once every
+        vehicle has answered armed (a whole flight that landed: contracts/LOCKSTEP.md)."""
 
     host: str = "127.0.0.1"
     base_port: int = 4560
@@ -72,6 +74,7 @@ class ServerConfig:
     duration_s: float | None = None
     freewheel_period_s: float = 0.1
     exchange_steps: int = 1
+    until_landed: bool = False
 
 
 @dataclass(frozen=True)
@@ -474,6 +477,7 @@ class LockstepServer:
                 link.tracker = AnswerTracker(t0_us=start_us, t0_sent=1)
             n_ticks = None if self.cfg.duration_s is None else round(self.cfg.duration_s * 1e6 / self.exchange_us)
             steps = self.cfg.exchange_steps
+            ever_armed = np.zeros(self.n, dtype=bool)
             wall_start = time.monotonic()
             wall0 = wall_start
             pending: list = []  # exchange k's records, written once exchange k+1 is on its way
@@ -510,6 +514,10 @@ class LockstepServer:
                     self.tick += 1
                     if self.cfg.speed is not None:
                         self._pace(wall0, start_us)
+                    if self.cfg.until_landed:
+                        ever_armed |= armed
+                        if ever_armed.all() and not armed.any():
+                            break
             finally:
                 for rec in pending:
                     self._record(*rec)

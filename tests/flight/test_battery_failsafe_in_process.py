@@ -28,7 +28,7 @@ def flown(tmp_path_factory):
     p.write_text(yaml.safe_dump(d))
     sc = load_scenario(p)
     mission = load_mission(sc.mission_path)
-    report, hist = run_strategy(sc, mission, "relative", 1.0, extra_overrides=SETTINGS)
+    report, hist = run_strategy(sc, mission, "relative", None, extra_overrides=SETTINGS)
     return sc, mission, report, hist
 
 

@@ -30,7 +30,7 @@ def flown():
     sc = load_scenario(SCENARIO)
     mission = load_mission(sc.mission_path)
     setup = FleetFailsafeSetup(fences={2: Geofence((CIRCLE,))}, link_lost_at_s={1: LOSS_AT_S})
-    report, hist = run_strategy(sc, mission, "relative", 1.0, extra_overrides={"NAV_DLL_ACT": 3, "GF_ACTION": 3},
+    report, hist = run_strategy(sc, mission, "relative", None, extra_overrides={"NAV_DLL_ACT": 3, "GF_ACTION": 3},
                                 failsafe=setup)
     return sc, mission, report["flight"]["vehicles"], hist
 

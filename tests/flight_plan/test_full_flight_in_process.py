@@ -22,7 +22,7 @@ SCENARIO = ROOT / "missions" / "flight_full.yaml"
 def flown():
     sc = load_scenario(SCENARIO)
     mission = load_mission(sc.mission_path)
-    report, hist = run_strategy(sc, mission, "relative", 1.0)   # duration: the flight decides
+    report, hist = run_strategy(sc, mission, "relative", None)   # None: the whole flight
     return sc, mission, report, hist
 
 

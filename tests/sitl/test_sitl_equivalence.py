@@ -13,7 +13,7 @@ import json
 
 import pytest
 
-from sitl_harness import Ports, differences, free_port_block, run_launcher, write_scenario
+from sitl_harness import REPO, Ports, differences, free_port_block, run_launcher, write_scenario
 from contracts.scenario import load_scenario
 from fleet.in_process import run_scenario
 
@@ -109,3 +109,28 @@ def test_relative_broadcast_publishes_90_percent_less(sitl):
     # a follower hears no more messages than its in-neighbours published (UAV4 <- UAV1, UAV3)
     assert rel[3]["neighbour_messages"]["received"] <= rel[0]["neighbour_messages"]["sent"] + \
         rel[2]["neighbour_messages"]["sent"]
+
+
+def test_a_whole_flight_report_equals_in_process(tmp_path):
+    """A flying scenario (missions/fleet_flight.yaml: four rigid six-rotors resting on the ground,
+    wind, noise, battery) for 6 s of sim time from the first tick: the take-off, with the
+    reference and margins each vehicle flew taken from its own record. The same flight plans
+    (shared flight timing), the same --duration, the same report, figure for figure."""
+    from contracts.mission_file import load_mission
+    from fleet.in_process import run_strategy
+
+    scen = REPO / "missions" / "fleet_flight.yaml"
+    base = free_port_block(5)
+    out = tmp_path / "report.json"
+    run_launcher(scen, Ports(base, base + 4), tmp_path / "run", 6.0, out, timeout_s=120)
+    got = json.loads(out.read_text())["runs"][0]
+    sc = load_scenario(scen)
+    want, _ = run_strategy(sc, load_mission(sc.mission_path), "relative", 6.0)
+    for v in got["flight"]["vehicles"]:
+        assert v["armed_samples"] == 6000                 # flying from the first tick, every step
+        assert sum(v["events"].values()) > 0
+        assert max(v["max_abs_error_m"].values()) > 0.0
+    want_flight = [{k: v[k] for k in got["flight"]["vehicles"][0]} for v in want["flight"]["vehicles"]]
+    diffs = differences(got["flight"]["vehicles"], want_flight, "flight", tol=0.0)
+    assert not diffs, "\n".join(diffs[:20])
+    assert got["flight"]["mission_time_begin_s"] == want["flight"]["mission_time_begin_s"] < -5.0
