@@ -3,8 +3,9 @@
 
 Threads: ``GroundLink`` runs its own thread (select on two UDP sockets, timers on wall time),
 so it answers while the lockstep is slow or paused. It never touches the controller: it reads
-the ``snapshot`` the flight loop publishes once per tick (one attribute assignment of an
-immutable tuple) and queues events (arm, start, new plan, parameter change) that the flight
+the ``snapshot`` the flight loop publishes (one attribute assignment of an immutable tuple) at
+the first exchange after the link asked for one (``snapshot_wanted``: at each of its wake-ups,
+one of them just before every telemetry slot), or when arming or the mode changed and queues events (arm, start, new plan, parameter change) that the flight
 loop drains once per tick. Frames that do not parse are dropped and counted; datagrams beyond
 ``MAX_DATAGRAMS_PER_S`` are read and dropped (a flood cannot starve the flight loop).
 
@@ -53,6 +54,8 @@ MAX_DATAGRAMS_PER_S = 2000.0
 #: a peer that sent nothing the link accepted for this long gets no more telemetry [s] (wall)
 PEER_TIMEOUT_S = 10.0
 UID_BASE = 0x4845584100000000  # "HEXA" + sysid
+#: the link asks the flight loop for a fresh snapshot this long before a telemetry slot [s] (wall)
+SNAPSHOT_LEAD_S = 0.004
 
 
 
@@ -151,6 +154,10 @@ class GroundLink:
         self.events: collections.deque = collections.deque()      # link -> flight loop
         self.events_out: collections.deque = collections.deque()  # flight loop -> link
         self.snapshot: Snapshot | None = None
+        # set by this thread when it is about to read the snapshot: the flight loop then publishes a
+        # fresh one at its next exchange (and otherwise builds none: nothing per exchange that the
+        # link does not read)
+        self.snapshot_wanted = True
         self.missions = MissionServer(self.sysid, validators={MISSION: self._validate_mission,
                                                               FENCE: self._validate_fence,
                                                               RALLY: self._validate_rally})
@@ -301,6 +308,9 @@ class GroundLink:
         while not self._stop.is_set():
             now = time.monotonic()
             wait = max(0.0, min((t for p in self.ports for t in p.next_due.values()), default=now + 0.05) - now)
+            self.snapshot_wanted = True
+            if wait > SNAPSHOT_LEAD_S:   # wake once just before a telemetry slot, to ask for a fresh snapshot
+                wait -= SNAPSHOT_LEAD_S
             try:
                 ready, _, _ = select.select(list(socks), [], [], min(wait, 0.05))
             except (OSError, ValueError):

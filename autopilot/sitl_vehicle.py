@@ -155,6 +155,7 @@ def run_vehicle(client: LockstepClient, bus, cfg: VehicleControllerConfig, graph
     flight = flight or FlightManager(mission, autostart=True)
     vt = VehicleTick(cfg, flight, broadcast, failsafes, publishes=bus is not None, controller=controller)
     announced_state = None
+    shown = (None, None)   # (armed, mode) of the last snapshot published to the ground link
     lost: set[int] = set()
     sysid_of = {m: m + 1 for m in range(n_vehicles)}
     prev_used: dict[int, int] = {}
@@ -245,6 +246,11 @@ def run_vehicle(client: LockstepClient, bus, cfg: VehicleControllerConfig, graph
                 link.mission_state(state)
                 announced_state = state
             link.missions.uploads_denied = "flying a mission" if flight.flying_mission else None
+            if not (link.snapshot_wanted or flight.armed is not shown[0] or flight.mode is not shown[1]):
+                ticks += 1
+                continue   # nothing the link reads has been asked for (GroundLink.snapshot_wanted)
+            link.snapshot_wanted = False
+            shown = (flight.armed, flight.mode)
             ev, vi = vt.events, vt.violations
             link.snapshot = Snapshot(tick.time_us, tick.pos_w_m, tick.vel_w_mps, tick.euler_rad, tick.omega_b_rps,
                                      tick.on_ground, flight.armed, flight.mode, flight.mission_time_s(tick.time_us),
