@@ -19,7 +19,9 @@ import numpy as np
 
 from contracts.battery_state import BATTERY_STATUS_PERIOD_US
 from contracts.config_error import ConfigError
+from contracts.lockstep_codec import ned_wire_values
 from contracts.scenario import FleetConfig, PlantConfig, Spawn, load_scenario
+from simulator.bundle_encoder import BundleEncoder
 from simulator.lockstep_server import LockstepError, LockstepServer, ServerConfig
 from simulator.plant_factory import FleetSimulation
 
@@ -156,6 +158,7 @@ def run(argv: list[str] | None = None) -> int:
           f"actuators), dt {round(fleet.dt_s * 1e6)} us, exchange every {fleet.exchange_steps} step(s), "
           f"listening on {a.host} ports {ports[0]}..{ports[-1]}, {_battery_line(sim)}",
           file=sys.stderr, flush=True)
+    _warm_up(fleet)   # while the autopilots connect: a cold cache compiles now, not after tick 0
     try:
         summary = server.run()
     finally:
@@ -163,6 +166,15 @@ def run(argv: list[str] | None = None) -> int:
             recorder.save(a.record)
     print(summary.line(), file=sys.stderr, flush=True)
     return 0
+
+
+def _warm_up(fleet: FleetConfig) -> None:
+    """Compile, or load from numba's cache, every kernel of an exchange (noise, bundle encoding,
+    battery, plant step) on a scratch copy of the fleet, so that the first exchange pays none."""
+    scratch = FleetSimulation(fleet, np.random.default_rng(0))
+    state = scratch.noise.apply(scratch.true_state())
+    BundleEncoder(fleet.n_vehicles).encode(state, ned_wire_values(state))
+    scratch.step(np.zeros((fleet.n_vehicles, 6)), np.ones(fleet.n_vehicles, dtype=bool))
 
 
 def _battery_line(sim: FleetSimulation) -> str:
