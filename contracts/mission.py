@@ -132,6 +132,7 @@ class Mission:
     helix: Helix
     envelope: tuple[AxisEnvelope, AxisEnvelope, AxisEnvelope]
     offsets_m: tuple[tuple[float, float, float], ...] = field(default_factory=tuple)
+    _last_sample: MissionSample | None = field(default=None, init=False, repr=False, compare=False)
 
     def offset(self, instance: int) -> tuple[float, float, float]:
         if not self.offsets_m:
@@ -139,12 +140,19 @@ class Mission:
         return self.offsets_m[instance]
 
     def sample(self, t_s: float) -> MissionSample:
-        """Reference, its derivatives, yaw and the three axes' margins at ``t_s``."""
+        """Reference, its derivatives, yaw and the three axes' margins at ``t_s``. The last sample
+        is kept: a fleet in one process asks for the same instant once per vehicle (a pure
+        function of ``t_s``, so the kept sample is the one it would compute)."""
+        last = self._last_sample
+        if last is not None and last.t_s == t_s:
+            return last
         h = self.helix
         pos, vel = h.position(t_s), h.velocity(t_s)  # once per tick, shared by the three margins
-        return MissionSample(t_s, pos, vel, h.acceleration(t_s), h.yaw(t_s),
-                             (self._margins(0, t_s, pos[0], vel[0]), self._margins(1, t_s, pos[1], vel[1]),
-                              self._margins(2, t_s, pos[2], vel[2])))
+        out = MissionSample(t_s, pos, vel, h.acceleration(t_s), h.yaw(t_s),
+                            (self._margins(0, t_s, pos[0], vel[0]), self._margins(1, t_s, pos[1], vel[1]),
+                             self._margins(2, t_s, pos[2], vel[2])))
+        object.__setattr__(self, "_last_sample", out)
+        return out
 
     def margins(self, axis: int, t_s: float) -> tuple[float, float, float, float]:
         """(k_a, k_b, dk_a/dt, dk_b/dt) [m, m/s] of controller-spec §3.2 on ``axis``.

@@ -270,6 +270,7 @@ class FlightPlan:
     waypoints: tuple[tuple[float, int, Vec3, float], ...] = ()
     _starts: tuple[float, ...] = field(init=False, repr=False, compare=False)
     _final: MissionSample = field(init=False, repr=False, compare=False)
+    _end_s: float = field(init=False, repr=False, compare=False)   # end_s, read every tick
 
     def __post_init__(self) -> None:
         if not self.segments:
@@ -279,6 +280,7 @@ class FlightPlan:
                 raise FlightPlanError(f"segments {a.label!r} and {b.label!r} do not join in time "
                                       f"({a.end_s} s vs {b.start_s} s)")
         object.__setattr__(self, "_starts", tuple(s.start_s for s in self.segments))
+        object.__setattr__(self, "_end_s", self.segments[-1].end_s)
         last = self.segments[-1]
         s = last.sample(last.end_s)
         object.__setattr__(self, "_final", MissionSample(s.t_s, s.pos_m, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0),
@@ -313,7 +315,7 @@ class FlightPlan:
 
     def sample(self, t_s: float) -> MissionSample:
         """What the controller flies at plan time ``t_s`` (frozen hold after the end)."""
-        if t_s >= self.end_s:
+        if t_s >= self._end_s:
             return self._final
         seg = self.segment_at(t_s)
         return seg.sample(max(t_s, self.begin_s))
