@@ -164,3 +164,22 @@ def test_home_is_where_it_armed_and_rtl_goes_to_the_nearest_rally_point():
     fm.apply(ModeRequested(FlightMode.RTL), us + 40_000)
     fm.reference(us + 40_000, VehiclePose(here, 0.0, False))
     assert fm.notes[-1] == "mode RTL to home"
+
+
+def test_a_helix_lead_starts_every_helix_on_the_same_tick_whatever_was_measured():
+    """Two vehicles of one fleet rest at different measured heights (noise) and distances from
+    their helix entries: without a lead their take-offs take different times; with the fleet's
+    lead each pads its spin-up hold, so both plans begin exactly the lead before the helix."""
+    lead = 20.0
+    plans = []
+    for pose in (GROUND, VehiclePose((1.0, -0.3, 0.013), 0.2, True)):
+        free = FlightManager(MISSION, autostart=True, offset_m=OFF)
+        free.reference(0, pose)
+        padded = FlightManager(MISSION, autostart=True, offset_m=OFF, helix_lead_s=lead)
+        padded.reference(0, pose)
+        assert -free.plan.begin_s < lead
+        assert padded.plan.begin_s == pytest.approx(-lead, abs=1e-9)
+        # the padding is a longer rest: the first reference is where the vehicle rests, as without it
+        assert padded.plan.sample(padded.plan.begin_s).pos_m == free.plan.sample(free.plan.begin_s).pos_m
+        plans.append(free.plan)
+    assert abs(plans[0].begin_s - plans[1].begin_s) > 0.05   # the two take-offs really differ
