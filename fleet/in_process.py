@@ -1,12 +1,14 @@
-"""The in-process runner: the simulator package's plant and every vehicle's controller in one
-loop, no sockets (DESIGN.md "Two ways to run the same core").
+"""The in-process runner: the simulator package's plant and every vehicle's exchange in one
+loop, no sockets — the same ``VehicleTick`` (autopilot/vehicle_tick.py) each SITL autopilot
+calls, so the two ways to run agree sample for sample (tests/sitl/test_sitl_equivalence.py).
 
-It applies exactly the SITL's rules, so that the two agree sample for sample:
+It applies exactly the SITL's rules:
   * the controller sees the state the wire would deliver: the measured state (noise model)
     rounded to float32 (``lockstep_codec.quantise_state``), and the plant receives the
     actuator values rounded to float32 (``quantise_actuators``);
   * neighbour data published at tick k is used from tick k+1 (``NeighbourState``);
-  * a vehicle publishes when its broadcast trigger fires (every tick by default);
+  * a vehicle with a bus edge publishes while it flies, when its broadcast trigger fires (every
+    tick by default);
   * the battery (rigid plant): the packs are drawn at every physics step from the rotor speeds,
     the armed flag held over the exchange (a disarmed vehicle draws its avionics only), and each
     exchange has every vehicle's latest ``BatteryState`` as its autopilot would hold it, from the
@@ -14,7 +16,8 @@ It applies exactly the SITL's rules, so that the two agree sample for sample:
     failsafes; the per-exchange list is ``history.battery``).
 Mission time t = 0 is the first tick (the paper's scenario starts on the helix). With the
 scenario's ``flight`` section the run is a whole flight instead (take-off -> helix -> landing,
-mission time t = 0 at the helix start; rules and report: fleet/in_process_flight.py).
+mission time t = 0 at the helix start; rules and report: fleet/in_process_flight.py). A run
+flies ``flight_duration_s`` of sim time, the same as ``hexa-fleet run`` through SITL.
 """
 from __future__ import annotations
 
