@@ -117,9 +117,24 @@ def _battery_fields(s: Snapshot) -> tuple[int, int, int]:
 def messages(mid: int, s: Snapshot | None, origin: GeoHome, gps: GpsModel, link: LinkFigures) -> list:
     """The message(s) of id ``mid`` for snapshot ``s`` (module rules); [] when there is nothing
     to say yet (no state from the simulator) or the message does not apply (no fence)."""
+    cls = M.mavlink_map.get(mid)
+    return [cls(*a) for a in fields(mid, s, origin, gps, link)] if cls is not None else []
+
+
+_NVF_NAMES = (b"T_MIS", b"MRG_X", b"MRG_Y", b"MRG_Z", b"ERR_X", b"ERR_Y", b"ERR_Z")
+_NVI_NAMES = (b"EV_R", b"EV_P", b"EV_Y", b"NB_TX", b"NB_RX", b"TICKS", b"VIOL_X", b"VIOL_Y", b"VIOL_Z",
+              b"ENV_BRK", b"SIG_DROP")
+_HEARTBEAT = M.MAVLink_heartbeat_message.fieldnames
+
+
+def fields(mid: int, s: Snapshot | None, origin: GeoHome, gps: GpsModel, link: LinkFigures) -> list[tuple]:
+    """``messages`` as the constructor arguments of message ``mid``'s pymavlink class, one
+    tuple per message (the ground link packs them without building the objects:
+    autopilot/ground/fast_frames.py)."""
     if mid == M.MAVLINK_MSG_ID_HEARTBEAT:
-        return [heartbeat(bool(s and s.armed), s.mode if s else FlightMode.READY,
-                          faulted=bool(s and (not s.link_ok or s.failsafe_critical)), booting=s is None)]
+        hb = heartbeat(bool(s and s.armed), s.mode if s else FlightMode.READY,
+                       faulted=bool(s and (not s.link_ok or s.failsafe_critical)), booting=s is None)
+        return [tuple(getattr(hb, n) for n in _HEARTBEAT)]
     if s is None:
         return []
     t_ms = (s.time_us // 1000) & 0xFFFFFFFF
@@ -129,40 +144,37 @@ def messages(mid: int, s: Snapshot | None, origin: GeoHome, gps: GpsModel, link:
     if mid == M.MAVLINK_MSG_ID_ATTITUDE:
         r, p, yw = s.euler_rad
         wx, wy, wz = s.omega_b_rps
-        return [M.MAVLink_attitude_message(t_ms, r, -p, -yw, wx, -wy, -wz)]
+        return [(t_ms, r, -p, -yw, wx, -wy, -wz)]
     if mid == M.MAVLINK_MSG_ID_ATTITUDE_QUATERNION:
         r, p, yw = s.euler_rad
         wx, wy, wz = s.omega_b_rps
-        return [M.MAVLink_attitude_quaternion_message(t_ms, *quaternion_ned(r, -p, -yw), wx, -wy, -wz, [0.0] * 4)]
+        return [(t_ms, *quaternion_ned(r, -p, -yw), wx, -wy, -wz, [0.0] * 4)]
     if mid == M.MAVLINK_MSG_ID_LOCAL_POSITION_NED:
-        return [M.MAVLink_local_position_ned_message(t_ms, x, -y, -z, vx, -vy, -vz)]
+        return [(t_ms, x, -y, -z, vx, -vy, -vz)]
     if mid == M.MAVLINK_MSG_ID_GLOBAL_POSITION_INT:
         lat, lon, alt = geodetic(origin, s.pos_w_m)
         hdg = int(round(math.degrees(-s.euler_rad[2]) % 360.0 * 100)) % 36000
-        return [M.MAVLink_global_position_int_message(t_ms, lat, lon, alt, int(round((z - home[2]) * 1000)),
-                                                      int(round(vx * 100)), int(round(-vy * 100)),
-                                                      int(round(-vz * 100)), hdg)]
+        return [(t_ms, lat, lon, alt, int(round((z - home[2]) * 1000)), int(round(vx * 100)), int(round(-vy * 100)),
+                 int(round(-vz * 100)), hdg)]
     if mid == M.MAVLINK_MSG_ID_GPS_RAW_INT:
         lat, lon, alt = geodetic(origin, s.pos_w_m)
         fix, eph, epv, h_acc, v_acc, vel_acc, sats = gps.fix()
         gs = math.hypot(vx, vy)
         cog = int(round(math.degrees(math.atan2(-vy, vx)) % 360.0 * 100)) % 36000 if gs > 0.05 else 65535
-        return [M.MAVLink_gps_raw_int_message(s.time_us, fix, lat, lon, alt, eph, epv, int(round(gs * 100)), cog, sats,
-                                              alt, h_acc, v_acc, vel_acc, 0, 0)]
+        return [(s.time_us, fix, lat, lon, alt, eph, epv, int(round(gs * 100)), cog, sats, alt, h_acc, v_acc, vel_acc,
+                 0, 0)]
     if mid == M.MAVLINK_MSG_ID_HOME_POSITION:
         lat, lon, alt = geodetic(origin, home)
-        return [M.MAVLink_home_position_message(lat, lon, alt, home[0], -home[1], -home[2], [1.0, 0.0, 0.0, 0.0],
-                                                0.0, 0.0, 0.0, s.time_us)]
+        return [(lat, lon, alt, home[0], -home[1], -home[2], [1.0, 0.0, 0.0, 0.0], 0.0, 0.0, 0.0, s.time_us)]
     if mid == M.MAVLINK_MSG_ID_VFR_HUD:
         # no airspeed sensor and no wind estimate: airspeed reported = ground speed (as PX4 without one)
         gs = math.hypot(vx, vy)
         hdg = int(round(math.degrees(-s.euler_rad[2]) % 360.0)) % 360
-        return [M.MAVLink_vfr_hud_message(gs, gs, hdg, int(round(100 * max(0.0, min(1.0, s.throttle_frac)))),
-                                          origin.alt_m + z, vz)]
+        return [(gs, gs, hdg, int(round(100 * max(0.0, min(1.0, s.throttle_frac)))), origin.alt_m + z, vz)]
     if mid == M.MAVLINK_MSG_ID_ALTITUDE:
         amsl = origin.alt_m + z
         terrain = z if link.ground_contact else math.nan   # the rigid plant's ground is z = 0
-        return [M.MAVLink_altitude_message(s.time_us, amsl, amsl, z, z - home[2], terrain, terrain)]
+        return [(s.time_us, amsl, amsl, z, z - home[2], terrain, terrain)]
     if mid == M.MAVLINK_MSG_ID_SYS_STATUS:
         present = (M.MAV_SYS_STATUS_SENSOR_3D_GYRO | M.MAV_SYS_STATUS_SENSOR_3D_ACCEL | M.MAV_SYS_STATUS_SENSOR_GPS
                    | M.MAV_SYS_STATUS_PREARM_CHECK)
@@ -178,8 +190,8 @@ def messages(mid: int, s: Snapshot | None, origin: GeoHome, gps: GpsModel, link:
         if not link.prearm_ok:
             healthy &= ~M.MAV_SYS_STATUS_PREARM_CHECK
         mv, ca, pct = _battery_fields(s)
-        return [M.MAVLink_sys_status_message(present, present, healthy, min(1000, link.load_permille), mv, ca, pct, 0,
-                                             min(link.dropped_frames, 65535), 0, 0, 0, 0)]
+        return [(present, present, healthy, min(1000, link.load_permille), mv, ca, pct, 0,
+                 min(link.dropped_frames, 65535), 0, 0, 0, 0)]
     if mid == M.MAVLINK_MSG_ID_BATTERY_STATUS:
         b = s.battery
         if b is None:
@@ -190,14 +202,13 @@ def messages(mid: int, s: Snapshot | None, origin: GeoHome, gps: GpsModel, link:
                   M.MAV_BATTERY_CHARGE_STATE_EMERGENCY)[max(0, min(3, s.battery_level))]
         faults = (M.MAV_BATTERY_FAULT_DEEP_DISCHARGE if b.deep_discharge else 0) | (
             M.MAV_BATTERY_FAULT_OVER_CURRENT if b.power_limited else 0)
-        return [M.MAVLink_battery_status_message(0, M.MAV_BATTERY_FUNCTION_ALL, M.MAV_BATTERY_TYPE_LIPO, 32767, cells,
-                                                 ca, int(round(b.consumed_mah)), int(round(b.energy_consumed_j / 100)),
-                                                 pct, 0, charge, [0, 0, 0, 0], 0, faults)]
+        return [(0, M.MAV_BATTERY_FUNCTION_ALL, M.MAV_BATTERY_TYPE_LIPO, 32767, cells, ca, int(round(b.consumed_mah)),
+                 int(round(b.energy_consumed_j / 100)), pct, 0, charge, [0, 0, 0, 0], 0, faults)]
     if mid == M.MAVLINK_MSG_ID_FENCE_STATUS:
         if s.fence_status is None:
             return []
         st, count, kind, t = s.fence_status
-        return [M.MAVLink_fence_status_message(st, count, kind, t, M.FENCE_MITIGATE_NONE)]
+        return [(st, count, kind, t, M.FENCE_MITIGATE_NONE)]
     if mid == M.MAVLINK_MSG_ID_EXTENDED_SYS_STATE:
         if s.on_ground:
             landed = M.MAV_LANDED_STATE_ON_GROUND
@@ -207,16 +218,11 @@ def messages(mid: int, s: Snapshot | None, origin: GeoHome, gps: GpsModel, link:
             landed = M.MAV_LANDED_STATE_LANDING
         else:
             landed = M.MAV_LANDED_STATE_IN_AIR
-        return [M.MAVLink_extended_sys_state_message(M.MAV_VTOL_STATE_UNDEFINED, landed)]   # not a VTOL
+        return [(M.MAV_VTOL_STATE_UNDEFINED, landed)]   # not a VTOL
     if mid == M.MAVLINK_MSG_ID_NAMED_VALUE_FLOAT:
-        f = [("T_MIS", s.mission_t_s)]
-        f += [(f"MRG_{a}", v) for a, v in zip("XYZ", s.margin_frac)]
-        f += [(f"ERR_{a}", v) for a, v in zip("XYZ", s.error_m)]
-        return [M.MAVLink_named_value_float_message(t_ms, n.encode(), v) for n, v in f]
+        values = (s.mission_t_s, *s.margin_frac, *s.error_m)   # T_MIS, MRG_X..Z, ERR_X..Z
+        return [(t_ms, n, v) for n, v in zip(_NVF_NAMES, values)]
     if mid == M.MAVLINK_MSG_ID_NAMED_VALUE_INT:
-        iv = [(f"EV_{c}", v) for c, v in zip("RPY", s.events)]
-        iv += [("NB_TX", s.bus_tx), ("NB_RX", s.bus_rx), ("TICKS", s.ticks)]
-        iv += [(f"VIOL_{a}", v) for a, v in zip("XYZ", s.violations)]
-        iv += [("ENV_BRK", s.envelope_breaches), ("SIG_DROP", link.signing_dropped)]
-        return [M.MAVLink_named_value_int_message(t_ms, n.encode(), int(v) & 0x7FFFFFFF) for n, v in iv]
+        values = (*s.events, s.bus_tx, s.bus_rx, s.ticks, *s.violations, s.envelope_breaches, link.signing_dropped)
+        return [(t_ms, n, int(v) & 0x7FFFFFFF) for n, v in zip(_NVI_NAMES, values)]
     return []
