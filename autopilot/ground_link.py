@@ -39,7 +39,8 @@ from autopilot.core.flight_plan import FlightPlanError
 from autopilot.core.rally import rally_from_items
 from autopilot.ground.mission_protocol import MissionServer, validate_fence, validate_mission, validate_rally
 from autopilot.ground.param_protocol import ParamEntry, ParamServer
-from autopilot.ground.telemetry import GpsModel, LinkFigures, Snapshot, messages
+from autopilot.ground.fast_frames import frame, packer, payload_of, signed_frame
+from autopilot.ground.telemetry import GpsModel, LinkFigures, Snapshot, fields, messages
 from contracts.ground.dialect import mavlink2 as M
 from contracts.ground.mission_items import PlanError
 from contracts.ground.mission_transfer import FENCE, MISSION, RALLY
@@ -57,6 +58,16 @@ UID_BASE = 0x4845584100000000  # "HEXA" + sysid
 #: the link asks the flight loop for a fresh snapshot this long before a telemetry slot [s] (wall)
 SNAPSHOT_LEAD_S = 0.004
 
+
+
+def _name_os_thread(name: str) -> None:
+    """Give the calling thread its name in the kernel too (``top -H``, /proc/PID/task/*/comm;
+    Python before 3.14 names only its own Thread object). Linux only; elsewhere a no-op."""
+    try:
+        import ctypes
+        ctypes.CDLL(None).prctl(15, name.encode()[:15], 0, 0, 0)   # PR_SET_NAME
+    except (OSError, AttributeError):
+        pass
 
 
 @dataclass(frozen=True)
@@ -109,15 +120,20 @@ class _Port:
             pass  # nobody listening on that UDP port: normal for a GCS that is not running
 
     def broadcast(self, msg) -> None:
-        data = self._pack(msg, self.tx)
+        self.broadcast_frames([self._pack(msg, self.tx)])
+
+    def broadcast_frames(self, frames: list[bytes]) -> None:
+        """Each frame, in order, to the default destination and every live peer."""
         now = time.monotonic()
         for addr in [a for a, t in self.peers.items() if now - t > PEER_TIMEOUT_S]:
             del self.peers[addr]   # gone quiet: a ground station beats at 1 Hz, a dead one is dropped
+        sendto = self.sock.sendto
         for addr in {self.default_peer, *self.peers}:
-            try:
-                self.sock.sendto(data, addr)
-            except OSError:
-                pass
+            for data in frames:
+                try:
+                    sendto(data, addr)
+                except OSError:
+                    pass
 
 
 class GroundLink:
@@ -174,6 +190,10 @@ class GroundLink:
         self._arm_pending: tuple[bool, int] | None = None   # (armed, snapshot tick when accepted)
         self._prearm_ok, self._prearm_due = False, 0.0
         self._load, self._load_t, self._load_cpu = 0, time.monotonic(), time.process_time()
+        # telemetry: message id -> (snapshot, figures, payloads) of its last composition, and
+        # (message id, seq, component) -> (payloads, unsigned frames) of its last framing
+        self._composed: dict[int, tuple] = {}
+        self._framed: dict[tuple[int, int, int], tuple[list[bytes], list[bytes]]] = {}
         self.received = 0
         self._bucket = MAX_DATAGRAMS_PER_S
         self._bucket_t = time.monotonic()
@@ -304,6 +324,7 @@ class GroundLink:
     # ------------------------------------------------------------------ the thread
 
     def _run(self) -> None:
+        _name_os_thread(self._thread.name)
         socks = {p.sock: p for p in self.ports}
         while not self._stop.is_set():
             now = time.monotonic()
@@ -479,9 +500,14 @@ class GroundLink:
                 if M.MAVLINK_MSG_ID_HOME_POSITION in p.intervals:
                     p.next_due[M.MAVLINK_MSG_ID_HOME_POSITION] = 0.0   # home moved (armed): say so at once
             self._last_home = home
+        if all(now < min(p.next_due.values(), default=math.inf) for p in self.ports):
+            return   # the wake-up before a slot (snapshot_wanted) or a datagram: nothing is due
         figures = None
-        made: dict[int, list] = {}      # one composition per message per pass, shared by the links
+        made: dict[int, list[bytes]] = {}   # one composition per message per pass, shared by the links
+        composed, framed = self._composed, self._framed
         for p in self.ports:
+            out: list[bytes] = []
+            signed = p.tx.signing.sign_outgoing
             for mid, interval in p.intervals.items():
                 due = p.next_due.get(mid, 0.0)
                 if now < due:
@@ -490,15 +516,47 @@ class GroundLink:
                 # the missed slots are skipped, not sent in a burst): streams with commensurate
                 # intervals keep meeting in the same pass, so they share a snapshot and a stamp
                 p.next_due[mid] = due + (math.floor((now - due) / interval) + 1) * interval
-                if mid not in made:
+                payloads = made.get(mid)
+                if payloads is None:
                     if mid == M.MAVLINK_MSG_ID_MISSION_CURRENT:
-                        made[mid] = [self.missions.mission_current()]
+                        payloads = [payload_of(self.missions.mission_current())]
                     else:
                         if figures is None:
                             figures = self._figures(now)
-                        made[mid] = messages(mid, s, self.origin, self.cfg.gps, figures)
-                for m in made[mid]:
-                    p.broadcast(m)
+                        # the same snapshot (object: its vectors may be arrays) and figures as the
+                        # last composition: the same payloads
+                        last = composed.get(mid)
+                        if last is not None and last[0] is s and last[1] == figures:
+                            payloads = last[2]
+                        else:
+                            pk = packer(mid) if mid in M.mavlink_map else None
+                            payloads = [pk.payload(a) for a in fields(mid, s, self.origin, self.cfg.gps, figures)] \
+                                if pk is not None else []
+                            composed[mid] = (s, figures, payloads)
+                    made[mid] = payloads
+                if not payloads:
+                    continue
+                if signed:
+                    out += self._signed_frames(p, mid, payloads)
+                else:
+                    # unsigned frames by (message, seq): shared by the links and by passes with the same payloads
+                    key = (mid, p.tx.seq, p.tx.srcComponent)
+                    last = framed.get(key)
+                    if last is not None and last[0] is payloads:
+                        frames = last[1]
+                    else:
+                        frames = [frame(mid, pl, p.tx.seq, self.sysid, p.tx.srcComponent) for pl in payloads]
+                        framed[key] = (payloads, frames)
+                    out += frames
+            if out:
+                p.broadcast_frames(out)
+
+    def _signed_frames(self, p: _Port, mid: int, payloads: list[bytes]) -> list[bytes]:
+        """The frames of ``payloads`` signed for port ``p``, each with the next timestamp (as ``_pack``)."""
+        sig = p.tx.signing
+        newest = self.verifier.newest_ts if self.verifier is not None else 0
+        return [signed_frame(mid, pl, p.tx.seq, self.sysid, p.tx.srcComponent, sig.secret_key, sig.link_id,
+                             self.signing_clock.next(time.time(), newest)) for pl in payloads]
 
     def _figures(self, now: float) -> LinkFigures:
         cpu = time.process_time()
