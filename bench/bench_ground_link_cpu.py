@@ -1,7 +1,7 @@
 """CPU cost of one idle vehicle's ground link at the default telemetry rates.
 
     .venv/bin/python bench/bench_ground_link_cpu.py [--window 20] [--settle 3] [--speed 0.01]
-        [--repeats 1] [--scenario missions/flight_helix.yaml] [--json OUT]
+        [--repeats 1] [--scenario missions/flight_helix.yaml] [--json OUT] [--tree DIR]
 
 Each repeat brings up one vehicle of the rigid scenario alone on free loopback ports, as the
 ground-link tests do (hexa-sim paced at ``--speed`` x wall time, slow enough that the lockstep
@@ -10,7 +10,8 @@ GCS link's remote port receives the telemetry (the API link sends to its remote 
 nobody listens). After ``--settle`` wall seconds it reads the autopilot process's CPU time
 (utime + stime, /proc/PID/stat) and the ground-link thread's (/proc/PID/task/*/stat, thread
 name ``ground-link-N``), and again ``--window`` wall seconds later. Both processes are always
-terminated (then killed).
+terminated (then killed). ``--tree DIR`` runs both processes from another work tree of this
+repository (``git worktree add DIR COMMIT``: a before/after comparison on the same machine state).
 
 Prints one JSON object: medians over the repeats of ``process_ms_per_s`` and
 ``link_thread_ms_per_s`` (ms of CPU per wall second), the messages received per second by
@@ -124,7 +125,7 @@ def one_run(args, tmp: Path) -> dict:
                                           "--api-remote-port", str(api_rem)])):
             fh = open(tmp / f"{name}.log", "wb")
             logs.append(fh)
-            procs.append(subprocess.Popen(argv, cwd=REPO, stdin=subprocess.DEVNULL, stdout=fh,
+            procs.append(subprocess.Popen(argv, cwd=args.tree or REPO, stdin=subprocess.DEVNULL, stdout=fh,
                                           stderr=subprocess.STDOUT, env=env))
         ap = procs[1]
         t0 = time.monotonic()
@@ -161,6 +162,7 @@ def main(argv=None) -> int:
     ap.add_argument("--speed", type=float, default=0.01)
     ap.add_argument("--repeats", type=int, default=1)
     ap.add_argument("--json")
+    ap.add_argument("--tree", help="run the vehicle from this work tree (default: this one)")
     args = ap.parse_args(argv)
     runs = []
     for _ in range(args.repeats):
