@@ -50,8 +50,13 @@ def _up(f) -> int:
 def test_main_job_flies_and_reports_from_tlogs_alone(fleet):
     f = fleet
     launcher = _up(f)
-    children = _descendants(launcher)
-    assert len(children) == N + 2  # router, simulator, N autopilots
+    # router, simulator, N autopilots and nothing else, once the fork server that forked the
+    # autopilots has gone (it exits after the last fork; on a loaded machine that can trail `up`)
+    deadline = time.monotonic() + 15.0
+    while len(children := _descendants(launcher)) != N + 2 and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert len(children) == N + 2, [Path(f"/proc/{c}/cmdline").read_bytes()[:120] for c in children
+                                     if Path(f"/proc/{c}").exists()]
     logger = subprocess.Popen([_bin("hexa-gcs"), "log", "--out", str(f["tlog"]), "--listen-port", str(f["listen"])],
                               stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, cwd=REPO)
     os.environ["MAVLINK20"] = "1"
