@@ -255,6 +255,8 @@ class FleetLauncher:
         self._check_alive([self.router])
         self.sim.start(env)
         self._start_autopilots(env)
+        # every autopilot is this process's own child now (a fork server has exited and been reaped)
+        (self.cfg.run_dir / "autopilots.json").write_text(json.dumps({"pids": [a.pid for a in self.autopilots]}))
         if not wait_until(lambda: self.sim.log_has("hexa-sim: ready") or self.sim.poll() is not None,
                           START_TIMEOUT_S):
             raise FleetFailure(f"simulator did not start within {START_TIMEOUT_S} s")

@@ -73,6 +73,7 @@ def up(scenario_path: str, run_dir: str | None, base_port: int | None, router: s
             "ground": list(ground_args(gcs_port, gcs_remote, api_port, api_remote, key_file)),
             "gcs_ports": [gcs_port + i for i in range(n)], "api_ports": [api_port + i for i in range(n)]}
     (d / "spec.json").write_text(json.dumps(spec, indent=1))
+    (d / "autopilots.json").unlink(missing_ok=True)   # the launcher writes it once every autopilot has started
     log = open(d / "launcher.log", "wb")
     proc = subprocess.Popen([sys.executable, "-m", "fleet.up_down", str(d / "spec.json")],
                             stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, start_new_session=True)
@@ -82,8 +83,10 @@ def up(scenario_path: str, run_dir: str | None, base_port: int | None, router: s
         if proc.poll() is not None:
             tail = (d / "launcher.log").read_text(errors="replace").strip().splitlines()[-1:] or ["no output"]
             raise FleetFailure(f"the fleet did not come up: {tail[0]} (logs in {d})")
-        # ready = every vehicle's ground link has its first state from the simulator (it can be armed)
-        if all(p.exists() and "ground link ready" in p.read_text(errors="replace") for p in logs):
+        # ready = every autopilot started (autopilots.json: the fork server gone) and every vehicle's
+        # ground link has its first state from the simulator (it can be armed)
+        if (d / "autopilots.json").exists() and \
+                all(p.exists() and "ground link ready" in p.read_text(errors="replace") for p in logs):
             break
         time.sleep(0.05)
     else:
