@@ -173,15 +173,13 @@ def run(argv: list[str] | None) -> int:
         if scenario.mode == "cascade":  # the decoupled paper loop has no attitude loop to outrun
             from autopilot.core.envelope_feasibility import envelope_problem
 
-            checked = {}   # (mission, params) -> reason: both immutable, the check depends on nothing else
+            checked = [None, None, None]   # mission, params, reason: both immutable, nothing else counts
 
             def envelope_check(m):
                 p = view["params"]
-                key = (id(m), id(p))
-                if checked.get("key") != key:
-                    checked.update(key=key, held=(m, p),  # held: the ids stay theirs while cached
-                                   reason=envelope_problem(m, p, p.rates.outer_divisor * scenario.fleet.dt_s))
-                return checked["reason"]
+                if checked[0] is not m or checked[1] is not p:
+                    checked[:] = m, p, envelope_problem(m, p, p.rates.outer_divisor * scenario.fleet.dt_s)
+                return checked[2]
 
         key_file = a.signing_key or sitl.signing_key_file
         signing_key = None

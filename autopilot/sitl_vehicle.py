@@ -142,18 +142,16 @@ def run_vehicle(client: LockstepClient, bus, cfg: VehicleControllerConfig, graph
                 mission: Mission, broadcast: BroadcastTriggerParams, n_vehicles: int,
                 recorder: VehicleRecorder, neighbour_timeout_s: float = 5.0,
                 log: TextIO = sys.stderr, max_ticks: int | None = None, link=None,
-                flight: FlightManager | None = None, failsafes: Failsafes | None = None,
-                controller=None) -> int:
+                flight: FlightManager | None = None, failsafes: Failsafes | None = None) -> int:
     """Lockstep until the simulator closes the link (normal end) or ``max_ticks``; returns ticks run.
 
     ``bus`` is a FleetBus or None (a vehicle with no neighbours in a fleet of one); ``link`` the
     GroundLink or None; ``flight`` decides when the controller flies (default: autostart, i.e.
     the scenario's mission from the first tick, as ``hexa-fleet run`` and the in-process runner);
-    ``failsafes`` the vehicle's failsafe machine (with a ground link; module docstring);
-    ``controller`` the controller object (autopilot/vehicle_tick.py; default the reference one)."""
+    ``failsafes`` the vehicle's failsafe machine (with a ground link; module docstring)."""
     sysid = cfg.instance + 1
     flight = flight or FlightManager(mission, autostart=True)
-    vt = VehicleTick(cfg, flight, broadcast, failsafes, publishes=bus is not None, controller=controller)
+    vt = VehicleTick(cfg, flight, broadcast, failsafes, publishes=bus is not None)
     announced_state = None
     shown = (None, None)   # (armed, mode) of the last snapshot published to the ground link
     lost: set[int] = set()

@@ -2,9 +2,9 @@
 
 Per exchange (X exchanges): time_us (X,), att_ref_rad (X, 3) = y_{i,0}, held_cmd (X, 3) =
 theta_{i,q}, events (X, 3) bool, barrier (X, 3) bool. Per physics step of each exchange (K steps,
-the exchange's own first): what the vehicle flew — plan_t_s (X, K) its plan's mission time [s]
-(NaN while idle), ref_m (X, K, 3) its reference without the offset [m] and margins_m (X, K, 3, 2)
-its envelope margins (k_a, k_b) per axis [m] (NaN while idle); the steps after the first are the
+the exchange's own first): what the vehicle flew — ref_m (X, K, 3) its reference without the
+offset [m] and margins_m (X, K, 3, 2) its envelope margins (k_a, k_b) per axis [m], NaN while
+idle; the steps after the first are the
 plan in force sampled without acting on it (``FlightManager.planned_sample``), as the in-process
 runner records them. Scalars: sysid, exchange_steps, bus_published, bus_received (neighbour
 messages that entered the computation, the in-process runner's definition).
@@ -41,7 +41,6 @@ class VehicleRecorder:
         self.ticks = 0
         self.time_us: list[int] = []
         self.outputs: list[VehicleControllerOutput] = []
-        self.plan_t: list[float] = []
         self.refs: list = []
         self.bus_published = 0
         self.bus_received = 0
@@ -55,15 +54,9 @@ class VehicleRecorder:
             return
         self.time_us.append(time_us)
         self.outputs.append(out)
-        flying = ref is not None and flight is not None
-        t0 = flight.mission_time_s(time_us) if flying else math.nan
-        self.plan_t.append(t0)
         self.refs.append(_row(ref))
         for j in range(1, self.exchange_steps):
-            t_j = time_us + j * self.dt_us
-            later = flight.planned_sample(t_j) if flight is not None else None
-            self.plan_t.append(flight.mission_time_s(t_j) if later is not None else math.nan)
-            self.refs.append(_row(later))
+            self.refs.append(_row(flight.planned_sample(time_us + j * self.dt_us) if flight is not None else None))
 
     def save(self, path: str) -> None:
         o = self.outputs
@@ -75,7 +68,6 @@ class VehicleRecorder:
                  held_cmd=np.array([x.held_cmd for x in o]).reshape(-1, 3),
                  events=np.array([x.fired for x in o], dtype=bool).reshape(-1, 3),
                  barrier=np.array([x.barrier for x in o], dtype=bool).reshape(-1, 3),
-                 plan_t_s=np.array(self.plan_t, dtype=float).reshape(X, K),
                  ref_m=np.array([r[0] for r in self.refs], dtype=float).reshape(X, K, 3),
                  margins_m=np.array([r[1] for r in self.refs], dtype=float).reshape(X, K, 3, 2),
                  bus_published=self.bus_published, bus_received=self.bus_received)

@@ -37,16 +37,13 @@ class VehicleTick:
     """One vehicle's controller, flight manager, failsafes and broadcast trigger.
 
     ``publishes``: the vehicle has a fleet bus to publish on (a vehicle with no edges at all
-    never publishes); ``controller``: an object with ``cfg``, ``step(meas, ref, neighbours)``,
-    ``reset()`` and ``event_counts()`` — by default the compiled controller
-    (autopilot/core/compiled_controller.py, one numba call per exchange, bit for bit the
-    reference ``vehicle_step``); ``ReferenceController`` runs the readable reference itself.
+    never publishes). The controller is the compiled one (autopilot/core/compiled_controller.py:
+    one numba call per exchange, bit for bit the reference ``vehicle_step``).
     """
 
     def __init__(self, cfg: VehicleControllerConfig, flight: FlightManager, broadcast: BroadcastTriggerParams,
-                 failsafes: Failsafes | None = None, publishes: bool = True, controller=None) -> None:
-        self.controller = controller if controller is not None else CompiledController(cfg)
-        self.controller.cfg = cfg
+                 failsafes: Failsafes | None = None, publishes: bool = True) -> None:
+        self.controller = CompiledController(cfg)
         self.flight = flight
         self.broadcast = broadcast
         self.failsafes = failsafes

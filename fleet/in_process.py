@@ -71,7 +71,6 @@ def run_strategy(scenario: Scenario, mission: Mission, strategy: str, duration_s
     n_exchanges = int(round(duration_s / (K * dt)))  # as hexa-sim --duration
     n_ticks = n_exchanges * K
     hist = RunHistory.allocate(n_ticks, n)
-    vehicles: list[VehicleTick] = []   # each vehicle's exchange (autopilot/vehicle_tick.py), as in SITL
     published: list[NeighbourState | None] = [None] * n
     prev_inbox: list[NeighbourState | None] = [None] * n
     received = [0] * n
@@ -88,9 +87,13 @@ def run_strategy(scenario: Scenario, mission: Mission, strategy: str, duration_s
     f32, f64 = np.float32, np.float64
     concatenate, isfinite, absolute = np.concatenate, np.isfinite, np.abs
     flight = None
-    if scenario.flight is None:  # the paper's run: every vehicle flies the helix from the first tick, as hexa-fleet run's autopilots
-        vehicles = [VehicleTick(c, FlightManager(mission, autostart=True), broadcast,
-                                publishes=talks_on_bus(graph, i)) for i, c in enumerate(configs)]
+    if scenario.flight is None:  # the paper's run: every vehicle flies the helix from the first tick
+        managers, failsafes = [FlightManager(mission, autostart=True) for _ in configs], [None] * n
+    else:  # a whole flight (in_process_flight.py): each manager plans from its tick-0 pose
+        flight = FleetFlight(flight_timing(scenario, mission), scenario.flight, mission, configs, failsafe)
+        managers, failsafes = flight.managers, flight.failsafes
+    vehicles = [VehicleTick(c, managers[i], broadcast, failsafes[i], publishes=talks_on_bus(graph, i))
+                for i, c in enumerate(configs)]   # each vehicle's exchange, as in SITL
     t0 = time.perf_counter()
     # The loop creates no reference cycles (tuples, NamedTuples, arrays: freed by refcount), so
     # the cyclic GC only re-scans the growing per-tick records; off for the loop (~5 % of it).
@@ -106,13 +109,8 @@ def run_strategy(scenario: Scenario, mission: Mission, strategy: str, duration_s
             rows = concatenate([noisy.pos_w_m, noisy.vel_w_mps, noisy.euler_rad, noisy.omega_b_rps],
                                axis=1).astype(f32).tolist()
             on_ground = true.on_ground.tolist()
-            if scenario.flight is not None:
-                if flight is None:  # from the wire's tick-0 state, as each vehicle's manager plans
-                    flight = FleetFlight(flight_timing(scenario, mission), scenario.flight, mission, configs, failsafe)
-                    vehicles = [VehicleTick(c, flight.managers[i], broadcast, flight.failsafes[i],
-                                            publishes=talks_on_bus(graph, i)) for i, c in enumerate(configs)]
-                if flight.finished:  # the exchange after the last disarm is not flown (hexa-sim --until-landed)
-                    break
+            if flight is not None and flight.finished:  # the exchange after the last disarm is not flown
+                break                                   # (hexa-sim --until-landed)
             # what each autopilot holds of its pack at this exchange (BATTERY_STATUS, every 100 ms)
             battery_now = battery_frames.states_at_exchange(time_us) if battery_frames is not None else None
             battery_log.append(battery_now)

@@ -327,25 +327,3 @@ IDLE_OUTPUT = VehicleControllerOutput((0.0,) * 6, (0.0, 0.0, 0.0), (0.0, 0.0, 0.
                                       (False, False, False), 0.0, (0.0, 0.0, 0.0), (1.0, 1.0, 1.0),
                                       (False, False, False))
 
-
-class ReferenceController:
-    """``vehicle_step`` with its state held: the controller object a vehicle's exchange calls
-    (autopilot/vehicle_tick.py). ``cfg`` may be replaced between steps (a parameter change, a
-    lost neighbour): the state is kept, as calling ``vehicle_step`` with the new configuration."""
-
-    __slots__ = ("cfg", "state")
-
-    def __init__(self, cfg: VehicleControllerConfig) -> None:
-        self.cfg = cfg
-        self.state = initial_state()
-
-    def step(self, meas: Measurement, ref: MissionSample, neighbours: Sequence[NeighbourState | None]
-             ) -> VehicleControllerOutput:
-        out, self.state = vehicle_step(self.cfg, self.state, meas, ref, neighbours)
-        return out
-
-    def reset(self) -> None:
-        self.state = initial_state()
-
-    def event_counts(self) -> tuple[int, int, int]:
-        return event_counts(self.state)
