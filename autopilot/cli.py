@@ -153,7 +153,7 @@ def run(argv: list[str] | None) -> int:
         from autopilot.flight_manager import FlightManager
         from autopilot.ground.param_protocol import ParamEntry
         from autopilot.ground.telemetry import GpsModel
-        from autopilot.ground_link import GroundLink, GroundLinkConfig
+        from autopilot.ground.link import GroundLink, GroundLinkConfig
 
         noise = scenario.fleet.noise
 

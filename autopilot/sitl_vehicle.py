@@ -40,7 +40,7 @@ from autopilot.ground.command_protocol import (ArmRequested, LandRequested, Miss
                                                TakeoffRequested)
 from autopilot.ground.link_loss import LinkLost, LinkRegained
 from autopilot.ground.mission_protocol import PlanAccepted, PlanCleared
-from autopilot.ground_link import ParamChanged, Snapshot
+from autopilot.ground.link import ParamChanged, Snapshot
 from autopilot.lockstep_client import LockstepClient
 from autopilot.vehicle_record import VehicleRecorder
 from autopilot.vehicle_tick import VehicleTick

@@ -10,7 +10,7 @@ tests/gcs/fuzz_datagrams.py and checks), longer: one rigid six-rotor of missions
 ``--ground-share`` of the datagrams go while it rests disarmed, the rest while it flies: missions
 (take-off, a ``--helix-s`` helix, landing) back to back, up to ``--flights``, while the blast lasts;
 the last flight is followed to its landing. ``--rate``: datagrams per second over both ports
-(keep it below the link's 2000/s budget, autopilot/ground_link.py MAX_DATAGRAMS_PER_S, so that
+(keep it below the link's 2000/s budget, autopilot/ground/link.py MAX_DATAGRAMS_PER_S, so that
 they are parsed, not dropped unread).
 
 Prints one JSON object: datagrams sent per kind and per phase, wall time, heartbeats seen and the

@@ -10,7 +10,7 @@ import subprocess
 import sys
 
 LINK_MODULES = ("autopilot.lockstep_client", "autopilot.fleet_bus", "autopilot.neighbour_inbox",
-                "autopilot.neighbour_message", "autopilot.ground_link")
+                "autopilot.neighbour_message", "autopilot.ground.link")
 
 
 def test_link_modules_import_neither_scipy_nor_numba():

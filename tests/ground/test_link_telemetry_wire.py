@@ -12,7 +12,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "gcs"))
 from gcs_harness import free_port  # noqa: E402
 
-from autopilot.ground_link import GroundLink, GroundLinkConfig  # noqa: E402
+from autopilot.ground.link import GroundLink, GroundLinkConfig  # noqa: E402
 from autopilot.ground.telemetry import Snapshot, messages  # noqa: E402
 from contracts.ground.dialect import mavlink2 as M  # noqa: E402
 from contracts.ground.modes import FlightMode  # noqa: E402
