@@ -226,7 +226,7 @@ def run(argv: list[str] | None) -> int:
         fleet_size = scenario.fleet.n_vehicles
         talks = talks_on_bus(graph, a.instance)
         if talks:
-            from autopilot.fleet_bus import BusError, FleetBus
+            from autopilot.bus.fleet_bus import BusError, FleetBus
             try:
                 bus = FleetBus(sitl.fleet_name, sysid, [m + 1 for m in cfg.in_neighbours], routers, bus_listen,
                                mode=bus_mode)

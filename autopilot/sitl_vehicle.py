@@ -3,7 +3,7 @@
 Per lockstep tick (read -> compute -> write):
   read     the tick bundle (state at t_k, float32 on the wire) and the relayed bus sequence
            numbers of tick k-1; wait (bounded) until the fleet bus holds exactly the message
-           each in-neighbour announced (delivery rule, autopilot/fleet_bus.py);
+           each in-neighbour announced (delivery rule, autopilot/bus/fleet_bus.py);
   compute  ``VehicleTick.step`` (autopilot/vehicle_tick.py: flight manager, controller, broadcast
            trigger), the same exchange the in-process runners call;
   write    publish the neighbour state if the trigger fired, then NAMED_VALUE_INT BUS_SEQ and
@@ -34,7 +34,7 @@ from autopilot.core.geofence import NO_FENCE
 from autopilot.core.graph import CommunicationGraph
 from autopilot.core.params import with_param
 from autopilot.core.vehicle_controller import Measurement, NeighbourState, VehicleControllerConfig
-from autopilot.fleet_bus import NeighbourLost, NeighbourTimeout
+from autopilot.bus.fleet_bus import NeighbourLost, NeighbourTimeout
 from autopilot.flight_manager import FlightManager
 from autopilot.ground.command_protocol import (ArmRequested, LandRequested, MissionStartRequested, ModeRequested,
                                                TakeoffRequested)

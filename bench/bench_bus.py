@@ -22,8 +22,8 @@ import time
 from pathlib import Path
 
 from autopilot.core.vehicle_controller import NeighbourState
-from autopilot.fleet_bus import FleetBus
-from autopilot.neighbour_message import SIZE_BYTES
+from autopilot.bus.fleet_bus import FleetBus
+from autopilot.bus.neighbour_message import SIZE_BYTES
 from fleet.zenoh_router import RouterProcess
 
 FLEET = "bench"

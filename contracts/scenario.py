@@ -178,7 +178,7 @@ class SitlConfig:
     base_port: int = 4560
     router_endpoint: str = "tcp/127.0.0.1:7447"
     fleet_name: str = "hexafleet"
-    bus_mode: str = "client"  # fleet-bus session mode: "peer" | "client" (autopilot/fleet_bus.py)
+    bus_mode: str = "client"  # fleet-bus session mode: "peer" | "client" (autopilot/bus/fleet_bus.py)
     signing_key_file: str | None = None  # passphrase file of the ground links' signing key (absolute)
 
 

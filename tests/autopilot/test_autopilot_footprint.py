@@ -9,8 +9,8 @@ from __future__ import annotations
 import subprocess
 import sys
 
-LINK_MODULES = ("autopilot.lockstep_client", "autopilot.fleet_bus", "autopilot.neighbour_inbox",
-                "autopilot.neighbour_message", "autopilot.ground.link")
+LINK_MODULES = ("autopilot.lockstep_client", "autopilot.bus.fleet_bus", "autopilot.bus.neighbour_inbox",
+                "autopilot.bus.neighbour_message", "autopilot.ground.link")
 
 
 def test_link_modules_import_neither_scipy_nor_numba():

@@ -15,7 +15,7 @@ import json
 import sys
 
 from autopilot.core.vehicle_controller import NeighbourState
-from autopilot.fleet_bus import FleetBus, NeighbourTimeout
+from autopilot.bus.fleet_bus import FleetBus, NeighbourTimeout
 
 
 def burst_values(seq: int) -> tuple[tuple[float, float, float], tuple[float, float, float]]:

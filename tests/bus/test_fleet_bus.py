@@ -13,7 +13,7 @@ import pytest
 import zenoh
 
 from autopilot.core.vehicle_controller import NeighbourState
-from autopilot.fleet_bus import (LOST_GRACE_S, BusError, FleetBus, MembershipEvent, NeighbourLost, NeighbourTimeout,
+from autopilot.bus.fleet_bus import (LOST_GRACE_S, BusError, FleetBus, MembershipEvent, NeighbourLost, NeighbourTimeout,
                                  alive_key, state_key)
 from bus_harness import wait_until
 from bus_peer import burst_values
@@ -178,7 +178,7 @@ def test_many_messages_arrive_all_in_order(router, spawn, fleet):
 
 
 def test_raw_publisher_duplicates_disorder_and_malformed_payloads_are_counted(router, fleet):
-    from autopilot.neighbour_message import encode
+    from autopilot.bus.neighbour_message import encode
     raw = raw_session(router.endpoint)
     try:
         with FleetBus(fleet, 1, [2], [router.endpoint]) as bus:
@@ -271,7 +271,7 @@ def test_close_undeclares_stops_callbacks_and_leaks_no_threads(router, fleet):
         received = watcher.counters().received[2]
         raw = raw_session(router.endpoint)
         try:
-            from autopilot.neighbour_message import encode
+            from autopilot.bus.neighbour_message import encode
             raw.put(state_key(fleet, 2), encode(NeighbourState(2, 2, 0, (0.0,) * 3, (0.0,) * 3)))
             raw.liveliness().declare_token(alive_key(fleet, 2))
             time.sleep(0.2)

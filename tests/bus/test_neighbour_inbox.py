@@ -4,7 +4,7 @@ from __future__ import annotations
 import pytest
 
 from autopilot.core.vehicle_controller import NeighbourState
-from autopilot.neighbour_inbox import NeighbourInbox
+from autopilot.bus.neighbour_inbox import NeighbourInbox
 
 
 def msg(sysid: int, seq: int, tag: float = 0.0) -> NeighbourState:

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from autopilot.core.vehicle_controller import NeighbourState
-from autopilot.neighbour_message import SIZE_BYTES, NeighbourMessageError, decode, encode
+from autopilot.bus.neighbour_message import SIZE_BYTES, NeighbourMessageError, decode, encode
 
 
 def hand_layout(sysid: int, seq: int, time_us: int, values: list[float], magic: bytes = b"HXNS",

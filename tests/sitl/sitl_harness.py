@@ -249,8 +249,8 @@ class SimClockProbe:
 
         import zenoh
 
-        from autopilot.fleet_bus import NAMESPACE
-        from autopilot.neighbour_message import decode
+        from autopilot.bus.fleet_bus import NAMESPACE
+        from autopilot.bus.neighbour_message import decode
 
         self._lock = threading.Lock()
         self.newest_us: dict[int, int] = {}

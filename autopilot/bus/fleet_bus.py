@@ -3,7 +3,7 @@ only autopilot module that imports ``zenoh``; eclipse-zenoh pinned to 1.10.2 in 
 
 Key expressions (one namespace per fleet; sysid = MAVLink system id = instance + 1):
     hexafleet/<fleet>/<sysid>/state   the vehicle's ``NeighbourState``, 72-byte payload of
-                                      ``autopilot.neighbour_message`` (float64, versioned)
+                                      ``autopilot.bus.neighbour_message`` (float64, versioned)
     hexafleet/<fleet>/<sysid>/alive   its liveliness token: PUT while its session lives, DELETE
                                       when it closes or its process dies (the router sees the
                                       TCP link drop at once; a silent link after the lease)
@@ -19,7 +19,7 @@ Delivery rule (what makes lockstep and Zenoh agree; same config + seed => same r
   4. Before computing tick k+1 the vehicle calls ``wait_for({m: seq_m for in-neighbours m})``:
      it blocks (bounded in wall time) until it holds exactly the announced message of each
      neighbour. A fast neighbour may already have published its tick-(k+1) message, so the
-     bus keeps a small ring per neighbour (``autopilot.neighbour_inbox``) and returns the
+     bus keeps a small ring per neighbour (``autopilot.bus.neighbour_inbox``) and returns the
      announced seq, not the newest. Arrival timing therefore never changes what is computed.
   A missing message is a loud ``NeighbourTimeout`` naming sysids and seqs (``NeighbourLost``
   if that neighbour's liveliness token went away) — never a silent fallback.
@@ -49,8 +49,8 @@ from typing import Iterable, Mapping, NamedTuple, Sequence
 import zenoh
 
 from autopilot.core.vehicle_controller import NeighbourState
-from autopilot.neighbour_inbox import NeighbourInbox
-from autopilot.neighbour_message import NeighbourMessageError, decode, encode
+from autopilot.bus.neighbour_inbox import NeighbourInbox
+from autopilot.bus.neighbour_message import NeighbourMessageError, decode, encode
 from contracts.config_error import ConfigError
 
 NAMESPACE = "hexafleet"

@@ -1,7 +1,7 @@
 """What a vehicle holds of its in-neighbours' broadcasts: a small ring per neighbour, in arrival
 order, looked up by sequence number (pure; no locks, no I/O — ``FleetBus`` guards it).
 
-Why a ring and not "the latest": under the delivery rule (see ``autopilot.fleet_bus``) a
+Why a ring and not "the latest": under the delivery rule (see ``autopilot.bus.fleet_bus``) a
 vehicle at tick k+1 needs exactly the message its neighbour announced for tick k, but a fast
 neighbour may already have published its tick-(k+1) message. Under lockstep a neighbour is at
 most one tick ahead, so a few entries suffice; the ring size is a parameter.

@@ -1,0 +1,1 @@
+"""The fleet bus: event-triggered neighbour states over Zenoh (session, wire message, inbox)."""
