@@ -120,7 +120,7 @@ def run(argv: list[str] | None) -> int:
     from autopilot.vehicle_record import VehicleRecorder
     from autopilot.vehicle_setup import (broadcast_params, build_vehicle, plan_options, scenario_graph,
                                         talks_on_bus)
-    from autopilot.core.params import parse_overrides
+    from autopilot.params.vehicle_params import parse_overrides
     from autopilot.lockstep_client import LinkClosed, LockstepClient, LockstepClientError
     from contracts.scenario import load_scenario
 
@@ -148,9 +148,9 @@ def run(argv: list[str] | None) -> int:
     flight = None
     failsafes = None
     if a.ground:
-        from autopilot.core.failsafe import Failsafes
-        from autopilot.core.params import param_table, with_param
-        from autopilot.flight_manager import FlightManager
+        from autopilot.mission.failsafe import Failsafes
+        from autopilot.params.vehicle_params import param_table, with_param
+        from autopilot.mission.flight_manager import FlightManager
         from autopilot.ground.param_protocol import ParamEntry
         from autopilot.ground.telemetry import GpsModel
         from autopilot.ground.link import GroundLink, GroundLinkConfig
@@ -171,7 +171,7 @@ def run(argv: list[str] | None) -> int:
 
         envelope_check = None
         if scenario.mode == "cascade":  # the decoupled paper loop has no attitude loop to outrun
-            from autopilot.core.envelope_feasibility import envelope_problem
+            from autopilot.control.envelope_feasibility import envelope_problem
 
             checked = [None, None, None]   # mission, params, reason: both immutable, nothing else counts
 
@@ -197,7 +197,7 @@ def run(argv: list[str] | None) -> int:
                               link_loss_s=lambda: view["params"].value("COM_DL_LOSS_T"))
         except OSError as err:
             raise ConfigError(err.strerror or str(err)) from None
-        from autopilot.core.nav_plan import GeoHome
+        from autopilot.mission.nav_plan import GeoHome
 
         fc = scenario.flight
         extra = {} if fc is None else {"options": plan_options(fc), "takeoff": fc.takeoff, "land": fc.land}
@@ -211,8 +211,8 @@ def run(argv: list[str] | None) -> int:
             print(f"{tag}: ground link signed (MAVLink 2 signing, key from {key_file})", file=sys.stderr, flush=True)
         link.start()
     elif scenario.flight is not None:  # hexa-fleet run of a whole flight: as the in-process runner flies it
-        from autopilot.core.failsafe import Failsafes
-        from autopilot.flight_manager import FlightManager
+        from autopilot.mission.failsafe import Failsafes
+        from autopilot.mission.flight_manager import FlightManager
         from autopilot.vehicle_setup import flight_timing
 
         fc = scenario.flight

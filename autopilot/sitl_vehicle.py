@@ -16,7 +16,7 @@ it then tracks its own reference directly (controller-spec §9 item 5) — and r
 Loss handling is driven by wall-clock liveliness, so a run with a loss is not reproducible
 tick for tick; a run without one is. With a ground link the loss is also announced (STATUSTEXT).
 
-Failsafes (with a ground link; autopilot/core/failsafe.py): each tick after the answer is sent,
+Failsafes (with a ground link; autopilot/mission/failsafe.py): each tick after the answer is sent,
 ``VehicleTick.after`` runs ``Failsafes.step``, which sees the pose, home (where the mission or take-off started), the margins and
 the link-loss events the ground link queued; a mode it asks for is applied to the flight manager
 like a ground station's (flown from the next tick by the same stop / return / land segments),
@@ -28,14 +28,14 @@ import dataclasses
 import sys
 from typing import TextIO
 
-from autopilot.core.broadcast_trigger import BroadcastTriggerParams
-from autopilot.core.failsafe import Failsafes
-from autopilot.core.geofence import NO_FENCE
-from autopilot.core.graph import CommunicationGraph
-from autopilot.core.params import with_param
-from autopilot.core.vehicle_controller import Measurement, NeighbourState, VehicleControllerConfig
+from autopilot.control.broadcast_trigger import BroadcastTriggerParams
+from autopilot.mission.failsafe import Failsafes
+from autopilot.mission.geofence import NO_FENCE
+from autopilot.control.graph import CommunicationGraph
+from autopilot.params.vehicle_params import with_param
+from autopilot.control.vehicle_controller import Measurement, NeighbourState, VehicleControllerConfig
 from autopilot.bus.fleet_bus import NeighbourLost, NeighbourTimeout
-from autopilot.flight_manager import FlightManager
+from autopilot.mission.flight_manager import FlightManager
 from autopilot.ground.command_protocol import (ArmRequested, LandRequested, MissionStartRequested, ModeRequested,
                                                TakeoffRequested)
 from autopilot.ground.link_loss import LinkLost, LinkRegained

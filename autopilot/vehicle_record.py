@@ -16,7 +16,7 @@ import os
 
 import numpy as np
 
-from autopilot.core.vehicle_controller import VehicleControllerOutput
+from autopilot.control.vehicle_controller import VehicleControllerOutput
 from contracts.mission import MissionSample
 
 _IDLE_ROW = ((math.nan,) * 3, ((math.nan, math.nan),) * 3)

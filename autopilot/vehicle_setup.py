@@ -12,13 +12,13 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from autopilot.core.broadcast_trigger import BroadcastTriggerParams
-from autopilot.core.flight_plan_build import PlanOptions, build_plan, hexafleet_steps
-from autopilot.core.graph import CommunicationGraph
-from autopilot.core.mixer import Mixer, build_mixer
-from autopilot.core.params import load_params
-from autopilot.core.trigger import STRATEGIES
-from autopilot.core.vehicle_controller import VehicleControllerConfig
+from autopilot.control.broadcast_trigger import BroadcastTriggerParams
+from autopilot.mission.flight_plan_build import PlanOptions, build_plan, hexafleet_steps
+from autopilot.control.graph import CommunicationGraph
+from autopilot.control.mixer import Mixer, build_mixer
+from autopilot.params.vehicle_params import load_params
+from autopilot.control.trigger import STRATEGIES
+from autopilot.control.vehicle_controller import VehicleControllerConfig
 from contracts.airframe import Airframe, load_airframe
 from contracts.config_error import ConfigError
 from contracts.mission import Mission

@@ -8,10 +8,10 @@ class, so the three fly the same sequence and agree sample for sample:
       the flight manager's reference from the measured pose (None: idle, the controller is
       reset and the actuators are zero), the controller (outer BLF loop, eq. 25, attitude
       consensus, actuator trigger), envelope violations and actuator events counted, and the
-      neighbour broadcast trigger (autopilot/core/broadcast_trigger.py): a ``NeighbourState``
+      neighbour broadcast trigger (autopilot/control/broadcast_trigger.py): a ``NeighbourState``
       to publish, or None;
   ``after(time_us, pos_w_m, battery_frac)``
-      after the answer is on its way: the failsafes (autopilot/core/failsafe.py) see the pose,
+      after the answer is on its way: the failsafes (autopilot/mission/failsafe.py) see the pose,
       home, the margins of this exchange and the battery; a mode they ask for is applied to the
       flight manager like a ground station's (flown from the next exchange). Returns their
       texts as (severity, text).
@@ -23,12 +23,12 @@ from __future__ import annotations
 
 from typing import Sequence
 
-from autopilot.core.broadcast_trigger import BroadcastTriggerParams, broadcast_due
-from autopilot.core.failsafe import Failsafes
-from autopilot.core.compiled_controller import CompiledController
-from autopilot.core.vehicle_controller import (IDLE_OUTPUT, Measurement, NeighbourState, VehicleControllerConfig,
+from autopilot.control.broadcast_trigger import BroadcastTriggerParams, broadcast_due
+from autopilot.mission.failsafe import Failsafes
+from autopilot.control.compiled_controller import CompiledController
+from autopilot.control.vehicle_controller import (IDLE_OUTPUT, Measurement, NeighbourState, VehicleControllerConfig,
                                                VehicleControllerOutput)
-from autopilot.flight_manager import FlightManager, VehiclePose
+from autopilot.mission.flight_manager import FlightManager, VehiclePose
 from autopilot.ground.command_protocol import ModeRequested
 from contracts.mission import MissionSample
 
@@ -37,7 +37,7 @@ class VehicleTick:
     """One vehicle's controller, flight manager, failsafes and broadcast trigger.
 
     ``publishes``: the vehicle has a fleet bus to publish on (a vehicle with no edges at all
-    never publishes). The controller is the compiled one (autopilot/core/compiled_controller.py:
+    never publishes). The controller is the compiled one (autopilot/control/compiled_controller.py:
     one numba call per exchange, bit for bit the reference ``vehicle_step``).
     """
 

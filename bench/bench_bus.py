@@ -21,7 +21,7 @@ import sys
 import time
 from pathlib import Path
 
-from autopilot.core.vehicle_controller import NeighbourState
+from autopilot.control.vehicle_controller import NeighbourState
 from autopilot.bus.fleet_bus import FleetBus
 from autopilot.bus.neighbour_message import SIZE_BYTES
 from fleet.zenoh_router import RouterProcess

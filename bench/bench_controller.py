@@ -9,7 +9,7 @@
 2. ``vehicle_step`` is replayed on those inputs for each vehicle, from its initial state, timing
    every call with perf_counter_ns; the median [us] per vehicle-tick is the figure of merit
    (target <= 20 us). The replay is checked to reproduce the recorded outputs.
-3. ``CompiledController.step`` (autopilot/core/compiled_controller.py) on the same inputs,
+3. ``CompiledController.step`` (autopilot/control/compiled_controller.py) on the same inputs,
    warm, ``--repeats`` replays: the median of the per-replay medians [us]; its outputs are
    checked against the recorded ones (bit for bit: mismatches must be 0).
 4. ``warm()``: cold compile (fresh interpreter, NUMBA_CACHE_DIR an empty temporary folder) and
@@ -35,8 +35,8 @@ from pathlib import Path
 
 import numpy as np
 
-from autopilot.core.compiled_controller import CompiledController, warm
-from autopilot.core.vehicle_controller import Measurement, NeighbourState, initial_state, vehicle_step
+from autopilot.control.compiled_controller import CompiledController, warm
+from autopilot.control.vehicle_controller import Measurement, NeighbourState, initial_state, vehicle_step
 from autopilot.vehicle_setup import build_vehicle, scenario_graph
 from contracts.mission import mission_time_s
 from contracts.mission_file import load_mission
@@ -163,8 +163,8 @@ _WARM_CHILD = textwrap.dedent("""
     w0, c0 = time.perf_counter(), time.process_time()
     import numba
     w1, c1 = time.perf_counter(), time.process_time()
-    from autopilot.core import compiled_kernel as K
-    from autopilot.core.compiled_controller import warm
+    from autopilot.control import compiled_kernel as K
+    from autopilot.control.compiled_controller import warm
     w2, c2 = time.perf_counter(), time.process_time()
     warm()
     w3, c3 = time.perf_counter(), time.process_time()

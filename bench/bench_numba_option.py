@@ -29,9 +29,9 @@ t0 = time.perf_counter()
 import numba
 from numba import njit
 t_import = time.perf_counter() - t0
-from autopilot.core.position_blf import BlfAxisParams, BlfState, blf_step
-from autopilot.core.smd import SmdState
-from autopilot.core.rbf import PAPER_RBF as B
+from autopilot.control.position_blf import BlfAxisParams, BlfState, blf_step
+from autopilot.control.smd import SmdState
+from autopilot.control.rbf import PAPER_RBF as B
 
 @njit(cache=True)
 def psi_from_sums_nb(ka, kb, kg, n, s1, s2):

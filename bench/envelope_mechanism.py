@@ -29,7 +29,7 @@ import yaml
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-import autopilot.core.vehicle_controller as vc  # noqa: E402
+import autopilot.control.vehicle_controller as vc  # noqa: E402
 from contracts.mission_file import load_mission, parse_mission  # noqa: E402
 from contracts.scenario import NoiseConfig, WindConfig, load_scenario  # noqa: E402
 from fleet.envelope_scale import scale_envelope  # noqa: E402

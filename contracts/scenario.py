@@ -47,7 +47,7 @@ Schema (units in the key names; frames: world z up, controller-spec §1.1)::
                                     # battery (optional, rigid plant only): this vehicle's pack
                                     # capacity (default: the airframe's) and charge at t = 0
                                     # (default 1); contracts/battery_pack.py
-    flight:                         # optional: fly a whole flight (autopilot/core/flight_plan*.py)
+    flight:                         # optional: fly a whole flight (autopilot/mission/flight_plan*.py)
       takeoff: true                 # vehicles resting on the ground take off to the helix entry
       land: true                    # after the helix: exit to rest, descend, touch down, disarm
       transit_margin_m: 0.5         # transit envelope k_a = k_b outside the helix (> 0)
@@ -164,7 +164,7 @@ class ControllerConfig:
 
 @dataclass(frozen=True)
 class BroadcastConfig:
-    """Neighbour-broadcast trigger (autopilot.core.broadcast_trigger)."""
+    """Neighbour-broadcast trigger (autopilot.control.broadcast_trigger)."""
 
     mode: str = "every_tick"
     lam: float = 0.1

@@ -14,7 +14,7 @@ import math
 import sys
 from pathlib import Path
 
-from autopilot.core.params import parse_overrides
+from autopilot.params.vehicle_params import parse_overrides
 from contracts.config_error import ConfigError
 
 STRATEGIES = ("fixed", "switching", "relative")

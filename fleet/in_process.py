@@ -27,9 +27,9 @@ import time
 
 import numpy as np
 
-from autopilot.core.broadcast_trigger import BroadcastTriggerParams
-from autopilot.core.vehicle_controller import Measurement, NeighbourState, VehicleControllerConfig
-from autopilot.flight_manager import FlightManager
+from autopilot.control.broadcast_trigger import BroadcastTriggerParams
+from autopilot.control.vehicle_controller import Measurement, NeighbourState, VehicleControllerConfig
+from autopilot.mission.flight_manager import FlightManager
 from autopilot.vehicle_setup import broadcast_params, build_vehicle, flight_timing, scenario_graph, talks_on_bus
 from autopilot.vehicle_tick import VehicleTick
 from contracts.mission import Mission, mission_time_s

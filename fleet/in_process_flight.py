@@ -1,7 +1,7 @@
 """Whole flights in the in-process runner: the scenario's ``flight`` section (take-off ->
 helix -> landing), one ``FlightManager`` per vehicle exactly as the SITL autopilot runs it.
 
-Rules (the same as autopilot/flight_manager.py, which decides everything):
+Rules (the same as autopilot/mission/flight_manager.py, which decides everything):
   * every vehicle autostarts its mission at tick 0 and plans from its measured pose (the wire's
     float32 state) and ground contact; a vehicle resting on the ground takes off;
   * the fleet shares one mission clock: a vehicle whose plan is shorter before the helix gets a
@@ -11,7 +11,7 @@ Rules (the same as autopilot/flight_manager.py, which decides everything):
   * a vehicle that has landed disarms: its controller is idle (rotors stopped) and reset;
   * the run ends when every vehicle has landed and disarmed, or ``settle_s`` after the longest
     plan's end (``flight_timing``), or at ``duration_s`` of sim time when the run is given one;
-  * failsafes (autopilot/core/failsafe.py) run per vehicle after each exchange's controller step,
+  * failsafes (autopilot/mission/failsafe.py) run per vehicle after each exchange's controller step,
     as in the SITL autopilot: the fence and the link loss come from ``FleetFailsafeSetup`` (the
     in-process runner has no ground link: a link loss is injected at a mission time), the
     actions from each vehicle's parameters; a mode a failsafe asks for is flown from the next
@@ -32,10 +32,10 @@ from typing import Mapping
 
 import numpy as np
 
-from autopilot.core.failsafe import Failsafes
-from autopilot.core.geofence import NO_FENCE, Geofence
-from autopilot.core.vehicle_controller import VehicleControllerConfig
-from autopilot.flight_manager import FlightManager
+from autopilot.mission.failsafe import Failsafes
+from autopilot.mission.geofence import NO_FENCE, Geofence
+from autopilot.control.vehicle_controller import VehicleControllerConfig
+from autopilot.mission.flight_manager import FlightManager
 from autopilot.vehicle_setup import FlightTiming
 from contracts.mission import Mission, MissionSample, mission_time_s
 from contracts.scenario import FlightConfig

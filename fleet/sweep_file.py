@@ -24,9 +24,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from autopilot.core.params import load_params
-from autopilot.core.params import table as param_table
-from autopilot.core.trigger import STRATEGIES
+from autopilot.params.vehicle_params import load_params
+from autopilot.params.vehicle_params import table as param_table
+from autopilot.control.trigger import STRATEGIES
 from contracts.config_error import ConfigError
 from contracts.config_values import check_keys, load_yaml_mapping
 from contracts.scenario import parse_scenario

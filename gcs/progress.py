@@ -1,6 +1,6 @@
 """``hexa-gcs wait``: follow the fleet until every vehicle's mission is complete (pure fold +
 one-line progress text). Complete = MISSION_CURRENT.mission_state COMPLETE, which the vehicle
-sends when its helix item is reached (autopilot/flight_manager.py)."""
+sends when its helix item is reached (autopilot/mission/flight_manager.py)."""
 from __future__ import annotations
 
 import math

@@ -6,7 +6,7 @@ Per vehicle (sysid s, instance s - 1):
 - tracking, from LOCAL_POSITION_NED: e = y - (y_d(t) + delta_s) per axis, RMS and max |e| [m];
   the vehicle's own ERR_* telemetry (s_{n,1}) summarised alongside.
 - envelope, from the same samples: normalised margin min((k_b - s1)/k_b, (k_a + s1)/k_a) with
-  k_a = y_d - lower, k_b = upper - y_d (autopilot/core/position_blf.py: 1 on the reference, 0 on
+  k_a = y_d - lower, k_b = upper - y_d (autopilot/control/position_blf.py: 1 on the reference, 0 on
   the barrier, < 0 outside), samples outside (lower, upper) and the first such mission time;
   plus the vehicle's VIOL_* (last value) and min MRG_*.
 - actuator events per channel (EV_R, EV_P, EV_Y, last values) against TICKS, the
@@ -154,7 +154,7 @@ def vehicle_report(log: VehicleLog) -> dict[str, Any]:
     return rep
 
 
-#: STATUSTEXT words that mark a failsafe-related announcement (autopilot/core/failsafe.py, sitl_vehicle.py)
+#: STATUSTEXT words that mark a failsafe-related announcement (autopilot/mission/failsafe.py, sitl_vehicle.py)
 FAILSAFE_WORDS = ("failsafe", "geofence", "envelope breach", "link lost", "link regained", "neighbour")
 
 

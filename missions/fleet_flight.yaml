@@ -3,7 +3,7 @@
 # touch down at 0.2 m/s and disarm. Mission time t = 0 is the helix start. Flown by
 # missions/fly_paper_mission.sh through hexa-fleet up and hexa-gcs (mission uploaded from
 # missions/paper_helix_fleet.yaml; the file named below is used by --in-process runs).
-# Segments and envelopes: autopilot/core/flight_plan.py, flight_plan_build.py; in-process rules
+# Segments and envelopes: autopilot/mission/flight_plan.py, flight_plan_build.py; in-process rules
 # and report: fleet/in_process_flight.py. Gains: the `flight` preset (cascade).
 name: fleet-flight
 mission: paper_helix_fleet.yaml

@@ -1,7 +1,7 @@
 # A whole flight (issues 5, 6): four rigid hexa_2kg vehicles resting on the ground take off,
 # enter the paper's helix C2 (its p, v, a and yaw rate matched), fly one revolution, leave it
 # C2, descend, touch down at 0.2 m/s and disarm. Mission time t = 0 is the helix start.
-# Segments and envelopes: autopilot/core/flight_plan.py, flight_plan_build.py; in-process rules
+# Segments and envelopes: autopilot/mission/flight_plan.py, flight_plan_build.py; in-process rules
 # and report: fleet/in_process_flight.py. Gains: the `flight` preset (cascade).
 name: flight-full
 mission: flight_full_mission.yaml

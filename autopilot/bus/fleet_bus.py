@@ -12,7 +12,7 @@ Delivery rule (what makes lockstep and Zenoh agree; same config + seed => same r
   1. Data published at tick k is used from tick k+1, never at tick k (the in-process runner
      does the same, so both shells compute the same numbers).
   2. Each vehicle publishes at most once per tick, when its broadcast trigger fires
-     (``autopilot.core.broadcast_trigger``), with seq = its publication counter (1, 2, ...;
+     (``autopilot.control.broadcast_trigger``), with seq = its publication counter (1, 2, ...;
      0 = nothing published yet), and its lockstep answer for tick k states the seq it last
      published (``FleetBus.last_published_seq``).
   3. The simulator relays, with the state for tick k+1, every vehicle's announced seq.
@@ -48,7 +48,7 @@ from typing import Iterable, Mapping, NamedTuple, Sequence
 
 import zenoh
 
-from autopilot.core.vehicle_controller import NeighbourState
+from autopilot.control.vehicle_controller import NeighbourState
 from autopilot.bus.neighbour_inbox import NeighbourInbox
 from autopilot.bus.neighbour_message import NeighbourMessageError, decode, encode
 from contracts.config_error import ConfigError

@@ -22,7 +22,7 @@ from __future__ import annotations
 import math
 import struct
 
-from autopilot.core.vehicle_controller import NeighbourState
+from autopilot.control.vehicle_controller import NeighbourState
 
 MAGIC = b"HXNS"
 VERSION = 1

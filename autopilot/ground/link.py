@@ -32,11 +32,11 @@ from typing import Callable, TextIO
 
 from autopilot.ground.command_protocol import (ArmRequested, CommandServer, MessageIntervalRequested,
                                                MissionCurrentRequested, VehicleStatus)
-from autopilot.core.geofence import NO_FENCE, Geofence, GeofenceError, fence_from_items
-from autopilot.core.nav_plan import GeoHome
+from autopilot.mission.geofence import NO_FENCE, Geofence, GeofenceError, fence_from_items
+from autopilot.mission.nav_plan import GeoHome
 from autopilot.ground.link_loss import GcsLinkMonitor
-from autopilot.core.flight_plan import FlightPlanError
-from autopilot.core.rally import rally_from_items
+from autopilot.mission.flight_plan import FlightPlanError
+from autopilot.mission.rally import rally_from_items
 from autopilot.ground.mission_protocol import MissionServer, validate_fence, validate_mission, validate_rally
 from autopilot.ground.param_protocol import ParamEntry, ParamServer
 from autopilot.ground.fast_frames import frame, packer, payload_of, signed_frame
@@ -144,7 +144,7 @@ class GroundLink:
                  envelope_check: Callable[[Mission], "str | None"] | None = None,
                  link_loss_s: Callable[[], float] = lambda: 10.0, log: TextIO = sys.stderr) -> None:
         """``envelope_check(mission)``: None if the vehicle can hold the mission's envelope, else
-        the reason (autopilot/core/envelope_feasibility.py); run at upload (refused: MISSION_ACK
+        the reason (autopilot/control/envelope_feasibility.py); run at upload (refused: MISSION_ACK
         INVALID + STATUSTEXT) and at arming (refused: COMMAND_ACK DENIED + STATUSTEXT).
         ``link_loss_s()``: COM_DL_LOSS_T now [s]."""
         self.cfg = cfg

@@ -7,7 +7,7 @@ the wire is the shell's job. A rejected PARAM_SET (unknown, non-finite, out of b
 by the setter) keeps the old value: the current PARAM_VALUE (when the name exists) and a
 STATUSTEXT reason go out.
 
-Table interface (adapt to autopilot/core/params.py later): ``entries()`` -> sequence of
+Table interface (adapt to autopilot/params/vehicle_params.py later): ``entries()`` -> sequence of
 ``ParamEntry`` in index order, and ``setter(name, value) -> reason | None``.
 """
 from __future__ import annotations

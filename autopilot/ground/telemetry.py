@@ -17,7 +17,7 @@ from __future__ import annotations
 import math
 from typing import NamedTuple
 
-from autopilot.core.nav_plan import EARTH_RADIUS_M, GeoHome
+from autopilot.mission.nav_plan import EARTH_RADIUS_M, GeoHome
 from contracts.ground.dialect import mavlink2 as M
 from contracts.ground.modes import FlightMode, heartbeat
 

@@ -1,5 +1,5 @@
 # hexafleet controller parameters: the one table (STYLE.md §4). Loaded and validated by
-# autopilot/core/params.py; the same table feeds the MAVLink parameter protocol (names are
+# autopilot/params/vehicle_params.py; the same table feeds the MAVLink parameter protocol (names are
 # MAVLink param_ids, <= 16 chars, sent as REAL32) and the docs.
 # Fields: group, type (float | int: integer-valued; enums list their values), default, min,
 # max (inclusive), unit, description. Defaults are the paper's values (controller-spec §5.1)
@@ -180,7 +180,7 @@ VEH_JX: {group: vehicle, type: float, default: 1.2416, min: 1.0e-06, max: 1000.0
 VEH_JY: {group: vehicle, type: float, default: 1.2416, min: 1.0e-06, max: 1000.0, unit: kg m^2, description: 'nominal inertia Jy (torque U3 = Jy u_pitch, eq. 6)'}
 VEH_JZ: {group: vehicle, type: float, default: 2.4832, min: 1.0e-06, max: 1000.0, unit: kg m^2, description: 'nominal inertia Jz (torque U4 = Jz u_yaw, eq. 6)'}
 VEH_GRAV: {group: vehicle, type: float, default: 9.81, min: 0.1, max: 100.0, unit: m/s^2, description: gravity g used by eq. (25) (spec §5.2 choice 9.81)}
-# --- failsafe (autopilot/core/failsafe.py; PX4's names and values where PX4 has them) ---
+# --- failsafe (autopilot/mission/failsafe.py; PX4's names and values where PX4 has them) ---
 COM_DL_LOSS_T: {group: failsafe, type: float, default: 10.0, min: 1.0, max: 300.0, unit: s, description: 'ground-station link lost after this long without a GCS heartbeat (ground link wall clock, PX4 COM_DL_LOSS_T)'}
 NAV_DLL_ACT:
   group: failsafe

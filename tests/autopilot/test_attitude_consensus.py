@@ -4,12 +4,12 @@ import math
 import numpy as np
 import pytest
 
-from autopilot.core.attitude_consensus import (
+from autopilot.control.attitude_consensus import (
     AttitudeChannelParams, AttitudeChannelState, attitude_channel_commit, attitude_channel_step,
     consensus_error, consensus_error_paper, mu_bar_default)
-from autopilot.core.rbf import psi
-from autopilot.core.saturation import sat
-from autopilot.core.trigger import TriggerParams, trigger_step
+from autopilot.control.rbf import psi
+from autopilot.control.saturation import sat
+from autopilot.control.trigger import TriggerParams, trigger_step
 
 DT = 1e-3
 

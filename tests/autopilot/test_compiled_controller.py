@@ -1,4 +1,4 @@
-"""CompiledController (autopilot/core/compiled_controller.py) against the reference vehicle_step,
+"""CompiledController (autopilot/control/compiled_controller.py) against the reference vehicle_step,
 bit for bit.
 
 Inputs are recorded by flying short closed loops with the reference (the plant, wind and noise
@@ -26,10 +26,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from autopilot.core import compiled_kernel as K
-from autopilot.core.compiled_controller import CompiledController, warm
-from autopilot.core.params import with_param
-from autopilot.core.vehicle_controller import (Measurement, NeighbourState, _wrap_pi, event_counts,
+from autopilot.control import compiled_kernel as K
+from autopilot.control.compiled_controller import CompiledController, warm
+from autopilot.params.vehicle_params import with_param
+from autopilot.control.vehicle_controller import (Measurement, NeighbourState, _wrap_pi, event_counts,
                                                initial_state, vehicle_step)
 from autopilot.vehicle_setup import build_vehicle, scenario_graph
 from contracts.mission import mission_time_s
@@ -327,8 +327,8 @@ def test_warm_writes_the_cache_a_second_interpreter_loads(tmp_path):
     next interpreter loads it without compiling (what a fork server relies on)."""
     code = textwrap.dedent("""
         import time
-        from autopilot.core import compiled_kernel as K
-        from autopilot.core.compiled_controller import warm
+        from autopilot.control import compiled_kernel as K
+        from autopilot.control.compiled_controller import warm
         t0 = time.perf_counter()
         warm()
         s = K.step_kernel.stats

@@ -4,8 +4,8 @@ import math
 import numpy as np
 import pytest
 
-from autopilot.core import dsc, smd
-from autopilot.core.dsc import DscParams, dsc_init, dsc_step
+from autopilot.control import dsc, smd
+from autopilot.control.dsc import DscParams, dsc_init, dsc_step
 
 DT = 1e-3
 

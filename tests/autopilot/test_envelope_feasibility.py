@@ -1,4 +1,4 @@
-"""The upload/arming check against the sampled design rule (autopilot/core/envelope_feasibility.py),
+"""The upload/arming check against the sampled design rule (autopilot/control/envelope_feasibility.py),
 re-derived here for the paper's envelope (controller-spec §5.4) with numpy."""
 import math
 from pathlib import Path
@@ -6,9 +6,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from autopilot.core.envelope_feasibility import envelope_problem
-from autopilot.core.outer_loop_stability import critical_stiffness
-from autopilot.core.params import load_params
+from autopilot.control.envelope_feasibility import envelope_problem
+from autopilot.control.outer_loop_stability import critical_stiffness
+from autopilot.params.vehicle_params import load_params
 from contracts.mission_file import load_mission
 from fleet.envelope_scale import scale_envelope
 

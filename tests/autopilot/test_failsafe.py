@@ -1,12 +1,12 @@
-"""The failsafe state machine on its own (autopilot/core/failsafe.py): PX4's parameter values
+"""The failsafe state machine on its own (autopilot/mission/failsafe.py): PX4's parameter values
 map to the actions PX4 documents; each source acts once per episode; actions escalate and a
 regained link cancels nothing; the envelope-breach episode rule; the heartbeat's critical flag."""
 import pytest
 
-from autopilot.core.failsafe import (EPISODE_GAP_S, Action, FailsafeParams, Failsafes, GF_ACTIONS,
+from autopilot.mission.failsafe import (EPISODE_GAP_S, Action, FailsafeParams, Failsafes, GF_ACTIONS,
                                      NAV_DLL_ACTIONS)
-from autopilot.core.geofence import FenceCircle, Geofence
-from autopilot.core.params import load_params, with_param
+from autopilot.mission.geofence import FenceCircle, Geofence
+from autopilot.params.vehicle_params import load_params, with_param
 from contracts.config_error import ConfigError
 from contracts.ground.modes import FlightMode
 

@@ -1,4 +1,4 @@
-"""The geofence (autopilot/core/geofence.py) against independent truths: matplotlib's polygon
+"""The geofence (autopilot/mission/geofence.py) against independent truths: matplotlib's polygon
 test for random points, the circle's distance, PX4's inclusion/exclusion rule, and the FENCE
 items' lat/lon mapped back by the ground link's own GLOBAL_POSITION_INT formula."""
 import math
@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 from matplotlib.path import Path as MplPath
 
-from autopilot.core.geofence import (BREACH_BOUNDARY, BREACH_MAXALT, FenceCircle, FencePolygon, Geofence,
+from autopilot.mission.geofence import (BREACH_BOUNDARY, BREACH_MAXALT, FenceCircle, FencePolygon, Geofence,
                                      GeofenceError, fence_from_items)
-from autopilot.core.nav_plan import GeoHome
+from autopilot.mission.nav_plan import GeoHome
 from contracts.ground.mission_items import Item
 
 HOME = GeoHome()

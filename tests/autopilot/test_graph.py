@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from autopilot.core.graph import CommunicationGraph
+from autopilot.control.graph import CommunicationGraph
 from contracts.config_error import ConfigError
 
 SPEC_A = [[0, 0, 0, 0], [1, 0, 0, 0], [0, 1, 0, 0], [1, 0, 1, 0]]

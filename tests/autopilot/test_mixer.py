@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from autopilot.core.mixer import (allocate, build_mixer, mix, omega_bar_from_w, omega_bar_rps,
+from autopilot.control.mixer import (allocate, build_mixer, mix, omega_bar_from_w, omega_bar_rps,
                                   paper_hexa_mixer)
 
 B, L, UPS = 3e-5, 0.3, 7.5e-7        # spec §5.2 choices: b, L, υ

@@ -1,12 +1,12 @@
-"""The sampled cascade model behind the bounded barrier gain (autopilot/core/outer_loop_stability.py)
+"""The sampled cascade model behind the bounded barrier gain (autopilot/control/outer_loop_stability.py)
 against Routh's criterion in its continuous limit (controller-spec §9's design rule) and the
 simulation's own boundary."""
 import math
 
 import pytest
 
-from autopilot.core.outer_loop_stability import critical_stiffness
-from autopilot.core.params import load_params
+from autopilot.control.outer_loop_stability import critical_stiffness
+from autopilot.params.vehicle_params import load_params
 
 
 @pytest.mark.parametrize("c2,bandwidth", [(5.0, 15.0), (2.0, 40.0), (10.0, 4.0)])

@@ -6,7 +6,7 @@ import math
 import pytest
 import yaml
 
-from autopilot.core.params import (PRESETS_DIR, TABLE_PATH, load_params, load_table, param_table,
+from autopilot.params.vehicle_params import (PRESETS_DIR, TABLE_PATH, load_params, load_table, param_table,
                                    with_param)
 from contracts.config_error import ConfigError
 

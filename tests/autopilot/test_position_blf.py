@@ -6,9 +6,9 @@ import math
 import numpy as np
 import pytest
 
-from autopilot.core.dsc import DscParams
-from autopilot.core.position_blf import BlfAxisParams, BlfState, blf_step
-from autopilot.core.smd import SmdParams
+from autopilot.control.dsc import DscParams
+from autopilot.control.position_blf import BlfAxisParams, BlfState, blf_step
+from autopilot.control.smd import SmdParams
 
 M = 2.0
 P = BlfAxisParams()  # paper x axis: c1 = c2 = 10, Φ = 0.1, ϖ = 0.02
@@ -202,8 +202,8 @@ def test_the_spring_cap_limits_only_the_barrier_term():
 
 def test_the_flight_presets_spring_caps_are_half_the_limits():
     """x, y: g tan(0.6 rad) / 2; z: the smaller of (35 N/2 kg - g) and (g - 3.9 N/2 kg), halved."""
-    from autopilot.core.params import load_params
-    from autopilot.core.vehicle_controller import _spring_caps
+    from autopilot.params.vehicle_params import load_params
+    from autopilot.control.vehicle_controller import _spring_caps
     g = 9.81
     assert _spring_caps(load_params("flight", 0)) == pytest.approx(
         (g * math.tan(0.6) / 2, g * math.tan(0.6) / 2, min(35.0 / 2 - g, g - 3.9 / 2) / 2), rel=1e-12)

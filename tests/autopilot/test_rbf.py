@@ -4,7 +4,7 @@ import math
 import numpy as np
 import pytest
 
-from autopilot.core.rbf import PAPER_RBF, RbfBasis, psi, psi2, psi_direct, psi_from_sums
+from autopilot.control.rbf import PAPER_RBF, RbfBasis, psi, psi2, psi_direct, psi_from_sums
 
 
 def psi_numpy(z, n_nodes=7, c_max=2.0, width=2.0, kappa=1.0):

@@ -10,7 +10,7 @@ import math
 
 import numpy as np
 
-from autopilot.core.rbf import PAPER_RBF, RbfBasis, psi, psi_from_sums
+from autopilot.control.rbf import PAPER_RBF, RbfBasis, psi, psi_from_sums
 
 
 def psi_uncached(basis: RbfBasis, n: int, s1: float, s2: float) -> float:

@@ -4,7 +4,7 @@ import math
 import numpy as np
 import pytest
 
-from autopilot.core.saturation import aux_rate, aux_step, rho, sat, saturation_gap_bound
+from autopilot.control.saturation import aux_rate, aux_step, rho, sat, saturation_gap_bound
 
 UN = 40.0
 DT = 1e-3

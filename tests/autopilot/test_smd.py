@@ -4,8 +4,8 @@ import math
 import numpy as np
 import pytest
 
-from autopilot.core import smd
-from autopilot.core.smd import SmdParams, SmdState, smd_advance, smd_init, smd_output, smd_step
+from autopilot.control import smd
+from autopilot.control.smd import SmdParams, SmdState, smd_advance, smd_init, smd_output, smd_step
 
 DT = 1e-3
 

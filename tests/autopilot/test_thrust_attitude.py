@@ -4,7 +4,7 @@ import math
 import numpy as np
 import pytest
 
-from autopilot.core.thrust_attitude import ThrustAttitudeLimits, thrust_attitude
+from autopilot.control.thrust_attitude import ThrustAttitudeLimits, thrust_attitude
 
 M, G = 2.0, 9.81
 MG = M * G

@@ -2,8 +2,8 @@
 import numpy as np
 import pytest
 
-from autopilot.core.broadcast_trigger import BroadcastTriggerParams, broadcast_due
-from autopilot.core.trigger import TriggerParams, TriggerState, threshold, trigger_step, trigger_tick
+from autopilot.control.broadcast_trigger import BroadcastTriggerParams, broadcast_due
+from autopilot.control.trigger import TriggerParams, TriggerState, threshold, trigger_step, trigger_tick
 from contracts.config_error import ConfigError
 
 LAM, MU = 0.8, 0.05

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from autopilot.core.vehicle_controller import Measurement, NeighbourState, initial_state, vehicle_step
+from autopilot.control.vehicle_controller import Measurement, NeighbourState, initial_state, vehicle_step
 from autopilot.vehicle_setup import build_vehicle
 from contracts.mission import mission_time_s
 from contracts.mission_file import load_mission

@@ -14,7 +14,7 @@ from __future__ import annotations
 import json
 import sys
 
-from autopilot.core.vehicle_controller import NeighbourState
+from autopilot.control.vehicle_controller import NeighbourState
 from autopilot.bus.fleet_bus import FleetBus, NeighbourTimeout
 
 

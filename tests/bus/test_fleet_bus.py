@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 import zenoh
 
-from autopilot.core.vehicle_controller import NeighbourState
+from autopilot.control.vehicle_controller import NeighbourState
 from autopilot.bus.fleet_bus import (LOST_GRACE_S, BusError, FleetBus, MembershipEvent, NeighbourLost, NeighbourTimeout,
                                  alive_key, state_key)
 from bus_harness import wait_until

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import pytest
 
-from autopilot.core.vehicle_controller import NeighbourState
+from autopilot.control.vehicle_controller import NeighbourState
 from autopilot.bus.neighbour_inbox import NeighbourInbox
 
 

@@ -8,7 +8,7 @@ import struct
 import numpy as np
 import pytest
 
-from autopilot.core.vehicle_controller import NeighbourState
+from autopilot.control.vehicle_controller import NeighbourState
 from autopilot.bus.neighbour_message import SIZE_BYTES, NeighbourMessageError, decode, encode
 
 

@@ -1,4 +1,4 @@
-"""Failsafes flown in process (fleet/in_process_flight.py + autopilot/core/failsafe.py) on the
+"""Failsafes flown in process (fleet/in_process_flight.py + autopilot/mission/failsafe.py) on the
 main job's fleet (missions/fleet_flight.yaml, four rigid vehicles, take-off -> helix -> landing):
 
   * UAV2 loses its ground-station link at mission time 5 s with NAV_DLL_ACT = 3 (land): it stops
@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from autopilot.core.geofence import FenceCircle, Geofence
+from autopilot.mission.geofence import FenceCircle, Geofence
 from contracts.mission_file import load_mission
 from contracts.scenario import load_scenario
 from fleet.in_process import run_strategy

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 import yaml
 
-from autopilot.core.params import load_params
+from autopilot.params.vehicle_params import load_params
 from contracts.mission_file import load_mission
 from contracts.scenario import load_scenario
 from fleet.in_process import run_strategy

@@ -1,11 +1,11 @@
-"""FlightManager (autopilot/flight_manager.py) on sim time, driven with hand-made poses."""
+"""FlightManager (autopilot/mission/flight_manager.py) on sim time, driven with hand-made poses."""
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from autopilot.core.flight_plan_build import PlanOptions, build_plan
-from autopilot.flight_manager import TOUCHDOWN_CONFIRM_S, FlightManager, VehiclePose
+from autopilot.mission.flight_plan_build import PlanOptions, build_plan
+from autopilot.mission.flight_manager import TOUCHDOWN_CONFIRM_S, FlightManager, VehiclePose
 from autopilot.ground.command_protocol import ArmRequested, LandRequested, ModeRequested, TakeoffRequested
 from contracts.ground.modes import FlightMode
 from contracts.mission_file import load_mission
@@ -82,7 +82,7 @@ def to_us(t_s: float) -> int:
 
 def _nav_manager(acceptance_m=2.0, radius_item=0.0):
     """Take-off to 3 m, a waypoint 20 m north with a 1 s hold (item param2 = radius_item), land."""
-    from autopilot.core.flight_plan_build import LandStep, PlanOptions, TakeoffStep, WaypointStep
+    from autopilot.mission.flight_plan_build import LandStep, PlanOptions, TakeoffStep, WaypointStep
     opt = PlanOptions(cruise_mps=2.0, accel_mps2=1.0, spinup_s=0.0)
     fm = FlightManager(None, options=opt, acceptance_m=acceptance_m)
     steps = [TakeoffStep(3.0, 0), WaypointStep((20.0, 0.0, 3.0), 1.0, 1, radius_item), LandStep(None, 2)]
@@ -133,7 +133,7 @@ def test_the_items_own_radius_overrides_the_default():
 def test_home_is_where_it_armed_and_rtl_goes_to_the_nearest_rally_point():
     """PX4's RTL_TYPE 0: the closest of home and the rally points, horizontally, from where the
     vehicle is when the return starts; it lands there."""
-    from autopilot.core.flight_plan_build import PlanOptions as Opt
+    from autopilot.mission.flight_plan_build import PlanOptions as Opt
     fm = FlightManager(MISSION, options=Opt(spinup_s=0.0), takeoff=True, land=True, offset_m=OFF)
     rest = VehiclePose((0.0, 0.5, 0.0), 0.0, True)
     fm.reference(0, rest)

@@ -1,4 +1,4 @@
-"""Flight plans (autopilot/core/flight_plan*.py): C2 joins, derivatives, margins, timing, landing.
+"""Flight plans (autopilot/mission/flight_plan*.py): C2 joins, derivatives, margins, timing, landing.
 
 Truths used: boundary conditions solved independently (numpy linear solve of the quintic's
 6x6 system), central finite differences of the sampled reference, hand-computed profile
@@ -12,9 +12,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from autopilot.core.flight_plan import (BlendMargin, FlightPlanError, HelixSegment, quintic_coeffs,
+from autopilot.mission.flight_plan import (BlendMargin, FlightPlanError, HelixSegment, quintic_coeffs,
                                         smoothstep5)
-from autopilot.core.flight_plan_build import (LandStep, PlanOptions, ReturnStep, SpeedStep, TakeoffStep,
+from autopilot.mission.flight_plan_build import (LandStep, PlanOptions, ReturnStep, SpeedStep, TakeoffStep,
                                               WaypointStep, build_plan, helix_only_plan, hexafleet_steps, stop_plan)
 from contracts.mission_file import load_mission
 

@@ -12,10 +12,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from autopilot.core.flight_plan_build import PlanOptions
-from autopilot.core.nav_plan import GeoHome
-from autopilot.core.vehicle_controller import Measurement, initial_state, vehicle_step
-from autopilot.flight_manager import FlightManager, VehiclePose
+from autopilot.mission.flight_plan_build import PlanOptions
+from autopilot.mission.nav_plan import GeoHome
+from autopilot.control.vehicle_controller import Measurement, initial_state, vehicle_step
+from autopilot.mission.flight_manager import FlightManager, VehiclePose
 from autopilot.ground.command_protocol import MissionStartRequested
 from autopilot.vehicle_setup import build_vehicle
 from contracts.ground.dialect import mavlink2 as M

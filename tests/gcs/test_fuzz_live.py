@@ -39,7 +39,7 @@ os.environ["MAVLINK20"] = "1"
 import fuzz_datagrams as fd
 from gcs_harness import REPO, start_vehicle, stop_vehicle, wait_for
 
-from autopilot.core.nav_plan import GeoHome
+from autopilot.mission.nav_plan import GeoHome
 from contracts.ground.dialect import mavlink2 as M
 from contracts.ground.mission_items import Item
 from contracts.ground.modes import FlightMode, mode_from_custom

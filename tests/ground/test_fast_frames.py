@@ -8,7 +8,7 @@ import math
 
 import pytest
 
-from autopilot.core.nav_plan import GeoHome
+from autopilot.mission.nav_plan import GeoHome
 from autopilot.ground import fast_frames as F
 from autopilot.ground.mission_protocol import MissionServer
 from autopilot.ground.telemetry import GpsModel, LinkFigures, Snapshot, fields, messages

@@ -110,7 +110,7 @@ common:
   POS_E1_Z: 0.2
   POS_PHI: 0.1
   # bounded barrier gain (issue 15): xi <= K_crit - (c2+1/2)(c1+cbar), K_crit of the sampled
-  # cascade model (autopilot/core/outer_loop_stability.py; ~50 1/s^2 here, the simulation's
+  # cascade model (autopilot/control/outer_loop_stability.py; ~50 1/s^2 here, the simulation's
   # 52-58): the barrier's stiffness never outruns the attitude loop (docs/envelope_mechanism.md)
   POS_XI_BOUND: 1
   POS_DIFF: 0

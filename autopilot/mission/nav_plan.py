@@ -22,8 +22,8 @@ import math
 from dataclasses import dataclass
 from typing import Any, Sequence
 
-from autopilot.core.flight_plan import FlightPlanError, Vec3
-from autopilot.core.flight_plan_build import (HelixStep, LandStep, ReturnStep, SpeedStep, Step, TakeoffStep,
+from autopilot.mission.flight_plan import FlightPlanError, Vec3
+from autopilot.mission.flight_plan_build import (HelixStep, LandStep, ReturnStep, SpeedStep, Step, TakeoffStep,
                                               WaypointStep)
 from contracts.mission import Mission
 

@@ -1,4 +1,4 @@
-"""The whole of ``vehicle_step`` (autopilot/core/vehicle_controller.py) as one numba kernel on
+"""The whole of ``vehicle_step`` (autopilot/control/vehicle_controller.py) as one numba kernel on
 flat float64/int64 arrays: outer BLF loop (position_blf.py) and eq. (25) (thrust_attitude.py),
 the generalised attitude consensus per channel with its RBF bound (attitude_consensus.py,
 rbf.py), the SMD/DSC differentiators (smd.py, dsc.py), the triggers (trigger.py), the mixer
@@ -20,7 +20,7 @@ stand-ins where CPython does not call libm:
 * ``tan(tilt max)`` is a constant: computed in Python when the configuration is flattened.
 
 Only ``math`` and numba are imported, so numba's file cache (cache=True) depends on this file
-alone; the array layouts below are shared with autopilot/core/compiled_controller.py, which
+alone; the array layouts below are shared with autopilot/control/compiled_controller.py, which
 flattens a VehicleControllerConfig into them and packs/unpacks the per-call arrays.
 """
 from __future__ import annotations

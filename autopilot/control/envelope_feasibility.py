@@ -26,8 +26,8 @@ from __future__ import annotations
 
 import math
 
-from autopilot.core.outer_loop_stability import attitude_bandwidth_rps, critical_stiffness
-from autopilot.core.params import ControllerParams
+from autopilot.control.outer_loop_stability import attitude_bandwidth_rps, critical_stiffness
+from autopilot.params.vehicle_params import ControllerParams
 from contracts.mission import Mission
 
 #: the scan step over the helix [s] (the paper's tightest instants last tenths of a second)

@@ -34,16 +34,16 @@ import math
 from dataclasses import dataclass, field
 from typing import NamedTuple, Sequence
 
-from autopilot.core.attitude_consensus import (AttitudeChannelState, attitude_channel_commit,
+from autopilot.control.attitude_consensus import (AttitudeChannelState, attitude_channel_commit,
                                                attitude_channel_step)
-from autopilot.core.mixer import Mixer, mix
-from autopilot.core.outer_loop_stability import attitude_bandwidth_rps, critical_stiffness
-from autopilot.core.params import ControllerParams
-from autopilot.core.position_blf import BlfState, blf_step
-from autopilot.core.rbf import psi_from_sums
-from autopilot.core.saturation import sat
-from autopilot.core.thrust_attitude import thrust_attitude
-from autopilot.core.trigger import TriggerParams, TriggerState, trigger_tick
+from autopilot.control.mixer import Mixer, mix
+from autopilot.control.outer_loop_stability import attitude_bandwidth_rps, critical_stiffness
+from autopilot.params.vehicle_params import ControllerParams
+from autopilot.control.position_blf import BlfState, blf_step
+from autopilot.control.rbf import psi_from_sums
+from autopilot.control.saturation import sat
+from autopilot.control.thrust_attitude import thrust_attitude
+from autopilot.control.trigger import TriggerParams, TriggerState, trigger_tick
 from contracts.mission import Mission, MissionSample
 
 # Per-tick NamedTuple construction via tuple.__new__: same object as Cls(...), without the

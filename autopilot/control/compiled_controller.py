@@ -2,14 +2,14 @@
 
 The controller's state and constants live in flat numpy float64/int64 arrays held by the
 object; each ``step`` packs the measurement, mission sample and neighbour states into one
-preallocated input array, makes ONE call of the numba kernel (autopilot/core/compiled_kernel.py:
+preallocated input array, makes ONE call of the numba kernel (autopilot/control/compiled_kernel.py:
 outer BLF loop with eq. 25, attitude consensus per channel with the RBF bound, SMD/DSC,
 auxiliary system, triggers, mixer, commit) and unpacks the preallocated output array into the
 reference's ``VehicleControllerOutput``. The result is bit for bit that of
 
     out, st = vehicle_step(cfg, st, meas, ref, neighbours)
 
-(autopilot/core/vehicle_controller.py, the readable reference and test oracle) for the same
+(autopilot/control/vehicle_controller.py, the readable reference and test oracle) for the same
 sequence of calls; tests/autopilot/test_compiled_controller.py replays recorded flights
 through both.
 
@@ -29,14 +29,14 @@ from typing import Sequence
 
 import numpy as np
 
-from autopilot.core import compiled_kernel as K
-from autopilot.core.attitude_consensus import AttitudeChannelState
-from autopilot.core.dsc import DscState
-from autopilot.core.position_blf import BlfState
-from autopilot.core.rbf import _B_SAFE, _EXP_SAFE, RbfBasis
-from autopilot.core.smd import SmdState
-from autopilot.core.trigger import TriggerState
-from autopilot.core.vehicle_controller import (MODES, Measurement, NeighbourState, OuterHold,
+from autopilot.control import compiled_kernel as K
+from autopilot.control.attitude_consensus import AttitudeChannelState
+from autopilot.control.dsc import DscState
+from autopilot.control.position_blf import BlfState
+from autopilot.control.rbf import _B_SAFE, _EXP_SAFE, RbfBasis
+from autopilot.control.smd import SmdState
+from autopilot.control.trigger import TriggerState
+from autopilot.control.vehicle_controller import (MODES, Measurement, NeighbourState, OuterHold,
                                                VehicleControllerConfig, VehicleControllerOutput,
                                                VehicleControllerState)
 from contracts.mission import MissionSample

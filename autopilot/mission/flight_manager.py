@@ -3,7 +3,7 @@
 The ground link (wall time, its own thread) turns MAVLink into events; the lockstep loop hands
 them to ``FlightManager.apply`` once per tick, then asks ``reference`` what to fly, giving the
 vehicle's measured pose (position, yaw, on the ground). What is flown is a ``FlightPlan``
-(autopilot/core/flight_plan.py): smooth segments joined C2 with their margins. Rules:
+(autopilot/mission/flight_plan.py): smooth segments joined C2 with their margins. Rules:
   * disarmed: the controller is idle (actuators zero: rotors stopped, channel inputs zero) and its
     state is reset, so every flight starts from the controller's initial state;
   * armed, not started (READY): idle as well, motors at their minimum speed in rotor mode;
@@ -28,7 +28,7 @@ vehicle's measured pose (position, yaw, on the ground). What is flown is a ``Fli
     after its reference reached the ground: the vehicle disarms (and waits disarmed);
   * TAKEOFF (NAV_TAKEOFF or the mode): from the ground, climb to the altitude (or
     ``options.takeoff_alt_m``) and hold; LAND (NAV_LAND or the mode): stop, descend, touch down,
-    disarm; RTL: stop, return to the nearest of home and the rally points (autopilot/core/rally.py,
+    disarm; RTL: stop, return to the nearest of home and the rally points (autopilot/mission/rally.py,
     PX4's RTL_TYPE 0) at the current altitude, land; HOLD: stop. "Stop" is a quintic from
     the current reference state (p, v, a, yaw, rate, acceleration) to rest, its margins blended
     from the current ones into the transit envelope, so nothing jumps;
@@ -46,11 +46,11 @@ import dataclasses
 from dataclasses import dataclass, field
 from typing import NamedTuple, Sequence
 
-from autopilot.core.flight_plan import FlightPlan, FlightPlanError, RefState, Vec3
-from autopilot.core.flight_plan_build import (LandStep, PlanOptions, ReturnStep, Step, TakeoffStep, build_plan,
+from autopilot.mission.flight_plan import FlightPlan, FlightPlanError, RefState, Vec3
+from autopilot.mission.flight_plan_build import (LandStep, PlanOptions, ReturnStep, Step, TakeoffStep, build_plan,
                                               helix_only_plan, hexafleet_steps, stop_plan)
-from autopilot.core.nav_plan import GeoHome, steps_from_items
-from autopilot.core.rally import return_target
+from autopilot.mission.nav_plan import GeoHome, steps_from_items
+from autopilot.mission.rally import return_target
 from autopilot.ground.command_protocol import (ArmRequested, LandRequested, MissionStartRequested, ModeRequested,
                                                TakeoffRequested)
 from contracts.ground.modes import FlightMode

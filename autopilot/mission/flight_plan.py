@@ -15,7 +15,7 @@ Segments:
     from boundary states (p, v, a) at both ends (minimum-jerk / quintic joins);
   * ``HelixSegment``: the mission's helix on [0, duration]; its sample *is* ``Mission.sample``
     (bit-identical with the helix-only runs).
-Profiles built from them (``autopilot.core.flight_plan_build``): straight lines with smooth
+Profiles built from them (``autopilot.mission.flight_plan_build``): straight lines with smooth
 speed changes (accelerate / cruise / decelerate, each speed change a quartic "smoothstep" of the
 speed with zero acceleration at both ends, peak acceleration 1.5 Δv/T), rest-to-rest turns, the
 helix entry (quintic from rest to the helix's initial p, v, a and yaw, yaw rate, yaw acceleration)

@@ -11,8 +11,8 @@ from __future__ import annotations
 
 from typing import Any, Sequence
 
-from autopilot.core.flight_plan import FlightPlanError, Vec3, nearest_horizontal
-from autopilot.core.nav_plan import GeoHome, item_position_w
+from autopilot.mission.flight_plan import FlightPlanError, Vec3, nearest_horizontal
+from autopilot.mission.nav_plan import GeoHome, item_position_w
 
 CMD_RALLY_POINT = 5100
 

@@ -23,14 +23,14 @@ from pathlib import Path
 from typing import Any, Mapping
 
 
-from autopilot.core.attitude_consensus import AttitudeChannelParams
-from autopilot.core.dsc import DscParams
-from autopilot.core.failsafe import FailsafeParams
-from autopilot.core.position_blf import BlfAxisParams
-from autopilot.core.rbf import RbfBasis
-from autopilot.core.smd import SmdParams
-from autopilot.core.thrust_attitude import ThrustAttitudeLimits
-from autopilot.core.trigger import STRATEGIES, TriggerParams
+from autopilot.control.attitude_consensus import AttitudeChannelParams
+from autopilot.control.dsc import DscParams
+from autopilot.mission.failsafe import FailsafeParams
+from autopilot.control.position_blf import BlfAxisParams
+from autopilot.control.rbf import RbfBasis
+from autopilot.control.smd import SmdParams
+from autopilot.control.thrust_attitude import ThrustAttitudeLimits
+from autopilot.control.trigger import STRATEGIES, TriggerParams
 from contracts.config_error import ConfigError
 from contracts.config_values import number as _num
 from contracts.config_values import read_yaml as _read_yaml

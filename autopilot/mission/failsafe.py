@@ -33,7 +33,7 @@ import enum
 from dataclasses import dataclass, field
 from typing import Sequence
 
-from autopilot.core.geofence import BREACH_NONE, NO_FENCE, Breach, Geofence
+from autopilot.mission.geofence import BREACH_NONE, NO_FENCE, Breach, Geofence
 from contracts.ground.modes import FlightMode
 
 #: a fence or envelope breach episode ends after this long back inside [s]

@@ -34,7 +34,7 @@ import math
 from dataclasses import dataclass
 from typing import NamedTuple, Sequence
 
-from autopilot.core.rbf import PAPER_RBF, RbfBasis, psi_from_sums
+from autopilot.control.rbf import PAPER_RBF, RbfBasis, psi_from_sums
 
 # Per-tick NamedTuple construction via tuple.__new__: same object as Cls(...), without the
 # generated __new__'s extra Python call (~120 ns each on CPython 3.11).

@@ -25,7 +25,7 @@ Variants (parameters, all off by default = the paper):
 Bounded barrier gain (``stiffness_max`` > 0; 0 = the paper): eq. (35)'s ξ s1 is a pure
 stiffness on top of the linear terms, and a cascade whose total position stiffness
 K = (c2 + ½)(c1 + c̄) + ξ passes the attitude loop's K_crit oscillates with growing amplitude
-(docs/envelope_mechanism.md). With ``stiffness_max`` = K_crit (autopilot/core/outer_loop_stability.py)
+(docs/envelope_mechanism.md). With ``stiffness_max`` = K_crit (autopilot/control/outer_loop_stability.py)
 ξ is used as min(ξ, K_crit − (c2 + ½)(c1 + c̄)) (floored at 0) in (30), (32) and (35): inside the
 budget the law is the paper's; beyond it the barrier term is the largest spring the loop holds,
 and at or beyond the barrier it stays finite (no runaway of the guard's clamped ξ). ``xi`` in
@@ -52,9 +52,9 @@ import math
 from dataclasses import dataclass, field
 from typing import NamedTuple, Union
 
-from autopilot.core.dsc import DscParams, DscState, dsc_step
-from autopilot.core.rbf import PAPER_RBF, RbfBasis, psi_from_sums
-from autopilot.core.smd import SmdParams, SmdState
+from autopilot.control.dsc import DscParams, DscState, dsc_step
+from autopilot.control.rbf import PAPER_RBF, RbfBasis, psi_from_sums
+from autopilot.control.smd import SmdParams, SmdState
 
 # Per-tick NamedTuple construction via tuple.__new__: same object as Cls(...), without the
 # generated __new__'s extra Python call (~120 ns each on CPython 3.11).

@@ -20,7 +20,7 @@ import math
 from dataclasses import dataclass
 from typing import Any, Sequence, Union
 
-from autopilot.core.nav_plan import (FRAME_GLOBAL, FRAME_GLOBAL_INT, FRAME_GLOBAL_REL, FRAME_GLOBAL_REL_INT,
+from autopilot.mission.nav_plan import (FRAME_GLOBAL, FRAME_GLOBAL_INT, FRAME_GLOBAL_REL, FRAME_GLOBAL_REL_INT,
                                      LATLON_SCALE, MAX_RANGE_M, GeoHome, geo_to_w)
 from contracts.config_error import ConfigError
 

@@ -1,5 +1,5 @@
 """Building flight plans from flight steps (pure): take-off, waypoint, helix, landing, return
-to launch, speed change (segment types and joins: ``autopilot.core.flight_plan``).
+to launch, speed change (segment types and joins: ``autopilot.mission.flight_plan``).
 
 Steps carry positions in W (x North, y West, z Up) *with* the vehicle's offset, as the vehicle
 flies them; the plan is built without the offset (``MissionSample`` convention). Every segment
@@ -30,7 +30,7 @@ import math
 from dataclasses import dataclass
 from typing import NamedTuple, Sequence, Union
 
-from autopilot.core.flight_plan import (BlendMargin, FlightPlan, FlightPlanError, HelixSegment, PolySegment,
+from autopilot.mission.flight_plan import (BlendMargin, FlightPlan, FlightPlanError, HelixSegment, PolySegment,
                                         RefState, TransitMargin, Vec3, nearest_horizontal, rest_state)
 from contracts.mission import Mission
 
