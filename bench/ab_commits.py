@@ -1,6 +1,6 @@
 """Interleaved A/B of two commits on one SITL scenario: real-time factor after tick 0.
 
-    .venv/bin/python bench/ab_commits.py BASE [NEW] [--scenario missions/fleet_flight.yaml]
+    .venv/bin/python bench/ab_commits.py BASE [NEW] [--scenario missions/scenarios/fleet_flight.yaml]
                                          [--duration 4] [--repeats 5] [--json OUT]
 
 Each commit is checked out into a temporary git worktree; ``hexa-fleet run SCENARIO --duration D``
@@ -54,7 +54,7 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("base")
     ap.add_argument("new", nargs="?", help="a revision (default: the working tree)")
-    ap.add_argument("--scenario", default="missions/fleet_flight.yaml")
+    ap.add_argument("--scenario", default="missions/scenarios/fleet_flight.yaml")
     ap.add_argument("--duration", type=float, default=4.0)
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--json")

@@ -1,7 +1,7 @@
 """Interleaved A/B of the in-process runner: wall seconds of ``hexa-fleet run SCENARIO --in-process``
 from a given commit and from the working tree, run by run, and whether their reports agree.
 
-    .venv/bin/python bench/ab_in_process.py BASE [--scenario missions/paper_scenario.yaml ...]
+    .venv/bin/python bench/ab_in_process.py BASE [--scenario missions/scenarios/paper_scenario.yaml ...]
                                             [--strategy all] [--repeats 3] [--json OUT]
 
 BASE is checked out into a temporary git worktree (removed at the end); both sides run with this
@@ -50,7 +50,7 @@ def main() -> int:
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--json")
     a = ap.parse_args()
-    scenarios = a.scenario or ["missions/paper_scenario.yaml", "missions/fleet_flight.yaml"]
+    scenarios = a.scenario or ["missions/scenarios/paper_scenario.yaml", "missions/scenarios/fleet_flight.yaml"]
     result = {"base": a.base, "strategy": a.strategy, "repeats": a.repeats, "scenarios": {}}
     with tempfile.TemporaryDirectory(prefix="ab_in_process-") as tmp:
         d = Path(tmp)

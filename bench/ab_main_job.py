@@ -1,7 +1,7 @@
 """Interleaved A/B of the README's main job (missions/fly_paper_mission.sh) on two commits.
 
-    .venv/bin/python bench/ab_main_job.py BASE [NEW] [--scenario missions/fleet_flight.yaml]
-        [--mission missions/paper_helix_fleet.yaml] [--repeats 3] [--json OUT] [--keep] [--netns]
+    .venv/bin/python bench/ab_main_job.py BASE [NEW] [--scenario missions/scenarios/fleet_flight.yaml]
+        [--mission missions/plans/paper_helix_fleet.yaml] [--repeats 3] [--json OUT] [--keep] [--netns]
 
 BASE gets a temporary git worktree; NEW (default: the working tree as it is, uncommitted and
 untracked non-ignored files included) a worktree or a copy of ``git ls-files -co --exclude-standard``.
@@ -263,8 +263,8 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("base", help="a revision")
     ap.add_argument("new", nargs="?", help="a revision (default: the working tree, uncommitted changes included)")
-    ap.add_argument("--scenario", default="missions/fleet_flight.yaml")
-    ap.add_argument("--mission", default="missions/paper_helix_fleet.yaml")
+    ap.add_argument("--scenario", default="missions/scenarios/fleet_flight.yaml")
+    ap.add_argument("--mission", default="missions/plans/paper_helix_fleet.yaml")
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--json", help="also write the JSON here")
     ap.add_argument("--keep", action="store_true", help="keep the temporary folder (run folders, logs)")

@@ -45,10 +45,10 @@ from simulator.plant_factory import FleetSimulation
 import fleet.in_process as ip
 
 ROOT = Path(__file__).resolve().parent.parent
-SCENARIO = ROOT / "missions" / "paper_scenario.yaml"
+SCENARIO = ROOT / "missions" / "scenarios" / "paper_scenario.yaml"
 
 
-FLIGHT = ROOT / "missions" / "flight_helix.yaml"
+FLIGHT = ROOT / "missions" / "scenarios" / "flight_helix.yaml"
 
 
 def record_inputs(path: Path, ticks: int, strategy: str = "relative") -> tuple[list, dict[int, list]]:

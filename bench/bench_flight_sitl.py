@@ -1,6 +1,6 @@
 """SITL throughput of the flying fleets against the lockstep exchange period (issue 12).
 
-    .venv/bin/python bench/bench_flight_sitl.py [--scenarios missions/fleet_flight.yaml,missions/fleet16_flight.yaml]
+    .venv/bin/python bench/bench_flight_sitl.py [--scenarios missions/scenarios/fleet_flight.yaml,missions/scenarios/fleet16_flight.yaml]
                                                 [--exchanges 0.001,0.002] [--duration 4] [--repeats 3] [--json OUT]
 
 Each scenario is flown through real processes (the launcher: Zenoh router, hexa-sim, N
@@ -43,7 +43,7 @@ def write_variant(d: Path, scenario: Path, exchange_dt_s: float) -> Path:
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--scenarios", default="missions/fleet_flight.yaml,missions/fleet16_flight.yaml")
+    ap.add_argument("--scenarios", default="missions/scenarios/fleet_flight.yaml,missions/scenarios/fleet16_flight.yaml")
     ap.add_argument("--exchanges", default="0.001,0.002", help="exchange periods to compare [s]")
     ap.add_argument("--duration", type=float, default=4.0, help="sim seconds per run")
     ap.add_argument("--repeats", type=int, default=3)

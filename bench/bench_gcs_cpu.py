@@ -1,7 +1,7 @@
 """CPU cost of the ground station's long-running processes against a flying 16-vehicle fleet.
 
-    .venv/bin/python bench/bench_gcs_cpu.py [--scenario missions/fleet16_flight.yaml]
-        [--mission missions/paper_helix_fleet16.yaml] [--window 30] [--settle 3] [--repeats 1] [--json OUT]
+    .venv/bin/python bench/bench_gcs_cpu.py [--scenario missions/scenarios/fleet16_flight.yaml]
+        [--mission missions/plans/paper_helix_fleet16.yaml] [--window 30] [--settle 3] [--repeats 1] [--json OUT]
         [--gcs-path DIR | --compare DIR]
 
 Each repeat brings a fleet up on free ports (``hexa-fleet up --speed max``, as the main job,
@@ -191,8 +191,8 @@ def _interrupt(signum, frame) -> None:
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--scenario", default=str(REPO / "missions" / "fleet16_flight.yaml"))
-    ap.add_argument("--mission", default=str(REPO / "missions" / "paper_helix_fleet16.yaml"))
+    ap.add_argument("--scenario", default=str(REPO / "missions" / "scenarios" / "fleet16_flight.yaml"))
+    ap.add_argument("--mission", default=str(REPO / "missions" / "plans" / "paper_helix_fleet16.yaml"))
     ap.add_argument("--settle", type=float, default=3.0, help="wall seconds after wait starts before measuring")
     ap.add_argument("--window", type=float, default=30.0, help="wall seconds measured")
     ap.add_argument("--repeats", type=int, default=1)

@@ -1,7 +1,7 @@
 """CPU cost of one idle vehicle's ground link at the default telemetry rates.
 
     .venv/bin/python bench/bench_ground_link_cpu.py [--window 20] [--settle 3] [--speed 0.01]
-        [--repeats 1] [--scenario missions/flight_helix.yaml] [--json OUT] [--tree DIR]
+        [--repeats 1] [--scenario missions/scenarios/flight_helix.yaml] [--json OUT] [--tree DIR]
 
 Each repeat brings up one vehicle of the rigid scenario alone on free loopback ports, as the
 ground-link tests do (hexa-sim paced at ``--speed`` x wall time, slow enough that the lockstep
@@ -155,7 +155,7 @@ def one_run(args, tmp: Path) -> dict:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--scenario", default="missions/flight_helix.yaml")
+    ap.add_argument("--scenario", default="missions/scenarios/flight_helix.yaml")
     ap.add_argument("--mission", default="flight_helix_mission.yaml")
     ap.add_argument("--window", type=float, default=20.0)
     ap.add_argument("--settle", type=float, default=3.0)

@@ -81,11 +81,11 @@ def write_fleet(d: Path, n: int, mode: str) -> Path:
     preset["instances"] = [preset["instances"][i % 4] for i in range(n)]
     preset_path = d / f"preset-{n}.yaml"
     preset_path.write_text(yaml.safe_dump(preset, sort_keys=False))
-    mission = yaml.safe_load((REPO / "missions/paper_helix.yaml").read_text())
+    mission = yaml.safe_load((REPO / "missions/plans/paper_helix.yaml").read_text())
     mission["offsets_m"] = [[0.0, 0.0, 0.0]] * n
     mission_path = d / f"helix-{n}.yaml"
     mission_path.write_text(yaml.safe_dump(mission, sort_keys=False))
-    sc = yaml.safe_load((REPO / "missions/paper_scenario.yaml").read_text())
+    sc = yaml.safe_load((REPO / "missions/scenarios/paper_scenario.yaml").read_text())
     sc["name"] = f"bench-{n}-{mode}"
     sc["mission"] = str(mission_path)
     sc["controller"] = {"preset": str(preset_path), "strategy": "relative"}

@@ -1,7 +1,7 @@
 """Fleet start-up: wall seconds from ``hexa-fleet run SCENARIO --duration 1`` to every vehicle
 answering tick 0, warm and cold numba caches, and the autopilots' memory while flying.
 
-    .venv/bin/python bench/bench_startup.py [--scenarios missions/fleet_flight.yaml,missions/fleet16_flight.yaml]
+    .venv/bin/python bench/bench_startup.py [--scenarios missions/scenarios/fleet_flight.yaml,missions/scenarios/fleet16_flight.yaml]
                                             [--caches warm,cold] [--repeats 3] [--repo PATH] [--json OUT]
 
 Each launch is the real command (``python -m fleet.cli run SCENARIO --duration 1`` on free
@@ -155,7 +155,7 @@ def one_launch(repo: Path, scenario: Path, tmp: Path, cold: bool) -> dict:
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--scenarios", default="missions/fleet_flight.yaml,missions/fleet16_flight.yaml")
+    ap.add_argument("--scenarios", default="missions/scenarios/fleet_flight.yaml,missions/scenarios/fleet16_flight.yaml")
     ap.add_argument("--caches", default="warm,cold")
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--repo", default=str(REPO), help="work tree to launch from (default: this one)")

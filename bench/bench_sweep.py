@@ -3,7 +3,7 @@
 
     .venv/bin/python bench/bench_sweep.py [--duration 10] [--workers 2] [--repeats 3] [--json OUT]
 
-Points: missions/paper_scenario_noise.yaml, seeds 1-8 x strategies fixed, relative, DURATION s
+Points: missions/scenarios/paper_scenario_noise.yaml, seeds 1-8 x strategies fixed, relative, DURATION s
 each. Each repeat runs, in this order: serial (one pre-warmed process, no Dask), a one-worker
 and a WORKERS-worker LocalCluster (cluster start-up, each worker's warm-up, the result store,
 parquet, summary and plots included). Prints JSON with the medians over the repeats: the walls,
@@ -60,7 +60,7 @@ def main() -> int:
     with tempfile.TemporaryDirectory(prefix="bench_sweep-") as tmp:
         d = Path(tmp)
         path = d / "sweep.yaml"
-        path.write_text(yaml.safe_dump({"name": "bench", "scenario": str(REPO / "missions/paper_scenario_noise.yaml"),
+        path.write_text(yaml.safe_dump({"name": "bench", "scenario": str(REPO / "missions/scenarios/paper_scenario_noise.yaml"),
                                         "duration_s": a.duration,
                                         "axes": {"seed": list(range(1, 9)), "strategy": ["fixed", "relative"]}}))
         sweep = load_sweep(path)

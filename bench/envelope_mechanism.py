@@ -4,7 +4,7 @@ internals recorded at every outer-loop sample of an in-process flight.
     .venv/bin/python bench/envelope_mechanism.py [--scales 0.75,0.9] [--duration 12] [--seed 1]
         [--wind] [--noise] [--set NAME=VALUE ...] [--out runs/mechanism] [--json OUT]
 
-Flies ``missions/flight_helix.yaml`` (4 vehicles, cascade, relative trigger) calm and noiseless
+Flies ``missions/scenarios/flight_helix.yaml`` (4 vehicles, cascade, relative trigger) calm and noiseless
 unless ``--wind`` / ``--noise``, with the envelope margins scaled about the reference
 (fleet/envelope_scale.py). The outer loop is observed by wrapping ``blf_step`` and
 ``thrust_attitude`` as ``vehicle_controller`` calls them (the controller itself is unchanged).
@@ -35,7 +35,7 @@ from contracts.scenario import NoiseConfig, WindConfig, load_scenario  # noqa: E
 from fleet.envelope_scale import scale_envelope  # noqa: E402
 from fleet.in_process import run_strategy  # noqa: E402
 
-SCENARIO = ROOT / "missions" / "flight_helix.yaml"
+SCENARIO = ROOT / "missions" / "scenarios" / "flight_helix.yaml"
 
 
 class Recorder:

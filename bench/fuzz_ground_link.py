@@ -5,7 +5,7 @@
                                                [--keep DIR] [--json OUT]
 
 The campaign of tests/gcs/test_fuzz_live.py (``run_campaign``: the same vehicle, generator
-tests/gcs/fuzz_datagrams.py and checks), longer: one rigid six-rotor of missions/flight_full.yaml
+tests/gcs/fuzz_datagrams.py and checks), longer: one rigid six-rotor of missions/scenarios/flight_full.yaml
 (hexa-sim --speed 2 + hexa-autopilot --ground --signing-key) with a signed ground station.
 ``--ground-share`` of the datagrams go while it rests disarmed, the rest while it flies: missions
 (take-off, a ``--helix-s`` helix, landing) back to back, up to ``--flights``, while the blast lasts;

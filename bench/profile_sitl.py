@@ -27,7 +27,7 @@ from contracts.scenario import load_scenario
 from fleet.ports import free_base_port
 
 ROOT = Path(__file__).resolve().parent.parent
-SCENARIO = str(ROOT / "missions" / "paper_scenario.yaml")
+SCENARIO = str(ROOT / "missions" / "scenarios" / "paper_scenario.yaml")
 PY = sys.executable
 
 

@@ -21,7 +21,7 @@ from contracts.scenario import load_scenario
 from fleet.in_process import run_strategy
 
 ROOT = Path(__file__).resolve().parent.parent
-DEFAULT = ["missions/paper_scenario.yaml", "missions/paper_scenario_noise.yaml", "missions/paper_cascade.yaml"]
+DEFAULT = ["missions/scenarios/paper_scenario.yaml", "missions/scenarios/paper_scenario_noise.yaml", "missions/scenarios/paper_cascade.yaml"]
 FIELDS = ("t_s", "pos_w_m", "ref_w_m", "euler_rad", "att_ref_rad", "held_cmd", "events", "actuators", "barrier")
 
 

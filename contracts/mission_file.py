@@ -1,6 +1,6 @@
 """Mission YAML files (missions/*.yaml) -> ``Mission``; one-line errors naming file and key.
 
-Schema (see missions/paper_helix.yaml)::
+Schema (see missions/plans/paper_helix.yaml)::
 
     helix: {centre_m: [x, y, z], radius_m, angular_rate_rps, phase_rad, climb_rate_mps,
             yaw_amplitude_rad, yaw_angular_rate_rps, duration_s}

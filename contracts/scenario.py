@@ -8,7 +8,7 @@ Every key is checked: an unknown key, a wrong type or a non-physical value raise
 Schema (units in the key names; frames: world z up, controller-spec §1.1)::
 
     name: paper-decoupled
-    mission: paper_helix.yaml       # path relative to the scenario file
+    mission: ../plans/paper_helix.yaml   # path relative to the scenario file
     mode: decoupled                 # decoupled | cascade   (controller-spec §3.6, §9)
     duration_s: 30.0                # mission time flown; default: the helix duration
     dt_s: 0.001                     # physics step

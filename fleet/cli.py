@@ -126,7 +126,7 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="hexa-fleet", description=__doc__.split("\n\n")[0])
     sub = ap.add_subparsers(dest="cmd", required=True)
     run = sub.add_parser("run", help="fly a scenario file")
-    run.add_argument("scenario", help="scenario YAML (see missions/paper_scenario.yaml)")
+    run.add_argument("scenario", help="scenario YAML (see missions/scenarios/paper_scenario.yaml)")
     run.add_argument("--in-process", action="store_true", help="plant and controllers in one process, no sockets")
     run.add_argument("--strategy", choices=[*STRATEGIES, "all"], help="actuator triggering (default: the scenario's)")
     run.add_argument("--duration", type=float, help="mission seconds to fly (default: the scenario's)")

@@ -3,7 +3,7 @@
 Schema (every key checked; paths relative to the sweep file)::
 
     name: envelope-vs-wind
-    scenario: ../fleet_flight.yaml        # the scenario every point starts from
+    scenario: ../scenarios/fleet_flight.yaml # the scenario every point starts from
     duration_s: 30                        # optional: mission seconds of every point
     axes:                                 # full factorial product, in this order
       seed: [1, 2, 3]                     # the scenario's seed

@@ -2,11 +2,11 @@
 # The main job: a SITL fleet of 4 flies the paper's mission through the whole stack — real
 # processes, real MAVLink, real Zenoh — and the report is made from the .tlog files alone.
 #   usage: bash missions/fly_paper_mission.sh [SCENARIO] [MISSION]    (hexa-* on the PATH)
-#   the paper's own decoupled run instead: ... missions/paper_scenario.yaml missions/paper_helix.yaml
+#   the paper's own decoupled run instead: ... missions/scenarios/paper_scenario.yaml missions/plans/paper_helix.yaml
 # Every step is an ordinary command a user could type; the run folder keeps every log.
 set -euo pipefail
-SCENARIO=${1:-missions/fleet_flight.yaml}      # 4 rigid six-rotors resting on the ground
-MISSION=${2:-missions/paper_helix_fleet.yaml}   # the paper's helix and envelope, per-vehicle offsets
+SCENARIO=${1:-missions/scenarios/fleet_flight.yaml}      # 4 rigid six-rotors resting on the ground
+MISSION=${2:-missions/plans/paper_helix_fleet.yaml}   # the paper's helix and envelope, per-vehicle offsets
 RUN=${RUN:-runs/main-$(date +%Y%m%d-%H%M%S)}
 N=$(python3 -c "import yaml,sys; print(len(yaml.safe_load(open(sys.argv[1]))['vehicles']))" "$SCENARIO")
 mkdir -p "$RUN"

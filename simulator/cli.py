@@ -1,6 +1,6 @@
 """hexa-sim: the lockstep fleet simulator (contract: contracts/LOCKSTEP.md).
 
-    hexa-sim --scenario missions/paper_scenario.yaml [--duration 30]
+    hexa-sim --scenario missions/scenarios/paper_scenario.yaml [--duration 30]
     hexa-sim --vehicles 4 --airframe hexa_2kg --plant rigid --dt 0.001 --seed 1 \\
              --spawn 0,0,0 --spawn 1,0,0,0,0,1.57 ...
 

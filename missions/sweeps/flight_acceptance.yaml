@@ -4,7 +4,7 @@
 # (tests/fleet/test_sweep.py checks two seeds figure for figure).
 #   .venv/bin/hexa-fleet sweep missions/sweeps/flight_acceptance.yaml --out runs/flight-acceptance
 name: flight-acceptance
-scenario: ../flight_helix.yaml
+scenario: ../scenarios/flight_helix.yaml
 duration_s: 30
 axes:
   seed: [1, 2, 3, 4, 5, 6, 7, 8, 9, 10]

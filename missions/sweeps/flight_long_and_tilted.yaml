@@ -3,7 +3,7 @@
 # (controller-spec §5.1, UAV1..4), seed 1, relative trigger.
 #   .venv/bin/hexa-fleet sweep missions/sweeps/flight_long_and_tilted.yaml --out runs/flight-long
 name: flight-long-and-tilted
-scenario: ../flight_helix.yaml
+scenario: ../scenarios/flight_helix.yaml
 duration_s: 120
 axes:
   vehicles:

@@ -4,7 +4,7 @@
 # before issue 15. Same points; the before half of docs/envelope_mechanism.md's map.
 #   .venv/bin/hexa-fleet sweep missions/sweeps/tight_envelopes_before.yaml --out runs/tight-envelopes-before
 name: tight-envelopes-before
-scenario: ../fleet_flight.yaml
+scenario: ../scenarios/fleet_flight.yaml
 axes:
   envelope_scale: [0.5, 0.6, 0.75, 0.9, 1.0]
   wind.mean_w_mps: [[0, 0, 0], [1.5, 0, 0], [3, 0, 0]]

@@ -4,7 +4,7 @@
 # holds against POS_DIST_ACC 1.0 m/s^2; autopilot/control/envelope_feasibility.py) and accepts 0.3x.
 #   .venv/bin/hexa-fleet sweep missions/sweeps/tight_envelopes_below.yaml --out runs/tight-envelopes-below
 name: tight-envelopes-below
-scenario: ../fleet_flight.yaml
+scenario: ../scenarios/fleet_flight.yaml
 axes:
   envelope_scale: [0.1, 0.15, 0.2, 0.3]
   wind.mean_w_mps: [[0, 0, 0], [1.5, 0, 0], [3, 0, 0]]

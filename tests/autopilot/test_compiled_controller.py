@@ -63,7 +63,7 @@ class Recording:
 def record(name: str) -> Recording:
     """Fly the scenario closed loop with the reference controller, recording every call."""
     path, strategy, seconds, overrides, steps, p_drop = SCENARIOS[name]
-    sc = load_scenario(MISSIONS / path)
+    sc = load_scenario(MISSIONS / "scenarios" / path)
     mission = load_mission(sc.mission_path)
     graph = scenario_graph(sc)
     n = sc.fleet.n_vehicles

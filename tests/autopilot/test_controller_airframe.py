@@ -18,8 +18,8 @@ AIRFRAME = REPO / "contracts" / "airframes" / "hexa_2kg.yaml"
 
 
 def _scenario(tmp_path: Path, controller_airframe: str | None):
-    d = yaml.safe_load((REPO / "missions" / "fleet_flight.yaml").read_text())
-    d["mission"] = str(REPO / "missions" / d["mission"])
+    d = yaml.safe_load((REPO / "missions" / "scenarios" / "fleet_flight.yaml").read_text())
+    d["mission"] = str(REPO / "missions" / "scenarios" / d["mission"])
     d.pop("flight", None)
     if controller_airframe is not None:
         d.setdefault("controller", {})["airframe"] = controller_airframe

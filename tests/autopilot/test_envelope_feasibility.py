@@ -12,7 +12,7 @@ from autopilot.params.vehicle_params import load_params
 from contracts.mission_file import load_mission
 from fleet.envelope_scale import scale_envelope
 
-MISSION = Path(__file__).resolve().parents[2] / "missions" / "paper_helix_fleet.yaml"
+MISSION = Path(__file__).resolve().parents[2] / "missions" / "plans" / "paper_helix_fleet.yaml"
 
 
 def _x_margin_min(scale: float) -> float:

@@ -12,7 +12,7 @@ MISSIONS = Path(__file__).resolve().parents[2] / "missions"
 
 
 def test_paper_margins_match_the_paper_formulas():
-    m = load_mission(MISSIONS / "paper_helix.yaml")
+    m = load_mission(MISSIONS / "plans" / "paper_helix.yaml")
     for t in [0.0, 0.3, 1.77, 4.0, 6.09, 17.2, 29.9]:
         s, c = math.sin(t), math.cos(t)
         expected = [
@@ -38,7 +38,7 @@ def _write(tmp_path, text):
     return p
 
 
-GOOD = (MISSIONS / "paper_helix.yaml").read_text()
+GOOD = (MISSIONS / "plans" / "paper_helix.yaml").read_text()
 
 
 def test_bad_yaml_names_file_and_line(tmp_path):
@@ -75,7 +75,7 @@ def test_non_finite_rejected(tmp_path):
 
 
 def test_vehicle_outside_its_envelope_is_reported():
-    m = load_mission(MISSIONS / "paper_helix.yaml")
+    m = load_mission(MISSIONS / "plans" / "paper_helix.yaml")
     assert check_mission(m) == []
     assert vehicle_inside_envelope(m, 0, (0.1, 0.4, 0.0)) == []
     # y upper bound at t = 0 is 0.6 m: a vehicle at y = 0.65 m starts outside.

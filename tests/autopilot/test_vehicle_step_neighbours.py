@@ -17,7 +17,7 @@ ROOT = Path(__file__).resolve().parents[2]
 
 
 def _setup():
-    sc = load_scenario(ROOT / "missions" / "paper_scenario.yaml")
+    sc = load_scenario(ROOT / "missions" / "scenarios" / "paper_scenario.yaml")
     mission = load_mission(sc.mission_path)
     cfg = build_vehicle(sc, mission, 3)          # UAV4: in-neighbours UAV1 and UAV3, b = 0
     assert cfg.in_neighbours == (0, 2) and cfg.leader_gain == 0.0

@@ -73,15 +73,15 @@ def descendants(pid: int) -> list[int]:
 
 
 def make_fleet(tmp_path, scenario: str, mission_file: str, helix_s: float, n: int = 4, edit=None):
-    """Files and free ports of an n-vehicle fleet of ``missions/<scenario>`` flying
-    ``missions/<mission_file>`` with a ``helix_s`` helix; ``edit(scenario_dict)`` may change the scenario."""
+    """Files and free ports of an n-vehicle fleet of ``missions/scenarios/<scenario>`` flying
+    ``missions/plans/<mission_file>`` with a ``helix_s`` helix; ``edit(scenario_dict)`` may change the scenario."""
     lock = free(n + 1, socket.SOCK_STREAM)
     gcs, api, api_remote = (free(n, socket.SOCK_DGRAM) for _ in range(3))
     listen = free(1, socket.SOCK_DGRAM)
-    mission = yaml.safe_load((REPO / "missions" / mission_file).read_text())
+    mission = yaml.safe_load((REPO / "missions" / "plans" / mission_file).read_text())
     mission["helix"]["duration_s"] = helix_s
     (tmp_path / "mission.yaml").write_text(yaml.safe_dump(mission))
-    scen = yaml.safe_load((REPO / "missions" / scenario).read_text())
+    scen = yaml.safe_load((REPO / "missions" / "scenarios" / scenario).read_text())
     scen["mission"] = str(tmp_path / "mission.yaml")
     if edit is not None:
         edit(scen)

@@ -21,8 +21,8 @@ MISSIONS = Path(__file__).resolve().parents[2] / "missions"
 
 
 def _scenario(tmp_path: Path, name: str, exchange_dt_s: float, rates: int, noise: dict | None = None):
-    d = yaml.safe_load((MISSIONS / name).read_text())
-    d["mission"] = str(MISSIONS / d["mission"])
+    d = yaml.safe_load((MISSIONS / "scenarios" / name).read_text())
+    d["mission"] = str(MISSIONS / "scenarios" / d["mission"])
     n = len(d["vehicles"])
     d["graph"] = {"leader_gains": [1.0] * n, "adjacency": [[0.0] * n for _ in range(n)]}  # no neighbours
     d["exchange_dt_s"] = exchange_dt_s
@@ -62,7 +62,7 @@ def test_exchanging_every_k_steps_equals_every_step_when_nothing_is_sampled_betw
 def test_noise_is_drawn_once_per_exchange(tmp_path):
     """With noise, K changes the run (one draw per exchange instead of per step), and the
     controllers then see one draw per exchange: the runs differ, and both hold."""
-    noise = yaml.safe_load((MISSIONS / "paper_scenario_noise.yaml").read_text())["noise"]
+    noise = yaml.safe_load((MISSIONS / "scenarios" / "paper_scenario_noise.yaml").read_text())["noise"]
     runs = []
     for dt_x in (0.001, 0.002):
         s = _scenario(tmp_path, "paper_scenario.yaml", dt_x, 2, noise=noise)
@@ -76,10 +76,10 @@ def test_noise_is_drawn_once_per_exchange(tmp_path):
 @pytest.mark.parametrize("value, message", [
     (0.0015, "not a whole multiple of dt_s"), (0.0, "must be > 0"), (0.5, "max 0.1 s"), ("x", "exchange_dt_s")])
 def test_a_bad_exchange_period_is_one_line(value, message):
-    d = yaml.safe_load((MISSIONS / "paper_scenario.yaml").read_text())
+    d = yaml.safe_load((MISSIONS / "scenarios" / "paper_scenario.yaml").read_text())
     d["exchange_dt_s"] = value
     with pytest.raises(ConfigError, match=message):
-        parse_scenario(d, str(MISSIONS / "paper_scenario.yaml"))
+        parse_scenario(d, str(MISSIONS / "scenarios" / "paper_scenario.yaml"))
 
 
 def test_loops_that_are_not_multiples_of_the_exchange_are_refused(tmp_path):

@@ -19,7 +19,7 @@ MISSIONS = Path(__file__).resolve().parents[2] / "missions"
 @pytest.fixture(scope="module")
 def paper_runs():
     """The paper's scenario, 30 s at 1 ms, all three strategies (noiseless)."""
-    report, hists = run_scenario(load_scenario(MISSIONS / "paper_scenario.yaml"), ["fixed", "switching", "relative"])
+    report, hists = run_scenario(load_scenario(MISSIONS / "scenarios" / "paper_scenario.yaml"), ["fixed", "switching", "relative"])
     return {r["strategy"]: r for r in report["runs"]}, hists
 
 
@@ -79,7 +79,7 @@ def test_event_flags_match_held_command_changes(paper_runs):
 
 
 def _short(path, **noise):
-    s = load_scenario(MISSIONS / path)
+    s = load_scenario(MISSIONS / "scenarios" / path)
     if noise:
         s = replace(s, fleet=replace(s.fleet, noise=NoiseConfig(**noise)))
     return s
@@ -114,7 +114,7 @@ def test_outer_loop_runs_at_its_divisor():
 
 
 def test_cascade_with_the_papers_gains_diverges_and_says_when():
-    s = load_scenario(MISSIONS / "paper_cascade.yaml")
+    s = load_scenario(MISSIONS / "scenarios" / "paper_cascade.yaml")
     report, _ = run_scenario(s, ["relative"], 4.0)
     run = report["runs"][0]
     assert run["diverged_at_s"] is not None and 0.1 < run["diverged_at_s"] < 3.0
@@ -130,15 +130,15 @@ def _cli(*args):
 
 def test_cli_writes_json_and_rejects_bad_input(tmp_path):
     out = tmp_path / "r.json"
-    p = _cli("run", str(MISSIONS / "paper_scenario.yaml"), "--in-process", "--duration", "0.5", "--json", str(out))
+    p = _cli("run", str(MISSIONS / "scenarios" / "paper_scenario.yaml"), "--in-process", "--duration", "0.5", "--json", str(out))
     assert p.returncode == 0, p.stderr
     r = json.loads(out.read_text())
     assert r["runs"][0]["vehicles"][0]["samples"] == 500 and "UAV1 measured (paper)" in r["table1_markdown"]
     bad = tmp_path / "bad.yaml"
-    bad.write_text((MISSIONS / "paper_scenario.yaml").read_text().replace("seed: 1", "seed: 1\nsede: 2"))
+    bad.write_text((MISSIONS / "scenarios" / "paper_scenario.yaml").read_text().replace("seed: 1", "seed: 1\nsede: 2"))
     p = _cli("run", str(bad), "--in-process")
     assert p.returncode == 2 and p.stderr.strip().count("\n") == 0 and "unknown key 'sede'" in p.stderr
-    p = _cli("run", str(MISSIONS / "paper_scenario.yaml"), "--in-process", "--set", "ATT_C1_Q=3")
+    p = _cli("run", str(MISSIONS / "scenarios" / "paper_scenario.yaml"), "--in-process", "--set", "ATT_C1_Q=3")
     assert p.returncode == 2 and "ATT_C1_Q: unknown parameter" in p.stderr and "Traceback" not in p.stderr
-    p = _cli("run", str(MISSIONS / "paper_cascade.yaml"), "--in-process", "--duration", "3")
+    p = _cli("run", str(MISSIONS / "scenarios" / "paper_cascade.yaml"), "--in-process", "--duration", "3")
     assert p.returncode == 1 and "DIVERGED" in p.stdout

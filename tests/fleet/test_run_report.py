@@ -12,7 +12,7 @@ MISSIONS = Path(__file__).resolve().parents[2] / "missions"
 
 
 def test_figures_on_a_constructed_history():
-    m = load_mission(MISSIONS / "paper_helix.yaml")
+    m = load_mission(MISSIONS / "plans" / "paper_helix.yaml")
     T = 1000
     h = RunHistory.allocate(T, 1)
     h.n_ticks = T

@@ -36,7 +36,7 @@ def client():
 
 def _sweep(tmp_path: Path, body: dict) -> Path:
     p = tmp_path / "sweep.yaml"
-    p.write_text(yaml.safe_dump({"scenario": str(MISSIONS / "paper_scenario_noise.yaml"), **body}))
+    p.write_text(yaml.safe_dump({"scenario": str(MISSIONS / "scenarios" / "paper_scenario_noise.yaml"), **body}))
     return p
 
 
@@ -66,7 +66,7 @@ def test_points_equal_the_in_process_run_and_are_never_recomputed(tmp_path, clie
     table = pq.read_table(out / "results.parquet").to_pylist()
     assert [(r["seed"], r["strategy"]) for r in table] == [(1, "fixed"), (1, "relative"), (2, "fixed"), (2, "relative")]
     # one point against hexa-fleet run --in-process with the same settings, figure for figure
-    sc = load_scenario(MISSIONS / "paper_scenario_noise.yaml")
+    sc = load_scenario(MISSIONS / "scenarios" / "paper_scenario_noise.yaml")
     sc = dataclasses.replace(sc, fleet=dataclasses.replace(sc.fleet, seed=2))
     report, _ = run_strategy(sc, load_mission(sc.mission_path), "fixed", 1.0, extra_overrides={"TRIG_LAMBDA": 0.3})
     row = table[2]
@@ -88,7 +88,7 @@ def test_points_equal_the_in_process_run_and_are_never_recomputed(tmp_path, clie
 def test_a_diverging_point_is_a_result(tmp_path, client):
     """The cascade with the paper's gains diverges at ~0.8 s (README): a row, not a crash."""
     path = tmp_path / "sweep.yaml"
-    path.write_text(yaml.safe_dump({"scenario": str(MISSIONS / "paper_cascade.yaml"), "duration_s": 1.5,
+    path.write_text(yaml.safe_dump({"scenario": str(MISSIONS / "scenarios" / "paper_cascade.yaml"), "duration_s": 1.5,
                                     "axes": {"envelope_scale": [1.0, 2.0]}}))
     rows, _ = run_sweep(load_sweep(path), tmp_path / "out", client=client)
     assert [r["status"] for r in rows] == ["diverged", "diverged"]
@@ -209,7 +209,7 @@ def test_the_flight_acceptance_sweep_reproduces_the_committed_study(tmp_path, cl
     the rows equal docs/flight_study.json (written by the retired bench/flight_study.py, an
     independent implementation of the same study) figure for figure."""
     data = yaml.safe_load((MISSIONS / "sweeps" / "flight_acceptance.yaml").read_text())
-    data["scenario"] = str(MISSIONS / "flight_helix.yaml")
+    data["scenario"] = str(MISSIONS / "scenarios" / "flight_helix.yaml")
     data["axes"]["seed"] = [1, 2]
     data["axes"].update({f"params.POS_R1_{n}": [0.1] for n in "XYZ"})
     data["axes"].update({"params.POS_XI_BOUND": [0], "params.TRIG_LAMBDA": [0.5], "params.TRIG_MU": [1.0],
@@ -227,8 +227,8 @@ def test_the_flight_acceptance_sweep_reproduces_the_committed_study(tmp_path, cl
 
 def test_a_point_key_follows_the_code_the_scenario_and_the_mission_file(tmp_path):
     from fleet.sweep import code_version, point_key
-    scen = yaml.safe_load((MISSIONS / "paper_scenario.yaml").read_text())
-    (tmp_path / "helix.yaml").write_text((MISSIONS / "paper_helix.yaml").read_text())
+    scen = yaml.safe_load((MISSIONS / "scenarios" / "paper_scenario.yaml").read_text())
+    (tmp_path / "helix.yaml").write_text((MISSIONS / "plans" / "paper_helix.yaml").read_text())
     scen["mission"] = "helix.yaml"
     (tmp_path / "s.yaml").write_text(yaml.safe_dump(scen))
     sweep = load_sweep(_sweep(tmp_path, {"scenario": str(tmp_path / "s.yaml"), "axes": {"seed": [1, 2]}}))
@@ -237,6 +237,6 @@ def test_a_point_key_follows_the_code_the_scenario_and_the_mission_file(tmp_path
     assert len(code) == 64 and code == code_version()
     k = point_key(a, code)
     assert k == point_key(a, code) and k != point_key(b, code) and k != point_key(a, "other code")
-    (tmp_path / "helix.yaml").write_text((MISSIONS / "paper_helix.yaml").read_text().replace("radius_m: 0.5",
+    (tmp_path / "helix.yaml").write_text((MISSIONS / "plans" / "paper_helix.yaml").read_text().replace("radius_m: 0.5",
                                                                                             "radius_m: 0.6"))
     assert point_key(a, code) != k                                    # the mission file's content counts

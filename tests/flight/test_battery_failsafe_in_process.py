@@ -1,5 +1,5 @@
 """The low-battery return flown in process (issue 16 acceptance): the main job's four rigid
-six-rotors (missions/fleet_flight.yaml), UAV3 with a small, partly charged pack (1500 mAh at 25 %),
+six-rotors (missions/scenarios/fleet_flight.yaml), UAV3 with a small, partly charged pack (1500 mAh at 25 %),
 COM_LOW_BAT_ACT = 1 (return). UAV3 warns at BAT_LOW_THR, returns home at BAT_CRIT_THR and lands
 on its launch point before the emergency level; UAV1, UAV2 and UAV4 finish the helix inside
 their envelopes. Truths: the launch point, the thresholds, the charge drawn against the pack's
@@ -21,8 +21,8 @@ CAPACITY_MAH, SOC0 = 1500.0, 0.25
 
 @pytest.fixture(scope="module")
 def flown(tmp_path_factory):
-    d = yaml.safe_load((ROOT / "missions" / "fleet_flight.yaml").read_text())
-    d["mission"] = str(ROOT / "missions" / "paper_helix_fleet.yaml")
+    d = yaml.safe_load((ROOT / "missions" / "scenarios" / "fleet_flight.yaml").read_text())
+    d["mission"] = str(ROOT / "missions" / "plans" / "paper_helix_fleet.yaml")
     d["vehicles"][2]["battery"] = {"capacity_mah": CAPACITY_MAH, "initial_soc": SOC0}
     p = tmp_path_factory.mktemp("bat") / "scenario.yaml"
     p.write_text(yaml.safe_dump(d))

@@ -1,5 +1,5 @@
 """Failsafes flown in process (fleet/in_process_flight.py + autopilot/mission/failsafe.py) on the
-main job's fleet (missions/fleet_flight.yaml, four rigid vehicles, take-off -> helix -> landing):
+main job's fleet (missions/scenarios/fleet_flight.yaml, four rigid vehicles, take-off -> helix -> landing):
 
   * UAV2 loses its ground-station link at mission time 5 s with NAV_DLL_ACT = 3 (land): it stops
     where it is, descends, touches down there and disarms;
@@ -20,7 +20,7 @@ from fleet.in_process import run_strategy
 from fleet.in_process_flight import FleetFailsafeSetup
 
 ROOT = Path(__file__).resolve().parents[2]
-SCENARIO = ROOT / "missions" / "fleet_flight.yaml"
+SCENARIO = ROOT / "missions" / "scenarios" / "fleet_flight.yaml"
 LOSS_AT_S = 5.0
 CIRCLE = FenceCircle((0.0, 1.5), 0.6, inclusion=False)   # UAV3's helix (centre (0, 2.5), r 0.5) dips into it
 

@@ -19,7 +19,7 @@ from contracts.scenario import load_scenario
 from fleet.in_process import run_strategy
 
 ROOT = Path(__file__).resolve().parents[2]
-SCENARIO = ROOT / "missions" / "flight_helix.yaml"
+SCENARIO = ROOT / "missions" / "scenarios" / "flight_helix.yaml"
 PAPER_EULER = ((0.1, 0.2, 0.2), (0.2, 0.1, 0.2), (0.3, 0.4, 0.1), (0.5, 0.1, 0.5))  # spec §5.1
 DURATION_S = 30.0  # the acceptance duration (events over the first 8 s alone reach 10.3 % with the start-up)
 EVENT_TARGET = 0.10   # issue 6: events <= 10 % of the 1 ms samples per channel (docs/flight_tuning.md phase 3)

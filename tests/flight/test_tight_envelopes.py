@@ -1,6 +1,6 @@
 """Envelopes that tighten without a cliff (issue 15; docs/envelope_mechanism.md).
 
-In process, missions/flight_helix.yaml (4 rigid hexa_2kg in cascade, flight preset). Envelopes
+In process, missions/scenarios/flight_helix.yaml (4 rigid hexa_2kg in cascade, flight preset). Envelopes
 are re-derived here from the paper's formulas (controller-spec §5.4) scaled about the reference
 (bound' = y_d + s (bound - y_d)) or as constant margins, and checked on the plant's true
 positions at every 1 ms sample.
@@ -18,7 +18,7 @@ from fleet.envelope_scale import scale_envelope
 from fleet.in_process import run_strategy
 
 ROOT = Path(__file__).resolve().parents[2]
-SCENARIO = ROOT / "missions" / "flight_helix.yaml"
+SCENARIO = ROOT / "missions" / "scenarios" / "flight_helix.yaml"
 PAPER_PRESET_ISSUE15 = {"POS_R1_X": 0.1, "POS_R1_Y": 0.1, "POS_R1_Z": 0.1, "POS_XI_BOUND": 0}
 
 
@@ -67,7 +67,7 @@ def test_the_step1_relay_is_what_throws_a_tight_envelope():
 
 
 def _constant_margin_mission(tmp_path: Path, k_m: float):
-    data = yaml.safe_load((ROOT / "missions" / "flight_helix_mission.yaml").read_text())
+    data = yaml.safe_load((ROOT / "missions" / "plans" / "flight_helix_mission.yaml").read_text())
     for axis, phase in (("x", 0.0), ("y", np.pi / 2)):
         sine = [{"amplitude_m": 0.5, "angular_rate_rps": 1.0, "phase_rad": float(phase)}]
         data["envelope"][axis] = {"lower": {"constant_m": -k_m, "sines": sine},

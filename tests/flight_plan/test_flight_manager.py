@@ -11,7 +11,7 @@ from contracts.ground.modes import FlightMode
 from contracts.mission_file import load_mission
 
 ROOT = Path(__file__).resolve().parents[2]
-MISSION = load_mission(ROOT / "missions" / "flight_full_mission.yaml")
+MISSION = load_mission(ROOT / "missions" / "plans" / "flight_full_mission.yaml")
 OFF = MISSION.offset(0)
 AIR = VehiclePose((0.0, 0.5, 1.5), 0.0, False)
 GROUND = VehiclePose((0.0, 0.5, 0.0), 0.0, True)

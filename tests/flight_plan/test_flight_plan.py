@@ -19,7 +19,7 @@ from autopilot.mission.flight_plan_build import (LandStep, PlanOptions, ReturnSt
 from contracts.mission_file import load_mission
 
 ROOT = Path(__file__).resolve().parents[2]
-MISSION = load_mission(ROOT / "missions" / "flight_helix_mission.yaml")
+MISSION = load_mission(ROOT / "missions" / "plans" / "flight_helix_mission.yaml")
 SHORT = dataclasses.replace(MISSION, helix=dataclasses.replace(MISSION.helix, duration_s=12.0))
 OFF0 = SHORT.offset(0)
 OPT = PlanOptions()

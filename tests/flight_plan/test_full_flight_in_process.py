@@ -1,4 +1,4 @@
-"""A whole flight in process (missions/flight_full.yaml): four rigid hexa_2kg vehicles resting on
+"""A whole flight in process (missions/scenarios/flight_full.yaml): four rigid hexa_2kg vehicles resting on
 the ground take off, fly one helix revolution, land and disarm.
 
 Truths: the paper's envelope re-derived here from its formulas (controller-spec §5.4) about each
@@ -15,7 +15,7 @@ from contracts.scenario import load_scenario
 from fleet.in_process import run_strategy
 
 ROOT = Path(__file__).resolve().parents[2]
-SCENARIO = ROOT / "missions" / "flight_full.yaml"
+SCENARIO = ROOT / "missions" / "scenarios" / "flight_full.yaml"
 
 
 @pytest.fixture(scope="module")

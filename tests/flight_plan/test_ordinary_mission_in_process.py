@@ -56,7 +56,7 @@ def _items():
 
 def _scenario():
     return parse_scenario({
-        "name": "one", "mission": str(ROOT / "missions" / "flight_full_mission.yaml"), "mode": "cascade",
+        "name": "one", "mission": str(ROOT / "missions" / "plans" / "flight_full_mission.yaml"), "mode": "cascade",
         "seed": 5, "plant": {"kind": "rigid", "airframe": "hexa_2kg"},
         "wind": {"mean_w_mps": [1.0, 0.5, 0.0], "gust_std_mps": 0.3},
         "noise": {"position_std_m": 0.002, "velocity_std_mps": 0.02, "angle_std_rad": 0.001, "rate_std_rps": 0.003},

@@ -26,9 +26,9 @@ def free_port(kind: int = socket.SOCK_DGRAM) -> int:
 
 
 def one_vehicle_scenario(tmp: Path, scenario: str = "paper_scenario.yaml", mission: str = "paper_helix.yaml") -> Path:
-    """The first vehicle of ``missions/<scenario>`` alone (its own leader), flying ``missions/<mission>``."""
-    d = yaml.safe_load((REPO / "missions" / scenario).read_text())
-    d["mission"] = str(REPO / "missions" / mission)
+    """The first vehicle of ``missions/scenarios/<scenario>`` alone (its own leader), flying ``missions/plans/<mission>``."""
+    d = yaml.safe_load((REPO / "missions" / "scenarios" / scenario).read_text())
+    d["mission"] = str(REPO / "missions" / "plans" / mission)
     d["graph"] = {"leader_gains": [1], "adjacency": [[0]]}
     d["vehicles"] = d["vehicles"][:1]
     p = tmp / "one.yaml"

@@ -20,7 +20,7 @@ from gcs.link import GcsLink  # noqa: E402
 from gcs.plan_file import mission_to_dict  # noqa: E402
 from gcs_harness import REPO, start_vehicle, stop_vehicle, wait_for  # noqa: E402
 
-MISSION = REPO / "missions" / "paper_helix_fleet.yaml"
+MISSION = REPO / "missions" / "plans" / "paper_helix_fleet.yaml"
 
 
 @pytest.fixture(scope="module")

@@ -1,6 +1,6 @@
 """A keyed vehicle's MAVLink ground link under a bounded fuzz, over real UDP against real
 processes (hexa-sim + hexa-autopilot --ground --signing-key, one rigid six-rotor of
-missions/flight_full.yaml resting on the ground).
+missions/scenarios/flight_full.yaml resting on the ground).
 
 A signed ground station (the right key) uploads a mission and a fence and records what the
 vehicle holds (parameter values, mission, fence, armed state and mode). Then hostile datagrams
@@ -52,7 +52,7 @@ from gcs.plan_file import item_to_dict, load_plan
 
 SYSID = 1
 SCENARIO = "flight_full.yaml"
-MISSION = REPO / "missions" / "flight_full_mission.yaml"
+MISSION = REPO / "missions" / "plans" / "flight_full_mission.yaml"
 PASSPHRASE = "hexafleet fuzz campaign"
 WRONG_KEY = key_from_passphrase("not the vehicle's passphrase")
 #: the longest silence between two vehicle heartbeats tolerated during a blast [s wall]

@@ -14,7 +14,7 @@ mavsdk = pytest.importorskip("mavsdk")
 from gcs.plan_file import load_plan  # noqa: E402
 from gcs_harness import REPO, start_vehicle, stop_vehicle  # noqa: E402
 
-HELIX = REPO / "missions" / "paper_helix.yaml"
+HELIX = REPO / "missions" / "plans" / "paper_helix.yaml"
 FIELDS = ("seq", "frame", "command", "current", "autocontinue", "param1", "param2", "param3", "param4",
           "x", "y", "z", "mission_type")
 

@@ -15,7 +15,7 @@ from contracts.mission_file import load_mission, parse_mission
 from gcs.plan_file import items_to_json, load_items_json, load_plan, mission_to_dict, save_plan
 
 REPO = Path(__file__).resolve().parents[2]
-HELIX = REPO / "missions" / "paper_helix.yaml"
+HELIX = REPO / "missions" / "plans" / "paper_helix.yaml"
 
 
 def _fields(it):

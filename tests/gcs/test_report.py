@@ -27,7 +27,7 @@ VIOL = (5.0, 5.2)     # mission-time window where x is pushed 2 m above the refe
 
 
 def _mission() -> Mission:
-    m = load_mission(REPO / "missions" / "paper_helix.yaml")
+    m = load_mission(REPO / "missions" / "plans" / "paper_helix.yaml")
     return Mission(m.helix, m.envelope, ((0.0, 0.0, 0.0), (1.0, -2.0, 0.5)))
 
 

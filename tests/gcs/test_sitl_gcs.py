@@ -21,7 +21,7 @@ from gcs.plan_file import item_to_dict, items_to_json, load_plan  # noqa: E402
 from gcs.tlog import TLOG_EPOCH_US, read_records  # noqa: E402
 from gcs_harness import PY, REPO, LossyProxy, start_vehicle, stop_vehicle, wait_for  # noqa: E402
 
-HELIX = REPO / "missions" / "paper_helix.yaml"
+HELIX = REPO / "missions" / "plans" / "paper_helix.yaml"
 
 
 @pytest.fixture(scope="module")

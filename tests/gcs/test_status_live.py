@@ -1,5 +1,5 @@
 """The fleet view against one real vehicle (hexa-sim + hexa-autopilot --ground; the rigid plant
-of missions/fleet_flight.yaml, resting on its ground): ``hexa-gcs status --once`` run as a
+of missions/scenarios/fleet_flight.yaml, resting on its ground): ``hexa-gcs status --once`` run as a
 subprocess prints a row that agrees, column by column, with what the vehicle's own telemetry
 says to a pymavlink listener on its telemetry port; the live view off a terminal prints plain
 stamped tables and ends with 0 on SIGTERM; on a terminal (a pty) it redraws in place; a vehicle
@@ -30,7 +30,7 @@ from gcs.command_client import CommandClient  # noqa: E402
 from gcs.link import GcsLink, Session, drive  # noqa: E402
 from gcs.status_table import COLUMNS  # noqa: E402
 
-MISSION = REPO / "missions" / "paper_helix_fleet.yaml"
+MISSION = REPO / "missions" / "plans" / "paper_helix_fleet.yaml"
 _EXE = Path(sys.executable).parent / "hexa-gcs"
 HEXA_GCS = [str(_EXE)] if _EXE.exists() else [sys.executable, "-m", "gcs.cli"]
 

@@ -16,7 +16,7 @@ from contracts.ground.mission_transfer import ITEM_TIMEOUT_S, MAX_RETRIES
 from contracts.mission_file import load_mission
 from gcs.mission_client import ClientState, MissionClient
 
-PAPER = Path(__file__).resolve().parents[2] / "missions" / "paper_helix.yaml"
+PAPER = Path(__file__).resolve().parents[2] / "missions" / "plans" / "paper_helix.yaml"
 GCS = (255, 190)
 VEH = (1, 1)
 

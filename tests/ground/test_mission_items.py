@@ -15,7 +15,7 @@ from contracts.ground.mission_items import (PlanError, decode_plan, encode_missi
 from contracts.mission import AxisEnvelope, Bound, Helix, Mission, SineTerm
 from contracts.mission_file import load_mission
 
-PAPER = Path(__file__).resolve().parents[2] / "missions" / "paper_helix.yaml"
+PAPER = Path(__file__).resolve().parents[2] / "missions" / "plans" / "paper_helix.yaml"
 
 
 def f32(v: float) -> float:

@@ -16,7 +16,7 @@ from contracts.ground.mission_items import encode_plan, renumber
 from contracts.ground.mission_transfer import ITEM_TIMEOUT_S, MAX_RETRIES
 from contracts.mission_file import load_mission
 
-PAPER = Path(__file__).resolve().parents[2] / "missions" / "paper_helix.yaml"
+PAPER = Path(__file__).resolve().parents[2] / "missions" / "plans" / "paper_helix.yaml"
 QGC = (255, 190)
 SDK = (245, 191)
 M = mavlink2

@@ -213,9 +213,9 @@ def test_missing_battery_key_is_one_line():
 
 
 def _scenario(name="flight_helix.yaml", **vehicle0):
-    d = yaml.safe_load((MISSIONS / name).read_text())
+    d = yaml.safe_load((MISSIONS / "scenarios" / name).read_text())
     d["vehicles"][0].update(vehicle0)
-    return parse_scenario(d, str(MISSIONS / name))
+    return parse_scenario(d, str(MISSIONS / "scenarios" / name))
 
 
 @pytest.mark.parametrize("battery, message", [

@@ -126,7 +126,7 @@ def test_same_seed_bit_identical_different_seed_differs():
 
 
 def test_factory_builds_the_configured_plant():
-    sc = load_scenario(Path(__file__).resolve().parents[2] / "missions" / "paper_scenario.yaml")
+    sc = load_scenario(Path(__file__).resolve().parents[2] / "missions" / "scenarios" / "paper_scenario.yaml")
     plant, wind, noise = make_fleet_plant(sc.fleet, np.random.default_rng(1))
     assert isinstance(plant, PaperFleetPlant) and plant.actuator_mode == "channel"
     assert plant.n_vehicles == 4 and plant.z_disturbance_scale == 0.1

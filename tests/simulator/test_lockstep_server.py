@@ -168,7 +168,7 @@ def test_free_wheel_resends_tick0_until_first_answer(sims):
 def _noisy_scenario(tmp_path):
     p = tmp_path / "noisy.yaml"
     p.write_text(f"""
-mission: {REPO / 'missions' / 'paper_helix.yaml'}
+mission: {REPO / 'missions' / 'plans' / 'paper_helix.yaml'}
 mode: cascade
 dt_s: 0.001
 seed: 7

@@ -7,11 +7,11 @@ from contracts.config_error import ConfigError
 from contracts.scenario import load_scenario
 
 MISSIONS = Path(__file__).resolve().parents[2] / "missions"
-GOOD = (MISSIONS / "paper_scenario.yaml").read_text()
+GOOD = (MISSIONS / "scenarios" / "paper_scenario.yaml").read_text()
 
 
 def test_paper_scenario_loads():
-    s = load_scenario(MISSIONS / "paper_scenario.yaml")
+    s = load_scenario(MISSIONS / "scenarios" / "paper_scenario.yaml")
     assert s.mode == "decoupled" and s.fleet.plant.kind == "paper"
     assert s.fleet.n_vehicles == 4 and s.fleet.actuator_mode == "channel"
     assert s.fleet.spawns[2].euler_rad == (0.3, 0.4, 0.1)

@@ -30,10 +30,10 @@ def test_bad_yaml(tmp_path):
 
 
 def test_unknown_key(tmp_path):
-    src = (REPO / "missions" / "paper_scenario.yaml").read_text()
+    src = (REPO / "missions" / "scenarios" / "paper_scenario.yaml").read_text()
     p = tmp_path / "typo.yaml"
-    p.write_text(src.replace("seed: 1", "seed: 1\nsede: 2").replace("mission: paper_helix.yaml",
-                                                                   f"mission: {REPO / 'missions/paper_helix.yaml'}"))
+    p.write_text(src.replace("seed: 1", "seed: 1\nsede: 2").replace("mission: ../plans/paper_helix.yaml",
+                                                                   f"mission: {REPO / 'missions/plans/paper_helix.yaml'}"))
     line = one_line_exit_2(run_cli("--scenario", str(p)))
     assert str(p) in line and "unknown key 'sede'" in line
 

@@ -19,7 +19,7 @@ from typing import Callable
 import yaml
 
 REPO = Path(__file__).resolve().parents[2]
-PAPER_SCENARIO = REPO / "missions" / "paper_scenario.yaml"
+PAPER_SCENARIO = REPO / "missions" / "scenarios" / "paper_scenario.yaml"
 PY = sys.executable
 
 _handed_out: set[int] = set()  # ports given to earlier tests of this session (TIME_WAIT, late exits)

@@ -1,6 +1,6 @@
 """SITL and in-process give the same battery state (contracts/LOCKSTEP.md "Battery").
 
-The in-process runner flies missions/flight_helix.yaml (rigid hexa_2kg, 2 ms exchanges, wind and
+The in-process runner flies missions/scenarios/flight_helix.yaml (rigid hexa_2kg, 2 ms exchanges, wind and
 noise; vehicle 2 given a small, partly charged pack) and records, per exchange, each vehicle's
 latest BatteryState. A real hexa-sim process then runs the same scenario and seed with four
 lockstep clients that answer every tick with the actuators the in-process controllers sent at
@@ -27,8 +27,8 @@ DURATION_S = 0.6
 
 
 def _scenario(tmp_path: Path) -> Path:
-    d = yaml.safe_load((REPO / "missions" / "flight_helix.yaml").read_text())
-    d["mission"] = str(REPO / "missions" / d["mission"])
+    d = yaml.safe_load((REPO / "missions" / "scenarios" / "flight_helix.yaml").read_text())
+    d["mission"] = str(REPO / "missions" / "scenarios" / d["mission"])
     d["vehicles"][1]["battery"] = {"capacity_mah": 300, "initial_soc": 0.6}
     path = tmp_path / "flight_helix_battery.yaml"
     path.write_text(yaml.safe_dump(d, sort_keys=False))

@@ -112,14 +112,14 @@ def test_relative_broadcast_publishes_90_percent_less(sitl):
 
 
 def test_a_whole_flight_report_equals_in_process(tmp_path):
-    """A flying scenario (missions/fleet_flight.yaml: four rigid six-rotors resting on the ground,
+    """A flying scenario (missions/scenarios/fleet_flight.yaml: four rigid six-rotors resting on the ground,
     wind, noise, battery) for 6 s of sim time from the first tick: the take-off, with the
     reference and margins each vehicle flew taken from its own record. The same flight plans
     (shared flight timing), the same --duration, the same report, figure for figure."""
     from contracts.mission_file import load_mission
     from fleet.in_process import run_strategy
 
-    scen = REPO / "missions" / "fleet_flight.yaml"
+    scen = REPO / "missions" / "scenarios" / "fleet_flight.yaml"
     base = free_port_block(5)
     out = tmp_path / "report.json"
     run_launcher(scen, Ports(base, base + 4), tmp_path / "run", 6.0, out, timeout_s=120)

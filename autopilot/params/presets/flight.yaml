@@ -130,7 +130,7 @@ common:
   RATE_INNER_DIV: 2
   RATE_OUTER_DIV: 20
   # relative trigger (phase 1, step 3), the same for every vehicle: no instances list, so the
-  # preset serves a fleet of any size (missions/fleet16_flight.yaml)
+  # preset serves a fleet of any size (missions/scenarios/fleet16_flight.yaml)
   # issue 15: roll/pitch lambda 0.7, mu 3 rad/s^2 (of u_N 100): the position loop's velocity noise
   # in the attitude reference no longer fires every outer sample (events 17 % -> 9 % of the
   # attitude-loop samples); yaw keeps lambda 0.5, mu 1 (u_N 6: a wider threshold drives its

@@ -1,7 +1,7 @@
-# The paper's mission flown by a fleet of 16 (issue 12): the paper's helix and time-varying
-# envelope (as missions/paper_helix_fleet.yaml), about each vehicle's own offset on a 4 x 4 grid
-# 2.5 m apart, 1.5 m up, so no two rigid six-rotors share airspace (each helix and its envelope
-# stay within 0.6 m of its offset horizontally).
+# The paper's mission flown by a real fleet (Cao et al. 2021, Section 4; controller-spec §5.1,
+# §5.4, §9 item 1): the paper's helix and time-varying envelope, about each vehicle's own offset
+# (a 2.5 m square, 1.5 m up, so the four rigid six-rotors never share airspace). The paper's
+# own single-reference run is missions/plans/paper_helix.yaml (all offsets zero).
 helix:
   centre_m: [0.0, 0.0, 0.0]
   radius_m: 0.5
@@ -21,20 +21,8 @@ envelope:
   z:
     lower: {constant_m: -0.8, rate_mps: 0.5}
     upper: {constant_m: 0.8, rate_mps: 0.5}
-offsets_m:           # one per vehicle, row by row: sysid 4r + c + 1 at (2.5 c, 2.5 r)
+offsets_m:           # one per vehicle: the helix and its envelope move with the offset
   - [0.0, 0.0, 1.5]
   - [2.5, 0.0, 1.5]
-  - [5.0, 0.0, 1.5]
-  - [7.5, 0.0, 1.5]
   - [0.0, 2.5, 1.5]
   - [2.5, 2.5, 1.5]
-  - [5.0, 2.5, 1.5]
-  - [7.5, 2.5, 1.5]
-  - [0.0, 5.0, 1.5]
-  - [2.5, 5.0, 1.5]
-  - [5.0, 5.0, 1.5]
-  - [7.5, 5.0, 1.5]
-  - [0.0, 7.5, 1.5]
-  - [2.5, 7.5, 1.5]
-  - [5.0, 7.5, 1.5]
-  - [7.5, 7.5, 1.5]

@@ -1,16 +1,11 @@
-# The paper's simulation (controller-spec §5.1) with a documented, seeded measurement-noise model:
-# the spec (§8) names sensor noise as what brings event counts to Table-1 scale.
-name: paper-decoupled-noise
-mission: paper_helix.yaml
+# The paper's simulation (Cao et al. 2021, Section 4; controller-spec §5.1, §6):
+# 4 followers on the decoupled channel plant, 30 s of helix at 1 ms.
+name: paper-decoupled
+mission: ../plans/paper_helix.yaml
 mode: decoupled
 duration_s: 30.0
 dt_s: 0.001
 seed: 1
-noise:                         # seeded white measurement noise on the state sent to the controllers
-  position_std_m: 0.0
-  velocity_std_mps: 0.0
-  angle_std_rad: 0.001         # 1 mrad: a good AHRS
-  rate_std_rps: 0.01           # 1 crad/s: a filtered MEMS gyro
 plant:
   kind: paper
   airframe: paper

@@ -1,24 +1,22 @@
-# The main job's fleet (issue 7): four rigid hexa_2kg vehicles resting on the ground under
-# their helix starts take off, enter the paper's helix C2, fly its 30 s, leave it C2, descend,
-# touch down at 0.2 m/s and disarm. Mission time t = 0 is the helix start. Flown by
-# missions/fly_paper_mission.sh through hexa-fleet up and hexa-gcs (mission uploaded from
-# missions/paper_helix_fleet.yaml; the file named below is used by --in-process runs).
+# A whole flight (issues 5, 6): four rigid hexa_2kg vehicles resting on the ground take off,
+# enter the paper's helix C2 (its p, v, a and yaw rate matched), fly one revolution, leave it
+# C2, descend, touch down at 0.2 m/s and disarm. Mission time t = 0 is the helix start.
 # Segments and envelopes: autopilot/mission/flight_plan.py, flight_plan_build.py; in-process rules
 # and report: fleet/in_process_flight.py. Gains: the `flight` preset (cascade).
-name: fleet-flight
-mission: paper_helix_fleet.yaml
+name: flight-full
+mission: ../plans/flight_full_mission.yaml
 mode: cascade
 dt_s: 0.001
 exchange_dt_s: 0.002           # lockstep exchange = the flight preset's attitude loop (RATE_INNER_DIV 2)
-seed: 1
+seed: 1                        # seeds 1-6 measured: all land clean (no envelope violation)
 plant:
   kind: rigid
   airframe: hexa_2kg
-wind:                          # light breeze with turbulence (as missions/flight_helix.yaml)
+wind:                          # light breeze with turbulence (as missions/scenarios/flight_helix.yaml)
   mean_w_mps: [1.5, 0.5, 0.0]
   gust_std_mps: 0.4
   gust_time_constant_s: 2.0
-noise:                         # as missions/flight_helix.yaml (RTK/EKF-class position and velocity, AHRS, gyro)
+noise:                         # as missions/scenarios/flight_helix.yaml (RTK/EKF-class position and velocity, AHRS, gyro)
   position_std_m: 0.002
   velocity_std_mps: 0.02
   angle_std_rad: 0.001
@@ -30,10 +28,6 @@ graph:                         # spec §6 spanning tree, weights 0.1, b_i = 1 (d
     - [0.1, 0.0, 0.0, 0.0]
     - [0.0, 0.1, 0.0, 0.0]
     - [0.1, 0.0, 0.1, 0.0]
-broadcast:                     # neighbour-broadcast trigger (issue 4): publish e_i when it moved by
-  mode: relative               # 0.1 |e_sent| + 0.01 rad; ~93 % fewer messages than one per tick,
-  lam: 0.1                     # envelopes held on seeds 1-3 in process (0 violations, same margins)
-  mu: 0.01
 controller:
   preset: flight
   strategy: relative

@@ -1,7 +1,7 @@
 # The paper's controller and gains flown in cascade on the rigid six-rotor with the paper's airframe:
 # each position loop flies through its own real attitude (controller-spec §9). Expected to diverge.
 name: paper-cascade
-mission: paper_helix.yaml
+mission: ../plans/paper_helix.yaml
 mode: cascade
 duration_s: 30.0
 dt_s: 0.001

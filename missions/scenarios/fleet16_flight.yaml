@@ -1,11 +1,11 @@
 # A fleet of 16 (issue 12): sixteen rigid hexa_2kg vehicles on a 4 x 4 grid 2.5 m apart, resting
 # on the ground under their helix starts, take off, fly the paper's helix and envelope about
-# their own offsets (missions/paper_helix_fleet16.yaml), land and disarm; the main job's wind,
-# noise, preset, exchange period and neighbour-broadcast trigger (missions/fleet_flight.yaml).
-#   .venv/bin/hexa-fleet run missions/fleet16_flight.yaml --in-process
-#   PATH="$PWD/.venv/bin:$PATH" bash missions/fly_paper_mission.sh missions/fleet16_flight.yaml missions/paper_helix_fleet16.yaml
+# their own offsets (missions/plans/paper_helix_fleet16.yaml), land and disarm; the main job's wind,
+# noise, preset, exchange period and neighbour-broadcast trigger (missions/scenarios/fleet_flight.yaml).
+#   .venv/bin/hexa-fleet run missions/scenarios/fleet16_flight.yaml --in-process
+#   PATH="$PWD/.venv/bin:$PATH" bash missions/fly_paper_mission.sh missions/scenarios/fleet16_flight.yaml missions/plans/paper_helix_fleet16.yaml
 name: fleet16-flight
-mission: paper_helix_fleet16.yaml
+mission: ../plans/paper_helix_fleet16.yaml
 mode: cascade
 dt_s: 0.001
 exchange_dt_s: 0.002           # lockstep exchange = the flight preset's attitude loop (RATE_INNER_DIV 2)
@@ -13,11 +13,11 @@ seed: 1
 plant:
   kind: rigid
   airframe: hexa_2kg
-wind:                          # light breeze with turbulence (as missions/flight_helix.yaml)
+wind:                          # light breeze with turbulence (as missions/scenarios/flight_helix.yaml)
   mean_w_mps: [1.5, 0.5, 0.0]
   gust_std_mps: 0.4
   gust_time_constant_s: 2.0
-noise:                         # as missions/flight_helix.yaml (RTK/EKF-class position and velocity, AHRS, gyro)
+noise:                         # as missions/scenarios/flight_helix.yaml (RTK/EKF-class position and velocity, AHRS, gyro)
   position_std_m: 0.002
   velocity_std_mps: 0.02
   angle_std_rad: 0.001

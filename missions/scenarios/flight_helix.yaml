@@ -5,7 +5,7 @@
 # Gains: the `flight` preset (docs/flight_tuning.md). Vehicles spawn at rest, level, at their
 # helix start y_d(0) + offset = (0, 0.5, 0) + offset.
 name: flight-helix
-mission: flight_helix_mission.yaml
+mission: ../plans/flight_helix_mission.yaml
 mode: cascade
 duration_s: 30.0
 dt_s: 0.001
