@@ -17,7 +17,8 @@ from __future__ import annotations
 import math
 from typing import NamedTuple
 
-from autopilot.mission.nav_plan import EARTH_RADIUS_M, GeoHome
+from autopilot.mission.nav_plan import GeoHome
+from contracts.geodesy import geodetic  # noqa: F401 (re-exported)
 from contracts.ground.dialect import mavlink2 as M
 from contracts.ground.modes import FlightMode, heartbeat
 
@@ -72,14 +73,6 @@ class GpsModel(NamedTuple):
         fix = M.GPS_FIX_TYPE_RTK_FIXED if sd < 0.05 else M.GPS_FIX_TYPE_DGPS if sd < 0.5 else M.GPS_FIX_TYPE_3D_FIX
         acc_mm = max(1, round(sd * 1000))
         return fix, max(1, round(sd * 100)), max(1, round(sd * 100)), acc_mm, acc_mm, max(1, round(vd * 1000)), 20
-
-
-def geodetic(origin: GeoHome, pos_w_m) -> tuple[int, int, int]:
-    """(lat * 1e7, lon * 1e7, alt AMSL [mm]) of a W position (module rule)."""
-    x, y, z = pos_w_m
-    lat = origin.lat_deg + math.degrees(x / EARTH_RADIUS_M)
-    lon = origin.lon_deg + math.degrees(-y / (EARTH_RADIUS_M * math.cos(math.radians(origin.lat_deg))))
-    return int(round(lat * 1e7)), int(round(lon * 1e7)), int(round((origin.alt_m + z) * 1000))
 
 
 def quaternion_ned(roll: float, pitch: float, yaw: float) -> tuple[float, float, float, float]:

@@ -19,15 +19,14 @@ param1 = hold time [s] (NaN = 0), param2 = acceptance radius [m] (0 or NaN: NAV_
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from typing import Any, Sequence
 
 from autopilot.mission.flight_plan import FlightPlanError, Vec3
 from autopilot.mission.flight_plan_build import (HelixStep, LandStep, ReturnStep, SpeedStep, Step, TakeoffStep,
                                               WaypointStep)
+from contracts.geodesy import EARTH_RADIUS_M, GeoHome, geo_to_w  # noqa: F401 (re-exported)
 from contracts.mission import Mission
 
-EARTH_RADIUS_M = 6378137.0
 XY_LOCAL_SCALE = 1e4   # MISSION_ITEM_INT x/y in local frames: metres * 1e4
 LATLON_SCALE = 1e7     # MISSION_ITEM_INT x/y in global frames: degrees * 1e7
 
@@ -36,22 +35,6 @@ FRAME_GLOBAL_INT, FRAME_GLOBAL_REL_INT = 5, 6
 CMD_WAYPOINT, CMD_RTL, CMD_LAND, CMD_TAKEOFF, CMD_CHANGE_SPEED = 16, 20, 21, 22, 178
 #: farther than this from home a position is refused (a typo, not a flight) [m]
 MAX_RANGE_M = 10000.0
-
-
-@dataclass(frozen=True)
-class GeoHome:
-    """The W origin on the earth (GROUND_LINK.md default home)."""
-
-    lat_deg: float = 47.397742
-    lon_deg: float = 8.545594
-    alt_m: float = 488.0
-
-
-def geo_to_w(home: GeoHome, lat_deg: float, lon_deg: float) -> tuple[float, float]:
-    """(x North, y West) [m] of a latitude/longitude, flat earth about ``home``."""
-    x = EARTH_RADIUS_M * math.radians(lat_deg - home.lat_deg)
-    y = -EARTH_RADIUS_M * math.cos(math.radians(home.lat_deg)) * math.radians(lon_deg - home.lon_deg)
-    return x, y
 
 
 def item_position_w(item: Any, home: GeoHome) -> Vec3:
