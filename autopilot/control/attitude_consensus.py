@@ -1,7 +1,7 @@
 """One channel (i, q) of the distributed attitude-consensus backstepping; paper eqs. (7), (10)–(12),
-(15), (19) and the auxiliary system; controller-spec §2.3–§2.7, §2.9, §2.10, §9.
+(15), (19) and the auxiliary system; docs/controller.md §4, §5.
 
-Per-sample order of spec §2.10, split in two calls so that the trigger sits in between:
+Per-sample order of docs/controller.md §5.5, split in two calls so that the trigger sits in between:
 
     out = attitude_channel_step(p, st, z1, psi1, y, x2, gain_sum, dt)   # … → ω
     theta, fired = trigger.trigger_step(tp, theta, out.omega, first)           # ϑ
@@ -10,19 +10,19 @@ Per-sample order of spec §2.10, split in two calls so that the trigger sits in 
 
 ``step`` computes α1, η, z2, Ψ2, α2, ω and ``pending``: the state with every law that does
 not depend on ϑ (Θ̂1, Θ̂2, d̂, ζ0, ζ1) already forward-Euler advanced with this sample's values
-(spec §5.3). ``commit`` advances ħ with the held (or the mixer's applied, §1.6) ϑ. The result
+(docs/controller.md §13.4). ``commit`` advances ħ with the held (or the mixer's applied, §10.2) ϑ. The result
 is exactly "compute ω → trigger → apply → Euler-update everything with this sample's values".
 
 Formulas (z1 is computed by the caller, see ``consensus_error``; G = d̄_i + b_i):
     Ψ1 = Ψ(Z_{i,q1}) (given),  T1 = tanh(z1 Ψ1/ϖ1)
-    α1 = −(c1 z1 + Θ̂1 Ψ1 T1)/G − ħ  [+ ŷ̇_{i,0}  if ref_rate_feedforward, spec §9 item 4]   (10)
+    α1 = −(c1 z1 + Θ̂1 Ψ1 T1)/G − ħ  [+ ŷ̇_{i,0}  if ref_rate_feedforward, docs/controller.md §5.6]   (10)
     η  = SMD output on α1 (eq. 12; ζ0(0) = α1(0), ζ1(0) = 0)
     z2 = x2 − α1 − ħ                                                                     (7)
     Ψ2 = Ψ([y, x2]),  T2 = tanh(z2 Ψ2/ϖ2),  Tz = tanh(z2/ϖ2)
     α2 = (c2 + 1) z2 + G z1 + ħ − η + Θ̂2 Ψ2 T2 + d̂ Tz                                 (19)
     ω  = −(1 + λ)(α2 tanh(z2 α2/ϖ2) + μ̄ tanh(z2 μ̄/ϖ2))                                (15)
     dΘ̂1/dt = r1 z1 Ψ1 T1 − σ1 Θ̂1   (11);   dΘ̂2/dt = r2 z2 Ψ2 T2 − σ2 Θ̂2   (19)
-    dd̂/dt  = r̄ z2 Tz − σ̄ d̂        (19);   dħ/dt  = −ħ + ρ(ϑ) − ϑ           (§2.9)
+    dd̂/dt  = r̄ z2 Tz − σ̄ d̂        (19);   dħ/dt  = −ħ + ρ(ϑ) − ϑ           (§4)
 By construction z2·ω ≤ 0.
 
 Units: angles [rad], rates [rad/s], ω, ϑ, u [rad/s²] (channel inputs u = U/J, eq. 6).
@@ -42,13 +42,13 @@ _new = tuple.__new__
 
 
 def mu_bar_default(mu: float, lam: float) -> float:
-    """μ̄ = 1.2·μ/(1 − λ), the spec §2.7 choice satisfying μ̄ > μ/(1 − λ)."""
+    """μ̄ = 1.2·μ/(1 − λ), the docs/controller.md §5.4 choice satisfying μ̄ > μ/(1 − λ)."""
     return 1.2 * mu / (1.0 - lam)
 
 
 @dataclass(frozen=True, slots=True)
 class AttitudeChannelParams:
-    """Gains of one channel (spec §5.1 names; the paper's values in brackets for UAV1 roll).
+    """Gains of one channel (the paper's names, docs/controller.md §13.3; the paper's values in brackets for UAV1 roll).
 
     c1, c2:           backstepping gains c_{i,q1} [1/s] (2), c_{i,q2} [1/s] (2)
     r1, sigma1:       Θ̂1 law gain, leakage [1/s] (0.1, 100)
@@ -60,7 +60,7 @@ class AttitudeChannelParams:
     eps0, eps1:       SMD gains ε_{i,q20}, ε_{i,q21} (0.2, 0.2)
     u_n:              saturation level u_{i,qN} [rad/s²] (40)
     rbf:              basis of Ψ1, Ψ2
-    ref_rate_feedforward: add the SMD estimate of ẏ_{i,0,q} to α1 (spec §9 item 4; off = paper)
+    ref_rate_feedforward: add the SMD estimate of ẏ_{i,0,q} to α1 (docs/controller.md §5.6; off = paper)
     ff_eps0, ff_eps1: gains of that reference SMD
     """
 
@@ -100,7 +100,7 @@ class AttitudeChannelState(NamedTuple):
     hbar:           ħ_{i,q}, auxiliary anti-windup state [rad/s]
     zeta0, zeta1:   SMD on α1: ζ0 [rad/s], ζ1 [rad/s²]
     ref_zeta0, ref_zeta1: SMD on y_{i,0,q} (feed-forward only): [rad], [rad/s]
-    started:        False until the first step (which initialises the SMDs, spec §2.5)
+    started:        False until the first step (which initialises the SMDs, docs/controller.md §3.1)
     """
 
     theta1: float = 0.0
@@ -129,7 +129,7 @@ class AttitudeChannelOutput(NamedTuple):
 
 
 def consensus_error(a_row: Sequence[float], b_i: float, e_i: float, e_neighbours: Sequence[float]) -> float:
-    """z_{i,q1} = Σ_m a_{i,m}(e_i − e_m) + b_i e_i  (spec §9 item 2), e = y − y_{i,0} [rad].
+    """z_{i,q1} = Σ_m a_{i,m}(e_i − e_m) + b_i e_i  (docs/controller.md §5.1), e = y − y_{i,0} [rad].
 
     ``a_row`` and ``e_neighbours`` are aligned: either the full row of A (a_ii = 0, own entry
     ignored) or only the in-neighbours' weights and errors.
@@ -154,9 +154,9 @@ def attitude_channel_step(p: AttitudeChannelParams, s: AttitudeChannelState, z1:
                           gain_sum: float, dt_s: float, y_ref_rad: float = 0.0) -> AttitudeChannelOutput:
     """Compute ω for one channel and the pending state (see module docstring).
 
-    z1:          consensus error z_{i,q1} (eq. 7 or spec §9) [rad]
+    z1:          consensus error z_{i,q1} (eq. 7 or docs/controller.md §5.1) [rad]
     psi1:        Ψ_{i,q1} = Ψ(Z_{i,q1}) = rbf.psi(Z, p.rbf), Z = [y_i, y_m for in-neighbours, y_{q0} if
-                 b_i > 0] (spec §4) [-]; the caller builds Z (it owns the neighbour data)
+                 b_i > 0] (docs/controller.md §2) [-]; the caller builds Z (it owns the neighbour data)
     y_rad:       own angle x_{i,q1} [rad];  x2_rps: own rate x_{i,q2} [rad/s]
     gain_sum:    d̄_i + b_i > 0 [-]
     dt_s:        controller step [s]
@@ -168,7 +168,7 @@ def attitude_channel_step(p: AttitudeChannelParams, s: AttitudeChannelState, z1:
     zp1 = z1 * psi1
     t1 = tanh(zp1 / p.varpi1)
     alpha1 = -(p.c1 * z1 + theta1 * psi1 * t1) / gain_sum - hbar
-    # Optional own-reference-rate feed-forward (spec §9 item 4): SMD on y_{i,0,q}, eq. (12) form
+    # Optional own-reference-rate feed-forward (docs/controller.md §5.6): SMD on y_{i,0,q}, eq. (12) form
     ref_rate = 0.0
     if p.ref_rate_feedforward:
         if not started:
@@ -185,7 +185,7 @@ def attitude_channel_step(p: AttitudeChannelParams, s: AttitudeChannelState, z1:
             ref_rate = rz1
         rz0 += dt_s * ref_rate
         alpha1 += ref_rate
-    # SMD on α1, eq. (12), spec §2.5 discrete form (inlined for speed; same maths as smd.py)
+    # SMD on α1, eq. (12), docs/controller.md §3.1 discrete form (inlined for speed; same maths as smd.py)
     if not started:
         zeta0 = alpha1
         zeta1 = 0.0
@@ -226,7 +226,7 @@ def attitude_channel_step(p: AttitudeChannelParams, s: AttitudeChannelState, z1:
 
 def attitude_channel_commit(p: AttitudeChannelParams, pending: AttitudeChannelState,
                             vartheta: float, dt_s: float) -> AttitudeChannelState:
-    """Finish the sample: ħ += dt·(−ħ + ρ(ϑ) − ϑ) with the held/applied ϑ [rad/s²] (§2.9)."""
+    """Finish the sample: ħ += dt·(−ħ + ρ(ϑ) − ϑ) with the held/applied ϑ [rad/s²] (§4)."""
     theta1, theta2, dhat, hbar, zeta0, zeta1, rz0, rz1, started = pending
     u_n = p.u_n
     hbar += dt_s * (-hbar + u_n * math.tanh(vartheta / u_n) - vartheta)

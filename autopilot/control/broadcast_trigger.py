@@ -1,8 +1,8 @@
 """Neighbour-broadcast trigger (issue 4): when a vehicle republishes the tracking-error vector
-e_i = y_i − y_{i,0} that its neighbours use in the consensus error (controller-spec §9 item 2).
+e_i = y_i − y_{i,0} that its neighbours use in the consensus error (docs/controller.md §5.1).
 
 Rules:
-  "every_tick": publish every sample (the paper's assumption of continuous exchange, §2.8);
+  "every_tick": publish every sample (the paper's assumption of continuous exchange, §7);
   "relative":   publish when ‖e − e_sent‖₂ ≥ λ·‖e_sent‖₂ + μ (the relative rule of eq. (13),
                 with its own λ, μ, applied to the vector), or when ``max_silence_ticks`` samples
                 have passed since the last publication (a keep-alive; 0 disables it).

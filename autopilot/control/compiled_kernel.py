@@ -689,7 +689,7 @@ def step_kernel(cf, ci, rb, sf, si, inp, out, n_heard):
             sv = u_n if h > u_n else (-u_n if h < -u_n else h)  # saturation.sat
             sf[SF_SAT_J + q] = cf[CF_J + q] * sv
         _mix(cf, sf, sf[SF_OUT_THRUST], sf[SF_SAT_J], sf[SF_SAT_J + 1], sf[SF_SAT_J + 2], out)
-        for q in range(3):  # §1.6: the applied channel input when rotor limits bind
+        for q in range(3):  # docs/controller.md §10.2: the applied channel input when rotor limits bind
             h = sf[SF_NEW_HELD + q]
             w = sf[SF_WRENCH + q + 1]
             if not abs(w - sf[SF_SAT_J + q]) <= 1e-12 * (1.0 + abs(h)):

@@ -1,8 +1,8 @@
-"""Dynamic-surface (DSC) first-order filter as a derivative estimator; controller-spec §8
+"""Dynamic-surface (DSC) first-order filter as a derivative estimator; docs/controller.md §3.2
 (the paper's Fig. 8 comparison against the SMD).
 
     τ·ȧ_f + a_f = a,      ȧ ≈ (a − a_f)/τ
-Discrete (forward Euler, spec §5.3): rate = (a − a_f)/τ with this sample's a, then
+Discrete (forward Euler, docs/controller.md §13.4): rate = (a − a_f)/τ with this sample's a, then
 a_f += dt·rate. Initialisation a_f(0) = a(0), so the first estimate is 0 (like the SMD).
 For a ramp a = s·t the estimate converges to s as 1 − (1 − dt/τ)^k ≈ 1 − exp(−t/τ).
 
@@ -17,7 +17,7 @@ from typing import NamedTuple
 
 @dataclass(frozen=True, slots=True)
 class DscParams:
-    """tau_s: filter time constant τ [s] (spec §5.2 default 0.05 s)."""
+    """tau_s: filter time constant τ [s] (docs/controller.md §13.2 default 0.05 s)."""
 
     tau_s: float = 0.05
 

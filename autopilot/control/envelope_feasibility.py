@@ -8,7 +8,7 @@ loop rates, at the tighter side's margin k(t) = min(k_a, k_b):
                                                      for on the reference (ξ at s1 = 0, eq. 29)
     K_crit   = critical_stiffness(c2, T_outer, ATT_C1)   what the cascade holds (outer_loop_stability.py)
 
-* Paper barrier (POS_XI_BOUND 0): the envelope is refused where K_req > K_crit (spec §9's design
+* Paper barrier (POS_XI_BOUND 0): the envelope is refused where K_req > K_crit (docs/controller.md §8.6's
   rule, sampled): the loop cannot hold it (docs/envelope_mechanism.md: a constant margin whose
   K_req passes K_crit diverges). The reason names the margin, the time, both stiffnesses and
   what makes it feasible (the bound, or the margin at which K_req = K_crit).

@@ -1,10 +1,10 @@
-"""The fleet's directed communication graph; controller-spec §6 (paper Section 2 / Fig. 3).
+"""The fleet's directed communication graph; docs/controller.md §11 (paper Section 2 / Fig. 3).
 
 a_{i,m} > 0 iff follower i receives from follower m (row i: from whom i receives);
-b_i > 0 iff follower i hears the leader (its own reference, spec §9 item 5).
+b_i > 0 iff follower i hears the leader (its own reference, docs/controller.md §11).
     d̄_i = Σ_m a_{i,m},   D = diag(d̄),   L = D − A,   B = diag(b)
 The consensus design needs a spanning tree rooted at the leader, which makes L + B
-nonsingular (spec §6). Indices are 0-based here; messages name vehicles by 1-based sysid.
+nonsingular (docs/controller.md §11). Indices are 0-based here; messages name vehicles by 1-based sysid.
 """
 from __future__ import annotations
 
@@ -72,7 +72,7 @@ class CommunicationGraph:
         if unreached:
             noun = "vehicle" if len(unreached) == 1 else "vehicles"
             raise ConfigError(f"{where}: {noun} {_sysids(unreached)} cannot be reached from the leader "
-                              f"(the graph needs a spanning tree rooted at the leader, spec §6)")
+                              f"(the graph needs a spanning tree rooted at the leader, docs/controller.md §11)")
         return graph
 
     @property
@@ -123,10 +123,10 @@ class CommunicationGraph:
         return np.array(self.adjacency, dtype=float)
 
     def laplacian(self) -> np.ndarray:
-        """L = D − A, (N, N) (spec §6)."""
+        """L = D − A, (N, N) (docs/controller.md §11)."""
         a = self.adjacency_matrix()
         return np.diag(a.sum(axis=1)) - a
 
     def laplacian_plus_leader(self) -> np.ndarray:
-        """L + B, (N, N); nonsingular when the leader spans the graph (spec §6)."""
+        """L + B, (N, N); nonsingular when the leader spans the graph (docs/controller.md §11)."""
         return self.laplacian() + np.diag(np.array(self.leader_gains, dtype=float))

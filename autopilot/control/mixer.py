@@ -1,25 +1,25 @@
-"""Rotor mixing and its inverse with desaturation (controller-spec §1.5–§1.6).
+"""Rotor mixing and its inverse with desaturation (docs/controller.md §10.1–§10.2).
 
 Frames: body B is FLU (x forward, y left, z up). Rotor r sits at azimuth β_r from +x
 (counter-clockwise positive seen from above), arm length L_r, so x_r = L_r cos β_r,
 y_r = L_r sin β_r. Its thrust is b_r Ω_r² along +z and its reaction torque about +z is
-yaw_sign_r · υ_r · Ω_r² (yaw_sign +1: the rotor spins clockwise seen from above; the spec's
+yaw_sign_r · υ_r · Ω_r² (yaw_sign +1: the rotor spins clockwise seen from above; the paper's
 odd rotors). Rows of ``Mix`` (U = Mix·w, w = (Ω_1², …, Ω_6²)):
 
     U1 = Σ b_r w_r,   U2 = Σ b_r y_r w_r,   U3 = −Σ b_r x_r w_r,   U4 = Σ yaw_sign_r υ_r w_r
 
-For the paper's hexa (β_r = 30° − 60°(r − 1), odd rotors +1) this is the matrix of §1.5.
+For the paper's hexa (β_r = 30° − 60°(r − 1), odd rotors +1) this is the matrix of §10.1.
 The minimum-norm right inverse is Mixᵀ(Mix Mixᵀ)⁻¹, computed once at build time; for a
-symmetric airframe the rows are orthogonal and it is the closed form of §1.6,
+symmetric airframe the rows are orthogonal and it is the closed form of §10.2,
 Mixᵀ·diag(1/‖row_k‖²).
 
-Per tick (``mix``) everything is scalar math on 6 rotors. Desaturation (§1.6):
+Per tick (``mix``) everything is scalar math on 6 rotors. Desaturation (§10.2):
   0. keep U1 unless the pure-thrust allocation leaves [Ω_min², Ω_max²]; then clamp U1;
   1. scale U4 by k4 ∈ [0, 1], the largest value that keeps every w_r in range;
   2. if no k4 works, set k4 = 0 and scale (U2, U3) together by the largest k23 ∈ [0, 1];
      then re-admit as much U4 as still fits (k4 ≥ 0 with the reduced roll/pitch);
   3. clip every w_r to [Ω_min², Ω_max²] (only rounding is left to clip), and
-  4. recompute the applied wrench Mix·w_clipped (feed it to the auxiliary system, §2.9).
+  4. recompute the applied wrench Mix·w_clipped (feed it to the auxiliary system, §4).
 Commands follow the simulator's rotor model Ω_cmd = Ω_min + c(Ω_max − Ω_min), c ∈ [0, 1].
 """
 from __future__ import annotations
@@ -69,7 +69,7 @@ def build_mixer(azimuth_rad: Sequence[float], arm_m: float | Sequence[float],
                 yaw_sign: Sequence[float], lift_coeff: float | Sequence[float],
                 drag_coeff: float | Sequence[float], omega_min_rps: float | Sequence[float],
                 omega_max_rps: float | Sequence[float]) -> Mixer:
-    """Mix and its inverse from the airframe's rotor table (plain numbers; §1.5).
+    """Mix and its inverse from the airframe's rotor table (plain numbers; §10.1).
 
     azimuth_rad: β_r from +x, CCW seen from above [rad];  arm_m: L_r [m]
     yaw_sign:    +1 (CW, reaction torque +z) or −1;  lift_coeff: b [N/(rad/s)²]
@@ -109,7 +109,7 @@ def build_mixer(azimuth_rad: Sequence[float], arm_m: float | Sequence[float],
 
 def paper_hexa_mixer(arm_m: float, lift_coeff: float, drag_coeff: float,
                      omega_min_rps: float, omega_max_rps: float) -> Mixer:
-    """The spec's hexa (§1.5): β_r = 30° − 60°(r − 1), odd rotors clockwise."""
+    """The paper's hexa (§10.1): β_r = 30° − 60°(r − 1), odd rotors clockwise."""
     return build_mixer([math.radians(30.0 - 60.0 * r) for r in range(N_ROTORS)], arm_m,
                        [1.0, -1.0] * 3, lift_coeff, drag_coeff, omega_min_rps, omega_max_rps)
 
@@ -155,7 +155,7 @@ def _max_scale(base: list[float], d: list[float], lo: tuple[float, ...], hi: tup
 
 
 def mix(mixer: Mixer, u1_n: float, u2_nm: float, u3_nm: float, u4_nm: float) -> MixOutput:
-    """Allocate the wrench (U1 [N], U2, U3, U4 [N·m]) to the rotors with §1.6's priority."""
+    """Allocate the wrench (U1 [N], U2, U3, U4 [N·m]) to the rotors with §10.2's priority."""
     lo, hi = mixer.w_min, mixer.w_max
     u1 = u1_n
     if u1 < mixer.thrust_min_n:
@@ -209,7 +209,7 @@ def mix(mixer: Mixer, u1_n: float, u2_nm: float, u3_nm: float, u4_nm: float) -> 
 def allocate(mixer: Mixer, u1_n: float, u2_nm: float, u3_nm: float, u4_nm: float) -> tuple[float, ...]:
     """Unlimited minimum-norm allocation w = Mix⁺·U [(rad/s)²]; entries may be negative.
 
-    For the paper's channel-level mode, where the mixer only supplies Ω̄ (§1.6).
+    For the paper's channel-level mode, where the mixer only supplies Ω̄ (§1.3).
     """
     return tuple(row[0] * u1_n + row[1] * u2_nm + row[2] * u3_nm + row[3] * u4_nm
                  for row in mixer.inverse)
@@ -218,7 +218,7 @@ def allocate(mixer: Mixer, u1_n: float, u2_nm: float, u3_nm: float, u4_nm: float
 def omega_bar_rps(mixer: Mixer, omega_rps: Sequence[float]) -> float:
     """Ω̄ = Σ_CCW Ω_r − Σ_CW Ω_r [rad/s], net rotor speed along +z for G_a of §1.2.
 
-    For the spec's hexa: (Ω2 + Ω4 + Ω6) − (Ω1 + Ω3 + Ω5).
+    For the paper's hexa: (Ω2 + Ω4 + Ω6) − (Ω1 + Ω3 + Ω5).
     """
     s = 0.0
     for r in range(N_ROTORS):

@@ -1,7 +1,7 @@
 """How stiff the position loop may be before the cascade goes unstable: the sampled-data model of
 one horizontal axis behind the bounded barrier gain (docs/envelope_mechanism.md, issue 15).
 
-Model (per axis, in the error coordinates of spec §3.3, reference feed-forward cancelled):
+Model (per axis, in the error coordinates of docs/controller.md §8.2, reference feed-forward cancelled):
 
     x' = v,   v' = a,   a' = ω_att (a_held − a)          attitude loop as a first-order lag
     a_held = −K x[k−1] − (c2 + ½) v[k−1]                 computed each outer sample, applied one

@@ -1,24 +1,24 @@
 """One axis of the outer (position) loop with the asymmetric time-varying barrier Lyapunov
-function (controller-spec §3.3–§3.5, eqs. 26, 28–36).
+function (docs/controller.md §8.2–§8.3, eqs. 26, 28–36).
 
-Frame: world W, z up; axis n ∈ {x, y, z}. Per sample, with margins k_a, k_b > 0 (§3.2):
+Frame: world W, z up; axis n ∈ {x, y, z}. Per sample, with margins k_a, k_b > 0 (§8.1):
 
     s1  = η1 − y_d                                                            (26)
     ξ   = 1/(k_b² − s1²) if s1 > 0 else 1/(k_a² − s1²)                        (29)
     c̄   = sqrt((k̇_b/k_b)² + (k̇_a/k_a)² + Φ)                                  (31)
-    Ψ1  = ‖φ([η1])‖ + 1,  T1 = tanh(ξ s1 Ψ1/ϖ1)                               (§4)
+    Ψ1  = ‖φ([η1])‖ + 1,  T1 = tanh(ξ s1 Ψ1/ϖ1)                               (§2)
     a1  = ẏ_d − (c1 + c̄) s1 − Θ̂1 Ψ1 T1                                       (30)
-    ȧ1  ≈ D(a1)            D = SMD (§3.4, eq. 34) or DSC filter (§8)
+    ȧ1  ≈ D(a1)            D = SMD (§3.1, eq. 34) or DSC filter (§3.2)
     s2  = η2 − a1                                                             (26)
     Ψ2  = ‖φ([η1, η2])‖ + 1,  T2 = tanh(s2 Ψ2/ϖ2),  Td = tanh(s2/ϖ2)
     u   = −m [c2 s2 + s2/2 − ȧ1 + d̂ Td + Θ̂2 Ψ2 T2 + ξ s1]                    (35)
     Θ̂1' = r1 ξ s1 Ψ1 T1 − σ1 Θ̂1,  d̂' = r̄ s2 Td − σ̄ d̂,  Θ̂2' = r2 s2 Ψ2 T2 − σ2 Θ̂2   (32, 36)
 
 Variants (parameters, all off by default = the paper):
-* ``use_dsc``: the DSC filter τ ȧ_f + a_f = a1 replaces only the derivative estimate, as the
-  spec's independent implementation did (§8); ``dsc_classic_s2`` also sets s2 = η2 − a_f
-  (classic DSC), with a_f the filter state of this sample before its update.
-* ``accel_ff`` (§9 design rule): ȧ1 ≈ ÿ_d + D(a1 − ẏ_d), i.e. the reference acceleration is
+* ``use_dsc``: the DSC filter τ ȧ_f + a_f = a1 replaces only the derivative estimate
+  (§8.5); ``dsc_classic_s2`` also sets s2 = η2 − a_f (classic DSC), with a_f the filter
+  state of this sample before its update.
+* ``accel_ff`` (§8.5): ȧ1 ≈ ÿ_d + D(a1 − ẏ_d), i.e. the reference acceleration is
   fed forward and only a1 − ẏ_d is differentiated (the SMD with ε = 0.2 cannot follow ÿ_d).
   With classic DSC s2 the filtered value is then a_f + ẏ_d.
 
@@ -35,7 +35,7 @@ after a large error (a vehicle pushed or started outside its envelope) the comma
 inside the actuators' range, the linear regime the stiffness budget assumes, and the vehicle
 returns at a bounded approach instead of saturating into a growing oscillation.
 
-Barrier guard (§3.3): if |s1| ≥ the active margin (or a margin ≤ 0) the constraint is
+Barrier guard (§8.4): if |s1| ≥ the active margin (or a margin ≤ 0) the constraint is
 violated; ``barrier_violated`` is set and the denominator of ξ is clamped to
 ``denom_min_m2`` > 0, so u stays finite. Margins in c̄ are floored at sqrt(denom_min_m2).
 
@@ -44,7 +44,7 @@ to the nearer barrier as a fraction of that side's margin: 1 on the reference, 0
 barrier, < 0 outside the envelope.
 
 The differentiator is initialised on the first sample with that sample's input (ζ0(0) = a1(0),
-ζ1(0) = 0, a_f(0) = a1(0); spec §2.5, §5.2), so its first estimate is 0.
+ζ1(0) = 0, a_f(0) = a1(0); docs/controller.md §3.1, §13.2), so its first estimate is 0.
 """
 from __future__ import annotations
 
@@ -63,7 +63,7 @@ _new = tuple.__new__
 
 @dataclass(frozen=True, slots=True)
 class BlfAxisParams:
-    """Gains of one position axis (spec §5.1 defaults are the paper's x axis).
+    """Gains of one position axis (defaults are the paper's x axis, docs/controller.md §13.3).
 
     c1, c2 [1/s]; r1, r2, rbar: adaptation rates; sigma1, sigma2, sigmabar: leakages [1/s];
     varpi1, varpi2: tanh widths ϖ; phi: Φ inside c̄'s root [1/s²];
@@ -138,7 +138,7 @@ def blf_step(p: BlfAxisParams, st: BlfState, eta1_m: float, eta2_mps: float, yd_
     """
     ka, kb, ka_dot, kb_dot = margins
     s1 = eta1_m - yd_m
-    # (29): one active side; guard at and beyond the barrier (§3.3)
+    # (29): one active side; guard at and beyond the barrier (§8.4)
     k = kb if s1 > 0.0 else ka
     denom = k * k - s1 * s1
     violated = k <= 0.0 or abs(s1) >= k
@@ -164,7 +164,7 @@ def blf_step(p: BlfAxisParams, st: BlfState, eta1_m: float, eta2_mps: float, yd_
     xs1 = xi * s1
     t1 = math.tanh(xs1 * psi1 / p.varpi1)
     a1 = yd_dot_mps - (p.c1 + cbar) * s1 - theta1 * psi1 * t1
-    # (34) or §8: derivative of a1
+    # (34) or §3.2: derivative of a1
     accel_ff = p.accel_ff
     value = a1 - yd_dot_mps if accel_ff else a1
     diff = st.diff
@@ -174,7 +174,7 @@ def blf_step(p: BlfAxisParams, st: BlfState, eta1_m: float, eta2_mps: float, yd_
         a_f = diff.filtered
         rate, diff = dsc_step(p.dsc, diff, value, dt_s)
     else:
-        # SMD, eq. (34) in the spec §2.5 discrete form (inlined for speed; same maths as smd.py)
+        # SMD, eq. (34) in the docs/controller.md §3.1 discrete form (inlined for speed; same maths as smd.py)
         if diff is None:
             zeta0, zeta1 = value, 0.0
         else:
@@ -207,7 +207,7 @@ def blf_step(p: BlfAxisParams, st: BlfState, eta1_m: float, eta2_mps: float, yd_
     if cap > 0.0 and (spring > cap or spring < -cap):
         spring = cap if spring > 0.0 else -cap
     u = -mass_kg * (p.c2 * s2 + 0.5 * s2 - rate + d_hat * td + theta2 * psi2 * t2 + spring)
-    # (32), (36): forward Euler with this sample's values (§5.3)
+    # (32), (36): forward Euler with this sample's values (§13.4)
     th1 = theta1 + dt_s * (p.r1 * xi * s1 * psi1 * t1 - p.sigma1 * theta1)
     dh = d_hat + dt_s * (p.rbar * s2 * td - p.sigmabar * d_hat)
     th2 = theta2 + dt_s * (p.r2 * s2 * psi2 * t2 - p.sigma2 * theta2)

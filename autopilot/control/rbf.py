@@ -1,10 +1,10 @@
 """Gaussian RBF basis of the paper's neural approximators: only Ψ = ‖φ(Z)‖ + 1 is used
-(controller-spec §4; the scheme adapts scalar bounds Θ̂, never weight vectors).
+(docs/controller.md §2; the scheme adapts scalar bounds Θ̂, never weight vectors).
 
     φ_k(Z) = exp(−‖Z − c_k·1‖² / (κ·w²)),   c_k = linspace(−c_max, c_max, n_nodes),
     Ψ(Z)   = sqrt(Σ_k φ_k(Z)²) + 1          ∈ [1, 1 + √n_nodes]
 
-κ (``divisor_factor``) is 1 by default (spec §4 choice "/w²"); κ = 2 gives the "/(2w²)" reading.
+κ (``divisor_factor``) is 1 by default (docs/controller.md §2 choice "/w²"); κ = 2 gives the "/(2w²)" reading.
 
 Speed (per-tick code, CPython): with every centre on the diagonal c_k·1,
     ‖Z − c_k 1‖² = S2 − 2 c_k S1 + n c_k²,   S1 = Σ Z_j, S2 = Σ Z_j²,
@@ -34,7 +34,7 @@ class RbfBasis:
     n_nodes:        number of nodes (odd, so that 0 is a centre) [-]
     centre_max:     c_max, centres span [−c_max, c_max] [unit of Z]
     width:          w [unit of Z]
-    divisor_factor: κ in the exponent divisor κ·w² [-] (1: spec §4 choice)
+    divisor_factor: κ in the exponent divisor κ·w² [-] (1: docs/controller.md §2 choice)
     """
 
     n_nodes: int = 7
@@ -80,7 +80,7 @@ def _g_powers(kg: float, n: int) -> tuple[float, float, float]:
 
 
 PAPER_RBF = RbfBasis()
-"""The paper's basis: 7 nodes on linspace(−2, 2, 7), width 2, exponent /w² (spec §4)."""
+"""The paper's basis: 7 nodes on linspace(−2, 2, 7), width 2, exponent /w² (docs/controller.md §2)."""
 
 
 def psi_direct(basis: RbfBasis, n: int, s1: float, s2: float) -> float:
@@ -110,7 +110,7 @@ def psi_from_sums(basis: RbfBasis, n: int, s1: float, s2: float) -> float:
 
 
 def psi(z_values: Sequence[float], basis: RbfBasis = PAPER_RBF) -> float:
-    """Ψ(Z) = ‖φ(Z)‖ + 1 for the input vector Z given as a sequence of floats (spec §4)."""
+    """Ψ(Z) = ‖φ(Z)‖ + 1 for the input vector Z given as a sequence of floats (docs/controller.md §2)."""
     s1 = 0.0
     s2 = 0.0
     for z in z_values:
@@ -120,5 +120,5 @@ def psi(z_values: Sequence[float], basis: RbfBasis = PAPER_RBF) -> float:
 
 
 def psi2(z0: float, z1: float, basis: RbfBasis = PAPER_RBF) -> float:
-    """Ψ of the 2-vector (z0, z1), e.g. Ψ_{i,q2} = Ψ([x_{i,q1}, x_{i,q2}]) (spec §4)."""
+    """Ψ of the 2-vector (z0, z1), e.g. Ψ_{i,q2} = Ψ([x_{i,q1}, x_{i,q2}]) (docs/controller.md §2)."""
     return psi_from_sums(basis, 2, z0 + z1, z0 * z0 + z1 * z1)

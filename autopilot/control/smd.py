@@ -1,15 +1,15 @@
 """Levant's first-order sliding-mode differentiator (SMD), paper eqs. (5), (12), (34);
-controller-spec §2.5.
+docs/controller.md §3.1.
 
 Continuous form, input α(t), output η ≈ α̇:
     η     = ζ1 − ε0·|ζ0 − α|^{1/2}·sign(ζ0 − α)
     dζ0/dt = η
     dζ1/dt = −ε1·sign(ζ1 − η) = −ε1·sign(ζ0 − α)        (the two signs agree when ε0 > 0)
-Initialisation (spec §2.5, not in the paper): ζ0(0) = α(0), ζ1(0) = 0.
-Discrete form at step dt (spec §2.5): compute η with the current α, then
+Initialisation (docs/controller.md §3.1, not in the paper): ζ0(0) = α(0), ζ1(0) = 0.
+Discrete form at step dt (docs/controller.md §3.1): compute η with the current α, then
     ζ0 += dt·η ;  ζ1 += −dt·ε1·sign(ζ0_old − α).
 Exact differentiation needs ε1 > sup|α̈| and ε0 ≈ 1.5·√ε1; below that (e.g. the paper's
-ε = 0.2) ζ1 is slope-limited to ±ε1 and the estimate lags (spec §8).
+ε = 0.2) ζ1 is slope-limited to ±ε1 and the estimate lags (docs/controller.md §3.1, §14.3).
 
 Interface shared with ``dsc.py`` so a loop can switch estimators:
     init(params, value) -> state ;  step(params, state, value, dt_s) -> (rate, new_state)
@@ -27,7 +27,7 @@ class SmdParams:
 
     eps0: ε0 [unit^{1/2}/s] (η = ζ1 − ε0·|ζ0 − α|^{1/2}·sign(ζ0 − α))
     eps1: ε1 [unit/s²], slope limit of ζ1; must exceed sup|α̈| for exact differentiation
-    Defaults: the paper's 0.2, 0.2 (spec §5.1).
+    Defaults: the paper's 0.2, 0.2 (docs/controller.md §13.3).
     """
 
     eps0: float = 0.2
@@ -40,7 +40,7 @@ class SmdState(NamedTuple):
 
 
 def smd_init(params: SmdParams, value: float) -> SmdState:
-    """ζ0(0) = α(0), ζ1(0) = 0 (spec §2.5)."""
+    """ζ0(0) = α(0), ζ1(0) = 0 (docs/controller.md §3.1)."""
     return SmdState(value, 0.0)
 
 
@@ -55,7 +55,7 @@ def smd_output(params: SmdParams, state: SmdState, value: float) -> float:
 
 
 def smd_advance(params: SmdParams, state: SmdState, value: float, eta: float, dt_s: float) -> SmdState:
-    """Forward-Euler update with this sample's α = value and η (spec §2.5 discrete form)."""
+    """Forward-Euler update with this sample's α = value and η (docs/controller.md §3.1 discrete form)."""
     e = state.zeta0 - value
     z1 = state.zeta1
     if e > 0.0:

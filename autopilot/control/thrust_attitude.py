@@ -1,6 +1,6 @@
-"""Position-channel forces -> collective thrust and attitude reference (controller-spec §3.6, eq. 25).
+"""Position-channel forces -> collective thrust and attitude reference (docs/controller.md §9, eq. 25).
 
-Frame: world W, z up (controller-spec §1.1). Inputs are the position-channel forces of eq. (24)
+Frame: world W, z up (docs/controller.md §1.1). Inputs are the position-channel forces of eq. (24)
 
     u1 = (cψ sθ cφ + sψ sφ) U1,   u2 = (sψ sθ cφ − cψ sφ) U1,   u3 = (cθ cφ) U1 − m g     [N]
 
@@ -11,7 +11,7 @@ and eq. (25) inverts them for (U1, φ_d, θ_d) given ψ_d:
     θ_d = arctan((u1 cosψ_d + u2 sinψ_d) / (u3 + m g))
 
 Limits (all off by default, which reproduces the paper literally, including its arctan
-flip when u3 + m g < 0, controller-spec §3.6 / §10 item 10):
+flip when u3 + m g < 0, docs/controller.md §9, §15 item 9):
 
 * vertical floor ``floor_frac`` = ε > 0: u3 + m g ≥ ε·m g (keeps the thrust pointing up).
 * tilt limit ``tilt_max_rad`` > 0, mode ``"box"`` or ``"cone"``:

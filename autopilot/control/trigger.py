@@ -1,18 +1,18 @@
 """Event-triggered actuator update: paper eq. (13) and the comparison rules of Table 1;
-controller-spec §2.8, §7.
+docs/controller.md §6.
 
 The actuator holds ϑ = ω(t_h) until the measurement error e = ω − ϑ (checked once per
 controller sample) reaches the strategy's threshold:
 
-| strategy    | update when                                              | spec |
+| strategy    | update when                                              | docs |
 |-------------|----------------------------------------------------------|------|
-| "fixed"     | |e| ≥ m_fix                                              | §7   |
-| "switching" | |ϑ| < D: |e| ≥ λ|ϑ| + μ ;  |ϑ| ≥ D: |e| ≥ m_sw           | §7   |
-| "relative"  | |e| ≥ λ|ϑ| + μ    (eq. 13, the paper's rule)             | §2.8 |
+| "fixed"     | |e| ≥ m_fix                                              | §6   |
+| "switching" | |ϑ| < D: |e| ≥ λ|ϑ| + μ ;  |ϑ| ≥ D: |e| ≥ m_sw           | §6.1 |
+| "relative"  | |e| ≥ λ|ϑ| + μ    (eq. 13, the paper's rule)             | §6.1 |
 
 The first sample is always an event. Between events |ω − ϑ| < threshold(ϑ) at every checked
 sample, which is eq. (14): ϑ = (ω − k2 μ)/(1 + k1 λ), |k1|, |k2| ≤ 1 for the relative rule.
-Defaults of the extras (spec §5.2, §7): m_fix = μ, D = 1, m_sw = λ·D + μ.
+Defaults of the extras (docs/controller.md §6.2): m_fix = μ, D = 1, m_sw = λ·D + μ.
 """
 from __future__ import annotations
 

@@ -1,22 +1,22 @@
 """One vehicle's complete controller: outer BLF position loop -> eq. (25) -> generalised
 attitude consensus -> event-triggered actuator update -> actuator values (pure).
 
-Per tick k (controller-spec §2.10, §3, §9), with the vehicle's own reference
-p_{i,d}(t) = y_d(t) + delta_i (§9 item 1):
+Per tick k (docs/controller.md §5.5, §8, §12), with the vehicle's own reference
+p_{i,d}(t) = y_d(t) + delta_i (§12.1):
 
   outer loop (every ``rates.outer_divisor`` ticks):
       per axis n: u_n = blf_step(...)                           eqs. (26)-(36)
       (U1, phi_d, theta_d) = eq. (25)(u1, u2, u3, psi_d)        y_{i,0} = (phi_d, theta_d, psi_d)
   inner loop (every ``rates.inner_divisor`` ticks), per channel q:
       e_{i,q}  = y_{i,q} - y_{i,0,q}                             own attitude tracking error
-      z_{i,q1} = sum_m a_im (e_{i,q} - e_{m,q}) + b_i e_{i,q}    §9 item 2 (= eq. 7 if all y_{i,0} agree)
+      z_{i,q1} = sum_m a_im (e_{i,q} - e_{m,q}) + b_i e_{i,q}    §5.1 (= eq. 7 if all y_{i,0} agree)
       omega    = attitude_channel_step(...)                     eqs. (10)-(15), (19)
       theta    = trigger(omega)                                 eq. (13), Table 1 strategies
-      commit (aux system with the held / applied value)         §2.9, §1.6
+      commit (aux system with the held / applied value)         §4, §10.2
   actuators:
       decoupled ("channel" plant): (u1, u2, u3) [N], then the held (theta_roll, theta_pitch,
                  theta_yaw) [rad/s^2]; the plant saturates them at u_N (eq. 6).
-      cascade ("rotor" plant): (U1, J sat(theta)) -> mixer (§1.6) -> six rotor commands in
+      cascade ("rotor" plant): (U1, J sat(theta)) -> mixer (§10.2) -> six rotor commands in
                  [0, 1]; the mixer's applied wrench is fed back to the auxiliary system.
 
 Neighbour data: ``neighbours[j]`` is the latest ``NeighbourState`` received from in-neighbour
@@ -25,7 +25,7 @@ the vehicle's own values (e_m = e_i, y_m = y_i), so its edge contributes nothing
 first message (the delivery rule of the runner and the SITL: data published at tick k is used
 from tick k+1).
 
-Frames: world W z-up, body FLU (controller-spec §1.1); x_{i,q2} is the body rate (§5.2 choice).
+Frames: world W z-up, body FLU (docs/controller.md §1.1); x_{i,q2} is the body rate (§13.2 choice).
 """
 from __future__ import annotations
 
@@ -54,13 +54,13 @@ MODES = ("decoupled", "cascade")
 
 
 class NeighbourState(NamedTuple):
-    """What a vehicle broadcasts to its out-neighbours (spec §9 item 2).
+    """What a vehicle broadcasts to its out-neighbours (docs/controller.md §5.1).
 
     sysid:     sender's MAVLink system id
     seq:       sender's publication counter (1 = first message)
     time_us:   sender's sim time at publication [us]
     error_rad: e_m = y_m - y_{m,0}, its attitude tracking error per channel [rad]
-    angle_rad: y_m, its attitude angles (input of Psi_{i,q1}, spec §4) [rad]
+    angle_rad: y_m, its attitude angles (input of Psi_{i,q1}, docs/controller.md §2) [rad]
     """
 
     sysid: int
@@ -267,7 +267,7 @@ def vehicle_step(cfg: VehicleControllerConfig, st: VehicleControllerState, meas:
     # to z1 and stands in with y_i in Psi1 (module docstring)
     heard = [(a, nb.error_rad, nb.angle_rad) if nb is not None else None for a, nb in zip(weights, neighbours)]
     with_ref = b_i > 0.0
-    n_psi = 1 + len(heard) + with_ref  # |Z_{i,q1}| (spec §4)
+    n_psi = 1 + len(heard) + with_ref  # |Z_{i,q1}| (docs/controller.md §2)
     held = [0.0, 0.0, 0.0]
     fired = [False, False, False]
     pendings = [None, None, None]
@@ -276,7 +276,7 @@ def vehicle_step(cfg: VehicleControllerConfig, st: VehicleControllerState, meas:
         e_i = e_own[q]
         y_i = y[q]
         z1 = b_i * e_i
-        # Psi1 = Psi(Z), Z = [y_i, y_m per in-neighbour, y_{i,0} if b_i > 0] (spec §4), from the sums
+        # Psi1 = Psi(Z), Z = [y_i, y_m per in-neighbour, y_{i,0} if b_i > 0] (docs/controller.md §2), from the sums
         # S1 = sum Z, S2 = sum Z^2 accumulated in the order of rbf.psi (bit-identical to psi(Z))
         s1 = y_i
         s2 = y_i * y_i
@@ -308,7 +308,7 @@ def vehicle_step(cfg: VehicleControllerConfig, st: VehicleControllerState, meas:
         mo = mix(cfg.mixer, outer.thrust_n, J[0] * sat(held[0], ap[0].u_n), J[1] * sat(held[1], ap[1].u_n),
                  J[2] * sat(held[2], ap[2].u_n))
         actuators = mo.command
-        # §1.6: the aux system sees the applied channel input when rotor limits bind.
+        # §10.2: the aux system sees the applied channel input when rotor limits bind.
         applied = [held[q] if abs(mo.applied[q + 1] - J[q] * sat(held[q], ap[q].u_n)) <= 1e-12 * (1.0 + abs(held[q]))
                    else mo.applied[q + 1] / J[q] for q in range(3)]
     attitude = (attitude_channel_commit(att_p[0], pendings[0], applied[0], dt_in),
