@@ -1,7 +1,7 @@
 """Flight plans: a mission flown as a sequence of smooth reference segments (pure).
 
-The barrier controller (controller-spec §3.3) needs a smooth reference y_d with its rate and
-acceleration (ẏ_d, ÿ_d fed forward, §9 design rule) and margins k_a, k_b > 0 with their rates
+The barrier controller (docs/controller.md §8.2) needs a smooth reference y_d with its rate and
+acceleration (ẏ_d, ÿ_d fed forward, §8.5) and margins k_a, k_b > 0 with their rates
 (k̇ enter c̄ of eq. 31). A flight (take-off, transit, the helix, landing) is therefore a plan of
 segments that join C2: position, velocity and acceleration are continuous at every junction.
 

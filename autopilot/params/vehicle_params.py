@@ -1,6 +1,6 @@
 """Controller parameters: the table (``autopilot/params/params.yaml``), presets
 (``autopilot/params/presets/<name>.yaml``) and the frozen dataclasses the core uses
-(controller-spec §5; STYLE.md §4 "parameters are data with metadata").
+(docs/controller.md §13): parameters are data with metadata.
 
 Loading happens once, at start-up: ``load_params(preset, instance, overrides)`` merges
 table defaults < preset ``common`` < preset ``instances[instance]`` < overrides, validates
@@ -13,7 +13,7 @@ The flat view (``param_table``) and ``with_param`` serve the MAVLink parameter p
 are param_ids (≤ 16 chars), values are floats (sent as REAL32), and a PARAM_SET is
 bounds-checked and rebuilds the dataclasses exactly as the loader does.
 
-Derived values (spec §2.7, §7): μ̄ = TRIG_MUBAR_K·μ/(1 − λ), m_fix = TRIG_MFIX_K·μ,
+Derived values (docs/controller.md §5.4, §6): μ̄ = TRIG_MUBAR_K·μ/(1 − λ), m_fix = TRIG_MFIX_K·μ,
 m_sw = TRIG_MSW_K·(λ·D + μ).
 """
 from __future__ import annotations
@@ -204,7 +204,7 @@ def _build(v: dict[str, float], src: str, instance: int) -> ControllerParams:
     """Frozen dataclasses from a complete, bounds-checked flat mapping (+ cross-checks)."""
     n_nodes = int(v["RBF_NODES"])
     if n_nodes % 2 == 0:
-        raise ConfigError(f"{src}: RBF_NODES: {n_nodes} must be odd (0 is a centre, spec §4)")
+        raise ConfigError(f"{src}: RBF_NODES: {n_nodes} must be odd (0 is a centre, docs/controller.md §2)")
     inner, outer = int(v["RATE_INNER_DIV"]), int(v["RATE_OUTER_DIV"])
     if outer % inner:
         raise ConfigError(f"{src}: RATE_OUTER_DIV: {outer} ticks is not a multiple of RATE_INNER_DIV = {inner}"

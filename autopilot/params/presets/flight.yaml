@@ -10,7 +10,7 @@ common:
   VEH_JY: 0.0271
   VEH_JZ: 0.0500
   VEH_GRAV: 9.81
-  # attitude: time-scale separation (spec §9 design rule), roll/pitch fast, yaw slow
+  # attitude: time-scale separation (docs/controller.md §8.6), roll/pitch fast, yaw slow
   ATT_C1_R: 15.0
   ATT_C1_P: 15.0
   ATT_C1_Y: 4.0
@@ -50,7 +50,7 @@ common:
   ATT_E1_R: 0.2
   ATT_E1_P: 0.2
   ATT_E1_Y: 0.2
-  # u_N per channel <= max torque / J at hover (spec §1.6): roll 3.6 N m / 0.0271 = 133,
+  # u_N per channel <= max torque / J at hover (docs/controller.md §10.3): roll 3.6 N m / 0.0271 = 133,
   # pitch 3.1 / 0.0271 = 115, yaw 0.31 / 0.05 = 6.2 rad/s^2
   ATT_UN_R: 100.0
   ATT_UN_P: 100.0

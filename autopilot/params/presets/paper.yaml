@@ -1,5 +1,5 @@
-# The paper's complete controller set (Cao et al. 2021, Section 4; controller-spec §5.1),
-# with the spec's choices (§5.2) where the text is garbled or silent.
+# The paper's complete controller set (Cao et al. 2021, Section 4; docs/controller.md §13.3),
+# with the choices of §13.2 where the text is garbled or silent.
 # `common` applies to every vehicle; `instances[i]` to vehicle instance i (MAVLink sysid i+1)
 # and overrides `common`. A vehicle whose instance has no entry is refused: the paper flies
 # exactly 4 followers, and inventing gains for a fifth would be a silent guess. Any parameter
@@ -25,7 +25,7 @@ common:
   ATT_SB_R: 20.0
   ATT_SB_P: 20.0
   ATT_SB_Y: 20.0
-  ATT_W1_R: 0.1        # spec §5.2: varpi rendered as omega in the text
+  ATT_W1_R: 0.1        # docs/controller.md §13.2: varpi rendered as omega in the text
   ATT_W1_P: 0.1
   ATT_W1_Y: 0.1
   ATT_W2_R: 0.1
@@ -41,7 +41,7 @@ common:
   ATT_UN_P: 40.0
   ATT_UN_Y: 40.0
   ATT_FF_EN: 0
-  # trigger (relative threshold, eq. 13); mubar = 1.2 mu/(1 - lambda) (spec §2.7 choice)
+  # trigger (relative threshold, eq. 13); mubar = 1.2 mu/(1 - lambda) (docs/controller.md §5.4 choice)
   TRIG_STRATEGY: 2
   TRIG_MUBAR_K: 1.2
   TRIG_MFIX_K: 1.0
@@ -89,7 +89,7 @@ common:
   POS_DSC_TAU: 0.05
   POS_DSC_S2: 0
   POS_FF_EN: 0
-  # RBF: 7 nodes on [-2, 2], width 2, exponent /w^2 (spec §4)
+  # RBF: 7 nodes on [-2, 2], width 2, exponent /w^2 (docs/controller.md §2)
   RBF_NODES: 7
   RBF_CMAX: 2.0
   RBF_WIDTH: 2.0
@@ -101,7 +101,7 @@ common:
   LIM_THR_MAX_N: 0.0
   RATE_INNER_DIV: 1
   RATE_OUTER_DIV: 1
-  # the paper's vehicle: m = 2 kg, J = diag(1.2416, 1.2416, 2.4832) kg m^2, g = 9.81 (§5.2)
+  # the paper's vehicle: m = 2 kg, J = diag(1.2416, 1.2416, 2.4832) kg m^2, g = 9.81 (§13.2)
   VEH_MASS_KG: 2.0
   VEH_JX: 1.2416
   VEH_JY: 1.2416
