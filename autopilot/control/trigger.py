@@ -6,7 +6,7 @@ controller sample) reaches the strategy's threshold:
 
 | strategy    | update when                                              | docs |
 |-------------|----------------------------------------------------------|------|
-| "fixed"     | |e| ≥ m_fix                                              | §6   |
+| "fixed"     | |e| ≥ m_fix                                              | §6.1 |
 | "switching" | |ϑ| < D: |e| ≥ λ|ϑ| + μ ;  |ϑ| ≥ D: |e| ≥ m_sw           | §6.1 |
 | "relative"  | |e| ≥ λ|ϑ| + μ    (eq. 13, the paper's rule)             | §6.1 |
 
