@@ -12,7 +12,7 @@ Per lockstep tick (read -> compute -> write):
 Neighbour loss (liveliness DELETE, or a wait that ends in NeighbourLost): the vehicle removes
 that in-neighbour's edge from its own consensus (its weight leaves z1 and d̄_i) and says so on
 stderr. If the remaining graph gives it no path to the leader, it sets its leader gain to 1 —
-it then tracks its own reference directly (controller-spec §9 item 5) — and reports that.
+it then tracks its own reference directly (docs/controller.md §11) — and reports that.
 Loss handling is driven by wall-clock liveliness, so a run with a loss is not reproducible
 tick for tick; a run without one is. With a ground link the loss is also announced (STATUSTEXT).
 

@@ -26,7 +26,7 @@ from contracts.scenario import FlightConfig, Scenario
 
 
 def airframe_mixer(af: Airframe) -> Mixer:
-    """The controller's mixer from the airframe's rotor table (controller-spec §1.5)."""
+    """The controller's mixer from the airframe's rotor table (docs/controller.md §10.1)."""
     return build_mixer([math.radians(r.azimuth_deg) for r in af.rotors], [r.arm_m for r in af.rotors],
                        [float(r.spin) for r in af.rotors], af.lift_constant_n_per_radps2,
                        af.drag_torque_constant_nm_per_radps2, af.rotor_speed_min_radps,

@@ -1,4 +1,5 @@
-"""hexafleet contracts: what two sides share, at the bottom of the house (DESIGN.md "Layout").
+"""hexafleet contracts: what two sides share, at the bottom of the house
+(every package may import it, it imports none of them: tests/layers/test_layers.py).
 
 Simulator <-> autopilot (the lockstep link, ``LOCKSTEP.md``): ``lockstep_codec`` (every field,
 and the one place where W/FLU <-> NED/FRD happens), ``mavlink_frame`` (framing), ``fleet_state``

@@ -1,10 +1,10 @@
 """Airframes as tables (ArduPilot ``SIM_Frame`` style): mass, inertia and a rotor list.
 
 Everything the plants and the mixer need is derived from the rotor table, never from
-branches on a frame name (STYLE.md §5). Frames: body B is FLU (x forward, y left, z up),
-controller-spec §1.1. Rotor r sits at ``(L cos β_r, L sin β_r, 0)`` in B.
+branches on a frame name. Frames: body B is FLU (x forward, y left, z up),
+docs/controller.md §1.1. Rotor r sits at ``(L cos β_r, L sin β_r, 0)`` in B.
 
-Sign conventions (controller-spec §1.5):
+Sign conventions (docs/controller.md §10.1):
   * thrust of rotor r: ``F_r = b Ω_r²`` along +z_B;
   * roll torque  ``U2 = Σ y_r F_r``, pitch torque ``U3 = −Σ x_r F_r``;
   * yaw torque   ``U4 = Σ spin_r υ Ω_r²`` with ``spin = +1`` for a rotor turning clockwise
@@ -100,7 +100,7 @@ class Airframe:
 
     def mixing_matrix(self) -> np.ndarray:
         """(4, n_rotors) map from squared rotor speeds w = Ω² [rad²/s²] to the wrench
-        U = (U1 [N], U2, U3, U4 [N·m]) of controller-spec §1.5, built from the rotor table."""
+        U = (U1 [N], U2, U3, U4 [N·m]) of docs/controller.md §10.1, built from the rotor table."""
         b = self.lift_constant_n_per_radps2
         ups = self.drag_torque_constant_nm_per_radps2
         xy = self.rotor_positions_b_m()
@@ -112,7 +112,7 @@ class Airframe:
         ])
 
     def mixing_pinv(self) -> np.ndarray:
-        """(n_rotors, 4) minimum-norm right inverse of ``mixing_matrix`` (spec §1.6)."""
+        """(n_rotors, 4) minimum-norm right inverse of ``mixing_matrix`` (docs/controller.md §10.2)."""
         return np.linalg.pinv(self.mixing_matrix())
 
     def max_thrust_n(self) -> float:

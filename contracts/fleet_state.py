@@ -1,6 +1,6 @@
 """Typed fleet state: what the plants produce, the lockstep codec carries and the controllers read.
 
-Frames (the paper's, controller-spec §1.1):
+Frames (the paper's, docs/controller.md §1.1):
   * world frame ``W``: x, y horizontal, z **up** (gravity is -g e3);
   * body frame ``B``: x forward, y left, z up (FLU), origin at the centre of mass.
 Euler angles are Z-Y-X: ``R = Rz(yaw) Ry(pitch) Rx(roll)`` maps body to world.

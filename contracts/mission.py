@@ -1,15 +1,15 @@
 """Mission data: the helix reference and the time-varying constraint envelope (pure data + math).
 
-Frames: world W, z up (controller-spec §1.1). Mission time ``t`` [s] is measured from the
+Frames: world W, z up (docs/controller.md §1.1). Mission time ``t`` [s] is measured from the
 start of the helix item; every expression below is a function of that time only.
 
-The helix of the paper (controller-spec §5.1) is
+The helix of the paper (docs/controller.md §14.1) is
     x_d = cx + r sin(w t + phase),  y_d = cy + r cos(w t + phase),  z_d = cz + v_z t,
     yaw_d = A_yaw sin(w_yaw t)
-and each vehicle flies it about its own offset ``delta_i`` (controller-spec §9 item 1).
+and each vehicle flies it about its own offset ``delta_i`` (docs/controller.md §12.1).
 
 An envelope bound is a sum of terms of ``t``:  c0 + c1 t + sum_k A_k sin(w_k t + p_k).
-This covers the paper's forms (§5.4): x in (0.4 sin t - 0.5, 0.6 + 0.1 cos t), z in
+This covers the paper's forms (§14.1): x in (0.4 sin t - 0.5, 0.6 + 0.1 cos t), z in
 (0.5 t - 0.8, 0.5 t + 0.8). Bounds are absolute positions in W relative to the vehicle's
 offset, so an offset shifts the reference and its envelope together.
 """
@@ -69,7 +69,7 @@ class AxisEnvelope:
 
 @dataclass(frozen=True)
 class Helix:
-    """The paper's helix reference (controller-spec §5.1), parametrised."""
+    """The paper's helix reference (docs/controller.md §14.1), parametrised."""
 
     centre_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
     radius_m: float = 0.5
@@ -155,7 +155,7 @@ class Mission:
         return out
 
     def margins(self, axis: int, t_s: float) -> tuple[float, float, float, float]:
-        """(k_a, k_b, dk_a/dt, dk_b/dt) [m, m/s] of controller-spec §3.2 on ``axis``.
+        """(k_a, k_b, dk_a/dt, dk_b/dt) [m, m/s] of docs/controller.md §8.1 on ``axis``.
 
         k_a = y_d - lower (room below the reference), k_b = upper - y_d (room above).
         Offsets cancel: both the reference and the bounds move with the vehicle's offset.

@@ -1,6 +1,6 @@
 """Semantic checks of a mission before it may be flown (pure).
 
-The barrier-Lyapunov position loop (controller-spec §3.2-§3.3, Assumption 3) needs, over the
+The barrier-Lyapunov position loop (docs/controller.md §8.1-§8.2, Assumption 3) needs, over the
 whole horizon, a finite envelope with lower < upper and the reference strictly inside it
 (k_a > 0, k_b > 0). The same checks serve the mission-file loader and the MAVLink mission
 validator, which map each problem to a MISSION_ACK code.

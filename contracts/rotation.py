@@ -1,4 +1,4 @@
-"""Attitude conventions: the one documented place (controller-spec §1.1).
+"""Attitude conventions: the one documented place (docs/controller.md §1.1).
 
 Frames
   * ``W`` (world): x, y horizontal, z **up**; gravity is −g e3. ``B`` (body): FLU, x forward,
@@ -30,7 +30,7 @@ FLIP = np.diag([1.0, -1.0, -1.0])  # F: W <-> NED and FLU <-> FRD
 
 
 def euler_to_rotmat(euler_rad: np.ndarray) -> np.ndarray:
-    """(…, 3) roll, pitch, yaw [rad] -> (…, 3, 3) R = Rz Ry Rx, body -> world (spec §1.1)."""
+    """(…, 3) roll, pitch, yaw [rad] -> (…, 3, 3) R = Rz Ry Rx, body -> world (docs/controller.md §1.1)."""
     e = np.asarray(euler_rad, dtype=float)
     cf, sf = np.cos(e[..., 0]), np.sin(e[..., 0])
     ct, st = np.cos(e[..., 1]), np.sin(e[..., 1])
@@ -123,7 +123,7 @@ def rotmat_to_quat(r: np.ndarray) -> np.ndarray:
 
 
 def euler_rate_matrix(euler_rad: np.ndarray) -> np.ndarray:
-    """(…, 3) Euler angles -> (…, 3, 3) T(Θ) with Θ̇ = T(Θ)·ω_b (spec §1.1).
+    """(…, 3) Euler angles -> (…, 3, 3) T(Θ) with Θ̇ = T(Θ)·ω_b (docs/controller.md §1.1).
     Singular at |pitch| = π/2 (Assumption |φ|, |θ| < π/2)."""
     e = np.asarray(euler_rad, dtype=float)
     cf, sf = np.cos(e[..., 0]), np.sin(e[..., 0])

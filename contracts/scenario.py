@@ -5,11 +5,11 @@ SITL launcher.
 Every key is checked: an unknown key, a wrong type or a non-physical value raises
 ``ConfigError`` naming the file, the key and the reason.
 
-Schema (units in the key names; frames: world z up, controller-spec §1.1)::
+Schema (units in the key names; frames: world z up, docs/controller.md §1.1)::
 
     name: paper-decoupled
     mission: ../plans/paper_helix.yaml   # path relative to the scenario file
-    mode: decoupled                 # decoupled | cascade   (controller-spec §3.6, §9)
+    mode: decoupled                 # decoupled | cascade   (docs/controller.md §12)
     duration_s: 30.0                # mission time flown; default: the helix duration
     dt_s: 0.001                     # physics step
     exchange_dt_s: 0.001            # lockstep exchange period: a whole multiple of dt_s, default dt_s;
@@ -19,8 +19,8 @@ Schema (units in the key names; frames: world z up, controller-spec §1.1)::
     plant:
       kind: paper                   # paper (decoupled channels, eqs. 6/24) | rigid (eq. 1)
       airframe: paper               # built-in airframe name or a YAML path
-      paper_disturbances: true      # g_n1, g_n2, f_iq1 of §5.1 (paper plant only)
-      z_disturbance_scale: 0.1      # controller-spec §3.6 choice for g_32
+      paper_disturbances: true      # g_n1, g_n2, f_iq1 of docs/controller.md §1.3 (paper plant only)
+      z_disturbance_scale: 0.1      # docs/controller.md §15 item 9: scale of g_32
     wind: {mean_w_mps: [0, 0, 0], gust_std_mps: 0.0, gust_time_constant_s: 2.0}
     noise: {position_std_m: 0.0, velocity_std_mps: 0.0, angle_std_rad: 0.0, rate_std_rps: 0.0}
     graph:
@@ -302,7 +302,7 @@ def parse_scenario(data: dict, path: str = "<scenario>") -> Scenario:
                          if v.get("battery") is not None else BatteryOverride())
         e = _vec3(f"{f}: vehicles[{k}].euler_rad", v.get("euler_rad", [0, 0, 0]))
         if abs(e[0]) >= math.pi / 2 or abs(e[1]) >= math.pi / 2:
-            raise ConfigError(f"{f}: vehicles[{k}].euler_rad: |roll| and |pitch| must be < pi/2 (Assumption of §1.1)")
+            raise ConfigError(f"{f}: vehicles[{k}].euler_rad: |roll| and |pitch| must be < pi/2 (Assumption 1 of the paper, docs/controller.md §1.1)")
         spawns.append(Spawn(position_m=_vec3(f"{f}: vehicles[{k}].position_m", v.get("position_m", [0, 0, 0])),
                             euler_rad=e))
     nv = len(spawns)

@@ -12,7 +12,7 @@ Wire layout, version 1 (72 bytes, ``struct`` format ``<4sHHQQ6d``, no padding):
       24    24  error_rad   3 x f64  e_m = y_m - y_{m,0} per channel (roll, pitch, yaw) [rad]
       48    24  angle_rad   3 x f64  y_m, the sender's attitude angles [rad]
 
-float64 so the receiver gets the sender's values bit for bit (controller-spec §9 item 2: the
+float64 so the receiver gets the sender's values bit for bit (docs/controller.md §5.1: the
 consensus error uses e_m and y_m directly). The size is fixed: any other length, another magic
 or version, an out-of-range id or counter, or a non-finite value is rejected with
 ``NeighbourMessageError``; the encoder refuses the same values, so nothing invalid is sent.

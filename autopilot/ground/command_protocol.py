@@ -1,4 +1,4 @@
-"""COMMAND_LONG / COMMAND_INT -> COMMAND_ACK, sans-I/O (PROTOCOLS.md "Commands").
+"""COMMAND_LONG / COMMAND_INT -> COMMAND_ACK, sans-I/O (docs/protocols.md §4).
 
 Design rules:
 1. The machine decides and acknowledges; it never acts. Accepted actions come out as events

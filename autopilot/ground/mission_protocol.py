@@ -1,4 +1,4 @@
-"""Vehicle side of the MAVLink mission protocol, sans-I/O (PROTOCOLS.md "Missions").
+"""Vehicle side of the MAVLink mission protocol, sans-I/O (docs/protocols.md §5).
 
 Design rules (after h11's state module):
 1. One upload at a time, in one of two states: IDLE or RECEIVING. Every (state, message) pair

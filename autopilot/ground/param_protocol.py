@@ -1,4 +1,4 @@
-"""Vehicle side of the MAVLink parameter protocol, sans-I/O (PROTOCOLS.md "Identity").
+"""Vehicle side of the MAVLink parameter protocol, sans-I/O (docs/protocols.md §6).
 
 Design rules: stateless between messages (the table is the state); every reaction in
 ``_TRANSITIONS``; all values REAL32 (MAVSDK decodes INT types bytewise for non-ArduPilot

@@ -1,5 +1,5 @@
 # A realistic 2 kg, ~550 mm hexarotor (F550 / DJI-class frame) for the rigid plant.
-# Same rotor numbering and spin pattern as the paper (controller-spec §1.5).
+# Same rotor numbering and spin pattern as the paper (docs/controller.md §10.1).
 #
 # Sources and scaling:
 #  * Inertia: PX4's Gazebo "x500_base" model (PX4-gazebo-models, models/x500_base/model.sdf):
@@ -21,7 +21,7 @@
 #    (D = diag(d)·Θ̇, eq. 1), unlike the paper's +0.1. Order-of-magnitude estimate, not identified.
 # Authority at hover (all rotors at Ω_h = 707 rad/s, ±Δw = 5e5): roll torque ≈ 3.6 N·m (≈ 130
 # rad/s², pitch ≈ 115) so u_N = 40 rad/s² is reachable; yaw torque is only ≈ ±0.31 N·m (≈ 6 rad/s²):
-# on a real hexa the rotor limits bind on yaw long before u_N (spec §1.6).
+# on a real hexa the rotor limits bind on yaw long before u_N (docs/controller.md §10.3).
 name: hexa_2kg
 mass_kg: 2.0
 inertia_kgm2: [0.0271, 0.0271, 0.0500]

@@ -1,10 +1,10 @@
 """The one import of pymavlink's MAVLink 2 ``common`` dialect for the ground link (pure).
 
 pymavlink needs ``MAVLINK20=1`` in the environment before import for MAVLink 2 framing and the
-``mission_type`` extension fields (PROTOCOLS.md, last bullet). Every ground-link module imports
+``mission_type`` extension fields (docs/protocols.md §2). Every ground-link module imports
 ``mavlink2`` from here so that the variable is always set first.
 
-Addressing rules (PROTOCOLS.md "What real clients do"): replies go to the requester's
+Addressing rules (docs/protocols.md §2): replies go to the requester's
 system/component; a vehicle accepts ``target_system`` equal to its own id (0 = broadcast is
 accepted too) and ``target_component`` 0 or its own component id (1 = autopilot).
 """

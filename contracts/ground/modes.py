@@ -1,7 +1,7 @@
 """Flight modes and the HEARTBEAT fields that announce them (pure).
 
 custom_mode uses PX4's layout, which MAVSDK applies to every non-ArduPilot autopilot
-(PROTOCOLS.md): ``custom_mode = main_mode << 16 | sub_mode << 24``. PX4 main modes: AUTO = 4;
+(docs/protocols.md §3): ``custom_mode = main_mode << 16 | sub_mode << 24``. PX4 main modes: AUTO = 4;
 AUTO sub modes: READY 1, TAKEOFF 2, LOITER 3, MISSION 4, RTL 5, LAND 6.
 HEARTBEAT: type HEXAROTOR (13), autopilot GENERIC (0); base_mode = CUSTOM_MODE_ENABLED, plus
 SAFETY_ARMED (128) when armed, plus AUTO|GUIDED|STABILIZE for the AUTO modes, as PX4 does.
@@ -66,7 +66,7 @@ def system_status(armed: bool, faulted: bool = False, booting: bool = False) -> 
 
 
 def heartbeat(armed: bool, mode: FlightMode, faulted: bool = False, booting: bool = False) -> Message:
-    """The vehicle's 1 Hz HEARTBEAT (PROTOCOLS.md "Identity and connection")."""
+    """The vehicle's 1 Hz HEARTBEAT (docs/protocols.md §3)."""
     return mavlink2.MAVLink_heartbeat_message(mavlink2.MAV_TYPE_HEXAROTOR, mavlink2.MAV_AUTOPILOT_GENERIC,
                                               base_mode(armed, mode), custom_mode(mode),
                                               system_status(armed, faulted, booting), 3)

@@ -1,4 +1,4 @@
-"""How parameters travel on the ground link, for both ends (PROTOCOLS.md "Identity"): ids of at
+"""How parameters travel on the ground link, for both ends (docs/protocols.md §6): ids of at
 most 16 ASCII characters, NUL-padded on the wire; every value REAL32 (MAVSDK decodes INT types
 bytewise for non-ArduPilot autopilots)."""
 from __future__ import annotations
