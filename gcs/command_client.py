@@ -1,4 +1,4 @@
-"""Ground-station side of COMMAND_LONG -> COMMAND_ACK, sans-I/O (PROTOCOLS.md "Commands").
+"""Ground-station side of COMMAND_LONG -> COMMAND_ACK, sans-I/O (docs/protocols.md §4).
 
 Design rules (as gcs/mission_client.py):
 1. One command in flight per client; ``handle(msg, now_s)`` and ``tick(now_s)`` return a Step.

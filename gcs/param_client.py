@@ -1,4 +1,4 @@
-"""Ground-station side of the MAVLink parameter protocol, sans-I/O (PROTOCOLS.md "Identity").
+"""Ground-station side of the MAVLink parameter protocol, sans-I/O (docs/protocols.md §6).
 
 Design rules (as gcs/mission_client.py):
 1. One operation at a time: ``start_list``, ``start_get(name)`` or ``start_set(name, value)``;

@@ -1,6 +1,6 @@
 """The ``.tlog`` format: records of an 8-byte big-endian stamp [us] + one raw MAVLink frame (pure).
 
-PROTOCOLS.md ".tlog": a plain concatenation of records, no file header; pymavlink's
+docs/protocols.md §8: a plain concatenation of records, no file header; pymavlink's
 ``mavutil.mavlink_connection(path)``, MAVProxy's mavlogdump.py and MAVExplorer read it.
 
 Stamps (hexafleet convention, reproducible): ``TLOG_EPOCH_US`` (2026-01-01T00:00:00Z) plus the

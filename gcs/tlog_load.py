@@ -1,6 +1,6 @@
 """Read one vehicle's ``.tlog`` into arrays for the report (shell: pymavlink's reader).
 
-Messages are read with ``mavutil.mavlink_connection(path)`` (PROTOCOLS.md ".tlog"); times are
+Messages are read with ``mavutil.mavlink_connection(path)`` (docs/protocols.md §8); times are
 the vehicle's sim time [s] from each message's own ``time_boot_ms`` (NAMED_VALUE_*, ATTITUDE,
 LOCAL_POSITION_NED). LOCAL_POSITION_NED / ATTITUDE are converted back to the controllers' frame
 W (x North, y West, z Up: W = (n, -e, -d); roll, -pitch, -yaw; GROUND_LINK.md "Telemetry").

@@ -1,6 +1,6 @@
 """Seeded disturbance models: wind gusts on the plant, white noise on the measured state.
 
-Randomness comes only from the ``numpy.random.Generator`` passed in (STYLE.md §8). With every
+Randomness comes only from the ``numpy.random.Generator`` passed in. With every
 standard deviation at zero nothing is drawn and the exact values are returned.
 """
 from __future__ import annotations

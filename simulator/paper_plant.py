@@ -1,21 +1,21 @@
-"""The paper's decoupled channel plant (controller-spec §2.1, §3.1, §5.1, §3.6) for a fleet.
+"""The paper's decoupled channel plant (docs/controller.md §1.3) for a fleet.
 
 Per vehicle, attitude channels q = roll, pitch, yaw (eq. 6):
   ẋ_{q1} = x_{q2} + f_{q1},        f_{q1} = 0.1 sin(x_{q1}) sin(x_{q2})   (if paper_disturbances)
-  ẋ_{q2} = sat_{uN}(u_q) + f_{q2} + d_q,   f_{q2} = 0                       (spec §5.2 choice)
-  d_1 = dφ φ̇/Jx + θ̇ψ̇ (Jy − Jz)/Jx − J_r θ̇ Ω̄/Jx                           (spec §2.1, with /J)
-  d_2 = dθ θ̇/Jy + φ̇ψ̇ (Jz − Jx)/Jy + J_r φ̇ Ω̄/Jy                           (sign of eq. 1, §1.3)
+  ẋ_{q2} = sat_{uN}(u_q) + f_{q2} + d_q,   f_{q2} = 0                       (docs/controller.md §13.2 choice)
+  d_1 = dφ φ̇/Jx + θ̇ψ̇ (Jy − Jz)/Jx − J_r θ̇ Ω̄/Jx                           (docs/controller.md §15 item 2, with /J)
+  d_2 = dθ θ̇/Jy + φ̇ψ̇ (Jz − Jx)/Jy + J_r φ̇ Ω̄/Jy                           (sign of eq. 1, §15 item 1)
   d_3 = dψ ψ̇/Jz + φ̇θ̇ (Jx − Jy)/Jz
 with the Euler rates (φ̇, θ̇, ψ̇) = ẋ_{q1}. Ω̄ = −Σ spin_r Ω_r comes from the mixer: the wrench
 U = (U1, Jx u_φ, Jy u_θ, Jz u_ψ) (saturated u), U1 = sqrt(u1² + u2² + (u3 + m g)²) (eq. 25),
-inverted with the minimum-norm inverse of §1.6, squared speeds clipped at 0 (no upper limit:
+inverted with the minimum-norm inverse of §10.2, squared speeds clipped at 0 (no upper limit:
 the paper has none). Ω̄ is constant over a step (zero-order hold of the inputs).
 
 Position axes n = x, y, z (eq. 24):
   η̇_{n1} = η_{n2} + g_{n1},        g_{n1} = 0.1 sin(η_{n1} η_{n2})        (if paper_disturbances)
   η̇_{n2} = u_n/m + g_{n2} + d_n,   g_{n2} = (η_{n1} + η_{n2}) cos(η_{n1}) (if paper_disturbances)
-  d_n = −k_n (η_{n2} − v_wind,n)/m                                         (spec §3.1 sign choice)
-Following spec §3.6 / §5.1, ``z_disturbance_scale`` multiplies g_{3,2} only (x, y stay
+  d_n = −k_n (η_{n2} − v_wind,n)/m                                         (docs/controller.md §15 item 3)
+Following docs/controller.md §15 item 9, ``z_disturbance_scale`` multiplies g_{3,2} only (x, y stay
 literal; g_{3,1} is unscaled). ``paper_disturbances = False`` removes g and f; the physical
 d_q and d_n stay.
 
@@ -71,7 +71,7 @@ def _deriv(x, u, obar, wind, prm, out):
 
 @numba.njit(cache=True)
 def _gyro_speed_sum(u, pinv, spin, prm):
-    """Ω̄ = −Σ spin_r Ω_r from the min-norm mixer inverse (spec §1.6), Ω_r² clipped at 0."""
+    """Ω̄ = −Σ spin_r Ω_r from the min-norm mixer inverse (docs/controller.md §10.2), Ω_r² clipped at 0."""
     m, g = prm[0], prm[1]
     u1 = math.sqrt(u[0] * u[0] + u[1] * u[1] + (u[2] + m * g) ** 2)
     wr = (u1, prm[2] * u[3], prm[3] * u[4], prm[4] * u[5])
@@ -147,8 +147,8 @@ class PaperFleetPlant:
 
     airframe: supplies m, J, K, d, J_r, the rotor table (for Ω̄) and u_N;
     spawns: initial η1 = position, x_{q1} = Euler angles, all rates zero; dt_s: step [s];
-    paper_disturbances: include g_{n1}, g_{n2}, f_{q1} of §5.1;
-    z_disturbance_scale: factor on g_{3,2} (spec §3.6 default 0.1).
+    paper_disturbances: include g_{n1}, g_{n2}, f_{q1} of §1.3 (the paper's Section 4);
+    z_disturbance_scale: factor on g_{3,2} (docs/controller.md §15 item 9, default 0.1).
     """
 
     actuator_mode: ActuatorMode = "channel"

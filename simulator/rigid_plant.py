@@ -1,7 +1,7 @@
-"""Full six-rotor rigid-body plant, eq. (1) of the paper (controller-spec §1.2, §1.5), for a
+"""Full six-rotor rigid-body plant, eq. (1) of the paper (docs/controller.md §1.2, §10.1), for a
 whole fleet at once.
 
-Model (W z-up, B FLU; controller-spec §1.1), per vehicle:
+Model (W z-up, B FLU; docs/controller.md §1.1), per vehicle:
   ṗ = v
   m v̇ = U1 R e3 − m g e3 − K (v − v_wind)             K = diag(drag_coeff_nspm), in W
   q̇ = ½ q ⊗ (0, ω)                                   attitude as a unit quaternion
@@ -122,7 +122,7 @@ def _deriv(x, om_cmd, wind, mix, spin, prm, out):
     out[7] = 0.5 * (qw * wx + qy * wz - qz * wy)
     out[8] = 0.5 * (qw * wy - qx * wz + qz * wx)
     out[9] = 0.5 * (qw * wz + qx * wy - qy * wx)
-    # Euler rates for D = diag(d)·T(Θ)ω (spec §1.1, §1.2)
+    # Euler rates for D = diag(d)·T(Θ)ω (docs/controller.md §1.1, §1.2)
     roll = math.atan2(2.0 * (qw * qx + qy * qz), 1.0 - 2.0 * (qx * qx + qy * qy))
     sp = 2.0 * (qw * qy - qz * qx)
     sp = min(1.0, max(-1.0, sp))
