@@ -1,4 +1,4 @@
-"""One attitude channel (controller-spec §2.3–§2.10, §9) against hand formulas and physics."""
+"""One attitude channel (docs/controller.md §4, §5) against hand formulas and physics."""
 import math
 
 import numpy as np
@@ -15,7 +15,7 @@ DT = 1e-3
 
 
 def paper_params(c1=6.0, c2=0.4, lam=0.7, mu=0.1, **kw):
-    """UAV2 roll of spec §5.1 by default (c1 = 6, c2 = 0.4, λ = 0.7, μ = 0.1)."""
+    """UAV2 roll of docs/controller.md §13.3 by default (c1 = 6, c2 = 0.4, λ = 0.7, μ = 0.1)."""
     base = dict(c1=c1, c2=c2, r1=0.1, sigma1=100.0, r2=0.1, sigma2=80.0, r_bar=0.01, sigma_bar=20.0,
                 varpi1=0.1, varpi2=0.1, lam=lam, mu_bar=mu_bar_default(mu, lam), eps0=0.2, eps1=0.2, u_n=40.0)
     base.update(kw)
@@ -23,14 +23,14 @@ def paper_params(c1=6.0, c2=0.4, lam=0.7, mu=0.1, **kw):
 
 
 def psi_np(z):
-    """Independent Ψ (spec §4): 7 centres c·1, c ∈ linspace(−2, 2, 7), exp(−‖Z − c1‖²/2²)."""
+    """Independent Ψ (docs/controller.md §2): 7 centres c·1, c ∈ linspace(−2, 2, 7), exp(−‖Z − c1‖²/2²)."""
     z = np.asarray(z, dtype=float)
     phi = np.exp(-np.array([np.sum((z - c) ** 2) for c in np.linspace(-2, 2, 7)]) / 4.0)
     return float(np.sqrt(np.sum(phi ** 2)) + 1.0)
 
 
 def test_mu_bar_choice():
-    assert mu_bar_default(0.1, 0.7) == pytest.approx(0.4)          # spec §2.7: (0.30, 0.40, 0.545, 0.30)
+    assert mu_bar_default(0.1, 0.7) == pytest.approx(0.4)          # docs/controller.md §5.4: (0.30, 0.40, 0.545, 0.30)
     assert mu_bar_default(0.05, 0.8) == pytest.approx(0.30)
     assert mu_bar_default(0.1, 0.78) == pytest.approx(0.5454545, rel=1e-6)
 
@@ -39,14 +39,14 @@ def test_one_sample_against_hand_computation():
     p = paper_params()
     s = AttitudeChannelState(theta1=0.05, theta2=0.02, dhat=0.1, hbar=0.03, zeta0=-0.4, zeta1=0.01,
                              started=True)
-    # UAV2 hears UAV1 only (spec §6): a = 1, b = 0, G = 1; y2 = 0.2, y1 = 0.15
+    # UAV2 hears UAV1 only (docs/controller.md §11): a = 1, b = 0, G = 1; y2 = 0.2, y1 = 0.15
     y, y_m, x2 = 0.2, 0.15, -0.3
     z1 = 1.0 * (y - y_m)
     out = attitude_channel_step(p, s, z1, psi([y, y_m]), y, x2, 1.0, DT)
     commit_theta = 2.5
     new = attitude_channel_commit(p, out.pending, commit_theta, DT)
 
-    # the formulas, written out again (eqs. 10, 12, 7, 19, 15, 11, §2.9)
+    # the formulas, written out again (eqs. 10, 12, 7, 19, 15, 11, §4)
     P1 = psi_np([y, y_m])
     a1 = -(6.0 * z1 + 0.05 * P1 * np.tanh(z1 * P1 / 0.1)) / 1.0 - 0.03
     e = -0.4 - a1
@@ -72,7 +72,7 @@ def test_one_sample_against_hand_computation():
     assert out.omega == pytest.approx(om, rel=1e-12)
     assert out.ref_rate == 0.0
     assert tuple(new) == pytest.approx((th1, th2, dh, hb, z0n, z1n, 0.0, 0.0, True), rel=1e-12, abs=1e-15)
-    # ħ cancels in z2 (spec §2.3): z2 = x2 + (c1 z1 + Θ̂1 Ψ1 T1)/G
+    # ħ cancels in z2 (docs/controller.md §5.1): z2 = x2 + (c1 z1 + Θ̂1 Ψ1 T1)/G
     assert out.z2 == pytest.approx(x2 + (6.0 * z1 + 0.05 * P1 * np.tanh(z1 * P1 / 0.1)), rel=1e-12)
     # pending leaves ħ to commit
     assert out.pending.hbar == 0.03
@@ -132,7 +132,7 @@ def test_closed_loop_double_integrator_converges_with_relative_trigger():
 
 
 def test_leader_rate_lag_and_feedforward():
-    # Spec §2.4: without feed-forward the lag is ≈ |ẏ0|/c1; with it (§9 item 4) it nearly vanishes.
+    # docs/controller.md §5.2: without feed-forward the lag is ≈ |ẏ0|/c1; with it (§5.6) it nearly vanishes.
     ref = lambda t: 0.2 * math.sin(t)                    # |ẏ0| ≤ 0.2 rad/s
     strong = dict(eps0=1.5 * math.sqrt(2.0), eps1=2.0)   # SMD able to follow α̈1
     tp = TriggerParams("relative", 0.8, 0.05)
@@ -161,7 +161,7 @@ def test_generalised_consensus_error_reduces_to_eq7():
         b_i = float(rng.uniform(0, 2) * (rng.uniform() > 0.5))
         y_i, y0 = rng.normal(0, 1, size=2)
         y_m = list(rng.normal(0, 1, size=m))
-        # all references coincide: e = y − y0 (spec §9 item 3)
+        # all references coincide: e = y − y0 (docs/controller.md §5.1)
         z_gen = consensus_error(a_row, b_i, y_i - y0, [v - y0 for v in y_m])
         z_pap = consensus_error_paper(a_row, b_i, y_i, y_m, y0)
         assert z_gen == pytest.approx(z_pap, abs=1e-12)
@@ -172,7 +172,7 @@ def test_generalised_consensus_error_reduces_to_eq7():
 
 
 def test_generalised_error_differs_when_references_differ():
-    # own references differ: the §9 form uses e, not y
+    # own references differ: the §5.1 form uses e, not y
     z = consensus_error([1.0], 1.0, 0.1 - 0.5, [0.2 - 0.0])
     assert z == pytest.approx((-0.4 - 0.2) + (-0.4))
     with pytest.raises(ValueError):

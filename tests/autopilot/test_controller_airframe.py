@@ -29,7 +29,7 @@ def _scenario(tmp_path: Path, controller_airframe: str | None):
 
 
 def _max_thrust_n(airframe_yaml: dict) -> float:
-    """Six rotors at full speed: 6 b Ω_max² (controller-spec §1.5), from the file itself."""
+    """Six rotors at full speed: 6 b Ω_max² (docs/controller.md §10.1), from the file itself."""
     return 6 * airframe_yaml["lift_constant_n_per_radps2"] * airframe_yaml["rotor_speed_max_radps"] ** 2
 
 

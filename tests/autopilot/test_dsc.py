@@ -1,4 +1,4 @@
-"""DSC first-order filter derivative estimate (controller-spec §8)."""
+"""DSC first-order filter derivative estimate (docs/controller.md §3.2)."""
 import math
 
 import numpy as np

@@ -1,5 +1,5 @@
 """The upload/arming check against the sampled design rule (autopilot/control/envelope_feasibility.py),
-re-derived here for the paper's envelope (controller-spec §5.4) with numpy."""
+re-derived here for the paper's envelope (docs/controller.md §14.1) with numpy."""
 import math
 from pathlib import Path
 

@@ -1,4 +1,4 @@
-"""Communication graph (controller-spec §6): matrices, validation, reachability."""
+"""Communication graph (docs/controller.md §11): matrices, validation, reachability."""
 import numpy as np
 import pytest
 

@@ -1,4 +1,4 @@
-"""Mission YAML: the paper's margins (controller-spec §5.1) and one-line errors for bad files."""
+"""Mission YAML: the paper's margins (docs/controller.md §14.1) and one-line errors for bad files."""
 import math
 from pathlib import Path
 

@@ -1,4 +1,4 @@
-"""Mixer (controller-spec §1.5–§1.6) against the spec's matrix, numpy's pinv, and the
+"""Mixer (docs/controller.md §10.1–§10.2) against the matrix written out by hand, numpy's pinv, and the
 desaturation priority."""
 import math
 
@@ -8,7 +8,7 @@ import pytest
 from autopilot.control.mixer import (allocate, build_mixer, mix, omega_bar_from_w, omega_bar_rps,
                                   paper_hexa_mixer)
 
-B, L, UPS = 3e-5, 0.3, 7.5e-7        # spec §5.2 choices: b, L, υ
+B, L, UPS = 3e-5, 0.3, 7.5e-7        # docs/controller.md §13.2 choices: b, L, υ
 OM_MIN, OM_MAX = 50.0, 600.0
 
 

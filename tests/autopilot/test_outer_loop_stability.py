@@ -1,5 +1,5 @@
 """The sampled cascade model behind the bounded barrier gain (autopilot/control/outer_loop_stability.py)
-against Routh's criterion in its continuous limit (controller-spec §9's design rule) and the
+against Routh's criterion in its continuous limit (docs/controller.md §8.6) and the
 simulation's own boundary."""
 import math
 

@@ -1,5 +1,5 @@
-"""Parameter table and presets (controller-spec §5, STYLE.md §4): the paper preset equals the
-spec's §5.1 numbers written out here; bad inputs are refused with the key in the message."""
+"""Parameter table and presets (docs/controller.md §13): the paper preset equals the
+paper's Section 4 numbers written out here; bad inputs are refused with the key in the message."""
 import dataclasses
 import math
 
@@ -10,7 +10,7 @@ from autopilot.params.vehicle_params import (PRESETS_DIR, TABLE_PATH, load_param
                                    with_param)
 from contracts.config_error import ConfigError
 
-# spec §5.1, per UAV (i = 1..4 ↔ instance 0..3)
+# docs/controller.md §13.3, per UAV (i = 1..4 ↔ instance 0..3)
 C1 = [(2, 3, 6), (6, 8, 12), (4, 8, 8), (8, 5, 8)]
 C2 = [(2, 2.5, 2.5), (0.4, 1, 0.4), (8, 7.4, 8), (5, 5.8, 5.8)]
 LAM = [0.8, 0.7, 0.78, 0.6]
@@ -25,17 +25,17 @@ def test_paper_preset_equals_spec_5_1(i):
         assert (a.c1, a.c2) == (C1[i][q], C2[i][q])
         assert a.r1 == 0.1 and a.sigma1 == (100, 80, 80)[q]
         assert (a.r2, a.sigma2, a.r_bar, a.sigma_bar) == (0.1, 80, 0.01, 20)
-        assert (a.varpi1, a.varpi2) == (0.1, 0.1)           # §5.2 choice
+        assert (a.varpi1, a.varpi2) == (0.1, 0.1)           # §13.2 choice
         assert (a.eps0, a.eps1, a.u_n) == (0.2, 0.2, 40)
         assert a.lam == LAM[i]
-        assert a.mu_bar == pytest.approx(1.2 * MU[i] / (1 - LAM[i]), rel=1e-15)   # §2.7 choice
+        assert a.mu_bar == pytest.approx(1.2 * MU[i] / (1 - LAM[i]), rel=1e-15)   # §5.4 choice
         assert not a.ref_rate_feedforward
-    # μ̄ of §2.7 written out: (0.30, 0.40, 0.545, 0.30)
+    # μ̄ of §5.4 written out: (0.30, 0.40, 0.545, 0.30)
     assert p.attitude[0].mu_bar == pytest.approx((0.30, 0.40, 0.5454545, 0.30)[i], abs=1e-6)
     t = p.trigger
     assert (t.strategy, t.lam, t.mu) == ("relative", LAM[i], MU[i])
     assert t.m_fix == pytest.approx(MU[i]) and t.switch_level == 1.0
-    assert t.m_sw == pytest.approx(LAM[i] * 1.0 + MU[i])                   # §7 defaults
+    assert t.m_sw == pytest.approx(LAM[i] * 1.0 + MU[i])                   # §6.2 defaults
     for n in range(3):
         b = p.position[n]
         assert (b.c1, b.c2) == ((10, 18, 10)[n], (10, 40, 40)[n])

@@ -1,4 +1,4 @@
-"""Position BLF axis loop (controller-spec §3.3–§3.5) against hand values, an independent
+"""Position BLF axis loop (docs/controller.md §8.2–§8.3) against hand values, an independent
 re-derivation of the first sample, the barrier guard, and closed-loop tracking on a double
 integrator inside the paper's envelope."""
 import math
@@ -15,7 +15,7 @@ P = BlfAxisParams()  # paper x axis: c1 = c2 = 10, Φ = 0.1, ϖ = 0.02
 
 
 def psi_numpy(z):
-    """Ψ = ‖φ(Z)‖ + 1, 7 nodes on linspace(−2, 2, 7), width 2, exponent /w² (spec §4)."""
+    """Ψ = ‖φ(Z)‖ + 1, 7 nodes on linspace(−2, 2, 7), width 2, exponent /w² (docs/controller.md §2)."""
     z = np.asarray(z, float)
     c = np.linspace(-2.0, 2.0, 7)
     phi = np.exp(-np.sum((z[None, :] - c[:, None]) ** 2, axis=1) / 4.0)
@@ -120,7 +120,7 @@ def cos_ref(t):
 def test_tracks_half_sine_inside_paper_x_envelope(p):
     worst, errs = fly(p, paper_x_margins, sin_ref, x0=0.1)
     assert worst > 0.0                       # never reached a barrier
-    assert errs[3000:].max() < 0.01          # after 3 s: below a centimetre (spec §8: ~1 cm)
+    assert errs[3000:].max() < 0.01          # after 3 s: below a centimetre (docs/controller.md §14.3: ~1 cm)
 
 
 def test_tracks_y_axis_gains_from_the_tight_start():

@@ -1,4 +1,4 @@
-"""Ψ = ‖φ(Z)‖ + 1 of controller-spec §4 against an independent numpy implementation and hand values."""
+"""Ψ = ‖φ(Z)‖ + 1 of docs/controller.md §2 against an independent numpy implementation and hand values."""
 import math
 
 import numpy as np
@@ -8,7 +8,7 @@ from autopilot.control.rbf import PAPER_RBF, RbfBasis, psi, psi2, psi_direct, ps
 
 
 def psi_numpy(z, n_nodes=7, c_max=2.0, width=2.0, kappa=1.0):
-    """Straight re-derivation of spec §4: one Gaussian per centre vector c_k·1."""
+    """Straight re-derivation of docs/controller.md §2: one Gaussian per centre vector c_k·1."""
     z = np.asarray(z, dtype=float)
     centres = np.linspace(-c_max, c_max, n_nodes)
     phi = np.array([np.exp(-np.sum((z - c) ** 2) / (kappa * width ** 2)) for c in centres])

@@ -1,4 +1,4 @@
-"""Saturation, ρ and the auxiliary anti-windup system (controller-spec §2.2, §2.9)."""
+"""Saturation, ρ and the auxiliary anti-windup system (docs/controller.md §4)."""
 import math
 
 import numpy as np

@@ -1,4 +1,4 @@
-"""Levant first-order SMD of controller-spec §2.5 (eqs. 5, 12)."""
+"""Levant first-order SMD of docs/controller.md §3.1 (eqs. 5, 12)."""
 import math
 
 import numpy as np
@@ -44,7 +44,7 @@ def test_init_gives_zero_first_estimate():
 
 
 def test_tracks_derivative_of_sine_with_well_chosen_gains():
-    # α = sin t: sup|α̈| = 1, so ε1 = 2 > 1 and ε0 = 1.5·√ε1 (spec §2.5).
+    # α = sin t: sup|α̈| = 1, so ε1 = 2 > 1 and ε0 = 1.5·√ε1 (docs/controller.md §3.1).
     eps1 = 2.0
     p = SmdParams(eps0=1.5 * math.sqrt(eps1), eps1=eps1)
     ts, eta, _ = run(p, math.sin, 10.0)

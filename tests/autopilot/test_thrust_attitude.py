@@ -48,7 +48,7 @@ def test_hand_values():
 
 
 def test_paper_literal_arctan_flip_and_singularity_without_nan():
-    # u3 + mg = -1 < 0: the printed arctan gives -pi/4 for a forward demand (the §3.6 flip)
+    # u3 + mg = -1 < 0: the printed arctan gives -pi/4 for a forward demand (the flip of docs/controller.md §9)
     out = thrust_attitude(1.0, 0.0, -MG - 1.0, 0.0, M, G)
     assert out.pitch_d_rad == pytest.approx(-math.pi / 4, abs=1e-12)
     # u3 + mg = 0: arctan's limit +-pi/2; everything zero: level, zero thrust

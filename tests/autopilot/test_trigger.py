@@ -1,4 +1,4 @@
-"""Event-triggered actuator update (controller-spec §2.8, §7) and the neighbour-broadcast trigger."""
+"""Event-triggered actuator update (docs/controller.md §6, §7) and the neighbour-broadcast trigger."""
 import numpy as np
 import pytest
 
@@ -10,7 +10,7 @@ LAM, MU = 0.8, 0.05
 
 
 def independent_threshold(strategy, held):
-    """Table 1 / spec §7 with the §5.2 defaults m_fix = μ, D = 1, m_sw = λD + μ."""
+    """Table 1 / docs/controller.md §6 with the §6.2 defaults m_fix = μ, D = 1, m_sw = λD + μ."""
     if strategy == "fixed":
         return MU
     if strategy == "relative" or abs(held) < 1.0:
@@ -31,7 +31,7 @@ def test_first_sample_fires_and_boundary_is_inclusive():
     p = TriggerParams("relative", LAM, MU)
     assert trigger_step(p, 123.0, 0.2, True) == (0.2, True)
     # binary-exact values: λ = 0.75, μ = 0.125, held 1 → threshold 0.875; |e| = 0.875 fires
-    # (spec §2.8 writes ≥: the boundary of the open set in eq. 13), 0.874 holds
+    # (docs/controller.md §6.1 writes ≥: the boundary of the open set in eq. 13), 0.874 holds
     q = TriggerParams("relative", 0.75, 0.125)
     assert trigger_step(q, 1.0, 1.875, False) == (1.875, True)
     assert trigger_step(q, 1.0, 1.874, False) == (1.0, False)
@@ -66,7 +66,7 @@ def test_invariant_between_events_along_a_random_walk(strategy):
 
 
 def test_strategy_ordering_of_event_counts():
-    # thresholds are ordered pointwise: fixed ≤ switching ≤ relative → fewer events (spec §7, Table 1)
+    # thresholds are ordered pointwise: fixed ≤ switching ≤ relative → fewer events (docs/controller.md §6, Table 1)
     rng = np.random.default_rng(5)
     omega = 5.0 * np.sin(np.arange(30000) * 1e-3) + np.cumsum(rng.normal(0.0, 0.01, size=30000))
     counts = {}

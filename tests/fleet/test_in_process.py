@@ -31,7 +31,7 @@ def test_paper_envelope_holds_at_every_sample(paper_runs):
             assert v["samples"] == 30000
             assert v["envelope_violations"] == {"x": 0, "y": 0, "z": 0}, (s, v["sysid"])
             assert min(v["min_normalised_margin"].values()) > 0.5
-    # independent check from the raw history: the spec's absolute envelopes (§5.4)
+    # independent check from the raw history: the paper's absolute envelopes (docs/controller.md §14.1)
     h = hists["relative"]
     t = h.t_s
     x, y, z = h.pos_w_m[:, :, 0], h.pos_w_m[:, :, 1], h.pos_w_m[:, :, 2]

@@ -1,9 +1,9 @@
 """Flight mode (issue 6, phases 1-3): the cascade on the rigid hexa_2kg with wind and noise.
 
-Envelopes are re-derived here from the paper's formulas (controller-spec §5.4) plus each
+Envelopes are re-derived here from the paper's formulas (docs/controller.md §14.1) plus each
 vehicle's offset, and checked on the plant's true positions at every 1 ms sample; the
 actuator limits are re-derived from the airframe's rotor table with numpy. Actuator events are
-recounted from the held commands (an event is the only thing that changes ϑ, spec §2.8).
+recounted from the held commands (an event is the only thing that changes ϑ, docs/controller.md §6.1).
 """
 import dataclasses
 import math
@@ -20,7 +20,7 @@ from fleet.in_process import run_strategy
 
 ROOT = Path(__file__).resolve().parents[2]
 SCENARIO = ROOT / "missions" / "scenarios" / "flight_helix.yaml"
-PAPER_EULER = ((0.1, 0.2, 0.2), (0.2, 0.1, 0.2), (0.3, 0.4, 0.1), (0.5, 0.1, 0.5))  # spec §5.1
+PAPER_EULER = ((0.1, 0.2, 0.2), (0.2, 0.1, 0.2), (0.3, 0.4, 0.1), (0.5, 0.1, 0.5))  # docs/controller.md §13.3
 DURATION_S = 30.0  # the acceptance duration (events over the first 8 s alone reach 10.3 % with the start-up)
 EVENT_TARGET = 0.10   # issue 6: events <= 10 % of the 1 ms samples per channel (docs/flight_tuning.md phase 3)
 
@@ -38,7 +38,7 @@ def _fly(seed: int, eulers=None, duration_s: float = DURATION_S):
 
 
 def _paper_envelope_holds(hist, offsets) -> np.ndarray:
-    """(T, N) bool: inside the open envelope of §5.4 (about each offset) on all three axes."""
+    """(T, N) bool: inside the open envelope of §14.1 (about each offset) on all three axes."""
     t = hist.t_s[:, None]
     off = np.asarray(offsets)[None, :, :]
     x, y, z = (hist.pos_w_m[:, :, n] - off[:, :, n] for n in range(3))
@@ -114,7 +114,7 @@ def test_paper_initial_attitude_errors_are_recovered():
 
 def test_flight_preset_matches_the_airframe_limits():
     """VEH_* equal hexa_2kg's mass and inertia; u_N per channel <= the torque the rotors can
-    add about hover (spec §1.6), re-derived from the rotor table."""
+    add about hover (docs/controller.md §10.3), re-derived from the rotor table."""
     af = yaml.safe_load((ROOT / "contracts" / "airframes" / "hexa_2kg.yaml").read_text())
     m, J = af["mass_kg"], af["inertia_kgm2"]
     b, ups = af["lift_constant_n_per_radps2"], af["drag_torque_constant_nm_per_radps2"]

@@ -1,7 +1,7 @@
 """Envelopes that tighten without a cliff (issue 15; docs/envelope_mechanism.md).
 
 In process, missions/scenarios/flight_helix.yaml (4 rigid hexa_2kg in cascade, flight preset). Envelopes
-are re-derived here from the paper's formulas (controller-spec §5.4) scaled about the reference
+are re-derived here from the paper's formulas (docs/controller.md §14.1) scaled about the reference
 (bound' = y_d + s (bound - y_d)) or as constant margins, and checked on the plant's true
 positions at every 1 ms sample.
 """

@@ -1,7 +1,7 @@
 """A whole flight in process (missions/scenarios/flight_full.yaml): four rigid hexa_2kg vehicles resting on
 the ground take off, fly one helix revolution, land and disarm.
 
-Truths: the paper's envelope re-derived here from its formulas (controller-spec §5.4) about each
+Truths: the paper's envelope re-derived here from its formulas (docs/controller.md §14.1) about each
 offset, on the plant's true positions, over the helix (0 <= t < D); the transit envelope (0.5 m
 about the reference) outside it; the ground plane z = 0 of the rigid plant.
 """

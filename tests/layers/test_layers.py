@@ -1,4 +1,4 @@
-"""The house in layers (DESIGN.md "Layout"): imports run one way.
+"""The house in layers: imports run one way.
 
     fleet  ->  simulator, autopilot, gcs  ->  contracts  ->  stdlib, numpy, pymavlink, yaml
 

@@ -1,5 +1,5 @@
-"""Airframe tables: mixer from the rotor table vs the spec's written-out matrix, the §1.6
-closed-form inverse, hover helpers, and loud validation errors."""
+"""Airframe tables: mixer from the rotor table vs the matrix written out by hand, the
+closed-form inverse of docs/controller.md §10.2, hover helpers, and loud validation errors."""
 from __future__ import annotations
 
 import math
@@ -14,7 +14,7 @@ from contracts.config_error import ConfigError
 
 
 def spec_mix(b: float, L: float, ups: float) -> np.ndarray:
-    """controller-spec §1.5, written out by hand."""
+    """docs/controller.md §10.1, written out by hand."""
     r3 = math.sqrt(3.0) / 2.0
     return np.array([
         [b, b, b, b, b, b],
@@ -25,7 +25,7 @@ def spec_mix(b: float, L: float, ups: float) -> np.ndarray:
 
 
 def spec_inverse(U: np.ndarray, b: float, L: float, ups: float) -> np.ndarray:
-    """controller-spec §1.6 closed form: Ω_r² from (U1, U2, U3, U4)."""
+    """docs/controller.md §10.2 closed form: Ω_r² from (U1, U2, U3, U4)."""
     p = np.array([0.5, -0.5, -1.0, -0.5, 0.5, 1.0])
     q = np.array([-1.0, -1.0, 0.0, 1.0, 1.0, 0.0])
     s = np.array([1.0, -1.0, 1.0, -1.0, 1.0, -1.0])

@@ -1,5 +1,5 @@
-"""Paper plant (eqs. 6, 24) against an independent scipy solve_ivp of the spec's equations,
-analytic solutions, and the saturation / disturbance-scaling choices of spec §2.1, §3.6."""
+"""Paper plant (eqs. 6, 24) against an independent scipy solve_ivp of the same equations,
+analytic solutions, and the saturation / disturbance-scaling choices of docs/controller.md §15."""
 from __future__ import annotations
 
 import dataclasses
@@ -22,7 +22,7 @@ B, L, UPS = 3e-5, 0.3, 7.5e-7
 
 
 def spec_obar(u: np.ndarray) -> float:
-    """Ω̄ = Σeven − Σodd from the §1.6 closed-form inverse, Ω² clipped at 0 (spec §2.1)."""
+    """Ω̄ = Σeven − Σodd from the §10.2 closed-form inverse, Ω² clipped at 0 (docs/controller.md §1.3)."""
     U1 = math.sqrt(u[0] ** 2 + u[1] ** 2 + (u[2] + M * G) ** 2)
     U2, U3, U4 = J * np.clip(u[3:], -UN, UN)
     p = np.array([0.5, -0.5, -1.0, -0.5, 0.5, 1.0])

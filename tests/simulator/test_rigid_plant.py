@@ -135,7 +135,7 @@ def test_drag_decays_velocity_exponentially_towards_the_wind():
 # ------------------------------------------------------------------ independent implementation
 
 def reference_rhs(a: Airframe, om_cmd: np.ndarray):
-    """Eq. (1) in Euler angles with the spec's R and T (§1.1, §1.2), rotor lag; no quaternions."""
+    """Eq. (1) in Euler angles with the R and T of docs/controller.md §1.1 (§1.2), rotor lag; no quaternions."""
     m, J = a.mass_kg, np.array(a.inertia_kgm2)
     K, d = np.array(a.drag_coeff_nspm), np.array(a.damping_torque_coeff_nmsprad)
     mix = spec_mix(a.lift_constant_n_per_radps2, 0.275, a.drag_torque_constant_nm_per_radps2)

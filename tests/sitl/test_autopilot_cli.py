@@ -80,7 +80,7 @@ def test_missing_in_neighbour_is_one_line_exit_1_and_the_simulator_is_never_reac
         sim_port.listen(1)
         sim_port.setblocking(False)
         t0 = time.monotonic()
-        # UAV4 receives from UAV1 and UAV3 (spec section 6); neither is up
+        # UAV4 receives from UAV1 and UAV3 (docs/controller.md §11); neither is up
         r = autopilot("--instance", "3", "--scenario", str(PAPER_SCENARIO), "--base-port", str(p.base),
                       "--router", p.router, "--connect-timeout", "1.5")
         took = time.monotonic() - t0

@@ -5,7 +5,7 @@ SIGKILLed at sim time >= 1 s. The launcher names it once, the simulator drops it
 last command, the rest fly to the end, the run exits 0 and its JSON report marks UAV2 lost
 with everybody else's figures intact. Graph (paper): leader -> 1 -> 2 -> 3, 1 -> 4 <- 3, so
 UAV3's only in-neighbour is UAV2: it must report the loss, and with no path to the leader
-left it flies its own reference (sitl_vehicle.py module rule, controller-spec §9 item 5).
+left it flies its own reference (sitl_vehicle.py module rule, docs/controller.md §11).
 """
 from __future__ import annotations
 
