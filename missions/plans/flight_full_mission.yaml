@@ -1,4 +1,4 @@
-# One revolution of the paper's helix (Cao et al. 2021, Section 4; controller-spec §5.1, §5.4),
+# One revolution of the paper's helix (Cao et al. 2021, Section 4; docs/controller.md §14.1),
 # flown as part of a whole flight (missions/scenarios/flight_full.yaml): take-off -> helix -> landing.
 #   x_d = 0.5 sin t, y_d = 0.5 cos t, z_d = 0.5 t, psi_d = sin(0.5 t)      (+ offset)
 # Envelope: the paper's, about each vehicle's offset (x/y margins down to 0.09 m).

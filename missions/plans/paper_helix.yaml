@@ -1,4 +1,4 @@
-# The paper's mission (Cao et al. 2021, Section 4; controller-spec §5.1, §5.4).
+# The paper's mission (Cao et al. 2021, Section 4; docs/controller.md §14.1).
 # Reference: x_d = 0.5 sin t, y_d = 0.5 cos t, z_d = 0.5 t, psi_d = sin(0.5 t).
 # Envelope (absolute bounds about each vehicle's offset, as functions of mission time t):
 #   x in (0.4 sin t - 0.5, 0.6 + 0.1 cos t),  y in (0.4 cos t - 0.5, 0.6 + 0.1 sin t),

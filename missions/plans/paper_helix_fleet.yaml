@@ -1,5 +1,5 @@
-# The paper's mission flown by a real fleet (Cao et al. 2021, Section 4; controller-spec §5.1,
-# §5.4, §9 item 1): the paper's helix and time-varying envelope, about each vehicle's own offset
+# The paper's mission flown by a real fleet (Cao et al. 2021, Section 4; docs/controller.md §14.1,
+# §12.1): the paper's helix and time-varying envelope, about each vehicle's own offset
 # (a 2.5 m square, 1.5 m up, so the four rigid six-rotors never share airspace). The paper's
 # own single-reference run is missions/plans/paper_helix.yaml (all offsets zero).
 helix:

@@ -22,7 +22,7 @@ noise:                         # as missions/scenarios/flight_helix.yaml (RTK/EK
   velocity_std_mps: 0.02
   angle_std_rad: 0.001
   rate_std_rps: 0.003
-graph:                         # spanning tree from UAV1 over the 4 x 4 grid (spec §6): each vehicle hears its
+graph:                         # spanning tree from UAV1 over the 4 x 4 grid (docs/controller.md §11): each vehicle hears its
   leader_gains: [1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1]   # left neighbour, the first of a row the first of the row above;
   adjacency:                   # weights 0.1 and b_i = 1 as the 4-vehicle fleet (docs/flight_tuning.md)
     - [0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0]

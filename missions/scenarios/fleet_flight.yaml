@@ -23,7 +23,7 @@ noise:                         # as missions/scenarios/flight_helix.yaml (RTK/EK
   velocity_std_mps: 0.02
   angle_std_rad: 0.001
   rate_std_rps: 0.003
-graph:                         # spec §6 spanning tree, weights 0.1, b_i = 1 (docs/flight_tuning.md phases 2, 4: ground starts)
+graph:                         # docs/controller.md §11 spanning tree, weights 0.1, b_i = 1 (docs/flight_tuning.md phases 2, 4: ground starts)
   leader_gains: [1, 1, 1, 1]   # with phase 1's b 1/3/3/3, a 1: seeds 1, 2 had UAV4 diverge in the helix
   adjacency:
     - [0.0, 0.0, 0.0, 0.0]

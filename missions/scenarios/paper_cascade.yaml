@@ -1,5 +1,5 @@
 # The paper's controller and gains flown in cascade on the rigid six-rotor with the paper's airframe:
-# each position loop flies through its own real attitude (controller-spec §9). Expected to diverge.
+# each position loop flies through its own real attitude (docs/controller.md §12). Expected to diverge.
 name: paper-cascade
 mission: ../plans/paper_helix.yaml
 mode: cascade
@@ -9,7 +9,7 @@ seed: 1
 plant:
   kind: rigid
   airframe: paper
-graph:                         # controller-spec §6: leader -> 1, 1 -> 2, 2 -> 3, 1 -> 4, 3 -> 4
+graph:                         # docs/controller.md §11: leader -> 1, 1 -> 2, 2 -> 3, 1 -> 4, 3 -> 4
   leader_gains: [1, 0, 0, 0]
   adjacency:
     - [0, 0, 0, 0]
@@ -19,7 +19,7 @@ graph:                         # controller-spec §6: leader -> 1, 1 -> 2, 2 -> 
 controller:
   preset: paper
   strategy: relative
-vehicles:                      # spawned in the air at the helix start, level (spec §9 study)
+vehicles:                      # spawned in the air at the helix start, level (docs/controller.md §12.2)
   - {position_m: [0.0, 0.5, 0.0001], euler_rad: [0.0, 0.0, 0.0]}
   - {position_m: [0.0, 0.5, 0.0001], euler_rad: [0.0, 0.0, 0.0]}
   - {position_m: [0.0, 0.5, 0.0001], euler_rad: [0.0, 0.0, 0.0]}

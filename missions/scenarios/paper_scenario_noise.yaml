@@ -1,5 +1,5 @@
-# The paper's simulation (controller-spec §5.1) with a documented, seeded measurement-noise model:
-# the spec (§8) names sensor noise as what brings event counts to Table-1 scale.
+# The paper's simulation (docs/controller.md §14.1) with a documented, seeded measurement-noise model:
+# sensor noise is what brings event counts to Table-1 scale (docs/controller.md §14.3).
 name: paper-decoupled-noise
 mission: ../plans/paper_helix.yaml
 mode: decoupled
@@ -15,8 +15,8 @@ plant:
   kind: paper
   airframe: paper
   paper_disturbances: true
-  z_disturbance_scale: 0.1     # controller-spec §3.6: the literal g_32 makes u3 + mg < 0
-graph:                         # controller-spec §6: leader -> 1, 1 -> 2, 2 -> 3, 1 -> 4, 3 -> 4
+  z_disturbance_scale: 0.1     # docs/controller.md §15 item 9: the literal g_32 makes u3 + mg < 0
+graph:                         # docs/controller.md §11: leader -> 1, 1 -> 2, 2 -> 3, 1 -> 4, 3 -> 4
   leader_gains: [1, 0, 0, 0]
   adjacency:
     - [0, 0, 0, 0]
@@ -26,7 +26,7 @@ graph:                         # controller-spec §6: leader -> 1, 1 -> 2, 2 -> 
 controller:
   preset: paper
   strategy: relative
-vehicles:                      # P(0) = (0.1, 0.4, 0) (§5.2 choice); attitudes of §5.1
+vehicles:                      # P(0) = (0.1, 0.4, 0) (§13.2 choice); attitudes of §14.1
   - {position_m: [0.1, 0.4, 0.0], euler_rad: [0.1, 0.2, 0.2]}
   - {position_m: [0.1, 0.4, 0.0], euler_rad: [0.2, 0.1, 0.2]}
   - {position_m: [0.1, 0.4, 0.0], euler_rad: [0.3, 0.4, 0.1]}
