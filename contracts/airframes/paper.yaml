@@ -25,8 +25,8 @@ rotor_speed_min_radps: 0.0
 rotor_speed_max_radps: 600.0
 motor_time_constant_s: 0.0                  # the paper has no motor lag
 drag_coeff_nspm: [0.01, 0.01, 0.01]         # K = 0.01·I (docs/controller.md §13.2)
-# D = diag(d)·Θ̇ (eq. 1) with the spec's +0.1: note the sign ADDS energy (anti-damping); it is
-# the paper's unknown disturbance, kept literally.
+# D = diag(d)·Θ̇ (eq. 1) with the +0.1 chosen for it (docs/controller.md §13.2): note the sign
+# ADDS energy (anti-damping); it is the paper's unknown disturbance, kept literally.
 damping_torque_coeff_nmsprad: [0.1, 0.1, 0.1]
 channel_input_limit_radps2: 40.0            # u_N (docs/controller.md §13.3), eq. (6) saturation
 gravity_mps2: 9.81
