@@ -88,7 +88,7 @@ class VehicleTick(NamedTuple):
 @dataclass(frozen=True)
 class TickState:
     """One received tick bundle: its time [us], the vehicle's state (FleetState, one row, W/FLU),
-    any other frames of the bundle (room for relayed data, issue 4) and the latest battery state."""
+    any other frames of the bundle (room for relayed data) and the latest battery state."""
 
     time_us: int
     state: FleetState

@@ -88,7 +88,7 @@ _NVI = struct.Struct("<Ii10s")  # time_boot_ms, value, name
 _DFA = struct.Struct("<QH10s58f")  # time_usec, array_id, name, data[58] (extension)
 _DFA_HEAD = struct.Struct("<QH10s")
 
-# Fleet-bus relay (issue 4, contracts/LOCKSTEP.md "Neighbour-bus relay"): each autopilot puts
+# Fleet-bus relay (contracts/LOCKSTEP.md "Neighbour-bus relay"): each autopilot puts
 # NAMED_VALUE_INT "BUS_SEQ" = its last published Zenoh sequence number right before its
 # HIL_ACTUATOR_CONTROLS; the simulator sends every vehicle, in the next tick bundle and before
 # ODOMETRY, DEBUG_FLOAT_ARRAY "BUS_SEQ" whose data[m] is vehicle m's (sysid m + 1) number.

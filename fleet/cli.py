@@ -3,7 +3,9 @@
     hexa-fleet run SCENARIO.yaml --in-process [--strategy fixed|switching|relative|all]
                    [--duration S] [--json OUT] [--markdown OUT] [--plots DIR]
 
-The SITL form (without ``--in-process``) and ``up``/``down`` land with issue 4 and say so.
+Without ``--in-process`` the scenario flies through real processes (router, hexa-sim, one
+hexa-autopilot per vehicle); ``up``/``down`` keep a SITL fleet up for ground stations;
+``sweep`` flies every point of a sweep file.
 User errors (bad files, unknown keys, impossible envelopes) print one line and exit 2.
 """
 from __future__ import annotations

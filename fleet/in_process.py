@@ -218,7 +218,7 @@ def flight_duration_s(scenario: Scenario, mission: Mission, duration_s: float | 
 def run_scenario(scenario: Scenario, strategies: list[str], duration_s: float | None = None,
                  broadcast: BroadcastTriggerParams | None = None,
                  overrides: dict[str, float] | None = None) -> tuple[dict, dict[str, RunHistory]]:
-    """All requested strategies; the JSON report of issue 3 and the histories for plots."""
+    """All requested strategies; the JSON report (fleet/report.py) and the histories for plots."""
     mission = load_mission(scenario.mission_path)
     duration = flight_duration_s(scenario, mission, duration_s)
     t0 = time.perf_counter()

@@ -1,4 +1,4 @@
-"""Neighbour-broadcast trigger (issue 4): when a vehicle republishes the tracking-error vector
+"""Neighbour-broadcast trigger: when a vehicle republishes the tracking-error vector
 e_i = y_i − y_{i,0} that its neighbours use in the consensus error (controller-spec §9 item 2).
 
 Rules:

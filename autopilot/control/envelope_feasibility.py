@@ -1,5 +1,5 @@
 """Can this vehicle hold this envelope? The upload and arming check of a cascade vehicle
-(issue 15; docs/envelope_mechanism.md).
+(docs/envelope_mechanism.md).
 
 Per axis n and instant t of the helix (every ``SCAN_STEP_S``), with the vehicle's own gains and
 loop rates, at the tighter side's margin k(t) = min(k_a, k_b):

@@ -1,5 +1,5 @@
 """How stiff the position loop may be before the cascade goes unstable: the sampled-data model of
-one horizontal axis behind the bounded barrier gain (docs/envelope_mechanism.md, issue 15).
+one horizontal axis behind the bounded barrier gain (docs/envelope_mechanism.md).
 
 Model (per axis, in the error coordinates of spec §3.3, reference feed-forward cancelled):
 
