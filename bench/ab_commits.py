@@ -39,7 +39,7 @@ def _run(tree: Path, scenario: str, duration: float, d: Path, k: int) -> float:
     base = free_base_port(n + 1)
     run_dir = d / f"run-{k}"
     env = {**os.environ, "PYTHONPATH": str(tree)}
-    # hexa-fleet's module: fleet.cli, or simulator.fleet.cli before the layers (issue 11)
+    # hexa-fleet's module: fleet.cli, or simulator.fleet.cli in commits older than the layer split
     cli = "fleet.cli" if (tree / "fleet" / "cli.py").exists() else "simulator.fleet.cli"
     r = subprocess.run([sys.executable, "-m", cli, "run", str(tree / scenario), "--duration", repr(duration),
                         "--base-port", str(base), "--router", f"tcp/127.0.0.1:{base + n}", "--run-dir", str(run_dir)],

@@ -1,12 +1,12 @@
-"""The floor the issue-4 targets are measured against: a bare pymavlink lockstep round trip.
+"""The floor the SITL real-time factors are measured against: a bare pymavlink lockstep round trip.
 
     .venv/bin/python bench/bench_bare_pymavlink.py [--sizes 1,4,16] [--ticks 3000]
 
 One server process, N client processes over loopback TCP, no physics, no control, no bus: per
 tick the server sends every client one HIL_SENSOR (pymavlink's encoder) and waits until each
 answered with a HIL_ACTUATOR_CONTROLS stamped with that tick (pymavlink's parser on both sides,
-blocking sockets in order, TCP_NODELAY). This is "a bare pymavlink lockstep round trip for N
-vehicles" of issue 4, measured on this machine rather than quoted; the clients run once under
+blocking sockets in order, TCP_NODELAY). This is the cost of a bare pymavlink lockstep round trip for N
+vehicles, measured on this machine rather than quoted; the clients run once under
 the default policy and once under SCHED_BATCH (as hexa-autopilot does). Independent of the
 project's code (only pymavlink). Prints JSON: ticks/s after 100 warm-up ticks (1000 ticks/s
 is 1x real time at the paper's 1 ms step) and the server's CPU µs per tick.

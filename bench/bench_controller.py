@@ -1,4 +1,4 @@
-"""Per-vehicle controller tick, reference and compiled, and in-process scenario wall time (issue 3 targets).
+"""Per-vehicle controller tick, reference and compiled, and in-process scenario wall time.
 
     .venv/bin/python bench/bench_controller.py [--ticks 30000] [--repeats 5] [--no-scenario] [--no-compile]
 

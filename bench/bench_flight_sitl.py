@@ -1,4 +1,4 @@
-"""SITL throughput of the flying fleets against the lockstep exchange period (issue 12).
+"""SITL throughput of the flying fleets against the lockstep exchange period.
 
     .venv/bin/python bench/bench_flight_sitl.py [--scenarios missions/scenarios/fleet_flight.yaml,missions/scenarios/fleet16_flight.yaml]
                                                 [--exchanges 0.001,0.002] [--duration 4] [--repeats 3] [--json OUT]

@@ -1,10 +1,10 @@
-"""Issue 3, option (b): what numba would buy for the controller core — figures for the choice.
+"""What numba buys a single law of the controller core, and the boxing floor of jitting it all.
 
     .venv/bin/python bench/bench_numba_option.py
 
-Measures, against the current scalar-Python core:
+Measures, against the scalar-Python core:
   * a numba ``@njit(cache=True)`` port of ``position_blf.blf_step`` (SMD path; parameters as a
-    plain tuple of floats, state as the BlfState/SmdState NamedTuples as the issue proposes):
+    plain tuple of floats, state as the BlfState/SmdState NamedTuples):
     cold-cache compile time, warm per-call time from Python (boxing included), agreement;
   * the call floor of an array-state port (state, measurement, sample, parameters as four
     float64 arrays updated in place) — a different state representation altogether;

@@ -1,4 +1,4 @@
-"""What grows first when the cascade leaves a tight envelope (issue 15): the position loop's
+"""What grows first when the cascade leaves a tight envelope: the position loop's
 internals recorded at every outer-loop sample of an in-process flight.
 
     .venv/bin/python bench/envelope_mechanism.py [--scales 0.75,0.9] [--duration 12] [--seed 1]

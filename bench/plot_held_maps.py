@@ -1,4 +1,4 @@
-"""Held maps of several sweeps side by side (e.g. before / after a change), one panel per sweep
+"""Held maps of several sweeps side by side (e.g. one variant against another), one panel per sweep
 output folder: the fraction of points at each (Y, X) cell that held (status ok, no envelope
 violation on any vehicle), with the count in each cell.
 
