@@ -1,4 +1,4 @@
-# The paper's mission flown by a fleet of 16 (issue 12): the paper's helix and time-varying
+# The paper's mission flown by a fleet of 16: the paper's helix and time-varying
 # envelope (as missions/plans/paper_helix_fleet.yaml), about each vehicle's own offset on a 4 x 4 grid
 # 2.5 m apart, 1.5 m up, so no two rigid six-rotors share airspace (each helix and its envelope
 # stay within 0.6 m of its offset horizontally).

@@ -1,4 +1,4 @@
-# A fleet of 16 (issue 12): sixteen rigid hexa_2kg vehicles on a 4 x 4 grid 2.5 m apart, resting
+# A fleet of 16: sixteen rigid hexa_2kg vehicles on a 4 x 4 grid 2.5 m apart, resting
 # on the ground under their helix starts, take off, fly the paper's helix and envelope about
 # their own offsets (missions/plans/paper_helix_fleet16.yaml), land and disarm; the main job's wind,
 # noise, preset, exchange period and neighbour-broadcast trigger (missions/scenarios/fleet_flight.yaml).
@@ -41,7 +41,7 @@ graph:                         # spanning tree from UAV1 over the 4 x 4 grid (sp
     - [0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0.1, 0, 0, 0]
     - [0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0.1, 0, 0]
     - [0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0.1, 0]
-broadcast:                     # neighbour-broadcast trigger (issue 4): publish e_i when it moved by
+broadcast:                     # neighbour-broadcast trigger: publish e_i when it moved by
   mode: relative               # 0.1 |e_sent| + 0.01 rad; ~93 % fewer messages than one per tick,
   lam: 0.1                     # envelopes held on seeds 1-3 in process (0 violations, same margins)
   mu: 0.01

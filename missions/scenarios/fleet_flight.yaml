@@ -1,4 +1,4 @@
-# The main job's fleet (issue 7): four rigid hexa_2kg vehicles resting on the ground under
+# The main job's fleet: four rigid hexa_2kg vehicles resting on the ground under
 # their helix starts take off, enter the paper's helix C2, fly its 30 s, leave it C2, descend,
 # touch down at 0.2 m/s and disarm. Mission time t = 0 is the helix start. Flown by
 # missions/fly_paper_mission.sh through hexa-fleet up and hexa-gcs (mission uploaded from
@@ -23,14 +23,14 @@ noise:                         # as missions/scenarios/flight_helix.yaml (RTK/EK
   velocity_std_mps: 0.02
   angle_std_rad: 0.001
   rate_std_rps: 0.003
-graph:                         # spec §6 spanning tree, weights 0.1, b_i = 1 (docs/flight_tuning.md phases 2, 4: ground starts)
-  leader_gains: [1, 1, 1, 1]   # with phase 1's b 1/3/3/3, a 1: seeds 1, 2 had UAV4 diverge in the helix
+graph:                         # spec §6 spanning tree, weights 0.1, b_i = 1 (docs/flight_tuning.md "Consensus weights": ground starts)
+  leader_gains: [1, 1, 1, 1]   # with b 1/3/3/3, a 1: seeds 1, 2 have UAV4 diverge in the helix
   adjacency:
     - [0.0, 0.0, 0.0, 0.0]
     - [0.1, 0.0, 0.0, 0.0]
     - [0.0, 0.1, 0.0, 0.0]
     - [0.1, 0.0, 0.1, 0.0]
-broadcast:                     # neighbour-broadcast trigger (issue 4): publish e_i when it moved by
+broadcast:                     # neighbour-broadcast trigger: publish e_i when it moved by
   mode: relative               # 0.1 |e_sent| + 0.01 rad; ~93 % fewer messages than one per tick,
   lam: 0.1                     # envelopes held on seeds 1-3 in process (0 violations, same margins)
   mu: 0.01

@@ -1,4 +1,4 @@
-# A whole flight (issues 5, 6): four rigid hexa_2kg vehicles resting on the ground take off,
+# A whole flight: four rigid hexa_2kg vehicles resting on the ground take off,
 # enter the paper's helix C2 (its p, v, a and yaw rate matched), fly one revolution, leave it
 # C2, descend, touch down at 0.2 m/s and disarm. Mission time t = 0 is the helix start.
 # Segments and envelopes: autopilot/mission/flight_plan.py, flight_plan_build.py; in-process rules
@@ -21,8 +21,8 @@ noise:                         # as missions/scenarios/flight_helix.yaml (RTK/EK
   velocity_std_mps: 0.02
   angle_std_rad: 0.001
   rate_std_rps: 0.003
-graph:                         # spec §6 spanning tree, weights 0.1, b_i = 1 (docs/flight_tuning.md phases 2, 4: ground starts)
-  leader_gains: [1, 1, 1, 1]   # with phase 1's b 1/3/3/3, a 1: seeds 1, 2 had UAV4 diverge in the helix
+graph:                         # spec §6 spanning tree, weights 0.1, b_i = 1 (docs/flight_tuning.md "Consensus weights": ground starts)
+  leader_gains: [1, 1, 1, 1]   # with b 1/3/3/3, a 1: seeds 1, 2 have UAV4 diverge in the helix
   adjacency:
     - [0.0, 0.0, 0.0, 0.0]
     - [0.1, 0.0, 0.0, 0.0]

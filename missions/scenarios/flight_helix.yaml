@@ -1,4 +1,4 @@
-# Flight mode (issue 6): the cascade on the rigid six-rotor with the realistic 2 kg hexarotor.
+# Flight mode: the cascade on the rigid six-rotor with the realistic 2 kg hexarotor.
 # Per vehicle: BLF position loop -> eq. (25) with tilt/thrust limits -> own attitude reference ->
 # generalised consensus attitude loop (spec §9) -> event trigger -> mixer -> rotor commands.
 # Physical disturbances only (drag, seeded wind and gusts, seeded measurement noise); no g, f.
@@ -23,9 +23,9 @@ noise:                         # white, per 1 ms sample, on the state sent to th
   velocity_std_mps: 0.02       # cm/s: EKF velocity with RTK / optical flow (PX4 EKF2 ~0.02-0.05)
   angle_std_rad: 0.001         # mrad: roll/pitch of a tactical-grade AHRS / EKF (~0.05 deg)
   rate_std_rps: 0.003          # ~0.17 deg/s: MEMS gyro (BMI088 0.014 deg/s/rtHz) after the 80 Hz LPF
-graph:                         # spec §6 spanning tree, weights 0.05 (docs/flight_tuning.md, phase 2 P4, phase 4)
+graph:                         # spec §6 spanning tree, weights 0.05 (docs/flight_tuning.md "Consensus weights")
   leader_gains: [1, 1, 1, 1]   # b_i > 0 for all (spec §9 item 5): anchors each vehicle to its own reference
-  adjacency:                   # a_im = 0.05 (2 ms exchange; 0.1 at 1 ms); with 1 (phase 1) followers diverge on 6 of 10 seeds
+  adjacency:                   # a_im = 0.05 (2 ms exchange; 0.1 at 1 ms); with 1 (and b 1/3/3/3) followers diverge on 6 of 10 seeds
     - [0.0, 0.0, 0.0, 0.0]
     - [0.05, 0.0, 0.0, 0.0]
     - [0.0, 0.05, 0.0, 0.0]

@@ -1,4 +1,4 @@
-# The envelope map of the flying fleet (issue 13): how tight an envelope the cascade holds
+# The envelope map of the flying fleet: how tight an envelope the cascade holds
 # against how much wind. The paper's envelope scaled about the reference (0.5x to 1.5x its
 # margins) x mean wind along x (0 to 6 m/s, the scenario's 0.4 m/s gusts on top) x 10 seeds,
 # relative trigger, 30 s of the helix each (missions/scenarios/flight_helix.yaml: 4 vehicles, sensor noise).

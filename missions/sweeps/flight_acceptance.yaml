@@ -1,6 +1,6 @@
-# The flight acceptance set as a sweep (issue 6's acceptance; the first part of the retired
-# bench/flight_study.py): the cascade on the rigid hexa_2kg, the paper's envelope, wind and noise, 10 seeds x
-# 30 s, relative trigger. Its rows reproduce docs/flight_study.json's acceptance runs
+# The flight acceptance set as a sweep (docs/flight_tuning.md): the cascade on the rigid hexa_2kg,
+# the paper's envelope, wind and noise, 10 seeds x 30 s, relative trigger. With the paper's
+# position laws as params axes its rows reproduce docs/flight_study.json's acceptance runs
 # (tests/fleet/test_sweep.py checks two seeds figure for figure).
 #   .venv/bin/hexa-fleet sweep missions/sweeps/flight_acceptance.yaml --out runs/flight-acceptance
 name: flight-acceptance

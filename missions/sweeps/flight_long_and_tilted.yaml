@@ -1,5 +1,4 @@
-# The rest of the flight acceptance study as a sweep (the "long" and "attitude" parts of the
-# retired bench/flight_study.py): 120 s of the helix, level spawns and the paper's initial attitude errors
+# The rest of the flight acceptance study as a sweep (docs/flight_tuning.md): 120 s of the helix, level spawns and the paper's initial attitude errors
 # (controller-spec §5.1, UAV1..4), seed 1, relative trigger.
 #   .venv/bin/hexa-fleet sweep missions/sweeps/flight_long_and_tilted.yaml --out runs/flight-long
 name: flight-long-and-tilted

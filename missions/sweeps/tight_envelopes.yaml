@@ -1,10 +1,10 @@
-# Envelopes that tighten without a cliff (issue 15's acceptance): the main job's whole flight
+# Envelopes that tighten without a cliff: the main job's whole flight
 # (missions/scenarios/fleet_flight.yaml: 4 vehicles take off, fly the paper's 30 s helix, land; gusts
 # 0.4 m/s and the flight noise), the paper's envelope scaled about the reference (0.5x to 1.0x
 # its margins) x mean wind along x (0, 1.5, 3 m/s) x 10 seeds, relative trigger, the flight
-# preset as it is (no step-1 adaptation, bounded barrier gain: docs/envelope_mechanism.md).
+# preset (no step-1 adaptation, bounded barrier gain: docs/envelope_mechanism.md).
 #   .venv/bin/hexa-fleet sweep missions/sweeps/tight_envelopes.yaml --out runs/tight-envelopes
-# The same points with the preset's issue-15 changes off: tight_envelopes_before.yaml.
+# The same points with the paper's position laws: tight_envelopes_before.yaml.
 name: tight-envelopes
 scenario: ../scenarios/fleet_flight.yaml
 axes:

@@ -1,7 +1,7 @@
-# tight_envelopes.yaml with the flight preset's issue-15 changes off: step-1 adaptation at the
-# paper's rate (POS_R1 0.1), the paper's unbounded barrier gain (POS_XI_BOUND 0), the trigger
-# and feed-forward as they were (lambda 0.5, mu 1 on every channel, ATT_FF_EN 1), i.e. the preset
-# before issue 15. Same points; the before half of docs/envelope_mechanism.md's map.
+# tight_envelopes.yaml with the paper's position laws: step-1 adaptation at the paper's rate
+# (POS_R1 0.1), the paper's unbounded barrier gain (POS_XI_BOUND 0), one trigger threshold for
+# every channel (lambda 0.5, mu 1) and the own-reference-rate feed-forward on (ATT_FF_EN 1).
+# Same points; the left half of docs/envelope_mechanism.md's held map.
 #   .venv/bin/hexa-fleet sweep missions/sweeps/tight_envelopes_before.yaml --out runs/tight-envelopes-before
 name: tight-envelopes-before
 scenario: ../scenarios/fleet_flight.yaml

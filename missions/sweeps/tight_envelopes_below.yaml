@@ -1,4 +1,4 @@
-# Below what the upload check accepts (issue 15): tight_envelopes.yaml's flight at 0.1x-0.3x
+# Below what the upload check accepts: tight_envelopes.yaml's flight at 0.1x-0.3x
 # the paper's margins (x/y 9-27 mm at the tightest instants). The in-process runner flies an
 # envelope as given; a SITL vehicle refuses 0.1x-0.2x at upload (9-18 mm, below the 20 mm it
 # holds against POS_DIST_ACC 1.0 m/s^2; autopilot/control/envelope_feasibility.py) and accepts 0.3x.

@@ -1,4 +1,4 @@
-# Flight preset (issue 6): the paper's controller structure (BLF, SMD, adaptive laws, event
+# Flight preset: the paper's controller structure (BLF, SMD, adaptive laws, event
 # triggering, auxiliary system) retuned to fly in cascade on the rigid 2 kg hexarotor
 # (contracts/airframes/hexa_2kg.yaml). Every change from presets/paper.yaml and the measurement
 # that justified it: docs/flight_tuning.md. Parameters not listed take ../params.yaml defaults.
@@ -42,7 +42,7 @@ common:
   ATT_W2_P: 0.1
   # yaw: varpi_2 0.3 (eq. 15): with 0.1 the mu-bar relay's linear zone |z2| < varpi_2/mubar = 0.04 rad/s
   # flips +-(1+lambda)mubar = 3.6 rad/s^2 (60 % of u_N) -> yaw events 12-13 % of ticks; 0.3: 6.2-6.6 %
-  # (docs/flight_tuning.md phase 3)
+  # (docs/flight_tuning.md "Yaw's linear band")
   ATT_W2_Y: 0.3
   ATT_E0_R: 0.2
   ATT_E0_P: 0.2
@@ -55,7 +55,7 @@ common:
   ATT_UN_R: 100.0
   ATT_UN_P: 100.0
   ATT_UN_Y: 6.0
-  # own-reference-rate feed-forward off (issue 15): with the bounded barrier it no longer buys
+  # own-reference-rate feed-forward off: with the bounded barrier it buys no
   # margin (15 s of flight_helix: 0.837 with, 0.838 without), and its differentiator on the 50 Hz
   # reference staircase made most yaw events (955 -> 170; docs/envelope_mechanism.md)
   ATT_FF_EN: 0
@@ -74,10 +74,10 @@ common:
   POS_C2_X: 5.0
   POS_C2_Y: 5.0
   POS_C2_Z: 5.0
-  # no step-1 adaptation (issue 15): on a rigid body step 1 is exact kinematics (eta1' = eta2),
+  # no step-1 adaptation: on a rigid body step 1 is exact kinematics (eta1' = eta2),
   # there is no g_{n,1} for Theta1 to learn, and its tanh(xi s1 Psi1/varpi1) is a relay whose
-  # amplitude grows with xi: at 0.75x the paper's margins it stepped the velocity reference by
-  # 0.87 m/s per sign change of s1 and threw the cascade out (docs/envelope_mechanism.md)
+  # amplitude grows with xi: at 0.75x the paper's margins it steps the velocity reference by
+  # 0.87 m/s per sign change of s1 and throws the cascade out (docs/envelope_mechanism.md)
   POS_R1_X: 0.0
   POS_R1_Y: 0.0
   POS_R1_Z: 0.0
@@ -109,7 +109,7 @@ common:
   POS_E1_Y: 0.2
   POS_E1_Z: 0.2
   POS_PHI: 0.1
-  # bounded barrier gain (issue 15): xi <= K_crit - (c2+1/2)(c1+cbar), K_crit of the sampled
+  # bounded barrier gain: xi <= K_crit - (c2+1/2)(c1+cbar), K_crit of the sampled
   # cascade model (autopilot/control/outer_loop_stability.py; ~50 1/s^2 here, the simulation's
   # 52-58): the barrier's stiffness never outruns the attitude loop (docs/envelope_mechanism.md)
   POS_XI_BOUND: 1
@@ -129,11 +129,11 @@ common:
   LIM_THR_MAX_N: 35.0
   RATE_INNER_DIV: 2
   RATE_OUTER_DIV: 20
-  # relative trigger (phase 1, step 3), the same for every vehicle: no instances list, so the
+  # relative trigger (docs/flight_tuning.md "The event trigger"), the same for every vehicle: no instances list, so the
   # preset serves a fleet of any size (missions/scenarios/fleet16_flight.yaml)
-  # issue 15: roll/pitch lambda 0.7, mu 3 rad/s^2 (of u_N 100): the position loop's velocity noise
-  # in the attitude reference no longer fires every outer sample (events 17 % -> 9 % of the
-  # attitude-loop samples); yaw keeps lambda 0.5, mu 1 (u_N 6: a wider threshold drives its
+  # roll/pitch lambda 0.7, mu 3 rad/s^2 (of u_N 100): the position loop's velocity noise in the
+  # attitude reference does not fire every outer sample (events 9 % of the attitude-loop
+  # samples, 17 % with lambda 0.5, mu 1); yaw keeps lambda 0.5, mu 1 (u_N 6: a wider threshold drives its
   # mubar relay, 1.2 mu/(1 - lambda)); docs/envelope_mechanism.md
   TRIG_LAMBDA: 0.7
   TRIG_MU: 3.0
