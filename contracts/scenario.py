@@ -55,7 +55,7 @@ Schema (units in the key names; frames: world z up, controller-spec §1.1)::
       accel_mps2: 0.5               # accel_mps2, entry_s, spinup_s likewise (PlanOptions)
       settle_s: 10.0                # the run ends when every vehicle has landed and disarmed,
                                     # or settle_s after the longest plan's end
-  Without ``flight`` the run starts at mission time t = 0 on the helix (as before). With it,
+  Without ``flight`` the run starts at mission time t = 0 on the helix. With it,
   vehicles spawned at z = 0 rest on the ground; mission time t = 0 is the helix start (the
   take-off runs at t < 0) and the report's helix figures cover 0 <= t < duration only.
 """

@@ -16,7 +16,7 @@ vehicle's measured pose (position, yaw, on the ground). What is flown is a ``Fli
         so the take-off runs at negative mission time;
       - a hexafleet plan in the air (the vehicle already at the helix start, or the paper plant,
         which has no ground): the helix from t = 0 at the start tick, then HOLD frozen at the
-        helix end (zero derivatives, margins frozen at their end values), as before;
+        helix end (zero derivatives, margins frozen at their end values);
     MISSION_ITEM_REACHED for each item when the reference completes it (the helix at its end, a
     landing when the reference comes to rest); a waypoint is *accepted* when the measured
     position is inside its acceptance radius (item param2, else ``acceptance_m`` = NAV_ACC_RAD)
