@@ -1,6 +1,6 @@
 """The autopilot's link modules stay light: the lockstep client, the fleet bus, the neighbour
 messages and the ground link import neither scipy nor the JIT. numba is welcome in the
-autopilot since the compiled controller (autopilot/control/compiled_controller.py), but it comes
+autopilot for the compiled controller (autopilot/control/compiled_controller.py), but it comes
 with ~60 MB of LLVM and, when scipy is installed, scipy too (numba's own version check imports
 it): modules that only move bytes must not pull that in, so tools and tests built on them stay
 cheap and the cost is paid only where the controller runs. Checked in a fresh interpreter."""

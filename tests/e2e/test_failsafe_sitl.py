@@ -1,4 +1,4 @@
-"""Failsafes flown through the whole SITL stack (issue 14): the main job's four rigid six-rotors
+"""Failsafes flown through the whole SITL stack: the main job's four rigid six-rotors
 (`hexa-fleet up` on free ports, an 8 s helix), driven by real ground-station traffic:
 
   * the operator's ground station (a pymavlink client here, 2 Hz GCS heartbeats to every vehicle)

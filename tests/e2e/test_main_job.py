@@ -1,4 +1,4 @@
-"""The main job end to end through real processes, real MAVLink and real Zenoh (issue 7):
+"""The main job end to end through real processes, real MAVLink and real Zenoh:
 `hexa-fleet up`, `hexa-gcs log`, `upload`, `arm`, `start`, `wait`, `disarm`, `hexa-fleet down`,
 `hexa-gcs report` from the .tlog files alone — on free ports, with a short helix so the test
 stays affordable. Also: an independent MAVLink client on the API port sees position and mission
@@ -140,7 +140,7 @@ def test_rigid_fleet_takes_off_flies_the_helix_lands_and_disarms(rigid_fleet):
 
 
 def check_telemetry(f, vehicles) -> None:
-    """A map-based ground station's view (issue 16): at rest and in flight every position-bearing
+    """A map-based ground station's view: at rest and in flight every position-bearing
     message agrees with every other (the report's check), home is where each vehicle armed, the
     vehicle at rest is where the scenario put it on the ground plane z = 0 (within the noise
     model), and the messages arrive at their documented rates."""

@@ -1,4 +1,4 @@
-"""`hexa-fleet up` paces sim time to wall time by default, as PX4 SITL (issue 16): a person at a
+"""`hexa-fleet up` paces sim time to wall time by default, as PX4 SITL: a person at a
 ground station sees real motion and an idle fleet leaves the cores free; `--speed 3` paces three
 times faster. Measured from the vehicles' own telemetry stamps (sim time) against the wall clock
 over a few seconds, and the fleet's CPU time from /proc. The bounds are one-sided where a loaded

@@ -1,4 +1,4 @@
-"""The in-process runner on the paper's scenario (issue 3 acceptance) and its rules."""
+"""The in-process runner on the paper's scenario (its report, docs/reproduction.md) and its rules."""
 import json
 import subprocess
 import sys

@@ -1,4 +1,4 @@
-"""hexa-fleet sweep (issue 13, first part): sweep files checked up front, points flown in process
+"""hexa-fleet sweep: sweep files checked up front, points flown in process
 on a real Dask LocalCluster (two workers), each row equal to the in-process run of the same
 settings, results stored as they finish and never recomputed, a diverging point a result."""
 from __future__ import annotations
@@ -203,11 +203,10 @@ def test_a_sweep_killed_half_way_resumes_where_it_was(tmp_path):
 
 
 def test_the_flight_acceptance_sweep_reproduces_the_committed_study(tmp_path, client):
-    """missions/sweeps/flight_acceptance.yaml, seeds 1 and 2, with the flight preset as the study
-    flew it (before issue 15: step-1 adaptation r1 0.1, unbounded barrier gain, trigger lambda 0.5 /
-    mu 1 on every channel, reference-rate feed-forward on; as params axes):
-    the rows equal docs/flight_study.json (written by the retired bench/flight_study.py, an
-    independent implementation of the same study) figure for figure."""
+    """missions/sweeps/flight_acceptance.yaml, seeds 1 and 2, with the paper's position laws as
+    params axes (step-1 adaptation r1 0.1, unbounded barrier gain, trigger lambda 0.5 / mu 1 on
+    every channel, reference-rate feed-forward on): the rows equal docs/flight_study.json (the
+    study's figures from an independent implementation of the same flights) figure for figure."""
     data = yaml.safe_load((MISSIONS / "sweeps" / "flight_acceptance.yaml").read_text())
     data["scenario"] = str(MISSIONS / "scenarios" / "flight_helix.yaml")
     data["axes"]["seed"] = [1, 2]

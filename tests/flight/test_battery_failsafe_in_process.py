@@ -1,4 +1,4 @@
-"""The low-battery return flown in process (issue 16 acceptance): the main job's four rigid
+"""The low-battery return flown in process: the main job's four rigid
 six-rotors (missions/scenarios/fleet_flight.yaml), UAV3 with a small, partly charged pack (1500 mAh at 25 %),
 COM_LOW_BAT_ACT = 1 (return). UAV3 warns at BAT_LOW_THR, returns home at BAT_CRIT_THR and lands
 on its launch point before the emergency level; UAV1, UAV2 and UAV4 finish the helix inside

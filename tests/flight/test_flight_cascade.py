@@ -1,4 +1,4 @@
-"""Flight mode (issue 6, phases 1-3): the cascade on the rigid hexa_2kg with wind and noise.
+"""Flight mode: the cascade on the rigid hexa_2kg with wind and noise.
 
 Envelopes are re-derived here from the paper's formulas (controller-spec §5.4) plus each
 vehicle's offset, and checked on the plant's true positions at every 1 ms sample; the
@@ -22,7 +22,7 @@ ROOT = Path(__file__).resolve().parents[2]
 SCENARIO = ROOT / "missions" / "scenarios" / "flight_helix.yaml"
 PAPER_EULER = ((0.1, 0.2, 0.2), (0.2, 0.1, 0.2), (0.3, 0.4, 0.1), (0.5, 0.1, 0.5))  # spec §5.1
 DURATION_S = 30.0  # the acceptance duration (events over the first 8 s alone reach 10.3 % with the start-up)
-EVENT_TARGET = 0.10   # issue 6: events <= 10 % of the 1 ms samples per channel (docs/flight_tuning.md phase 3)
+EVENT_TARGET = 0.10   # events <= 10 % of the 1 ms samples per channel (docs/flight_tuning.md "Events: which denominator")
 
 
 def _fly(seed: int, eulers=None, duration_s: float = DURATION_S):
@@ -47,8 +47,8 @@ def _paper_envelope_holds(hist, offsets) -> np.ndarray:
             & (0.5 * t - 0.8 < z) & (z < 0.5 * t + 0.8))
 
 
-# seeds 2 and 6 diverged at 6.7 s and 4.7 s with phase 1's graph (b = 1/3/3/3, a = 1): the 30 s
-# flights fail if the coupling regresses (docs/flight_tuning.md, phase 2)
+# seeds 2 and 6 diverge at 6.7 s and 4.7 s with strong coupling (b = 1/3/3/3, a = 1): the 30 s
+# flights fail if the coupling regresses (docs/flight_tuning.md "Consensus weights")
 @pytest.mark.parametrize("seed", [2, 6])
 def test_cascade_flight_holds_the_paper_envelope_with_wind_and_noise(seed):
     sc, mission, report, hist = _fly(seed)
@@ -89,7 +89,7 @@ def _check_events(report, hist, inner_div: int) -> None:
         assert list(v["events"].values()) == changed[:, i].sum(axis=0).tolist()
         assert v["samples"] == hist.n_ticks
     assert frac.max() <= EVENT_TARGET, frac
-    # issue 15: <= 10 % of the attitude-loop samples too (the trigger is checked only there)
+    # <= 10 % of the attitude-loop samples too (the trigger is checked only there)
     assert (frac * inner_div).max() <= EVENT_TARGET, frac * inner_div
     assert frac.min() > 0.002                        # it still updates (not a frozen command)
 
@@ -103,10 +103,10 @@ def test_paper_initial_attitude_errors_are_recovered():
     late = hist.t_s > 3.0
     # roll/pitch back on their references: spawned 0.1-0.5 rad off, after 3 s the RMS error is that of
     # a level start (0.03-0.05 rad, mostly the 50 Hz reference's noise steps, which also give single
-    # samples of ~0.2 rad in a level start; measured, docs/flight_tuning.md phase 2)
+    # samples of ~0.2 rad in a level start; measured)
     assert np.sqrt((err[late, :, :2] ** 2).mean(axis=0)).max() < 0.06
     assert np.abs(err[late, :, :2]).max() < 0.3
-    # phase 2 (docs/flight_tuning.md): the tilted start no longer leaves the envelope at all
+    # the tilted start does not leave the envelope at all
     inside = _paper_envelope_holds(hist, mission.offsets_m)
     assert inside.all(), f"first violation at t = {hist.t_s[np.argmin(inside.all(axis=1))]:.3f} s"
     _check_events(report, hist, load_params("flight", 0).rates.inner_divisor)

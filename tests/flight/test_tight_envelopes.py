@@ -1,4 +1,4 @@
-"""Envelopes that tighten without a cliff (issue 15; docs/envelope_mechanism.md).
+"""Envelopes that tighten without a cliff (docs/envelope_mechanism.md).
 
 In process, missions/scenarios/flight_helix.yaml (4 rigid hexa_2kg in cascade, flight preset). Envelopes
 are re-derived here from the paper's formulas (controller-spec §5.4) scaled about the reference

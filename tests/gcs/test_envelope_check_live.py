@@ -1,4 +1,4 @@
-"""The vehicle knows what it can hold (issue 15): a cascade vehicle (hexa-sim + hexa-autopilot
+"""The vehicle knows what it can hold: a cascade vehicle (hexa-sim + hexa-autopilot
 --ground, the main job's fleet_flight scenario, one vehicle on the ground) refuses at upload an
 envelope its loop cannot hold (MISSION_ACK INVALID, the STATUSTEXT reason, the previous plan
 kept), and refuses arming when a parameter change made the stored envelope unholdable."""

@@ -1,7 +1,7 @@
 """``hexa-gcs log`` (gcs/logger.py) over real UDP: the .tlog files hold exactly the frames
 pymavlink's robust parser decodes from the same datagrams, byte for byte (SETUP_SIGNING's key
 zeroed), stamped with the sim time full decoding gives, one wall stamp per record; hostile
-datagrams between telemetry are logged and counted as before; only the frames it acts on are
+datagrams between telemetry are logged and counted; only the frames it acts on are
 decoded; a SIGTERM mid-batch leaves no record without its wall stamp."""
 from __future__ import annotations
 

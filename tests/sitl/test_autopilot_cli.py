@@ -1,4 +1,4 @@
-"""hexa-autopilot as a process (issue 4 acceptance 6-7): a plant of the wrong actuator mode is
+"""hexa-autopilot as a process: a plant of the wrong actuator mode is
 refused at connect time; user errors are one line with exit 2; an unreachable simulator is one
 line with exit 1 within the connect timeout; so is an in-neighbour that never joins the bus, and
 then the vehicle never connects to the simulator (the bus comes first). Vehicle 1 of the paper

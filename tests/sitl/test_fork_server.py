@@ -1,6 +1,6 @@
 """Autopilots forked from the fork server (autopilot/fork_server.py): one process per vehicle,
 each a child of the launcher with its own pid, command line and log; a SIGKILLed one is named
-by the launcher as before and nothing is left behind; a finished run leaves no process and no
+by the launcher and nothing is left behind; a finished run leaves no process and no
 zombie, with or without the fork server."""
 from __future__ import annotations
 

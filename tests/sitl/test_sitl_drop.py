@@ -1,4 +1,4 @@
-"""A vehicle killed under ``hexa-fleet run --on-silent drop`` (issue 4 acceptance 8).
+"""A vehicle killed under ``hexa-fleet run --on-silent drop``.
 
 The real launcher starts router, hexa-sim --on-silent drop and 4 autopilots; UAV2 is
 SIGKILLed at sim time >= 1 s. The launcher names it once, the simulator drops it and holds its

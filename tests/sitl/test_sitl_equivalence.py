@@ -1,5 +1,5 @@
 """SITL through real processes (router, hexa-sim, 4 hexa-autopilots, Zenoh bus) computes the
-same run as the in-process runner, run after run (issue 4 acceptance 1-3).
+same run as the in-process runner, run after run.
 
 The in-process runner (fleet/in_process.py) is the independent implementation: one
 loop, no sockets, no Zenoh, the same delivery rule (data of tick k used from tick k+1) applied

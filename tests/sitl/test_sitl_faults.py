@@ -1,4 +1,4 @@
-"""The fleet launcher under faults and signals (issue 4 acceptance 4-5): a SIGKILLed autopilot
+"""The fleet launcher under faults and signals: a SIGKILLed autopilot
 is named by sysid within 5 s and everything else stops; SIGTERM/SIGINT stop everything with
 exit 130; a SIGKILLed launcher leaves no orphan (PR_SET_PDEATHSIG). Process ids come from
 /proc (children of the launcher); "the run is under way" is read in sim time from the fleet
