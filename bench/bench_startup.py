@@ -6,7 +6,7 @@ answering tick 0, warm and cold numba caches, and the autopilots' memory while f
 
 Each launch is the real command (``python -m fleet.cli run SCENARIO --duration 1`` on free
 ports, in a temporary run folder), run from ``--repo`` (default: this checkout; another work
-tree, e.g. ``git worktree add /tmp/base HEAD``, measures that commit with this venv). Runs are
+tree, e.g. ``git worktree add BASE_DIR HEAD``, measures that commit with this venv). Runs are
 interleaved (scenario x cache per round). Figures per (scenario, cache), medians over repeats:
   startup_s:    wall seconds from the bench's spawn of the command to the launcher's
                 ``hexa-fleet: flying`` line (every vehicle answered tick 0)
