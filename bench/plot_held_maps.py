@@ -3,7 +3,7 @@ output folder: the fraction of points at each (Y, X) cell that held (status ok, 
 violation on any vehicle), with the count in each cell.
 
     .venv/bin/python bench/plot_held_maps.py OUT_DIR [OUT_DIR ...] --y envelope_scale
-        --x wind.mean_w_mps --out docs/figure.png [--titles "before,after"]
+        --x wind.mean_w_mps --out docs/figure.png [--titles "TITLE_A,TITLE_B"]
 
 Reads each OUT_DIR/results.parquet as `hexa-fleet sweep` wrote it. Prints JSON: per sweep and
 cell, held / points.
