@@ -113,14 +113,26 @@ class _Port:
         sign_with(self.tx, key, link_id)
         self._pack = pack
 
+    def next_seq(self) -> int:
+        """This link's sequence number for the frame being sent, then advanced: one counter per
+        link, as a MAVLink channel (pymavlink's pack reads it but only its send advances it)."""
+        seq = self.tx.seq
+        self.tx.seq = (seq + 1) & 0xFF
+        return seq
+
+    def _packed(self, msg) -> bytes:
+        data = self._pack(msg, self.tx)
+        self.next_seq()
+        return data
+
     def send(self, msg, addr) -> None:
         try:
-            self.sock.sendto(self._pack(msg, self.tx), addr)
+            self.sock.sendto(self._packed(msg), addr)
         except OSError:
             pass  # nobody listening on that UDP port: normal for a GCS that is not running
 
     def broadcast(self, msg) -> None:
-        self.broadcast_frames([self._pack(msg, self.tx)])
+        self.broadcast_frames([self._packed(msg)])
 
     def broadcast_frames(self, frames: list[bytes]) -> None:
         """Each frame, in order, to the default destination and every live peer."""
@@ -190,10 +202,8 @@ class GroundLink:
         self._arm_pending: tuple[bool, int] | None = None   # (armed, snapshot tick when accepted)
         self._prearm_ok, self._prearm_due = False, 0.0
         self._load, self._load_t, self._load_cpu = 0, time.monotonic(), time.process_time()
-        # telemetry: message id -> (snapshot, figures, payloads) of its last composition, and
-        # (message id, seq, component) -> (payloads, unsigned frames) of its last framing
+        # telemetry: message id -> (snapshot, figures, payloads) of its last composition
         self._composed: dict[int, tuple] = {}
-        self._framed: dict[tuple[int, int, int], tuple[list[bytes], list[bytes]]] = {}
         self.received = 0
         self._bucket = MAX_DATAGRAMS_PER_S
         self._bucket_t = time.monotonic()
@@ -504,7 +514,7 @@ class GroundLink:
             return   # the wake-up before a slot (snapshot_wanted) or a datagram: nothing is due
         figures = None
         made: dict[int, list[bytes]] = {}   # one composition per message per pass, shared by the links
-        composed, framed = self._composed, self._framed
+        composed = self._composed
         for p in self.ports:
             out: list[bytes] = []
             signed = p.tx.signing.sign_outgoing
@@ -539,15 +549,7 @@ class GroundLink:
                 if signed:
                     out += self._signed_frames(p, mid, payloads)
                 else:
-                    # unsigned frames by (message, seq): shared by the links and by passes with the same payloads
-                    key = (mid, p.tx.seq, p.tx.srcComponent)
-                    last = framed.get(key)
-                    if last is not None and last[0] is payloads:
-                        frames = last[1]
-                    else:
-                        frames = [frame(mid, pl, p.tx.seq, self.sysid, p.tx.srcComponent) for pl in payloads]
-                        framed[key] = (payloads, frames)
-                    out += frames
+                    out += [frame(mid, pl, p.next_seq(), self.sysid, p.tx.srcComponent) for pl in payloads]
             if out:
                 p.broadcast_frames(out)
 
@@ -555,7 +557,7 @@ class GroundLink:
         """The frames of ``payloads`` signed for port ``p``, each with the next timestamp (as ``_pack``)."""
         sig = p.tx.signing
         newest = self.verifier.newest_ts if self.verifier is not None else 0
-        return [signed_frame(mid, pl, p.tx.seq, self.sysid, p.tx.srcComponent, sig.secret_key, sig.link_id,
+        return [signed_frame(mid, pl, p.next_seq(), self.sysid, p.tx.srcComponent, sig.secret_key, sig.link_id,
                              self.signing_clock.next(time.time(), newest)) for pl in payloads]
 
     def _figures(self, now: float) -> LinkFigures:

@@ -1,7 +1,7 @@
 """The ground link's telemetry on real UDP sockets (one GroundLink in this process): every
 datagram is one frame, byte for byte what pymavlink packs from ``messages()`` for the snapshot
 the link holds (unsigned), or a frame that verifies with the key with timestamps that only go
-up (signed)."""
+up (signed); the frames' sequence numbers count up by one, as one MAVLink channel's."""
 from __future__ import annotations
 
 import socket
@@ -53,22 +53,27 @@ def test_unsigned_datagrams_are_pymavlinks_frames():
         link.stop()
         rx.close()
     tx = M.MAVLink(None, srcSystem=1, srcComponent=1)
-    expected = set()
+    expected = []
     for mid in link.ports[0].intervals:
         if mid == M.MAVLINK_MSG_ID_MISSION_CURRENT:
-            expected.add(link.missions.mission_current().pack(tx))
+            expected.append(link.missions.mission_current())
             continue
         figs = [m for m in messages(mid, SNAP, link.origin, link.cfg.gps, link._figures(time.monotonic()))]
-        expected.update(m.pack(tx) for m in figs if mid != M.MAVLINK_MSG_ID_SYS_STATUS)
+        expected += [m for m in figs if mid != M.MAVLINK_MSG_ID_SYS_STATUS]
     kinds = set()
+    seqs = []
     for d in got:
         msgs = M.MAVLink(None).parse_buffer(d)
         assert msgs is not None and len(msgs) == 1
         kinds.add(msgs[0].get_type())
+        seqs.append(d[4])
         if msgs[0].get_type() != "SYS_STATUS":   # its load figure moves
-            assert d in expected, msgs[0].get_type()
+            tx.seq = d[4]   # pymavlink's frame of the same message with this frame's sequence number
+            assert d in {m.pack(tx) for m in expected}, msgs[0].get_type()
     assert {"HEARTBEAT", "SYS_STATUS", "ATTITUDE", "LOCAL_POSITION_NED", "NAMED_VALUE_FLOAT", "NAMED_VALUE_INT",
             "MISSION_CURRENT", "HOME_POSITION", "GPS_RAW_INT", "ALTITUDE", "VFR_HUD"} <= kinds
+    # one sequence counter per link: every frame the receiver saw is the one after the previous
+    assert len(seqs) > 256 and all(b == (a + 1) % 256 for a, b in zip(seqs, seqs[1:]))
 
 
 def test_signed_datagrams_verify_with_rising_timestamps():
@@ -85,3 +90,5 @@ def test_signed_datagrams_verify_with_rising_timestamps():
     for d in got:
         assert verifier.check(d, time.time()).passes   # also refuses a timestamp that does not go up
         assert d[-13] == 0   # link id 0 on the GCS link
+    seqs = [d[4] for d in got]
+    assert all(b == (a + 1) % 256 for a, b in zip(seqs, seqs[1:]))
