@@ -5,8 +5,10 @@ Design rules (after h11's state module):
    the machine reacts to is in ``_TRANSITIONS``; anything else is ignored without output.
 2. Time is an argument: ``handle(msg, now_s)`` and ``tick(now_s)``, ``now_s`` = wall time of
    the link [s]. Retries happen only in ``tick``.
-3. Uploads are atomic: items are collected aside, the whole plan goes to the validator, and only
-   an accepted plan replaces the stored one. An error, a cancel or a timeout keeps the old plan.
+3. Uploads are atomic: items are collected aside, each checked as it arrives (``ITEM_CHECKS``:
+   a bad item ends the upload with its MISSION_ACK code at once, as PX4 does), the whole plan goes
+   to the validator, and only an accepted plan replaces the stored one. An error, a cancel or a
+   timeout keeps the old plan.
 4. Downloads need no state of their own: REQUEST_LIST snapshots the plan for that requester
    (so a concurrent upload cannot mix two plans into one download); requests are answered from
    the snapshot or, without one, from the stored plan. MAVProxy never sends the final ACK, so a
@@ -29,7 +31,8 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 
 from contracts.ground.dialect import AUTOPILOT_COMPID, Message, addressed_to, mavlink2, source
-from contracts.ground.mission_items import Item, PlanError, decode_plan, readdress
+from contracts.ground.mission_items import (HEXAFLEET_COMMANDS, Item, PlanError, check_nav_item, check_position,
+                                           decode_plan, readdress)
 from contracts.ground.mission_transfer import (ALL, FENCE, ITEM_TIMEOUT_S, MAX_RETRIES, MISSION, RALLY,
                                               TRANSFER_TIMEOUT_S)
 from contracts.ground.step import EMPTY, Step, statustext
@@ -56,19 +59,41 @@ def validate_fence(items: tuple[Item, ...]) -> object:
     for k, it in enumerate(items):
         if it.seq != k:
             raise PlanError(mavlink2.MAV_MISSION_INVALID_SEQUENCE, it.seq, f"item at position {k} has seq {it.seq}")
-        if it.command not in FENCE_COMMANDS:
-            raise PlanError(mavlink2.MAV_MISSION_UNSUPPORTED, it.seq, f"command {it.command} is not a fence item")
+        check_fence_item(it)
     return tuple(items)
 
 
 def validate_rally(items: tuple[Item, ...]) -> object:
-    """Default RALLY validator: MAV_CMD_NAV_RALLY_POINT (5100) items, stored verbatim."""
+    """Default RALLY validator: MAV_CMD_NAV_RALLY_POINT (5100) items at a position the vehicle
+    can fly to (``check_position``), stored verbatim."""
     for k, it in enumerate(items):
         if it.seq != k:
             raise PlanError(mavlink2.MAV_MISSION_INVALID_SEQUENCE, it.seq, f"item at position {k} has seq {it.seq}")
-        if it.command != mavlink2.MAV_CMD_NAV_RALLY_POINT:
-            raise PlanError(mavlink2.MAV_MISSION_UNSUPPORTED, it.seq, f"command {it.command} is not a rally point")
+        check_rally_item(it)
     return tuple(items)
+
+
+def check_mission_item(it: Item) -> None:
+    """One MISSION item on arrival: a supported command, an ordinary one within its rules
+    (``check_nav_item``); the hexafleet block is judged whole, when the transfer completes."""
+    if it.command not in HEXAFLEET_COMMANDS:
+        check_nav_item(it)
+
+
+def check_fence_item(it: Item) -> None:
+    if it.command not in FENCE_COMMANDS:
+        raise PlanError(mavlink2.MAV_MISSION_UNSUPPORTED, it.seq, f"command {it.command} is not a fence item")
+
+
+def check_rally_item(it: Item) -> None:
+    if it.command != mavlink2.MAV_CMD_NAV_RALLY_POINT:
+        raise PlanError(mavlink2.MAV_MISSION_UNSUPPORTED, it.seq, f"command {it.command} is not a rally point")
+    check_position(it)
+
+
+#: the check of each item as it arrives, per mission_type (a failing item ends the upload at once)
+ITEM_CHECKS: dict[int, Callable[[Item], None]] = {MISSION: check_mission_item, FENCE: check_fence_item,
+                                                   RALLY: check_rally_item}
 
 
 GLOBAL_FRAMES = frozenset({0, 3, 5, 6, 10, 11})   # lat/lon frames (common.xml MAV_FRAME)
@@ -284,10 +309,12 @@ class MissionServer:
         self.current_seq = -1          # force a change notice
         return self._current_to(0)
 
-    def _fail(self, up: _Upload, result: int, reason: str, now_s: float) -> Step:
+    def _fail(self, up: _Upload, result: int, reason: str, now_s: float, last_seq: int | None = None) -> Step:
+        """End the upload with ``result``; ``last_seq``: the item answered (a repeat of it is re-ACKed)."""
         self._upload = None
         self.state = UploadState.IDLE
-        self._done = _Done(up.partner, up.mission_type, up.count - 1, result, now_s + TRANSFER_TIMEOUT_S)
+        self._done = _Done(up.partner, up.mission_type, up.count - 1 if last_seq is None else last_seq, result,
+                           now_s + TRANSFER_TIMEOUT_S)
         return self._ack(up.partner, up.mission_type, result, reason) + Step(
             events=(UploadFailed(up.mission_type, result, reason),))
 
@@ -339,6 +366,10 @@ class MissionServer:
         if msg.seq > expected:          # out of sequence: drop it, ask for the expected one
             up.deadline_s = now_s + ITEM_TIMEOUT_S
             return Step((self._request(up),))
+        try:
+            ITEM_CHECKS[up.mission_type](msg)
+        except PlanError as err:        # a bad item ends the upload now, the stored plan untouched
+            return self._fail(up, err.result, str(err), now_s, last_seq=msg.seq)
         up.items.append(msg)
         up.retries = 0
         up.deadline_s = now_s + ITEM_TIMEOUT_S

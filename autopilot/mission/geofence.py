@@ -23,6 +23,7 @@ from typing import Any, Sequence, Union
 from autopilot.mission.nav_plan import (FRAME_GLOBAL, FRAME_GLOBAL_INT, FRAME_GLOBAL_REL, FRAME_GLOBAL_REL_INT,
                                      LATLON_SCALE, MAX_RANGE_M, GeoHome, geo_to_w)
 from contracts.config_error import ConfigError
+from contracts.ground.dialect import mavlink2
 
 CMD_RETURN_POINT, CMD_POLY_INCL, CMD_POLY_EXCL, CMD_CIRCLE_INCL, CMD_CIRCLE_EXCL = 5000, 5001, 5002, 5003, 5004
 GLOBAL_FRAMES = (FRAME_GLOBAL, FRAME_GLOBAL_INT, FRAME_GLOBAL_REL, FRAME_GLOBAL_REL_INT)
@@ -34,11 +35,13 @@ XY = tuple[float, float]
 
 
 class GeofenceError(ConfigError):
-    """A FENCE plan that cannot be enforced; ``seq``: the item at fault."""
+    """A FENCE plan that cannot be enforced; ``seq``: the item at fault, ``result``: the
+    MAV_MISSION_RESULT the upload answers (MAV_MISSION_INVALID unless a field is at fault)."""
 
-    def __init__(self, seq: int | None, reason: str) -> None:
+    def __init__(self, seq: int | None, reason: str, result: int = mavlink2.MAV_MISSION_INVALID) -> None:
         super().__init__(reason)
         self.seq = seq
+        self.result = result
 
 
 @dataclass(frozen=True)
@@ -133,10 +136,14 @@ NO_FENCE = Geofence()
 def _xy(item: Any, home: GeoHome) -> XY:
     if item.frame not in GLOBAL_FRAMES:
         raise GeofenceError(item.seq, f"fence item {item.seq}: frame {item.frame} is not a global frame "
-                                      f"(latitude/longitude)")
+                                      f"(latitude/longitude)", mavlink2.MAV_MISSION_UNSUPPORTED_FRAME)
     lat, lon = item.x / LATLON_SCALE, item.y / LATLON_SCALE
-    if not (-90.0 <= lat <= 90.0 and -180.0 <= lon <= 180.0):
-        raise GeofenceError(item.seq, f"fence item {item.seq}: latitude/longitude {lat:g}, {lon:g} out of range")
+    if not -90.0 <= lat <= 90.0:
+        raise GeofenceError(item.seq, f"fence item {item.seq}: latitude {lat:g} deg out of -90..90",
+                            mavlink2.MAV_MISSION_INVALID_PARAM5_X)
+    if not -180.0 <= lon <= 180.0:
+        raise GeofenceError(item.seq, f"fence item {item.seq}: longitude {lon:g} deg out of -180..180",
+                            mavlink2.MAV_MISSION_INVALID_PARAM6_Y)
     xy = geo_to_w(home, lat, lon)
     if math.hypot(*xy) > MAX_RANGE_M:
         raise GeofenceError(item.seq, f"fence item {item.seq}: {math.hypot(*xy) / 1000:.1f} km from home "
@@ -155,7 +162,7 @@ def fence_from_items(items: Sequence[Any], home: GeoHome) -> Geofence:
             n = it.param1
             if not (math.isfinite(n) and n == int(n) and n >= 3):
                 raise GeofenceError(it.seq, f"fence item {it.seq}: a polygon needs param1 = its vertex count "
-                                            f">= 3, got {n:g}")
+                                            f">= 3, got {n:g}", mavlink2.MAV_MISSION_INVALID_PARAM1)
             n = int(n)
             group = items[k:k + n]
             if len(group) < n or any(g.command != it.command or g.param1 != it.param1 for g in group):
@@ -167,11 +174,13 @@ def fence_from_items(items: Sequence[Any], home: GeoHome) -> Geofence:
         if it.command in (CMD_CIRCLE_INCL, CMD_CIRCLE_EXCL):
             r = it.param1
             if not (math.isfinite(r) and r > 0.0):
-                raise GeofenceError(it.seq, f"fence item {it.seq}: circle radius param1 must be > 0 m, got {r:g}")
+                raise GeofenceError(it.seq, f"fence item {it.seq}: circle radius param1 must be > 0 m, got {r:g}",
+                                    mavlink2.MAV_MISSION_INVALID_PARAM1)
             zones.append(FenceCircle(_xy(it, home), float(r), it.command == CMD_CIRCLE_INCL))
         elif it.command == CMD_RETURN_POINT:
             ret = _xy(it, home)
         else:
-            raise GeofenceError(it.seq, f"fence item {it.seq}: command {it.command} is not a fence item")
+            raise GeofenceError(it.seq, f"fence item {it.seq}: command {it.command} is not a fence item",
+                                mavlink2.MAV_MISSION_UNSUPPORTED)
         k += 1
     return Geofence(tuple(zones), ret)

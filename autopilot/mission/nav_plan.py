@@ -14,7 +14,10 @@ Frames (MISSION_ITEM_INT: x, y = lat, lon * 1e7 in global frames, metres * 1e4 i
     LOCAL_ENU (4)                                    (E, N, U) about home: W = (N, -E, U)
 NAV_TAKEOFF: z = altitude (x, y ignored). NAV_LAND: x = y = 0 means "here". NAV_WAYPOINT:
 param1 = hold time [s] (NaN = 0), param2 = acceptance radius [m] (0 or NaN: NAV_ACC_RAD). DO_CHANGE_SPEED: param2 = speed [m/s]; -1 or NaN = no change
-(the speed type param1 is ignored: ground speed). Anything else raises FlightPlanError.
+(the speed type param1 is ignored: ground speed). The parameter rules are those of
+``contracts.ground.mission_items.check_nav_item`` (the upload checks them too); a broken rule,
+or a position more than MAX_RANGE_M from home, raises NavItemError (a FlightPlanError naming the
+item and its MAV_MISSION_RESULT).
 """
 from __future__ import annotations
 
@@ -25,6 +28,8 @@ from typing import Any, Sequence
 from autopilot.mission.flight_plan import FlightPlanError, Vec3
 from autopilot.mission.flight_plan_build import (HelixStep, LandStep, ReturnStep, SpeedStep, Step, TakeoffStep,
                                               WaypointStep)
+from contracts.ground.dialect import mavlink2
+from contracts.ground.mission_items import PlanError, check_nav_item, check_position
 from contracts.mission import Mission
 
 EARTH_RADIUS_M = 6378137.0
@@ -36,6 +41,21 @@ FRAME_GLOBAL_INT, FRAME_GLOBAL_REL_INT = 5, 6
 CMD_WAYPOINT, CMD_RTL, CMD_LAND, CMD_TAKEOFF, CMD_CHANGE_SPEED = 16, 20, 21, 22, 178
 #: farther than this from home a position is refused (a typo, not a flight) [m]
 MAX_RANGE_M = 10000.0
+
+
+class NavItemError(FlightPlanError):
+    """An item that cannot be flown: ``seq``, ``result`` (MAV_MISSION_RESULT), ``reason``."""
+
+    def __init__(self, result: int, seq: int, reason: str) -> None:
+        self.result, self.seq, self.reason = result, seq, reason
+        super().__init__(f"mission item {seq}: {reason}")
+
+
+def _checked(check, item: Any, *args) -> None:
+    try:
+        check(item, *args)
+    except PlanError as err:
+        raise NavItemError(err.result, err.seq, err.reason) from None
 
 
 @dataclass(frozen=True)
@@ -56,6 +76,7 @@ def geo_to_w(home: GeoHome, lat_deg: float, lon_deg: float) -> tuple[float, floa
 
 def item_position_w(item: Any, home: GeoHome) -> Vec3:
     """W position [m] of a positional item (module docstring)."""
+    _checked(check_position, item)
     f = item.frame
     if f in (FRAME_GLOBAL, FRAME_GLOBAL_INT, FRAME_GLOBAL_REL, FRAME_GLOBAL_REL_INT):
         x, y = geo_to_w(home, item.x / LATLON_SCALE, item.y / LATLON_SCALE)
@@ -67,9 +88,9 @@ def item_position_w(item: Any, home: GeoHome) -> Vec3:
     else:
         raise FlightPlanError(f"mission item {item.seq}: frame {f} is not flown (use GLOBAL, GLOBAL_RELATIVE_ALT "
                               f"(_INT), LOCAL_NED or LOCAL_ENU)")
-    if not math.isfinite(z) or math.hypot(x, y) > MAX_RANGE_M:
-        raise FlightPlanError(f"mission item {item.seq}: position ({x:.1f}, {y:.1f}, {z}) m is more than "
-                              f"{MAX_RANGE_M:g} m from home or not finite")
+    if math.hypot(x, y) > MAX_RANGE_M:
+        raise NavItemError(mavlink2.MAV_MISSION_INVALID, item.seq,
+                           f"position ({x:.1f}, {y:.1f}, {z}) m is more than {MAX_RANGE_M:g} m from home")
     return (x, y, z)
 
 
@@ -79,20 +100,12 @@ def _nan0(v: float) -> float:
 
 def item_step(item: Any, home: GeoHome) -> Step:
     """The flight step of one ordinary item."""
+    _checked(check_nav_item, item)
     c = item.command
     if c == CMD_WAYPOINT:
-        hold = _nan0(item.param1)
-        if hold < 0.0:
-            raise FlightPlanError(f"mission item {item.seq}: NAV_WAYPOINT hold time {hold} s < 0")
-        acc = _nan0(item.param2)
-        if acc < 0.0 or not math.isfinite(acc):
-            raise FlightPlanError(f"mission item {item.seq}: NAV_WAYPOINT acceptance radius {acc} m must be >= 0")
-        return WaypointStep(item_position_w(item, home), hold, item.seq, acc)
+        return WaypointStep(item_position_w(item, home), _nan0(item.param1), item.seq, _nan0(item.param2))
     if c == CMD_TAKEOFF:
-        z = item_altitude_w(item, home)
-        if not math.isfinite(z):
-            raise FlightPlanError(f"mission item {item.seq}: NAV_TAKEOFF altitude is not finite")
-        return TakeoffStep(z, item.seq)
+        return TakeoffStep(item_altitude_w(item, home), item.seq)
     if c == CMD_LAND:
         if item.x == 0 and item.y == 0:
             return LandStep(None, item.seq)

@@ -24,7 +24,7 @@ CMD_OFFSET = mavlink2.MAV_CMD_USER_3                  # 31012
 CMD_HELIX_TIMING = mavlink2.MAV_CMD_USER_4            # 31013
 HEXAFLEET_COMMANDS = frozenset({CMD_HELIX, CMD_BOUND, CMD_SINE, CMD_OFFSET, CMD_HELIX_TIMING})
 
-#: ordinary commands stored and returned verbatim (any frame, any params, NaN included).
+#: ordinary commands, stored and returned verbatim once ``check_nav_item`` passed them.
 NAV_COMMANDS = frozenset({
     mavlink2.MAV_CMD_NAV_WAYPOINT,            # 16
     mavlink2.MAV_CMD_NAV_RETURN_TO_LAUNCH,    # 20
@@ -32,6 +32,12 @@ NAV_COMMANDS = frozenset({
     mavlink2.MAV_CMD_NAV_TAKEOFF,             # 22
     mavlink2.MAV_CMD_DO_CHANGE_SPEED,         # 178
 })
+
+#: frames a position of an ordinary item may be given in (MAV_FRAME): GLOBAL 0, LOCAL_NED 1,
+#: GLOBAL_RELATIVE_ALT 3, LOCAL_ENU 4, GLOBAL_INT 5, GLOBAL_RELATIVE_ALT_INT 6 (nav_plan maps them to W)
+POSITION_FRAMES = frozenset({0, 1, 3, 4, 5, 6})
+#: of those, the ones whose x/y are latitude/longitude * 1e7
+LATLON_FRAMES = frozenset({0, 3, 5, 6})
 
 #: MISSION_ITEM_INT x/y in a local frame are metres * 1e4 (common.xml); 0.1 mm steps.
 XY_SCALE = 1e4
@@ -149,6 +155,65 @@ def _frame(it: Item, frame: int) -> None:
         name = mavlink2.enums["MAV_FRAME"][frame].name
         raise PlanError(mavlink2.MAV_MISSION_UNSUPPORTED_FRAME, it.seq,
                         f"{_cmd_name(it.command)} needs frame {name} ({frame}), got {it.frame}")
+
+
+def check_position(it: Item, what: str | None = None) -> None:
+    """A position the vehicle can fly to: frame in POSITION_FRAMES (else UNSUPPORTED_FRAME);
+    in the lat/lon frames |lat| <= 90 deg (else INVALID_PARAM5_X) and |lon| <= 180 deg (else
+    INVALID_PARAM6_Y); z finite (else INVALID_PARAM7). ``what`` names the item in the reason."""
+    name = what or _cmd_name(it.command)
+    if it.frame not in POSITION_FRAMES:
+        raise PlanError(mavlink2.MAV_MISSION_UNSUPPORTED_FRAME, it.seq,
+                        f"{name} frame {_frame_name(it.frame)} is not flown (use GLOBAL, GLOBAL_RELATIVE_ALT "
+                        f"(_INT), LOCAL_NED or LOCAL_ENU)")
+    if it.frame in LATLON_FRAMES:
+        if not abs(it.x) <= 900_000_000:
+            raise PlanError(invalid_param(5), it.seq, f"{name} latitude {it.x / 1e7:g} deg out of -90..90")
+        if not abs(it.y) <= 1_800_000_000:
+            raise PlanError(invalid_param(6), it.seq, f"{name} longitude {it.y / 1e7:g} deg out of -180..180")
+    if not math.isfinite(it.z):
+        raise PlanError(invalid_param(7), it.seq, f"{name} altitude z is not finite ({it.z})")
+
+
+def _finite_or_nan(it: Item, n: int, what: str) -> None:
+    v = getattr(it, f"param{n}")
+    if math.isinf(v):
+        raise PlanError(invalid_param(n), it.seq, f"{_cmd_name(it.command)} {what} (param{n}) must be finite or "
+                                                  f"NaN, got {v}")
+
+
+def check_nav_item(it: Item) -> None:
+    """The parameter rules of one ordinary item (NAV_COMMANDS), as nav_plan flies it; raises
+    PlanError with the MAV_MISSION_RESULT of the field at fault (MISSION_ITEMS.md "Ordinary items").
+    An unused field is not checked; NaN stands for "default" where the rule says so."""
+    c, name = it.command, _cmd_name(it.command)
+    if c == mavlink2.MAV_CMD_NAV_WAYPOINT:
+        hold = it.param1
+        if not (math.isnan(hold) or (math.isfinite(hold) and hold >= 0.0)):
+            raise PlanError(invalid_param(1), it.seq, f"{name} hold time {hold:g} s must be >= 0 (or NaN)")
+        acc = it.param2
+        if not (math.isnan(acc) or (math.isfinite(acc) and acc >= 0.0)):
+            raise PlanError(invalid_param(2), it.seq, f"{name} acceptance radius {acc:g} m must be >= 0 (or NaN)")
+        _finite_or_nan(it, 4, "yaw")
+        check_position(it)
+    elif c == mavlink2.MAV_CMD_NAV_TAKEOFF:
+        _finite_or_nan(it, 4, "yaw")
+        check_position(it)           # x, y unused: the take-off climbs where the vehicle is
+    elif c == mavlink2.MAV_CMD_NAV_LAND:
+        _finite_or_nan(it, 4, "yaw")
+        if it.x != 0 or it.y != 0:   # x = y = 0: land where the vehicle is (frame and z unused)
+            check_position(it)
+    elif c == mavlink2.MAV_CMD_DO_CHANGE_SPEED:
+        v = it.param2
+        if not (math.isnan(v) or v == -1.0 or (math.isfinite(v) and v > 0.0)):
+            raise PlanError(invalid_param(2), it.seq, f"{name} speed {v:g} m/s must be > 0 (or -1 / NaN: no change)")
+    elif c not in NAV_COMMANDS:
+        raise PlanError(mavlink2.MAV_MISSION_UNSUPPORTED, it.seq, f"unsupported command {name}")
+
+
+def _frame_name(frame: int) -> str:
+    e = mavlink2.enums["MAV_FRAME"].get(frame)
+    return f"{e.name} ({frame})" if e is not None else str(frame)
 
 
 class _Block:
@@ -303,6 +368,7 @@ def decode_plan(items: Sequence[Item], mission_type: int = mavlink2.MAV_MISSION_
 
     Raises PlanError: seq != index -> INVALID_SEQUENCE; wrong mission_type -> INVALID; unknown
     command -> UNSUPPORTED; wrong frame -> UNSUPPORTED_FRAME; non-finite value -> INVALID_PARAMn;
+    an ordinary item's parameters out of range (``check_nav_item``) -> INVALID_PARAMn / UNSUPPORTED_FRAME;
     structure -> INVALID / INVALID_SEQUENCE; check_mission problems -> INVALID_PARAMn of the field.
     """
     block: _Block | None = None
@@ -314,6 +380,7 @@ def decode_plan(items: Sequence[Item], mission_type: int = mavlink2.MAV_MISSION_
             raise PlanError(mavlink2.MAV_MISSION_INVALID, it.seq,
                             f"item mission_type {it.mission_type}, transfer is {mission_type}")
         if it.command in NAV_COMMANDS:
+            check_nav_item(it)
             nav.append(it)
         elif it.command in HEXAFLEET_COMMANDS:
             block = block or _Block()
