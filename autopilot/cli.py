@@ -151,6 +151,7 @@ def run(argv: list[str] | None) -> int:
         from autopilot.mission.failsafe import Failsafes
         from autopilot.params.vehicle_params import param_table, with_param
         from autopilot.mission.flight_manager import FlightManager
+        from autopilot.mission.flight_plan import FlightPlanError
         from autopilot.ground.param_protocol import ParamEntry
         from autopilot.ground.telemetry import GpsModel
         from autopilot.ground.link import GroundLink, GroundLinkConfig
@@ -206,6 +207,18 @@ def run(argv: list[str] | None) -> int:
                                **extra)
         if not a.autostart:
             cfg = dataclasses.replace(cfg, mission=mission)  # replaced by the uploaded plan
+
+        def plan_check(pose, plan, nav, helix_seq, rally):
+            """The flight plan a mission start would fly (FlightPlanError if none can be flown)."""
+            offset = flight.offset_m
+            if plan is not None:   # an uploaded helix plan brings this vehicle's offset with it
+                if plan.offsets_m and a.instance >= len(plan.offsets_m):
+                    raise FlightPlanError(f"the plan's offsets list {len(plan.offsets_m)} vehicles, "
+                                          f"none for instance {a.instance}")
+                offset = plan.offset(a.instance)
+            flight.mission_plan(pose, plan, nav, helix_seq, offset, rally)
+
+        link.plan_check = plan_check
         failsafes = Failsafes(cfg.params.failsafe, can_land=ground_contact)
         if signing_key is not None:
             print(f"{tag}: ground link signed (MAVLink 2 signing, key from {key_file})", file=sys.stderr, flush=True)

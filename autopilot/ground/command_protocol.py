@@ -106,12 +106,16 @@ def _nan_or(v: float, default: float) -> float:
 class CommandServer:
     def __init__(self, sysid: int, uid: int, arm_check: Callable[[], "str | None"],
                  compid: int = AUTOPILOT_COMPID, flight_sw_version: int = 0x00010000,
-                 takeoff_land: "str | None" = None) -> None:
+                 takeoff_land: "str | None" = None,
+                 start_check: "Callable[[], str | None] | None" = None) -> None:
         """``takeoff_land``: None when the vehicle can take off and land, else the reason it
-        cannot (answered with UNSUPPORTED to NAV_TAKEOFF / NAV_LAND and those modes)."""
+        cannot (answered with UNSUPPORTED to NAV_TAKEOFF / NAV_LAND and those modes).
+        ``start_check``: asked at a mission start (MISSION_START, DO_SET_MODE AUTO.MISSION) after
+        ``arm_check``: None when the stored plan can be flown now, else why not (DENIED)."""
         self.sysid, self.compid, self.uid = sysid, compid, uid
         self.takeoff_land = takeoff_land
         self.arm_check = arm_check
+        self.start_check = start_check
         self.flight_sw_version = flight_sw_version
         self._seen: dict[tuple[int, int, int], _Seen] = {}
 
@@ -189,6 +193,9 @@ class CommandServer:
             return _Outcome(M.MAV_RESULT_DENIED, f"Mission start denied: {reason}")
         if s.mission_items == 0:
             return _Outcome(M.MAV_RESULT_DENIED, "Mission start denied: no mission")
+        reason = self.start_check() if self.start_check is not None else None
+        if reason is not None:
+            return _Outcome(M.MAV_RESULT_DENIED, f"Mission start denied: {reason}")
         f, l_ = int(_nan_or(first, 0.0)), _nan_or(last, -1.0)
         last_item = None if l_ < 0 else int(l_)
         if not 0 <= f < s.mission_items or (last_item is not None and not f <= last_item < s.mission_items):

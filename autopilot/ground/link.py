@@ -33,7 +33,8 @@ from typing import Callable, TextIO
 from autopilot.ground.command_protocol import (ArmRequested, CommandServer, MessageIntervalRequested,
                                                MissionCurrentRequested, VehicleStatus)
 from autopilot.mission.geofence import NO_FENCE, Geofence, GeofenceError, fence_from_items
-from autopilot.mission.nav_plan import GeoHome
+from autopilot.mission.flight_manager import VehiclePose
+from autopilot.mission.nav_plan import GeoHome, NavItemError, steps_from_items
 from autopilot.ground.link_loss import GcsLinkMonitor
 from autopilot.mission.flight_plan import FlightPlanError
 from autopilot.mission.rally import rally_from_items
@@ -42,7 +43,7 @@ from autopilot.ground.param_protocol import ParamEntry, ParamServer
 from autopilot.ground.fast_frames import frame, packer, payload_of, signed_frame
 from autopilot.ground.telemetry import GpsModel, LinkFigures, Snapshot, fields, messages
 from contracts.ground.dialect import mavlink2 as M
-from contracts.ground.mission_items import PlanError
+from contracts.ground.mission_items import CMD_HELIX, PlanError
 from contracts.ground.mission_transfer import FENCE, MISSION, RALLY
 from contracts.ground.modes import FlightMode
 from contracts.ground.signing import SigningClock, SigningVerifier, Verdict, pack_signed, sign_with
@@ -58,6 +59,11 @@ UID_BASE = 0x4845584100000000  # "HEXA" + sysid
 #: the link asks the flight loop for a fresh snapshot this long before a telemetry slot [s] (wall)
 SNAPSHOT_LEAD_S = 0.004
 
+
+
+def _helix_seq(items) -> int:
+    """The helix item's seq (0 without one), where the flight manager enters the helix."""
+    return next((it.seq for it in items if it.command == CMD_HELIX), 0)
 
 
 def _name_os_thread(name: str) -> None:
@@ -146,9 +152,15 @@ class GroundLink:
         """``envelope_check(mission)``: None if the vehicle can hold the mission's envelope, else
         the reason (autopilot/control/envelope_feasibility.py); run at upload (refused: MISSION_ACK
         INVALID + STATUSTEXT) and at arming (refused: COMMAND_ACK DENIED + STATUSTEXT).
-        ``link_loss_s()``: COM_DL_LOSS_T now [s]."""
+        ``link_loss_s()``: COM_DL_LOSS_T now [s].
+        ``plan_check`` (attribute, None: only the items' own rules): ``plan_check(pose, mission,
+        nav_items, helix_seq, rally_w_m)`` builds the flight plan a mission start from ``pose``
+        (autopilot/mission/flight_manager.py VehiclePose) would fly, raising FlightPlanError when
+        it cannot be flown (FlightManager.mission_plan); run at upload (refused: MISSION_ACK with
+        the item's code, else INVALID) and at mission start (refused: COMMAND_ACK DENIED)."""
         self.cfg = cfg
         self.envelope_check = envelope_check
+        self.plan_check: Callable[..., object] | None = None
         self.link_loss_s = link_loss_s
         self.log = log
         self.sysid = cfg.instance + 1
@@ -180,7 +192,8 @@ class GroundLink:
         self.params = ParamServer(self.sysid, params, self._set_param(param_setter))
         no_ground = "the decoupled paper plant has no ground to take off from or land on"
         self.commands = CommandServer(self.sysid, UID_BASE + self.sysid, self._arm_check,
-                                      takeoff_land=cfg.takeoff_land or (None if cfg.ground_contact else no_ground))
+                                      takeoff_land=cfg.takeoff_land or (None if cfg.ground_contact else no_ground),
+                                      start_check=self._start_check)
         for p in self.ports:   # telemetry rates are per link, as PX4's (SET_MESSAGE_INTERVAL on one link)
             p.intervals = dict(DEFAULT_INTERVALS_S)
             p.next_due = {mid: 0.0 for mid in p.intervals}
@@ -246,13 +259,42 @@ class GroundLink:
 
     def _validate_mission(self, items):
         """The MISSION validator: decoded as every vehicle decodes it, then the envelope against
-        this vehicle's loop (``envelope_check``)."""
+        this vehicle's loop (``envelope_check``), then the flight plan it makes (``_flight_problem``)."""
         mission, nav = validate_mission(items)
         if mission is not None and self.envelope_check is not None:
             reason = self.envelope_check(mission)
             if reason is not None:
                 raise PlanError(M.MAV_MISSION_INVALID, None, f"envelope not holdable: {reason}")
+        err = self._flight_problem(mission, nav, _helix_seq(items))
+        if err is not None:
+            raise err
         return mission, nav
+
+    def _flight_problem(self, mission, nav, helix_seq: int) -> PlanError | None:
+        """Why a mission start from the vehicle's pose now could not fly this plan (None: it can):
+        the flight plan built as the flight manager builds it (``plan_check``), or without one (or
+        before the first state) the items' flight steps about home (nav_plan.steps_from_items)."""
+        s = self.snapshot
+        rally = self.missions.decoded(RALLY) or ()
+        try:
+            if self.plan_check is not None and s is not None:
+                self.plan_check(VehiclePose(s.pos_w_m, s.euler_rad[2], s.on_ground), mission, nav, helix_seq, rally)
+            elif nav:
+                steps_from_items(nav, self.origin, mission, helix_seq)
+        except NavItemError as err:
+            return PlanError(err.result, err.seq, err.reason)
+        except FlightPlanError as err:
+            return PlanError(M.MAV_MISSION_INVALID, None, f"cannot be flown: {err}")
+        return None
+
+    def _start_check(self) -> str | None:
+        """The mission start's own check (after ``_arm_check``): the stored plan still makes a
+        flight plan from where the vehicle is now (``_flight_problem``)."""
+        decoded = self.missions.decoded(MISSION)
+        if not decoded:
+            return None
+        err = self._flight_problem(decoded[0], decoded[1], _helix_seq(self.missions.plan(MISSION)))
+        return None if err is None else str(err)
 
     def _validate_fence(self, items):
         """The FENCE validator: the items must describe zones this vehicle can enforce."""
@@ -260,13 +302,15 @@ class GroundLink:
         try:
             return fence_from_items(items, self.origin)
         except GeofenceError as err:
-            raise PlanError(M.MAV_MISSION_INVALID, err.seq, str(err)) from None
+            raise PlanError(err.result, err.seq, str(err)) from None
 
     def _validate_rally(self, items):
         """The RALLY validator: rally points the vehicle can fly to (W positions)."""
         validate_rally(items)
         try:
             return rally_from_items(items, self.origin)
+        except NavItemError as err:
+            raise PlanError(err.result, err.seq, err.reason) from None
         except FlightPlanError as err:
             raise PlanError(M.MAV_MISSION_INVALID, None, str(err)) from None
 

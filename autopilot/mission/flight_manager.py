@@ -198,20 +198,30 @@ class FlightManager:
         except FlightPlanError as err:
             self.notes.append(f"{getattr(req, 'name', 'TAKEOFF')} refused: {err}")
 
-    def _start_mission(self, time_us: int, pose: VehiclePose) -> None:
-        if self.nav_items:
-            steps = steps_from_items(self.nav_items, self.home, self.mission, self.helix_seq)
-            plan = build_plan(steps, pose.pos_w_m, pose.yaw_rad, self.options, self.offset_m, self.rally_w_m)
-        elif self.mission is not None and pose.on_ground and (self.takeoff or self.land):
-            steps = hexafleet_steps(self.mission, self.helix_seq, self.takeoff, self.land)
-            plan = build_plan(steps, pose.pos_w_m, pose.yaw_rad, self.options, self.offset_m)
+    def mission_plan(self, pose: VehiclePose, mission: Mission | None, nav_items: Sequence, helix_seq: int,
+                     offset_m: Vec3, rally_w_m: Sequence[Vec3] = ()) -> FlightPlan | None:
+        """The plan a mission start from ``pose`` flies for this plan (None: no plan); raises
+        FlightPlanError when it cannot be flown. Reads only the manager's fixed configuration
+        (options, home, take-off/landing, helix lead), so the ground link may ask it, from its own
+        thread, whether an uploaded plan or a mode change can be flown."""
+        if nav_items:
+            steps = steps_from_items(nav_items, self.home, mission, helix_seq)
+            return build_plan(steps, pose.pos_w_m, pose.yaw_rad, self.options, offset_m, rally_w_m)
+        if mission is not None and pose.on_ground and (self.takeoff or self.land):
+            steps = hexafleet_steps(mission, helix_seq, self.takeoff, self.land)
+            plan = build_plan(steps, pose.pos_w_m, pose.yaw_rad, self.options, offset_m)
             pad = self.helix_lead_s + plan.begin_s   # begin_s < 0: the take-off runs before the helix
             if self.takeoff and pad > 0.0:
                 longer = dataclasses.replace(self.options, spinup_s=self.options.spinup_s + pad)
-                plan = build_plan(steps, pose.pos_w_m, pose.yaw_rad, longer, self.offset_m)
-        elif self.mission is not None:
-            plan = helix_only_plan(self.mission, self.helix_seq)
-        else:
+                plan = build_plan(steps, pose.pos_w_m, pose.yaw_rad, longer, offset_m)
+            return plan
+        if mission is not None:
+            return helix_only_plan(mission, helix_seq)
+        return None
+
+    def _start_mission(self, time_us: int, pose: VehiclePose) -> None:
+        plan = self.mission_plan(pose, self.mission, self.nav_items, self.helix_seq, self.offset_m, self.rally_w_m)
+        if plan is None:
             self.notes.append("mission start ignored: no mission")
             return
         self._launch_w = pose.pos_w_m
