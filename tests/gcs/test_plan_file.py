@@ -55,7 +55,7 @@ def test_save_yaml_of_a_downloaded_plan_reloads_to_the_same_mission(tmp_path):
 
 
 def test_save_yaml_refuses_nav_items(tmp_path):
-    nav = Item(0, 0, 0, 2, 16, 0, 1, 0, 0, 0, 0, 0, 0, 0.0, 0)
+    nav = Item(0, 0, 0, 6, 16, 0, 1, 0, 0, 0, 0, 0, 0, 0.0, 0)   # GLOBAL_RELATIVE_ALT_INT: a waypoint it flies
     with pytest.raises(ConfigError, match=r"nav item.*save it as \.json"):
         save_plan(tmp_path / "x.yaml", encode_plan(load_mission(HELIX), after=[nav]))
 
