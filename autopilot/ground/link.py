@@ -272,13 +272,16 @@ class GroundLink:
 
     def _flight_problem(self, mission, nav, helix_seq: int) -> PlanError | None:
         """Why a mission start from the vehicle's pose now could not fly this plan (None: it can):
-        the flight plan built as the flight manager builds it (``plan_check``), or without one (or
-        before the first state) the items' flight steps about home (nav_plan.steps_from_items)."""
+        the flight plan built as the flight manager builds it (``plan_check``; before the first
+        state, from rest at the W origin), or without one the items' flight steps about home
+        (nav_plan.steps_from_items)."""
         s = self.snapshot
         rally = self.missions.decoded(RALLY) or ()
+        pose = (VehiclePose(s.pos_w_m, s.euler_rad[2], s.on_ground) if s is not None
+                else VehiclePose((0.0, 0.0, 0.0), 0.0, self.cfg.ground_contact))
         try:
-            if self.plan_check is not None and s is not None:
-                self.plan_check(VehiclePose(s.pos_w_m, s.euler_rad[2], s.on_ground), mission, nav, helix_seq, rally)
+            if self.plan_check is not None:
+                self.plan_check(pose, mission, nav, helix_seq, rally)
             elif nav:
                 steps_from_items(nav, self.origin, mission, helix_seq)
         except NavItemError as err:

@@ -285,3 +285,23 @@ def test_the_command_server_asks_its_start_check_at_a_mission_start():
                   VehicleStatus(True, True, FlightMode.READY, 3))
     assert command_ack(st).result == M.MAV_RESULT_DENIED and "Mission start denied: the plan is not flyable" in \
         text_of(st)
+
+
+def test_before_the_first_state_the_plan_is_judged_from_rest_at_home(link):
+    link.snapshot = None
+    step = upload(link.missions, renumber([item(22), item(21, x=0, y=0), item(16)]))
+    assert ack_of(step).type == M.MAV_MISSION_INVALID and "item 2 follows the landing" in text_of(step)
+    assert ack_of(upload(link.missions, good_plan(), 1.0)).type == M.MAV_MISSION_ACCEPTED
+
+
+def test_the_links_fence_answers_the_field_at_fault(link):
+    good = [item(5003, p=(25.0, 0, 0, 0), mission_type=1)]
+    assert ack_of(upload(link.missions, good, mission_type=1)).type == M.MAV_MISSION_ACCEPTED
+    before = download(link.missions, 1)
+    step = upload(link.missions, [item(5003, p=(-1.0, 0, 0, 0), mission_type=1)], 1.0, mission_type=1)
+    assert ack_of(step).type == M.MAV_MISSION_INVALID_PARAM1
+    assert text_of(step) == "mission item 0: fence item 0: circle radius param1 must be > 0 m, got -1"
+    step = upload(link.missions, [item(5003, p=(25.0, 0, 0, 0), x=-910_000_000, mission_type=1)], 2.0,
+                  mission_type=1)
+    assert ack_of(step).type == M.MAV_MISSION_INVALID_PARAM5_X and "latitude -91 deg" in text_of(step)
+    assert download(link.missions, 1) == before
