@@ -151,7 +151,7 @@ class GroundLink:
                  link_loss_s: Callable[[], float] = lambda: 10.0, log: TextIO = sys.stderr) -> None:
         """``envelope_check(mission)``: None if the vehicle can hold the mission's envelope, else
         the reason (autopilot/control/envelope_feasibility.py); run at upload (refused: MISSION_ACK
-        INVALID + STATUSTEXT) and at arming (refused: COMMAND_ACK DENIED + STATUSTEXT).
+        INVALID + STATUSTEXT) and at arming and mission start (refused: COMMAND_ACK DENIED + STATUSTEXT).
         ``link_loss_s()``: COM_DL_LOSS_T now [s].
         ``plan_check`` (attribute, None: only the items' own rules): ``plan_check(pose, mission,
         nav_items, helix_seq, rally_w_m)`` builds the flight plan a mission start from ``pose``

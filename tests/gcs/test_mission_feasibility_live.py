@@ -2,7 +2,8 @@
 plant resting on its ground) driven by raw pymavlink on its GCS link: with no plan, a mission
 start (DO_SET_MODE AUTO.MISSION, MISSION_START) is DENIED with its reason and the mode stays; a
 good plan is accepted; a bad item, then a plan that makes no flight plan, are refused at upload
-with their MISSION_ACK code and STATUSTEXT, and the good plan is what downloads back after each.
+with their MISSION_ACK code and STATUSTEXT, and the good plan is what downloads back after each;
+a PARAM_SET that makes the stored helix envelope unholdable denies the mission start.
 Tests run in file order on the one vehicle."""
 from __future__ import annotations
 
@@ -16,8 +17,10 @@ os.environ["MAVLINK20"] = "1"
 from pymavlink import mavutil  # noqa: E402
 
 from contracts.ground.dialect import mavlink2 as M  # noqa: E402
+from contracts.ground.mission_items import encode_plan  # noqa: E402
 from contracts.ground.modes import FlightMode, mode_from_custom  # noqa: E402
-from gcs_harness import start_vehicle, stop_vehicle, wait_for  # noqa: E402
+from contracts.mission_file import load_mission  # noqa: E402
+from gcs_harness import REPO, start_vehicle, stop_vehicle, wait_for  # noqa: E402
 
 LAT, LON = 473977420, 85455940
 REL = M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT
@@ -170,3 +173,31 @@ def test_a_plan_that_cannot_be_flown_is_refused_at_upload_and_the_good_plan_kept
     assert ack.type == M.MAV_MISSION_INVALID, (ack, gcs.texts)
     assert "cannot be flown: item 2 follows the landing" in "".join(gcs.texts), gcs.texts
     assert gcs.download() == good
+
+
+def test_a_parameter_set_that_makes_the_stored_envelope_unholdable_denies_the_mission_start(vehicle):
+    gcs, _ = vehicle
+    helix = encode_plan(load_mission(REPO / "missions" / "plans" / "paper_helix_fleet.yaml"))
+    for it in helix:
+        it.target_system, it.target_component = 1, 1
+    ack = gcs.upload(helix)
+    assert ack.type == M.MAV_MISSION_ACCEPTED, (ack, gcs.texts)
+    before = gcs.mode()
+
+    def set_param(value: float) -> None:
+        for _ in range(5):
+            gcs.m.mav.param_set_send(1, 1, b"POS_XI_BOUND", value, M.MAV_PARAM_TYPE_REAL32)
+            pv = gcs.recv({"PARAM_VALUE"}, 1.0)
+            if pv is not None and pv.param_id == "POS_XI_BOUND" and pv.param_value == value:
+                return
+        raise AssertionError(f"POS_XI_BOUND {value} not confirmed")
+
+    set_param(0.0)      # the paper's unbounded barrier: the 90 mm margin needs more than K_crit
+    try:
+        ack = gcs.command(M.MAV_CMD_DO_SET_MODE, 129.0, 4.0, 4.0)
+        assert ack.result == M.MAV_RESULT_DENIED, ack
+        text = "".join(gcs.texts)
+        assert text.startswith("Mission start denied: envelope not holdable: x: the 0.090 m margin"), gcs.texts
+        assert gcs.mode() is before is not FlightMode.MISSION
+    finally:
+        set_param(1.0)

@@ -172,7 +172,8 @@ def test_rally_and_fence_positions_are_judged_with_field_codes():
     step = upload(v, [item(16, mission_type=1)], 3.0, mission_type=1)
     assert ack_of(step).type == M.MAV_MISSION_UNSUPPORTED and "not a fence item" in text_of(step)
     home = GeoHome()
-    for fence, code in [([item(5003, p=(10.0, 0, 0, 0), x=950_000_000, mission_type=1)], M.MAV_MISSION_INVALID_PARAM5_X),
+    for fence, code in [([item(5003, p=(10.0, 0, 0, 0), x=950_000_000, mission_type=1)],
+                         M.MAV_MISSION_INVALID_PARAM5_X),
                         ([item(5003, p=(10.0, 0, 0, 0), y=1_900_000_000, mission_type=1)],
                          M.MAV_MISSION_INVALID_PARAM6_Y),
                         ([item(5003, p=(-1.0, 0, 0, 0), mission_type=1)], M.MAV_MISSION_INVALID_PARAM1),
@@ -244,7 +245,8 @@ def test_a_plan_that_makes_no_flight_plan_is_refused_at_upload(link):
     far = renumber([item(22), item(16, x=LAT + 1_000_000), item(21, x=0, y=0)])   # 0.1 deg north: 11 km
     step = upload(link.missions, far, 3.0)
     assert ack_of(step).type == M.MAV_MISSION_INVALID
-    assert text_of(step).startswith("mission item 1: position (11131") and "more than 10000 m from home" in text_of(step)
+    text = text_of(step)
+    assert text.startswith("mission item 1: position (11131") and "more than 10000 m from home" in text
     assert download(link.missions) == before
 
 
