@@ -45,6 +45,7 @@ from autopilot.lockstep_client import LockstepClient
 from autopilot.vehicle_record import VehicleRecorder
 from autopilot.vehicle_tick import VehicleTick
 from contracts.ground.dialect import mavlink2 as M
+from contracts.ground.mission_items import helix_seq
 from contracts.lockstep_codec import (BUS_SEQ_NAME, MSG_DEBUG_FLOAT_ARRAY, actuator_frame, bus_seq_frame,
                                       decode_bus_seqs)
 from contracts.mission import Mission
@@ -67,13 +68,6 @@ def drop_neighbour(cfg: VehicleControllerConfig, graph: CommunicationGraph, lost
               f"flying its own reference (leader gain set to 1)", file=log, flush=True)
     return dataclasses.replace(cfg, in_neighbours=tuple(m for m, _ in keep), weights=tuple(w for _, w in keep),
                                leader_gain=leader_gain)
-
-
-def _helix_seq(items) -> int:
-    for it in items:
-        if it.command == 31000:
-            return it.seq
-    return 0
 
 
 _USER_MODE_EVENTS = (LandRequested, MissionStartRequested, ModeRequested, TakeoffRequested)
@@ -106,7 +100,7 @@ def _apply_link_events(link, flight: FlightManager, cfg: VehicleControllerConfig
             if ev.mission_type != 0:
                 continue
             mission = ev.decoded[0] if ev.decoded else None
-            flight.set_plan(mission, _helix_seq(ev.items), ev.decoded[1] if ev.decoded else ())
+            flight.set_plan(mission, helix_seq(ev.items), ev.decoded[1] if ev.decoded else ())
             if mission is not None and not flight.flying_mission:
                 cfg = dataclasses.replace(cfg, mission=mission)
                 flight.offset_m = cfg.offset_m  # the plan carries every vehicle's offset

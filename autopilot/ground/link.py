@@ -43,7 +43,7 @@ from autopilot.ground.param_protocol import ParamEntry, ParamServer
 from autopilot.ground.fast_frames import frame, packer, payload_of, signed_frame
 from autopilot.ground.telemetry import GpsModel, LinkFigures, Snapshot, fields, messages
 from contracts.ground.dialect import mavlink2 as M
-from contracts.ground.mission_items import CMD_HELIX, PlanError
+from contracts.ground.mission_items import PlanError, helix_seq
 from contracts.ground.mission_transfer import FENCE, MISSION, RALLY
 from contracts.ground.modes import FlightMode
 from contracts.ground.signing import SigningClock, SigningVerifier, Verdict, pack_signed, sign_with
@@ -58,12 +58,6 @@ PEER_TIMEOUT_S = 10.0
 UID_BASE = 0x4845584100000000  # "HEXA" + sysid
 #: the link asks the flight loop for a fresh snapshot this long before a telemetry slot [s] (wall)
 SNAPSHOT_LEAD_S = 0.004
-
-
-
-def _helix_seq(items) -> int:
-    """The helix item's seq (0 without one), where the flight manager enters the helix."""
-    return next((it.seq for it in items if it.command == CMD_HELIX), 0)
 
 
 def _name_os_thread(name: str) -> None:
@@ -275,7 +269,7 @@ class GroundLink:
             reason = self.envelope_check(mission)
             if reason is not None:
                 raise PlanError(M.MAV_MISSION_INVALID, None, f"envelope not holdable: {reason}")
-        err = self._flight_problem(mission, nav, _helix_seq(items))
+        err = self._flight_problem(mission, nav, helix_seq(items))
         if err is not None:
             raise err
         return mission, nav
@@ -306,7 +300,7 @@ class GroundLink:
         decoded = self.missions.decoded(MISSION)
         if not decoded:
             return None
-        err = self._flight_problem(decoded[0], decoded[1], _helix_seq(self.missions.plan(MISSION)))
+        err = self._flight_problem(decoded[0], decoded[1], helix_seq(self.missions.plan(MISSION)))
         return None if err is None else str(err)
 
     def _validate_fence(self, items):

@@ -395,3 +395,8 @@ def decode_plan(items: Sequence[Item], mission_type: int = mavlink2.MAV_MISSION_
         seq, code = block.where(problems[0].field, mission)
         raise PlanError(code, seq, str(problems[0]))
     return mission, nav
+
+
+def helix_seq(items) -> int:
+    """The helix item's seq (0 without one): where the flight manager enters the helix."""
+    return next((it.seq for it in items if it.command == CMD_HELIX), 0)
