@@ -118,8 +118,8 @@ def run(argv: list[str] | None) -> int:
     from contracts.mission_file import load_mission
     from autopilot.sitl_vehicle import VehicleRunError, run_vehicle
     from autopilot.vehicle_record import VehicleRecorder
-    from autopilot.vehicle_setup import (broadcast_params, build_vehicle, plan_options, scenario_graph,
-                                        talks_on_bus)
+    from autopilot.vehicle_setup import (broadcast_params, build_vehicle, flight_timing, plan_options,
+                                        scenario_graph, talks_on_bus)
     from autopilot.params.vehicle_params import parse_overrides
     from autopilot.lockstep_client import LinkClosed, LockstepClient, LockstepClientError
     from contracts.scenario import load_scenario
@@ -201,7 +201,9 @@ def run(argv: list[str] | None) -> int:
         from autopilot.mission.nav_plan import GeoHome
 
         fc = scenario.flight
-        extra = {} if fc is None else {"options": plan_options(fc), "takeoff": fc.takeoff, "land": fc.land}
+        extra = {} if fc is None else {"options": plan_options(fc), "takeoff": fc.takeoff, "land": fc.land,
+                                       # every vehicle pads to the fleet's lead for the uploaded mission
+                                       "helix_lead_of": lambda m: flight_timing(scenario, m).helix_lead_s}
         flight = FlightManager(mission if a.autostart else None, autostart=a.autostart, offset_m=cfg.offset_m,
                                home=GeoHome(a.home_lat, a.home_lon, a.home_alt), start_quantum_us=1_000_000,
                                **extra)
@@ -226,7 +228,6 @@ def run(argv: list[str] | None) -> int:
     elif scenario.flight is not None:  # hexa-fleet run of a whole flight: as the in-process runner flies it
         from autopilot.mission.failsafe import Failsafes
         from autopilot.mission.flight_manager import FlightManager
-        from autopilot.vehicle_setup import flight_timing
 
         fc = scenario.flight
         timing = flight_timing(scenario, mission)

@@ -44,7 +44,7 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass, field
-from typing import NamedTuple, Sequence
+from typing import Callable, NamedTuple, Sequence
 
 from autopilot.mission.flight_plan import FlightPlan, FlightPlanError, RefState, Vec3
 from autopilot.mission.flight_plan_build import (LandStep, PlanOptions, ReturnStep, Step, TakeoffStep, build_plan,
@@ -87,6 +87,9 @@ class FlightManager:
     # spin-up hold lengthened to make it so (0: as soon as the take-off allows) [s]: a fleet started
     # together then enters the helix on one tick whatever each vehicle measured at rest
     helix_lead_s: float = 0.0
+    # the helix lead of an uploaded mission (the ground station's plan, not the scenario's): the
+    # same function of the mission in every vehicle (None: ``helix_lead_s`` for every mission)
+    helix_lead_of: Callable[[Mission], float] | None = None
     rally_w_m: tuple = ()       # the RALLY plan's points (W) a return may go to
     home_w_m: Vec3 | None = None  # where the vehicle armed (before the first arming: where it rests)
     armed: bool = False
@@ -210,7 +213,8 @@ class FlightManager:
         if mission is not None and pose.on_ground and (self.takeoff or self.land):
             steps = hexafleet_steps(mission, helix_seq, self.takeoff, self.land)
             plan = build_plan(steps, pose.pos_w_m, pose.yaw_rad, self.options, offset_m)
-            pad = self.helix_lead_s + plan.begin_s   # begin_s < 0: the take-off runs before the helix
+            lead = self.helix_lead_s if self.helix_lead_of is None else self.helix_lead_of(mission)
+            pad = lead + plan.begin_s   # begin_s < 0: the take-off runs before the helix
             if self.takeoff and pad > 0.0:
                 longer = dataclasses.replace(self.options, spinup_s=self.options.spinup_s + pad)
                 plan = build_plan(steps, pose.pos_w_m, pose.yaw_rad, longer, offset_m)

@@ -183,3 +183,21 @@ def test_a_helix_lead_starts_every_helix_on_the_same_tick_whatever_was_measured(
         assert padded.plan.sample(padded.plan.begin_s).pos_m == free.plan.sample(free.plan.begin_s).pos_m
         plans.append(free.plan)
     assert abs(plans[0].begin_s - plans[1].begin_s) > 0.05   # the two take-offs really differ
+
+
+def test_an_uploaded_mission_gets_the_lead_every_vehicle_computes_for_it():
+    """A fleet flown from a ground station: the mission arrives after start-up, and each vehicle
+    pads its take-off to the lead the same function gives for that mission (hexa-fleet up), not
+    to a lead fixed at start-up."""
+    from dataclasses import replace
+    other = replace(MISSION)   # another upload (its own object): the function may give it another lead
+    leads = {id(MISSION): 21.0, id(other): 24.5}
+    for mission in (MISSION, other):
+        for pose in (GROUND, VehiclePose((1.0, -0.3, 0.013), 0.2, True)):
+            fm = FlightManager(None, offset_m=OFF, helix_lead_of=lambda m: leads[id(m)])
+            fm.set_plan(mission)
+            fm.apply(ArmRequested(True, False), 0)
+            fm.apply(ModeRequested(FlightMode.MISSION), 0)
+            fm.reference(0, pose)
+            assert fm.mode is FlightMode.MISSION
+            assert fm.plan.begin_s == pytest.approx(-leads[id(mission)], abs=1e-9)
