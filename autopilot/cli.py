@@ -292,7 +292,7 @@ def run(argv: list[str] | None) -> int:
         return 0
     finally:
         if a.record:
-            recorder.save(a.record)
+            recorder.save(a.record, flight, failsafes)
         if link is not None:
             link.stop()
         if bus is not None:

@@ -225,7 +225,7 @@ def run_vehicle(client: LockstepClient, bus, cfg: VehicleControllerConfig, graph
             print(f"hexa-autopilot {sysid}: {text}", file=log, flush=True)
             if link is not None:
                 link.announce(text, severity)
-        recorder.add(tick.time_us, out, ref, flight)
+        recorder.add(tick.time_us, out, ref, flight, texts)
         if link is not None:
             while flight.notes:
                 note = flight.notes.pop(0)

@@ -8,6 +8,12 @@ idle; the steps after the first are the
 plan in force sampled without acting on it (``FlightManager.planned_sample``), as the in-process
 runner records them. Scalars: sysid, exchange_steps, bus_published, bus_received (neighbour
 messages that entered the computation, the in-process runner's definition).
+
+The flight's outcome (with a flight manager; what the in-process runner reports per vehicle):
+landed, landed_us (the exchange at which the flight manager confirmed the touchdown; -1 if it did
+not), armed_at_end, final_mode, reached (MISSION_ITEM_REACHED seqs in order), failsafe_us and
+failsafe_text (each failsafe text with the exchange it came at), fence_breaches,
+envelope_breaches.
 """
 from __future__ import annotations
 
@@ -44,21 +50,28 @@ class VehicleRecorder:
         self.refs: list = []
         self.bus_published = 0
         self.bus_received = 0
+        self.landed_us: int | None = None
+        self.failsafe_log: list[tuple[int, str]] = []
 
     def add(self, time_us: int, out: VehicleControllerOutput, ref: MissionSample | None = None,
-            flight=None) -> None:
-        """One exchange: the controller output, the reference it flew (None: idle) and, from
-        ``flight`` (its FlightManager, after the failsafes), the plan at the later steps."""
+            flight=None, texts=()) -> None:
+        """One exchange: the controller output, the reference it flew (None: idle), the failsafe
+        ``texts`` ((severity, text)) of this exchange and, from ``flight`` (its FlightManager,
+        after the failsafes), the plan at the later steps."""
         self.ticks += 1
         if not self.keep:
             return
+        if flight is not None and flight.landed and self.landed_us is None:
+            self.landed_us = time_us
+        self.failsafe_log.extend((time_us, text) for _, text in texts)
         self.time_us.append(time_us)
         self.outputs.append(out)
         self.refs.append(_row(ref))
         for j in range(1, self.exchange_steps):
             self.refs.append(_row(flight.planned_sample(time_us + j * self.dt_us) if flight is not None else None))
 
-    def save(self, path: str) -> None:
+    def save(self, path: str, flight=None, failsafes=None) -> None:
+        """The record; ``flight`` (FlightManager) and ``failsafes`` (Failsafes) give the outcome."""
         o = self.outputs
         K = self.exchange_steps
         X = len(o)
@@ -70,5 +83,13 @@ class VehicleRecorder:
                  barrier=np.array([x.barrier for x in o], dtype=bool).reshape(-1, 3),
                  ref_m=np.array([r[0] for r in self.refs], dtype=float).reshape(X, K, 3),
                  margins_m=np.array([r[1] for r in self.refs], dtype=float).reshape(X, K, 3, 2),
-                 bus_published=self.bus_published, bus_received=self.bus_received)
+                 bus_published=self.bus_published, bus_received=self.bus_received,
+                 **({} if flight is None else {
+                     "landed": bool(flight.landed), "armed_at_end": bool(flight.armed),
+                     "landed_us": -1 if self.landed_us is None else self.landed_us,
+                     "final_mode": flight.mode.name, "reached": np.array(flight.reached, dtype=np.int64),
+                     "failsafe_us": np.array([u for u, _ in self.failsafe_log], dtype=np.int64),
+                     "failsafe_text": np.array([s for _, s in self.failsafe_log], dtype=str),
+                     "fence_breaches": failsafes.breach_count if failsafes is not None else 0,
+                     "envelope_breaches": failsafes.envelope_episodes if failsafes is not None else 0}))
         os.replace(tmp, path)

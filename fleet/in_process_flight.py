@@ -147,24 +147,11 @@ class FleetFlight:
         out = []
         for i in range(self.n):
             m = self.managers[i]
-            out.append({
-                **plan_envelope_figures(h, margins, i),
-                "reached": list(self.reached[i]),
-                "landed": bool(m.landed),
-                "landed_at_s": self.landed_at[i],
-                "armed_at_end": bool(m.armed),
-                "final_on_ground": bool(final_state.on_ground[i]),
-                "final_pos_w_m": [float(v) for v in final_state.pos_w_m[i]],
-                "final_speed_mps": float(np.linalg.norm(final_state.vel_w_mps[i])),
-                "final_mode": m.mode.name,
-                "failsafe": [{"t_s": round(t, 3), "text": text} for t, text in self.failsafe_log[i]],
-                "fence_breaches": self.failsafes[i].breach_count,
-                "envelope_breaches": self.failsafes[i].envelope_episodes,
-                "battery": None if battery is None else {
-                    "consumed_mah": float(battery.consumed_mah[i]),
-                    "final_remaining_pct": float(100.0 * battery.soc[i]),
-                    "min_voltage_v": float(battery.min_voltage_v[i])},
-            })
+            out.append({**plan_envelope_figures(h, margins, i), **flight_outcome(
+                self.reached[i], m.landed, self.landed_at[i], m.armed, final_state.on_ground[i],
+                final_state.pos_w_m[i], final_state.vel_w_mps[i], m.mode.name, self.failsafe_log[i],
+                self.failsafes[i].breach_count, self.failsafes[i].envelope_episodes,
+                None if battery is None else (battery.consumed_mah[i], battery.soc[i], battery.min_voltage_v[i]))})
         return {"helix_figures": "0 <= t < helix duration; take-off and landing in 'flight'",
                 "mission_time_begin_s": float(h.t_s[0]) if T else None,
                 "mission_time_end_s": float(h.t_s[-1]) if T else None,
@@ -196,4 +183,27 @@ def plan_envelope_figures(h: RunHistory, margins: np.ndarray, i: int) -> dict:
         "min_plan_margin": {ax: float(frac[:, n].min()) if a.any() else None for n, ax in enumerate("xyz")},
         "max_abs_error_m": {ax: float(np.abs(si[:, n]).max()) if a.any() else None for n, ax in enumerate("xyz")},
         "events": {c: int(h.events[:, i, q].sum()) for q, c in enumerate(("roll", "pitch", "yaw"))},
+    }
+
+
+def flight_outcome(reached, landed, landed_at_s, armed_at_end, final_on_ground, final_pos_w_m, final_vel_w_mps,
+                   final_mode: str, failsafe_log, fence_breaches, envelope_breaches, battery) -> dict:
+    """How vehicle i's whole flight ended, the same for the in-process and the SITL report:
+    ``failsafe_log`` its (mission time [s], text) failsafe texts, ``battery`` (charge drawn
+    [mAh], state of charge [-], lowest voltage [V]) of its pack or None."""
+    return {
+        "reached": [int(q) for q in reached],
+        "landed": bool(landed),
+        "landed_at_s": None if landed_at_s is None else float(landed_at_s),
+        "armed_at_end": bool(armed_at_end),
+        "final_on_ground": bool(final_on_ground),
+        "final_pos_w_m": [float(v) for v in final_pos_w_m],
+        "final_speed_mps": float(np.linalg.norm(final_vel_w_mps)),
+        "final_mode": final_mode,
+        "failsafe": [{"t_s": round(float(t), 3), "text": str(text)} for t, text in failsafe_log],
+        "fence_breaches": int(fence_breaches),
+        "envelope_breaches": int(envelope_breaches),
+        "battery": None if battery is None else {
+            "consumed_mah": float(battery[0]), "final_remaining_pct": float(100.0 * battery[1]),
+            "min_voltage_v": float(battery[2])},
     }

@@ -24,7 +24,7 @@ from autopilot.vehicle_setup import flight_timing
 from contracts.mission import Mission, mission_time_s
 from contracts.scenario import Scenario
 from fleet.history import RunHistory
-from fleet.in_process_flight import helix_window, plan_envelope_figures
+from fleet.in_process_flight import flight_outcome, helix_window, plan_envelope_figures
 from fleet.report import vehicle_report
 
 
@@ -33,8 +33,10 @@ class RecordError(RuntimeError):
 
 
 def history_from_records(run_dir: Path, scenario: Scenario, mission: Mission, n_vehicles: int,
-                         lost: frozenset[int] = frozenset()) -> tuple[RunHistory, list[tuple[int, int]], np.ndarray]:
-    """(history, (published, received) per vehicle, margins (T, N, 3, 2) the vehicles flew).
+                         lost: frozenset[int] = frozenset()
+                         ) -> tuple[RunHistory, list[tuple[int, int]], np.ndarray, list[dict | None]]:
+    """(history, (published, received) per vehicle, margins (T, N, 3, 2) the vehicles flew, each
+    vehicle's whole-flight outcome (``flight_outcome``; None without a flight or a record)).
     ``lost``: sysids whose autopilot died under ``--on-silent drop``; their controller-side
     arrays stay zero (the plant side is the simulator's record: it held their last command)."""
     sim = np.load(run_dir / "sim.npz")
@@ -55,6 +57,8 @@ def history_from_records(run_dir: Path, scenario: Scenario, mission: Mission, n_
     margins = np.full((T, n_vehicles, 3, 2), np.nan)
     helix = np.array([mission.helix.position(t) for t in h.t_s]).reshape(T, 3) if not whole_flight else None
     counts = []
+    outcomes: list[dict | None] = [None] * n_vehicles
+    mission_s = (lambda us: mission_time_s(int(us), int(t_us[0])) + begin_s) if whole_flight else None
     for i in range(n_vehicles):
         offset = np.asarray(mission.offset(i))
         if helix is not None:
@@ -76,8 +80,18 @@ def history_from_records(run_dir: Path, scenario: Scenario, mission: Mission, n_
         if whole_flight:   # the reference and margins the vehicle flew, per physics step
             h.ref_w_m[:, i] = a["ref_m"][:n_x].reshape(-1, 3)[:T] + offset
             margins[:, i] = a["margins_m"][:n_x].reshape(-1, 3, 2)[:T]
+            if "landed" in a.files and "final_pos_w_m" in sim.files:
+                battery = None if "battery_soc" not in sim.files else (
+                    sim["battery_consumed_mah"][i], sim["battery_soc"][i], sim["battery_min_voltage_v"][i])
+                landed_us = int(a["landed_us"])
+                outcomes[i] = flight_outcome(
+                    a["reached"].tolist(), bool(a["landed"]), None if landed_us < 0 else mission_s(landed_us),
+                    bool(a["armed_at_end"]), bool(sim["final_on_ground"][i]), sim["final_pos_w_m"][i],
+                    sim["final_vel_w_mps"][i], str(a["final_mode"]),
+                    [(mission_s(u), s) for u, s in zip(a["failsafe_us"].tolist(), a["failsafe_text"].tolist())],
+                    int(a["fence_breaches"]), int(a["envelope_breaches"]), battery)
         counts.append((int(a["bus_published"]), int(a["bus_received"])))
-    return h, counts, margins
+    return h, counts, margins, outcomes
 
 
 def sitl_run_report(run_dir: Path, scenario: Scenario, mission: Mission, n_vehicles: int, strategy: str,
@@ -86,7 +100,7 @@ def sitl_run_report(run_dir: Path, scenario: Scenario, mission: Mission, n_vehic
     """``lost``: sysid -> why, for autopilots that died under ``--on-silent drop``: such a
     vehicle's entry is ``{"sysid", "lost"}`` only (its controller figures do not exist)."""
     lost = lost or {}
-    h, counts, margins = history_from_records(run_dir, scenario, mission, n_vehicles, frozenset(lost))
+    h, counts, margins, outcomes = history_from_records(run_dir, scenario, mission, n_vehicles, frozenset(lost))
     hv = h if scenario.flight is None else helix_window(h, mission.helix.duration_s)
     vehicles = [{"sysid": i + 1, "lost": lost[i + 1]} if i + 1 in lost
                 else vehicle_report(hv, mission, i, u_limits[i], *counts[i]) for i in range(n_vehicles)]
@@ -98,6 +112,8 @@ def sitl_run_report(run_dir: Path, scenario: Scenario, mission: Mission, n_vehic
         report["flight"] = {"helix_figures": "0 <= t < helix duration; take-off and landing in 'flight'",
                             "mission_time_begin_s": float(h.t_s[0]) if h.n_ticks else None,
                             "mission_time_end_s": float(h.t_s[-1]) if h.n_ticks else None,
-                            "vehicles": [plan_envelope_figures(h, margins, i) for i in range(n_vehicles)
-                                         if i + 1 not in lost]}
+                            "all_landed": all(o is not None and o["landed"] and not o["armed_at_end"]
+                                              for o in outcomes),
+                            "vehicles": [{**plan_envelope_figures(h, margins, i), **(outcomes[i] or {})}
+                                         for i in range(n_vehicles) if i + 1 not in lost]}
     return report, h

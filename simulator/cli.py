@@ -66,7 +66,9 @@ class RunRecorder:
     Arrays: exchange_steps (physics steps per exchange), time_us (T,), pos_w_m (T, N, 3) and
     euler_rad (T, N, 3) true state in W (before measurement noise) at every physics step t_k,
     actuators (T, N, 6) as applied over [t_k, t_k+1) (the answers of the exchange that step
-    belongs to)."""
+    belongs to). At the end of the run: final_pos_w_m, final_vel_w_mps (N, 3), final_on_ground (N,)
+    of the plant's state after the last exchange, and with a battery battery_consumed_mah,
+    battery_soc, battery_min_voltage_v (N,)."""
 
     def __init__(self, exchange_steps: int = 1) -> None:
         self.exchange_steps = exchange_steps
@@ -79,13 +81,18 @@ class RunRecorder:
         self.rows.append(np.concatenate([truth.pos_w_m, truth.euler_rad], axis=1))
         self.actuators.append(actuators)
 
-    def save(self, path: str) -> None:
+    def save(self, path: str, final_state=None, battery=None) -> None:
         rows = np.stack(self.rows) if self.rows else np.zeros((0, 0, 6))
+        end = {} if final_state is None else {"final_pos_w_m": final_state.pos_w_m, "final_vel_w_mps": final_state.vel_w_mps,
+                                              "final_on_ground": final_state.on_ground}
+        if battery is not None:
+            end.update(battery_consumed_mah=battery.consumed_mah, battery_soc=battery.soc,
+                       battery_min_voltage_v=battery.min_voltage_v)
         tmp = f"{path}.tmp.npz"
         np.savez(tmp, exchange_steps=self.exchange_steps, time_us=np.array(self.time_us, dtype=np.int64),
                  pos_w_m=rows[:, :, 0:3],
                  euler_rad=rows[:, :, 3:6],
-                 actuators=np.stack(self.actuators) if self.actuators else np.zeros((0, 0, 6)))
+                 actuators=np.stack(self.actuators) if self.actuators else np.zeros((0, 0, 6)), **end)
         os.replace(tmp, path)
 
 
@@ -163,7 +170,7 @@ def run(argv: list[str] | None = None) -> int:
         summary = server.run()
     finally:
         if recorder is not None:
-            recorder.save(a.record)
+            recorder.save(a.record, sim.plant.true_state(), sim.battery)
     print(summary.line(), file=sys.stderr, flush=True)
     return 0
 

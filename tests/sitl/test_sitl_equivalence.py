@@ -130,7 +130,39 @@ def test_a_whole_flight_report_equals_in_process(tmp_path):
         assert v["armed_samples"] == 6000                 # flying from the first tick, every step
         assert sum(v["events"].values()) > 0
         assert max(v["max_abs_error_m"].values()) > 0.0
-    want_flight = [{k: v[k] for k in got["flight"]["vehicles"][0]} for v in want["flight"]["vehicles"]]
-    diffs = differences(got["flight"]["vehicles"], want_flight, "flight", tol=0.0)
+    assert [sorted(v) for v in got["flight"]["vehicles"]] == [sorted(v) for v in want["flight"]["vehicles"]]
+    diffs = differences(got["flight"]["vehicles"], want["flight"]["vehicles"], "flight", tol=0.0)
     assert not diffs, "\n".join(diffs[:20])
     assert got["flight"]["mission_time_begin_s"] == want["flight"]["mission_time_begin_s"] < -5.0
+    assert got["flight"]["all_landed"] is want["flight"]["all_landed"] is False
+
+
+def test_a_landed_flight_report_equals_in_process(tmp_path):
+    """The same fleet flying a 2 s helix to the end: take-off, helix, landing, disarm. The run
+    ends at the same exchange in both (hexa-sim --until-landed; the in-process runner stops when
+    every vehicle has disarmed), and the whole-flight section — envelope figures, items reached,
+    landing time, final state, mode, failsafes, battery — is the same, figure for figure."""
+    import yaml
+
+    from contracts.mission_file import load_mission
+    from fleet.in_process import run_strategy
+
+    mission = yaml.safe_load((REPO / "missions" / "plans" / "paper_helix_fleet.yaml").read_text())
+    mission["helix"]["duration_s"] = 2.0
+    (tmp_path / "mission.yaml").write_text(yaml.safe_dump(mission))
+    scen_d = yaml.safe_load((REPO / "missions" / "scenarios" / "fleet_flight.yaml").read_text())
+    scen_d["mission"] = str(tmp_path / "mission.yaml")
+    scen = tmp_path / "scenario.yaml"
+    scen.write_text(yaml.safe_dump(scen_d))
+    base = free_port_block(5)
+    out = tmp_path / "report.json"
+    run_launcher(scen, Ports(base, base + 4), tmp_path / "run", 60.0, out, timeout_s=180)
+    got = json.loads(out.read_text())["runs"][0]["flight"]
+    sc = load_scenario(scen)
+    want = run_strategy(sc, load_mission(sc.mission_path), "relative", 60.0)[0]["flight"]
+    assert got["all_landed"] is want["all_landed"] is True
+    for v in got["vehicles"]:
+        assert v["landed"] and not v["armed_at_end"] and v["final_on_ground"] and v["final_mode"] == "READY"
+        assert v["final_speed_mps"] < 0.05 and v["battery"]["consumed_mah"] > 0.0
+    diffs = differences(got, want, "flight", tol=0.0)
+    assert not diffs, "\n".join(diffs[:20])
