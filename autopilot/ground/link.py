@@ -187,6 +187,7 @@ class GroundLink:
         self.dropped_frames = 0
         self.flood_dropped = 0
         self._last_home = None
+        self._last_shown = None   # (armed, mode) of the last snapshot the telemetry read
         self._arm_pending: tuple[bool, int] | None = None   # (armed, snapshot tick when accepted)
         self._prearm_ok, self._prearm_due = False, 0.0
         self._load, self._load_t, self._load_cpu = 0, time.monotonic(), time.process_time()
@@ -500,6 +501,15 @@ class GroundLink:
                 if M.MAVLINK_MSG_ID_HOME_POSITION in p.intervals:
                     p.next_due[M.MAVLINK_MSG_ID_HOME_POSITION] = 0.0   # home moved (armed): say so at once
             self._last_home = home
+        shown = (s.armed, s.mode) if s is not None else None
+        if shown != self._last_shown:
+            # armed state or mode changed: HEARTBEAT at once, besides the 1 Hz stream, so a log
+            # that reads arming from heartbeats sees a disarmed gap shorter than a second
+            # (GROUND_LINK.md "Heartbeat and identity"); 0.0 keeps the stream's whole-second grid
+            for p in self.ports:
+                if M.MAVLINK_MSG_ID_HEARTBEAT in p.intervals:
+                    p.next_due[M.MAVLINK_MSG_ID_HEARTBEAT] = 0.0
+            self._last_shown = shown
         if all(now < min(p.next_due.values(), default=math.inf) for p in self.ports):
             return   # the wake-up before a slot (snapshot_wanted) or a datagram: nothing is due
         figures = None

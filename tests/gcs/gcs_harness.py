@@ -53,13 +53,15 @@ def _spawn(argv, log: Path):
 
 
 def start_vehicle(tmp: Path, scenario: str = "paper_scenario.yaml", mission: str = "paper_helix.yaml",
-                  autopilot_args: tuple[str, ...] = ()) -> Vehicle:
-    """``autopilot_args``: appended to hexa-autopilot's argv (e.g. ("--signing-key", FILE))."""
+                  autopilot_args: tuple[str, ...] = (), sim_speed: str | None = "2") -> Vehicle:
+    """``autopilot_args``: appended to hexa-autopilot's argv (e.g. ("--signing-key", FILE));
+    ``sim_speed``: hexa-sim's ``--speed`` (None: as fast as it goes, as ``hexa-fleet up --speed max``)."""
     scen = one_vehicle_scenario(tmp, scenario, mission)
     lock = free_port(socket.SOCK_STREAM)
     g, tel, api, api_rem = free_port(), free_port(), free_port(), free_port()
+    pace = ("--speed", sim_speed) if sim_speed is not None else ()
     sim, f1 = _spawn([PY, "-m", "simulator.cli", "--scenario", str(scen), "--base-port", str(lock), "--forever",
-                      "--speed", "2"], tmp / "sim.log")
+                      *pace], tmp / "sim.log")
     ap, f2 = _spawn([PY, "-m", "autopilot.cli", "--instance", "0", "--scenario", str(scen), "--base-port", str(lock),
                      "--ground", "--gcs-port", str(g), "--gcs-remote-port", str(tel), "--api-port", str(api),
                      "--api-remote-port", str(api_rem), *autopilot_args], tmp / "autopilot.log")

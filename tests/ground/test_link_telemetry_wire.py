@@ -85,3 +85,40 @@ def test_signed_datagrams_verify_with_rising_timestamps():
     for d in got:
         assert verifier.check(d, time.time()).passes   # also refuses a timestamp that does not go up
         assert d[-13] == 0   # link id 0 on the GCS link
+
+
+def _next_heartbeat(rx, deadline_s: float, what: str):
+    """(arrival [monotonic s], HEARTBEAT) of the next heartbeat on ``rx`` before ``deadline_s``."""
+    while time.monotonic() < deadline_s:
+        try:
+            data = rx.recvfrom(65535)[0]
+        except socket.timeout:
+            continue
+        for m in M.MAVLink(None).parse_buffer(data) or []:
+            if m.get_type() == "HEARTBEAT":
+                return time.monotonic(), m
+    raise AssertionError(f"no HEARTBEAT {what}")
+
+
+def test_a_heartbeat_goes_out_at_once_when_armed_or_the_mode_changes():
+    """Arming, a mode change and disarming within one second are each announced by a HEARTBEAT
+    at once, before the 1 Hz stream's next slot; the stream keeps its whole-second grid."""
+    link, rx = _link()
+    link.start()
+    try:
+        _next_heartbeat(rx, time.monotonic() + 3.0, "at start")
+        t_stream, hb = _next_heartbeat(rx, time.monotonic() + 1.5, "from the 1 Hz stream")
+        assert not hb.base_mode & M.MAV_MODE_FLAG_SAFETY_ARMED
+        seen = []
+        for armed, mode in ((True, FlightMode.READY), (True, FlightMode.MISSION), (False, FlightMode.READY)):
+            link.snapshot = SNAP._replace(armed=armed, mode=mode)
+            t, hb = _next_heartbeat(rx, t_stream + 0.9, f"announcing armed={armed} {mode.name}")
+            assert bool(hb.base_mode & M.MAV_MODE_FLAG_SAFETY_ARMED) is armed
+            assert hb.custom_mode == (mode.value[0] << 16 | mode.value[1] << 24)   # PX4's layout
+            seen.append(t)
+        # the stream's next beat: one second after the last one, not one second after the changes
+        t_next, _ = _next_heartbeat(rx, t_stream + 1.5, "from the stream after the changes")
+        assert 0.8 < t_next - t_stream < 1.2, (t_stream, seen, t_next)
+    finally:
+        link.stop()
+        rx.close()
