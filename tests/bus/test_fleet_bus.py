@@ -159,7 +159,7 @@ def test_history_reports_neighbours_already_present_and_ignores_others(router, s
     spawn("other_" + fleet, 3, [])                         # another fleet on the same router
     with FleetBus(fleet, 1, [2, 3], [router.endpoint]) as bus:
         wait_until(lambda: 2 in bus.alive_neighbours(), 10.0, "history of 2")
-        time.sleep(0.2)
+        time.sleep(0.2)                                    # a window in which 3 and 5 must not appear
         assert bus.alive_neighbours() == {2}
         assert bus.poll_events() == [("joined", 2)]
 
@@ -274,7 +274,7 @@ def test_close_undeclares_stops_callbacks_and_leaks_no_threads(router, fleet):
             from autopilot.bus.neighbour_message import encode
             raw.put(state_key(fleet, 2), encode(NeighbourState(2, 2, 0, (0.0,) * 3, (0.0,) * 3)))
             raw.liveliness().declare_token(alive_key(fleet, 2))
-            time.sleep(0.2)
+            time.sleep(0.2)                                # a window in which the closed bus must hear nothing
         finally:
             raw.close()
         assert watcher.counters().received[2] == received and watcher.poll_events() == []

@@ -215,7 +215,7 @@ class Blaster:
                 st.by_kind[d.kind] += 1
                 st.by_port[port] += 1
             self._drain()
-            time.sleep(0.01)
+            time.sleep(0.01)         # pacing: the blast keeps to its rate
         st.t1 = time.monotonic()
 
     def _drain(self) -> None:
@@ -237,7 +237,7 @@ class Blaster:
         assert self._t is not None
         self._t.join(timeout_s)
         assert not self._t.is_alive(), f"the blast did not end within {timeout_s} s ({self.stats.sent} sent)"
-        time.sleep(0.3)
+        time.sleep(0.3)              # a window for late replies to the hostile senders (there must be none)
         self._drain()
 
     def close(self) -> None:

@@ -107,13 +107,19 @@ def test_a_stop_signal_mid_batch_waits_for_the_batch(tmp_path, monkeypatch):
         tx.bind(("127.0.0.1", 0))
         for f in one_vehicle_second(1, 0.0, False)[:40]:
             tx.sendto(f, ("127.0.0.1", port))
-        time.sleep(0.2)
-        log.step(0.5)
+        steps = []               # (frames seen, records written) after each step: one batch each
+        deadline = time.monotonic() + 5.0
+        while len(seen) < 40 and time.monotonic() < deadline:
+            log.step(0.5)
+            steps.append((len(seen), log.vehicles[1].writer.records if 1 in log.vehicles else 0))
     finally:
         signal.signal(signal.SIGTERM, old)
         tx.close()
         log.close()
-    assert len(seen) == 40 and got == [40]
+    assert len(seen) == 40, f"{len(seen)} of 40 datagrams handled within 5 s"
+    # the signal raised at the 10th frame ran once that frame's whole batch was written
+    batch_end = next(r for n, r in steps if n >= 10)
+    assert got == [batch_end] and batch_end >= 10, (got, steps)
     path = tmp_path / "logs" / "vehicle-1.tlog"
     assert len(read_records(path)) == len(read_wall_us(path)) == 40
 

@@ -186,7 +186,17 @@ def test_log_writes_a_tlog_with_the_plan_while_an_upload_runs(vehicle, capsys, t
         wait_for(lambda: tl.exists() and tl.stat().st_size > 2000, 30, "tlog growing")
         code, _, err = run_cli(capsys, gcs(vehicle, "upload", str(HELIX)))     # concurrently with the logger
         assert code == 0, err
-        time.sleep(3.0)          # MISSION_CURRENT (1 Hz) shows the new total; the logger downloads
+        # MISSION_CURRENT (1 Hz) shows the new total; the logger downloads the plan into its tlog
+        n_items = len(load_plan(HELIX))
+
+        def plan_logged() -> bool:
+            parser = mavutil.mavlink.MAVLink(None)
+            seqs = set()
+            for _, raw in read_records(tl):
+                if int.from_bytes(raw[7:10], "little") == mavutil.mavlink.MAVLINK_MSG_ID_MISSION_ITEM_INT:
+                    seqs.update(m.seq for m in parser.parse_buffer(raw) or [] if m.mission_type == 0)
+            return seqs == set(range(n_items))
+        wait_for(plan_logged, 30, f"the logger's download of the {n_items}-item plan in its tlog")
     finally:
         log.send_signal(signal.SIGTERM)
         _, stderr = log.communicate(timeout=10)

@@ -26,8 +26,6 @@ from gcs_harness import REPO, free_port, start_vehicle, stop_vehicle, wait_for  
 
 from contracts.ground.modes import FlightMode, custom_mode  # noqa: E402
 from gcs import cli  # noqa: E402
-from gcs.command_client import CommandClient  # noqa: E402
-from gcs.link import GcsLink, Session, drive  # noqa: E402
 from gcs.status_table import COLUMNS  # noqa: E402
 
 MISSION = REPO / "missions" / "plans" / "paper_helix_fleet.yaml"
@@ -104,14 +102,7 @@ def test_once_row_agrees_with_the_vehicle_telemetry(vehicle):
     t0 = time.monotonic()
     proc = subprocess.Popen([*HEXA_GCS, "--gcs-port-base", str(v.gcs_port), "status", "--once", "--wait", "6"],
                             cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    # MISSION_CURRENT is documented at 1 Hz and on change; 8c6a549 lost the 1 Hz stream (it is
-    # sent on change only until that is fixed), so make a change (DO_SET_MISSION_CURRENT 0,
-    # broadcast to every peer) while status listens; with the stream back this is a no-op
-    time.sleep(1.0)
-    with GcsLink([1], gcs_port_base=v.gcs_port) as link:
-        c = CommandClient(1)
-        res = drive(link, [Session(1, c, lambda now: c.start(224, (0.0,), now))], 5.0)
-    assert res[1].ok, res[1]
+    # every column comes from a stream (MISSION_CURRENT included: 1 Hz and on change, GROUND_LINK.md)
     out, err = proc.communicate(timeout=15)
     took = time.monotonic() - t0
     print(f"status --once: {took:.2f} s\n{out}")
@@ -141,7 +132,7 @@ def test_once_row_agrees_with_the_vehicle_telemetry(vehicle):
     for got, want in zip(shown, (pos.x, pos.y, -pos.z)):
         assert abs(got - want) <= 0.05 + 0.01, (c["N/E/up m"], pos)   # 0.1 m display, at rest
     mc = ear.last("MISSION_CURRENT", since=since)
-    assert mc is not None, "the nudge's MISSION_CURRENT did not reach the listener"
+    assert mc is not None, "no MISSION_CURRENT reached the listener while status ran"
     assert mc.total > 0 and c["mission"] == f"{mc.seq}/{mc.total} {MISSION_STATE[mc.mission_state]}"
     mrg = [ear.last("NAMED_VALUE_FLOAT", f"MRG_{a}", since=since).value for a in "XYZ"]
     value, axis = c["margin"].split()

@@ -325,7 +325,7 @@ def test_mavsdk_at_rest_agrees_with_the_gcs_link(vehicle, mavsdk_system):
         raws = lis.since("GPS_RAW_INT", t - LOOKBACK_S)
         assert (g.num_satellites, FixType(int(g.fix_type)).value) in {(m.satellites_visible, m.fix_type) for m in raws}
         _check_state(tel, lis, t)
-        time.sleep(0.3)
+        time.sleep(0.3)                   # samples spread over more than one telemetry pass
     assert tel.armed() is False and tel.in_air() is False
     # the scenario rests the vehicle at (0, 0.5, 0) W: 0.5 m West of the origin (home 47.397742, 8.545594)
     p = tel.position()
@@ -341,7 +341,13 @@ def test_mavsdk_battery_is_what_the_vehicle_sends(vehicle, mavsdk_system):
     _, lis, _ = vehicle
     tel = _telemetry(mavsdk_system)
     _wait_mavsdk_ready(tel)
-    time.sleep(1.2)                   # a 1 Hz BATTERY_STATUS, if the vehicle sends one, has come
+    t_ready = time.monotonic()
+
+    def settled() -> bool:            # a SYS_STATUS, and with a pack a BATTERY_STATUS (1 Hz), since then
+        s = lis.since("SYS_STATUS", t_ready)
+        pack = bool(s and s[-1].onboard_control_sensors_present & M.MAV_SYS_STATUS_SENSOR_BATTERY)
+        return bool(s) and (not pack or bool(lis.since("BATTERY_STATUS", t_ready)))
+    wait_for(settled, 5, "a SYS_STATUS (and with a pack a BATTERY_STATUS) after MAVSDK was ready")
     t = time.monotonic()
     b = tel.battery()
     lis.caught_up(t)
@@ -406,5 +412,5 @@ def test_mavsdk_armed_and_in_air_after_take_off_agree_with_the_gcs_link(vehicle,
         _check_state(tel, lis, t)
         _match_position(tel.position(), lis, t)
         _match_home(tel.home(), lis, t)
-        time.sleep(0.3)
+        time.sleep(0.3)                   # samples spread over more than one telemetry pass
     assert tel.position().relative_altitude_m > 0.2

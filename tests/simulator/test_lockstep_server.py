@@ -255,7 +255,7 @@ def test_framing_anomalies_on_answers_are_reported_and_the_run_goes_on(sims):
         ans = actuator_frame(ts.time_us, (0.0,) * 6, client.next_seq(), sysid)
         if k == 12:
             client.send_raw(pre + ans[:9])
-            time.sleep(0.01)
+            time.sleep(0.01)   # the frame's two halves reach the simulator in two reads
             client.send_raw(ans[9:])
         else:
             client.send_raw(pre + ans)
