@@ -193,3 +193,24 @@ def test_bus_relay_decodes_like_pymavlink_with_truncated_payloads(seqs):
     assert len(frames) == 1 and len(frames[0].payload) <= 252
     for n in range(1, len(seqs) + 1):
         assert codec.decode_bus_seqs(frames[0], n) == (123_000, tuple(seqs[:n]))
+
+
+def test_small_frames_are_byte_for_byte_pymavlinks_and_decode_back():
+    """HEARTBEAT, NAMED_VALUE_INT and the BUS_SEQ relay as pymavlink packs them (same seq, ids)."""
+    def packed(msg, seq, sysid, compid):
+        tx = mav.MAVLink(None, srcSystem=sysid, srcComponent=compid)
+        tx.seq = seq
+        return bytes(msg.pack(tx))
+    assert codec.heartbeat_frame(17, 2, 25, 13, 0, 128) == packed(
+        mav.MAVLink_heartbeat_message(13, 0, 128, 0, mav.MAV_STATE_ACTIVE, 3), 17, 2, 25)
+    assert codec.named_value_int_frame(250, 3, 1, "TICKS", -7) == packed(
+        mav.MAVLink_named_value_int_message(0, b"TICKS", -7), 250, 3, 1)
+    relay = codec.bus_seq_frame(2 ** 24 - 1, 4, 5)
+    assert relay == packed(mav.MAVLink_named_value_int_message(0, b"BUS_SEQ", 2 ** 24 - 1), 4, 5, 1)
+    (f,) = FrameParser().feed(codec.named_value_int_frame(0, 1, 1, "ABCDEFGHIJ", 123_456))
+    assert codec.decode_named_value_int(f) == ("ABCDEFGHIJ", 123_456)
+    with pytest.raises(ValueError, match="longer than 10"):
+        codec.named_value_int_frame(0, 1, 1, "ABCDEFGHIJK", 1)      # common.xml: name char[10]
+    for bad in (-1, 2 ** 24):
+        with pytest.raises(ValueError, match="outside"):
+            codec.bus_seq_frame(bad, 0, 1)
