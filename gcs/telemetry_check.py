@@ -11,7 +11,8 @@ tolerance (wire quantisation + interpolation at the vehicle's speed):
   * altitude: ALTITUDE amsl / local / relative against the same;
   * vfr_hud: alt and groundspeed (VFR_HUD has no stamp: paired with the stamp before it);
   * home: HOME_POSITION's lat/lon/alt and x/y/z describe one point (the W origin they imply is
-    the same in every frame); home moves only when the vehicle arms, and then to where it is;
+    the same in every frame); home moves only when the vehicle arms, and then to where it is
+    (armings: HEARTBEAT transitions to armed; the vehicle sends one at once on every change);
   * attitude: ATTITUDE_QUATERNION as Euler angles = ATTITUDE at the same stamp;
   * battery: SYS_STATUS battery fields = BATTERY_STATUS (the nearest in log order).
 Rates: messages per wall second over the log (the ``.wall`` side file), against the default.
