@@ -163,6 +163,8 @@ class CompiledController:
 
     @cfg.setter
     def cfg(self, cfg: VehicleControllerConfig) -> None:
+        if cfg is getattr(self, "_cfg", None):
+            return   # the same (immutable) configuration: already flattened (the flight loop sets it every tick)
         self._cf, self._ci, self._rb = flatten(cfg)
         self._n_w = len(cfg.weights)
         n_in = K.IN_NEIGHBOURS + K.NB * self._n_w

@@ -343,3 +343,16 @@ def test_warm_writes_the_cache_a_second_interpreter_loads(tmp_path):
     assert (int(hits0), int(misses0)) == (0, 1)
     assert (int(hits1), int(misses1)) == (1, 0)
     assert any(tmp_path.rglob("*.nbi"))
+
+
+def test_setting_the_same_configuration_keeps_its_flattened_arrays():
+    """The flight loop hands the controller its configuration every exchange: the same object
+    keeps the arrays it was flattened into; a changed one is flattened anew."""
+    sc = load_scenario(MISSIONS / "scenarios" / "paper_scenario.yaml")
+    cfg = build_vehicle(sc, load_mission(sc.mission_path), 1)
+    c = CompiledController(cfg)
+    cf = c._cf
+    c.cfg = cfg
+    assert c._cf is cf
+    c.cfg = dataclasses.replace(cfg, leader_gain=cfg.leader_gain + 1.0)
+    assert c._cf is not cf and c.cfg.leader_gain == cfg.leader_gain + 1.0
