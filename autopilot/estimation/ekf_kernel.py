@@ -63,24 +63,25 @@ S_T_HORIZON = S_T_NOW + 1  # time of the horizon state [s]
 S_T_POS_FUSED = S_T_HORIZON + 1   # horizon time of the last fused GPS horizontal position
 S_T_VEL_FUSED = S_T_POS_FUSED + 1
 S_T_HGT_FUSED = S_T_VEL_FUSED + 1
-S_T_HDG_FUSED = S_T_HGT_FUSED + 1
-S_T_POS_PASS = S_T_HDG_FUSED + 1  # horizon time a GPS position last passed its gate (or was reset)
+S_T_MAG_FUSED = S_T_HGT_FUSED + 1
+S_T_POS_PASS = S_T_MAG_FUSED + 1  # horizon time a GPS position last passed its gate (or was reset)
 S_T_VEL_PASS = S_T_POS_PASS + 1
-S_T_HDG_PASS = S_T_VEL_PASS + 1
-S_TR_VEL_H = S_T_HDG_PASS + 1     # test ratios, innovation^2 / (gate^2 * innovation variance)
+S_T_MAG_PASS = S_T_VEL_PASS + 1
+S_TR_VEL_H = S_T_MAG_PASS + 1     # test ratios, innovation^2 / (gate^2 * innovation variance)
 S_TR_VEL_V = S_TR_VEL_H + 1
 S_TR_POS_H = S_TR_VEL_V + 1
 S_TR_HGT = S_TR_POS_H + 1
-S_TR_HDG = S_TR_HGT + 1
-S_INNOV_VEL = S_TR_HDG + 1        # 3: GPS velocity innovations NED [m/s]
+S_TR_MAG = S_TR_HGT + 1
+S_INNOV_VEL = S_TR_MAG + 1        # 3: GPS velocity innovations NED [m/s]
 S_INNOV_POS = S_INNOV_VEL + 3     # 2: GPS horizontal position innovations N, E [m]
 S_INNOV_HGT = S_INNOV_POS + 2     # baro height innovation [m]
-S_INNOV_HDG = S_INNOV_HGT + 1     # heading innovation [rad]
-S_IVAR_VEL = S_INNOV_HDG + 1      # 3: innovation variances
+S_INNOV_HDG = S_INNOV_HGT + 1     # heading of the magnetometer against the estimate [rad]
+S_INNOV_MAG = S_INNOV_HDG + 1     # 3: magnetometer innovations FRD [gauss]
+S_IVAR_VEL = S_INNOV_MAG + 3      # 3: innovation variances
 S_IVAR_POS = S_IVAR_VEL + 3       # 2
 S_IVAR_HGT = S_IVAR_POS + 2
-S_IVAR_HDG = S_IVAR_HGT + 1
-S_BARO_SUM = S_IVAR_HDG + 1       # baro averaging: sum of heights [m], sum of times [s]
+S_IVAR_MAG = S_IVAR_HGT + 1       # 3
+S_BARO_SUM = S_IVAR_MAG + 3       # baro averaging: sum of heights [m], sum of times [s]
 S_BARO_TSUM = S_BARO_SUM + 1
 S_BARO_T0 = S_BARO_TSUM + 1       # time of the first sample of the running average
 S_MAG_SUM = S_BARO_T0 + 1         # 3: magnetometer averaging [gauss]
@@ -105,8 +106,8 @@ I_N_VEL_FUSED = 12
 I_N_VEL_REJECTED = 13
 I_N_HGT_FUSED = 14
 I_N_HGT_REJECTED = 15
-I_N_HDG_FUSED = 16
-I_N_HDG_REJECTED = 17
+I_N_MAG_FUSED = 16
+I_N_MAG_REJECTED = 17
 I_N_POS_RESETS = 18
 I_N_VEL_RESETS = 19
 I_N_YAW_RESETS = 20
@@ -123,9 +124,10 @@ REJECT_HOR_VEL = 1 << 0
 REJECT_VER_VEL = 1 << 1
 REJECT_HOR_POS = 1 << 2
 REJECT_VER_POS = 1 << 3
+REJECT_MAG = (1 << 4) | (1 << 5) | (1 << 6)   # reject_mag_x, _y, _z
 REJECT_YAW = 1 << 7
 # fault_status bits (PX4 ecl common.h)
-BAD_HDG = 1 << 3
+BAD_MAG_X = 1 << 0      # bad_mag_x; << 1, << 2: y, z
 BAD_VEL_N = 1 << 9
 BAD_POS_N = 1 << 12
 BAD_POS_D = 1 << 14
@@ -178,15 +180,16 @@ PR_MAG_DECL = 13             # magnetic declination [rad], east of true north po
 PR_GPS_P_GATE = 14           # [SD]
 PR_GPS_V_GATE = 15
 PR_BARO_GATE = 16
-PR_HDG_GATE = 17
+PR_MAG_GATE = 17             # [SD]
 PR_RESET_TIMEOUT = 18        # GPS rejected this long -> reset position / velocity to GPS [s]
-PR_HDG_RESET_TIMEOUT = 19    # heading rejected this long -> reset yaw to the magnetometer [s]
+PR_YAW_RESET_TIMEOUT = 19    # magnetometer rejected this long -> reset yaw to its heading [s]
 PR_AIDING_TIMEOUT = 20       # a source counts as aiding if fused within this time [s]
 PR_MIN_OBS_DT = 21           # baro and magnetometer are averaged over this interval [s]
 PR_ATT_GOOD_VAR = 22         # attitude error variance below which ATTITUDE is reported [rad^2]
 PR_VAR_MIN = 23              # floor on every error-state variance
-PR_HDG_NOISE_MIN = 24        # floor on the heading measurement's standard deviation [rad]
-PR_SIZE = 25
+PR_MAG_NOISE_MIN = 24        # floor on the averaged magnetometer noise per axis [gauss]
+PR_EARTH_FIELD = 25          # 3: earth field at home NED [gauss]
+PR_SIZE = 28
 
 # inp layout
 IN_T = 0                 # time of the IMU sample [s]
@@ -583,19 +586,13 @@ def fuse_baro(sf, si, P, work, b, prm):
 
 
 @_jit
-def heading_model(sf, P, mx, my, mz, work, decl):
-    """Heading of a body magnetometer vector m, tilt-compensated with the horizon attitude:
-    the horizontal direction of R m (m mapped to NED) must be the declination. Returns the
-    innovation wrap(decl - atan2((Rm)_E, (Rm)_N)) [rad], |(Rm)_NE|^2 [gauss^2] and the variance
-    the tilt uncertainty adds to it [rad^2]; leaves the yaw-only row H in work[W_H].
-
-    The exact row of that function of the body attitude error, h_full (R Exp(dth) m ~
-    R m - R [m]x dth), also depends on tilt (through the field's vertical component: by
-    tan(inclination) ~ 2 at Zurich). Fusing it would let the magnetometer correct roll and
-    pitch; here it corrects heading only, as a tilt-compensated compass: h_full is split along
-    the vertical axis in body coordinates, d = R^T e_down, into the yaw row (h_full . d) d^T
-    and the tilt part, whose effect on the measured heading, h_tilt P_att h_tilt^T, is added
-    to the measurement noise."""
+def heading_model(sf, mx, my, mz, work, decl):
+    """Heading of a body magnetometer vector m: the horizontal direction of R m (m mapped to
+    NED with the horizon attitude) must be the declination. Returns the innovation
+    wrap(decl - atan2((Rm)_E, (Rm)_N)) [rad] and |(Rm)_NE|^2 [gauss^2]; its row H on the body
+    attitude error into work[W_H] (R Exp(dth) m ~ R m - R [m]x dth). H has tilt components:
+    through the field's vertical part, a roll or pitch error turns the measured horizontal
+    direction by up to tan(inclination) (~2 at Zurich) times the error."""
     o = S_H
     r = rot_of_quat(sf[o + X_Q], sf[o + X_Q + 1], sf[o + X_Q + 2], sf[o + X_Q + 3])
     un = r[0] * mx + r[1] * my + r[2] * mz
@@ -604,9 +601,8 @@ def heading_model(sf, P, mx, my, mz, work, decl):
     for i in range(N_ERR):
         work[W_H, i] = 0.0
     if not (h2 > 0.0):
-        return 0.0, h2, 0.0
-    # full row (into W_PH as scratch): rows N and E of -R [m]x;
-    # [m]x = [[0,-mz,my],[mz,0,-mx],[-my,mx,0]]
+        return 0.0, h2
+    # rows N and E of -R [m]x, column k; [m]x = [[0,-mz,my],[mz,0,-mx],[-my,mx,0]]
     for k in range(3):
         if k == 0:
             c0, c1, c2 = 0.0, mz, -my
@@ -616,71 +612,89 @@ def heading_model(sf, P, mx, my, mz, work, decl):
             c0, c1, c2 = my, -mx, 0.0
         dn = -(r[0] * c0 + r[1] * c1 + r[2] * c2)
         de = -(r[3] * c0 + r[4] * c1 + r[5] * c2)
-        work[W_PH, k] = (un * de - ue * dn) / h2
-    d0 = r[6]
-    d1 = r[7]
-    d2 = r[8]
-    yaw_gain = work[W_PH, 0] * d0 + work[W_PH, 1] * d1 + work[W_PH, 2] * d2
-    t0 = work[W_PH, 0] - yaw_gain * d0
-    t1 = work[W_PH, 1] - yaw_gain * d1
-    t2 = work[W_PH, 2] - yaw_gain * d2
-    tilt_var = 0.0
-    for i in range(3):
-        ti = t0 if i == 0 else (t1 if i == 1 else t2)
-        row = t0 * P[E_TH, E_TH + i] + t1 * P[E_TH + 1, E_TH + i] + t2 * P[E_TH + 2, E_TH + i]
-        tilt_var += row * ti
-    work[W_H, E_TH] = yaw_gain * d0
-    work[W_H, E_TH + 1] = yaw_gain * d1
-    work[W_H, E_TH + 2] = yaw_gain * d2
+        work[W_H, E_TH + k] = (un * de - ue * dn) / h2
     innov = wrap_pi(decl - math.atan2(ue, un))
-    return innov, h2, tilt_var
+    return innov, h2
 
 
 @_jit
 def fuse_mag(sf, si, P, work, m, prm):
-    """Heading-only fusion of an averaged magnetometer vector (row m of the mag ring)."""
+    """Magnetometer fusion of an averaged body vector (row m of the mag ring) against the known
+    earth field B (NED): predicted u = R^T B; the true R_true = R Exp(dth) gives
+    m = Exp(dth)^T u ~ u + u x dth, so axis i has the row ([u]x)_i on the attitude error.
+    Gate on the prior: the largest axis test ratio (PX4's magnetometer test ratio). The three
+    axes are then fused one after the other with innovations recomputed from the updated state.
+    A magnetometer rejected for PR_YAW_RESET_TIMEOUT resets the yaw to its heading."""
     o = S_H
     t = sf[S_T_HORIZON]
-    innov, h2, tilt_var = heading_model(sf, P, m[1], m[2], m[3], work, prm[PR_MAG_DECL])
-    if not (h2 > 0.0):
-        si[I_FAULT] |= BAD_HDG
-        return False
-    r = prm[PR_MAG_NOISE] * prm[PR_MAG_NOISE] / (m[4] * h2)
-    if r < prm[PR_HDG_NOISE_MIN] * prm[PR_HDG_NOISE_MIN]:
-        r = prm[PR_HDG_NOISE_MIN] * prm[PR_HDG_NOISE_MIN]
-    r += tilt_var
-    a = innovation_variance(P, work)
-    var = a + r
-    sf[S_INNOV_HDG] = innov
-    sf[S_IVAR_HDG] = var
-    ratio = innov * innov / (prm[PR_HDG_GATE] * prm[PR_HDG_GATE] * var)
-    sf[S_TR_HDG] = ratio
-    if ratio > 1.0:
-        si[I_INNOV_FAIL] |= REJECT_YAW
-        si[I_N_HDG_REJECTED] += 1
-        if t - sf[S_T_HDG_PASS] > prm[PR_HDG_RESET_TIMEOUT]:
-            # yaw reset: rotate about the NED down axis by the innovation, tilt kept
-            c = math.cos(0.5 * innov)
-            s = math.sin(0.5 * innov)
+    bn = prm[PR_EARTH_FIELD]
+    be = prm[PR_EARTH_FIELD + 1]
+    bd = prm[PR_EARTH_FIELD + 2]
+    r = prm[PR_MAG_NOISE] * prm[PR_MAG_NOISE] / m[4]
+    if r < prm[PR_MAG_NOISE_MIN] * prm[PR_MAG_NOISE_MIN]:
+        r = prm[PR_MAG_NOISE_MIN] * prm[PR_MAG_NOISE_MIN]
+    gate2 = prm[PR_MAG_GATE] * prm[PR_MAG_GATE]
+    # heading innovation (reported, and the yaw reset's angle)
+    hdg_innov, h2 = heading_model(sf, m[1], m[2], m[3], work, prm[PR_MAG_DECL])
+    sf[S_INNOV_HDG] = hdg_innov
+    ratio_max = 0.0
+    for rep in range(2):
+        # rep 0: gate on the prior; rep 1: sequential fusion
+        if rep == 1 and ratio_max > 1.0:
+            break
+        for i in range(3):
+            rr = rot_of_quat(sf[o + X_Q], sf[o + X_Q + 1], sf[o + X_Q + 2], sf[o + X_Q + 3])
+            ux = rr[0] * bn + rr[3] * be + rr[6] * bd
+            uy = rr[1] * bn + rr[4] * be + rr[7] * bd
+            uz = rr[2] * bn + rr[5] * be + rr[8] * bd
+            for k in range(N_ERR):
+                work[W_H, k] = 0.0
+            # [u]x = [[0,-uz,uy],[uz,0,-ux],[-uy,ux,0]]
+            if i == 0:
+                work[W_H, E_TH + 1] = -uz
+                work[W_H, E_TH + 2] = uy
+                innov = m[1] - ux
+            elif i == 1:
+                work[W_H, E_TH] = uz
+                work[W_H, E_TH + 2] = -ux
+                innov = m[2] - uy
+            else:
+                work[W_H, E_TH] = -uy
+                work[W_H, E_TH + 1] = ux
+                innov = m[3] - uz
+            if rep == 0:
+                var = innovation_variance(P, work) + r
+                sf[S_INNOV_MAG + i] = innov
+                sf[S_IVAR_MAG + i] = var
+                ratio = innov * innov / (gate2 * var)
+                if ratio > ratio_max:
+                    ratio_max = ratio
+            else:
+                if fuse_scalar(P, work, sf, o, innov, r, prm) < 0.0:
+                    si[I_FAULT] |= BAD_MAG_X << i
+    sf[S_TR_MAG] = ratio_max
+    if ratio_max > 1.0:
+        si[I_INNOV_FAIL] |= REJECT_MAG
+        si[I_N_MAG_REJECTED] += 1
+        if t - sf[S_T_MAG_PASS] > prm[PR_YAW_RESET_TIMEOUT] and h2 > 0.0:
+            # yaw reset: rotate about the NED down axis by the heading innovation, tilt kept
+            c = math.cos(0.5 * hdg_innov)
+            s = math.sin(0.5 * hdg_innov)
             n0, n1, n2, n3 = quat_mul(c, 0.0, 0.0, s, sf[o + X_Q], sf[o + X_Q + 1], sf[o + X_Q + 2], sf[o + X_Q + 3])
             store_unit_quat(sf, o + X_Q, n0, n1, n2, n3)
             tilt_x = P[E_TH, E_TH]
             tilt_y = P[E_TH + 1, E_TH + 1]
-            _reset_block(P, E_TH, 3, r)
+            _reset_block(P, E_TH, 3, r / h2)
             P[E_TH, E_TH] = tilt_x
             P[E_TH + 1, E_TH + 1] = tilt_y
-            sf[S_T_HDG_PASS] = t
+            sf[S_T_MAG_PASS] = t
             si[I_N_YAW_RESETS] += 1
             return True
         return False
-    si[I_INNOV_FAIL] &= ~REJECT_YAW
-    sf[S_T_HDG_PASS] = t
-    s = fuse_scalar(P, work, sf, o, innov, r, prm)
-    if s < 0.0:
-        si[I_FAULT] |= BAD_HDG
-        return False
-    si[I_N_HDG_FUSED] += 1
-    sf[S_T_HDG_FUSED] = t
+    si[I_INNOV_FAIL] &= ~REJECT_MAG
+    sf[S_T_MAG_PASS] = t
+    si[I_N_MAG_FUSED] += 1
+    sf[S_T_MAG_FUSED] = t
     return True
 
 
@@ -780,7 +794,7 @@ def solution_flags(sf, si, P, prm):
     flags = 0
     att_ok = (P[E_TH, E_TH] < prm[PR_ATT_GOOD_VAR] and P[E_TH + 1, E_TH + 1] < prm[PR_ATT_GOOD_VAR]
               and P[E_TH + 2, E_TH + 2] < prm[PR_ATT_GOOD_VAR])
-    if att_ok and (si[I_FAULT] & BAD_HDG) == 0:
+    if att_ok and (si[I_FAULT] & (7 * BAD_MAG_X)) == 0:
         flags |= EST_ATTITUDE
     vel_recent = t - sf[S_T_VEL_FUSED] <= tmo
     pos_recent = t - sf[S_T_POS_FUSED] <= tmo

@@ -55,7 +55,7 @@ class TestRatios(NamedTuple):
     vel_vert: float
     pos_horiz: float
     hgt: float
-    mag_heading: float
+    mag: float
 
 
 class Counters(NamedTuple):
@@ -65,8 +65,8 @@ class Counters(NamedTuple):
     vel_rejected: int
     hgt_fused: int
     hgt_rejected: int
-    heading_fused: int
-    heading_rejected: int
+    mag_fused: int
+    mag_rejected: int
     pos_resets: int
     vel_resets: int
     yaw_resets: int
@@ -115,10 +115,10 @@ class ErrorStateEkf:
                             np.asarray(gyro_bias_frd_radps, float), np.asarray(accel_bias_frd_mps2, float)])
         sf[K.S_H:K.S_H + K.X_SIZE] = x
         sf[K.S_O:K.S_O + K.X_SIZE] = x
-        for i in (K.S_T_NOW, K.S_T_HORIZON, K.S_T_POS_PASS, K.S_T_VEL_PASS, K.S_T_HDG_PASS):
+        for i in (K.S_T_NOW, K.S_T_HORIZON, K.S_T_POS_PASS, K.S_T_VEL_PASS, K.S_T_MAG_PASS):
             sf[i] = time_s
         never = time_s - 1e9
-        for i in (K.S_T_POS_FUSED, K.S_T_VEL_FUSED, K.S_T_HGT_FUSED, K.S_T_HDG_FUSED):
+        for i in (K.S_T_POS_FUSED, K.S_T_VEL_FUSED, K.S_T_HGT_FUSED, K.S_T_MAG_FUSED):
             sf[i] = never
         var = self.params.init_variances() if variances is None else np.asarray(variances, float)
         if var.shape != (K.N_ERR,) or np.any(var <= 0.0):
@@ -215,7 +215,7 @@ class ErrorStateEkf:
     def test_ratios(self) -> TestRatios:
         s = self._sf
         return TestRatios(float(s[K.S_TR_VEL_H]), float(s[K.S_TR_VEL_V]), float(s[K.S_TR_POS_H]),
-                          float(s[K.S_TR_HGT]), float(s[K.S_TR_HDG]))
+                          float(s[K.S_TR_HGT]), float(s[K.S_TR_MAG]))
 
     @property
     def counters(self) -> Counters:

@@ -41,20 +41,20 @@ class EstimatorParams:
     # 4e-4 gauss/sqrt(Hz) (gazebo_magnetometer_plugin noiseDensity) sampled every 2 ms
     baro_noise_m: float = 1.0 * _ISA_M_PER_PA
     mag_noise_gauss: float = 4.0e-4 / math.sqrt(0.002)
-    # floor on the heading measurement's standard deviation (PX4: EKF2_HEAD_NOISE, 0.3 rad)
-    heading_noise_min_rad: float = 0.05
-    # earth field at home, NED [gauss]: only its declination is used (heading-only fusion)
+    # floor on the averaged magnetometer noise per axis [gauss] (0: the white noise alone)
+    mag_noise_min_gauss: float = 0.0
+    # earth field at home, NED [gauss]: the magnetometer is fused as a 3-axis vector against it
     earth_field_ned_gauss: tuple[float, float, float] = (0.21, 0.015, 0.43)
     # innovation gates [standard deviations]: EKF2_GPS_P_GATE, EKF2_GPS_V_GATE,
-    # EKF2_BARO_GATE, EKF2_HDG_GATE (heading fusion; EKF2_MAG_GATE = 3 gates 3-axis fusion)
+    # EKF2_BARO_GATE, EKF2_MAG_GATE (3-axis magnetometer fusion)
     gps_pos_gate_sd: float = 5.0
     gps_vel_gate_sd: float = 5.0
     baro_gate_sd: float = 5.0
-    heading_gate_sd: float = 2.6
+    mag_gate_sd: float = 3.0
     # GPS rejected this long -> position / velocity reset to GPS (ekf2's reset_timeout_max, 7 s)
     gps_reset_timeout_s: float = 7.0
-    # heading rejected this long -> yaw reset to the magnetometer heading
-    heading_reset_timeout_s: float = 5.0
+    # magnetometer rejected this long -> yaw reset to the magnetometer heading
+    yaw_reset_timeout_s: float = 5.0
     # a source counts as aiding the solution if it was fused within this time
     aiding_timeout_s: float = 1.0
     # baro and magnetometer samples averaged over this interval before fusion (EKF2_MIN_OBS_DT)
@@ -110,12 +110,13 @@ def flatten(p: EstimatorParams) -> np.ndarray:
     prm[K.PR_GPS_P_GATE] = p.gps_pos_gate_sd
     prm[K.PR_GPS_V_GATE] = p.gps_vel_gate_sd
     prm[K.PR_BARO_GATE] = p.baro_gate_sd
-    prm[K.PR_HDG_GATE] = p.heading_gate_sd
+    prm[K.PR_MAG_GATE] = p.mag_gate_sd
     prm[K.PR_RESET_TIMEOUT] = p.gps_reset_timeout_s
-    prm[K.PR_HDG_RESET_TIMEOUT] = p.heading_reset_timeout_s
+    prm[K.PR_YAW_RESET_TIMEOUT] = p.yaw_reset_timeout_s
     prm[K.PR_AIDING_TIMEOUT] = p.aiding_timeout_s
     prm[K.PR_MIN_OBS_DT] = p.min_obs_interval_s
     prm[K.PR_ATT_GOOD_VAR] = p.attitude_good_sd_rad ** 2
     prm[K.PR_VAR_MIN] = p.variance_min
-    prm[K.PR_HDG_NOISE_MIN] = p.heading_noise_min_rad
+    prm[K.PR_MAG_NOISE_MIN] = p.mag_noise_min_gauss
+    prm[K.PR_EARTH_FIELD:K.PR_EARTH_FIELD + 3] = p.earth_field_ned_gauss
     return prm
