@@ -688,6 +688,10 @@ def fuse_mag(sf, si, P, work, m, prm):
             P[E_TH, E_TH] = tilt_x
             P[E_TH + 1, E_TH + 1] = tilt_y
             sf[S_T_MAG_PASS] = t
+            # velocity and position were integrated with the wrong heading: the next GPS sample
+            # that fails its gate resets them at once
+            sf[S_T_POS_PASS] = t - 1e9
+            sf[S_T_VEL_PASS] = t - 1e9
             si[I_N_YAW_RESETS] += 1
             return True
         return False

@@ -53,8 +53,9 @@ class EstimatorParams:
     mag_gate_sd: float = 3.0
     # GPS rejected this long -> position / velocity reset to GPS (ekf2's reset_timeout_max, 7 s)
     gps_reset_timeout_s: float = 7.0
-    # magnetometer rejected this long -> yaw reset to the magnetometer heading
-    yaw_reset_timeout_s: float = 5.0
+    # magnetometer rejected this long -> yaw reset to the magnetometer heading (as ekf2 resets
+    # its yaw to the EKF-GSF estimate after 1 s of failing innovations, EKFGSF_reset_delay)
+    yaw_reset_timeout_s: float = 1.0
     # a source counts as aiding the solution if it was fused within this time
     aiding_timeout_s: float = 1.0
     # baro and magnetometer samples averaged over this interval before fusion (EKF2_MIN_OBS_DT)
