@@ -35,7 +35,9 @@ def warm() -> None:
     K.ekf_step.compile(SIGNATURE)
 
 
-warm_up = warm  # the name autopilot/fork_server.py calls in every autopilot module that defines it
+# No ``warm_up`` alias yet: autopilot/fork_server.py calls ``warm_up`` of every autopilot module
+# that defines one, and the estimator is not flown yet; the wiring into the vehicle tick adds
+# ``warm_up = warm`` here, so that the fork server compiles (or loads) it once for all vehicles.
 
 
 @dataclass(frozen=True)
