@@ -86,3 +86,10 @@ def test_accel_bias_converges_with_attitude_excitation(runs):
     start = max(np.abs(r.bias_err[0, 3:6]).max() for r in runs)
     print(f"accel bias: worst error at start {start:.3f}, after 25 s {worst:.3f} m/s^2")
     assert worst < 0.06
+
+
+def test_covariance_stays_symmetric_and_positive_definite(runs):
+    for r in runs:
+        P = r.P_hor
+        assert np.array_equal(P, np.transpose(P, (0, 2, 1)))
+        assert np.linalg.eigvalsh(P).min() > 0.0
