@@ -117,7 +117,8 @@ I_INNOV_FAIL = 23        # PX4 innovation_fault_status bits of the latest checks
 I_FAULT = 24             # PX4 fault_status bits (numerical errors), sticky
 I_SOLUTION = 25          # MAVLink ESTIMATOR_STATUS_FLAGS
 I_N_HORIZON = 26         # IMU samples consumed by the horizon
-SI_SIZE = 27
+I_N_STALE = 27           # measurements valid before the horizon's previous sample: dropped
+SI_SIZE = 28
 
 # innovation_fault_status bits (PX4 ecl common.h)
 REJECT_HOR_VEL = 1 << 0
@@ -773,19 +774,28 @@ def accumulate_inputs(sf, si, gps, baro, mag, prm, inp):
 
 @_jit
 def fuse_due(sf, si, P, work, gps, baro, mag, prm, t_h, half_dt):
-    """Fuse every buffered measurement whose time of validity the horizon (t_h) has reached."""
+    """Fuse every buffered measurement whose time of validity the horizon (t_h) has reached
+    (within half a sample). One valid before the horizon's previous sample (possible only
+    before the horizon has caught up after a reset) is dropped and counted."""
     changed = False
+    t_old = t_h - 3.0 * half_dt
     while si[I_GPS_COUNT] > 0 and gps[si[I_GPS_HEAD], 0] <= t_h + half_dt:
         k = ring_pop(si, I_GPS_HEAD, I_GPS_COUNT, GPS_CAP)
-        if fuse_gps(sf, si, P, work, gps[k], prm):
+        if gps[k, 0] < t_old:
+            si[I_N_STALE] += 1
+        elif fuse_gps(sf, si, P, work, gps[k], prm):
             changed = True
     while si[I_BARO_COUNT] > 0 and baro[si[I_BARO_HEAD], 0] <= t_h + half_dt:
         k = ring_pop(si, I_BARO_HEAD, I_BARO_COUNT, BARO_CAP)
-        if fuse_baro(sf, si, P, work, baro[k], prm):
+        if baro[k, 0] < t_old:
+            si[I_N_STALE] += 1
+        elif fuse_baro(sf, si, P, work, baro[k], prm):
             changed = True
     while si[I_MAG_COUNT] > 0 and mag[si[I_MAG_HEAD], 0] <= t_h + half_dt:
         k = ring_pop(si, I_MAG_HEAD, I_MAG_COUNT, MAG_CAP)
-        if fuse_mag(sf, si, P, work, mag[k], prm):
+        if mag[k, 0] < t_old:
+            si[I_N_STALE] += 1
+        elif fuse_mag(sf, si, P, work, mag[k], prm):
             changed = True
     return changed
 

@@ -74,6 +74,7 @@ class Counters(NamedTuple):
     yaw_resets: int
     output_replays: int
     dropped_samples: int
+    stale_measurements: int
 
 
 class ErrorStateEkf:
@@ -221,7 +222,8 @@ class ErrorStateEkf:
 
     @property
     def counters(self) -> Counters:
-        return Counters(*(int(v) for v in self._si[K.I_N_POS_FUSED:K.I_N_DROPPED + 1]))
+        si = self._si
+        return Counters(*(int(v) for v in si[K.I_N_POS_FUSED:K.I_N_DROPPED + 1]), int(si[K.I_N_STALE]))
 
     @property
     def solution_flags(self) -> int:

@@ -150,3 +150,22 @@ def test_position_flags_clear_without_gps(hover):
     f = ekf.solution_flags
     assert not f & K.EST_POS_HORIZ_ABS and not f & K.EST_POS_HORIZ_REL and not f & K.EST_VELOCITY_HORIZ
     assert f & K.EST_POS_VERT_ABS and f & K.EST_VELOCITY_VERT and f & K.EST_ATTITUDE   # baro still aiding
+
+
+def test_measurements_valid_before_the_reset_are_dropped(hover):
+    """A GPS sample arriving 50 ms after the reset was valid 70 ms before it: dropped, counted."""
+    inp = hover.inputs.copy()
+    k = int(round(0.05 / DT)) - 1
+    assert inp[k, K.IN_GPS_NEW] == 0.0
+    inp[k, K.IN_GPS_NEW] = 1.0
+    inp[k, K.IN_GPS_POS:K.IN_GPS_POS + 3] = hover.p[0] + 30.0
+    inp[k, K.IN_GPS_VEL:K.IN_GPS_VEL + 3] = 0.0
+    inp[k, K.IN_GPS_EPH] = 0.5
+    inp[k, K.IN_GPS_SACC] = 0.3
+    ekf = _start(hover)
+    for row in inp[:int(2.0 / DT)]:
+        ekf.step_input(row)
+    c = ekf.counters
+    assert c.stale_measurements == 1 and c.pos_rejected == 0
+    regular_arrivals_s = np.arange(0.05 + 0.12, 2.0, 0.2)      # the generator's GPS schedule
+    assert c.pos_fused == len(regular_arrivals_s)                # every regular fix fused
