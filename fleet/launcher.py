@@ -340,13 +340,16 @@ class FleetLauncher:
         self.router.stop(grace_s)
 
     def run(self, progress=None) -> None:
-        previous = signal.signal(signal.SIGTERM, _raise_interrupt)
+        # SIGTERM and SIGINT both stop the fleet, SIGINT even when the launcher was started with
+        # it ignored (a background job of a non-interactive shell inherits SIGINT ignored)
+        previous = {s: signal.signal(s, _raise_interrupt) for s in (signal.SIGTERM, signal.SIGINT)}
         try:
             self.start()
             self.watch(progress)
         finally:
             self.stop()
-            signal.signal(signal.SIGTERM, previous)
+            for s, handler in previous.items():
+                signal.signal(s, handler)
 
 
 def _raise_interrupt(signum, frame) -> None:
