@@ -44,6 +44,7 @@ import numpy as np
 from contracts.battery_pack import BatteryPack, parse_battery_pack
 from contracts.config_error import ConfigError
 from contracts.config_values import check_keys, load_yaml_mapping
+from contracts.suggest import did_you_mean
 from contracts.config_values import number as _num
 from contracts.config_values import vec3 as _vec3
 
@@ -224,5 +225,6 @@ def load_airframe(name_or_path: str | Path) -> Airframe:
         path = AIRFRAME_DIR / f"{s}.yaml"
         if not path.is_file():
             known = sorted(p.stem for p in AIRFRAME_DIR.glob("*.yaml"))
-            raise ConfigError(f"airframe '{s}': unknown built-in airframe (known: {', '.join(known)})")
+            raise ConfigError(f"airframe '{s}': unknown built-in airframe{did_you_mean(s, known)} "
+                              f"(known: {', '.join(known)})")
     return parse_airframe(load_yaml_mapping(path), str(path))

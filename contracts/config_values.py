@@ -13,6 +13,7 @@ from typing import Any
 import yaml
 
 from contracts.config_error import ConfigError
+from contracts.suggest import did_you_mean
 
 
 def check_keys(where: str, d: Any, allowed: set[str]) -> dict:
@@ -21,7 +22,8 @@ def check_keys(where: str, d: Any, allowed: set[str]) -> dict:
         raise ConfigError(f"{where}: expected a mapping, got {type(d).__name__}")
     unknown = sorted(set(d) - allowed)
     if unknown:
-        raise ConfigError(f"{where}: unknown key '{unknown[0]}' (allowed: {', '.join(sorted(allowed))})")
+        hint = did_you_mean(str(unknown[0]), sorted(allowed))
+        raise ConfigError(f"{where}: unknown key '{unknown[0]}'{hint} (allowed: {', '.join(sorted(allowed))})")
     return d
 
 

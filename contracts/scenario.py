@@ -69,6 +69,7 @@ from typing import Any
 from contracts.battery_pack import BatteryOverride, parse_battery_override
 from contracts.config_error import ConfigError
 from contracts.config_values import check_keys as _check_keys
+from contracts.suggest import did_you_mean
 from contracts.config_values import load_yaml_mapping
 from contracts.config_values import number as _num
 from contracts.config_values import vec3 as _vec3
@@ -253,7 +254,8 @@ def parse_scenario(data: dict, path: str = "<scenario>") -> Scenario:
             raise ConfigError(f"{f}: missing key '{req}'")
     mode = data.get("mode", "decoupled")
     if mode not in ("decoupled", "cascade"):
-        raise ConfigError(f"{f}: mode: expected 'decoupled' or 'cascade', got {mode!r}")
+        raise ConfigError(f"{f}: mode: expected 'decoupled' or 'cascade', got {mode!r}"
+                          f"{did_you_mean(str(mode), ('decoupled', 'cascade'))}")
     dt_s = _num(f"{f}: dt_s", data.get("dt_s", 0.001), positive=True)
     if dt_s > 0.02:
         raise ConfigError(f"{f}: dt_s: {dt_s} s is too coarse for the 1 kHz controller (max 0.02)")
@@ -268,7 +270,8 @@ def parse_scenario(data: dict, path: str = "<scenario>") -> Scenario:
                     {"kind", "airframe", "paper_disturbances", "z_disturbance_scale"})
     kind = p.get("kind", "rigid")
     if kind not in ("paper", "rigid"):
-        raise ConfigError(f"{f}: plant.kind: expected 'paper' or 'rigid', got {kind!r}")
+        raise ConfigError(f"{f}: plant.kind: expected 'paper' or 'rigid', got {kind!r}"
+                          f"{did_you_mean(str(kind), ('paper', 'rigid'))}")
     airframe = _airframe(f, "plant.airframe", p.get("airframe", "paper" if kind == "paper" else "hexa_2kg"))
     pd = p.get("paper_disturbances", True)
     if not isinstance(pd, bool):
@@ -322,7 +325,8 @@ def parse_scenario(data: dict, path: str = "<scenario>") -> Scenario:
     c = _check_keys(f"{f}: controller", data.get("controller", {}), {"preset", "strategy", "overrides", "airframe"})
     strategy = c.get("strategy", "relative")
     if strategy not in ("fixed", "switching", "relative"):
-        raise ConfigError(f"{f}: controller.strategy: expected fixed, switching or relative, got {strategy!r}")
+        raise ConfigError(f"{f}: controller.strategy: expected fixed, switching or relative, got {strategy!r}"
+                          f"{did_you_mean(str(strategy), ('fixed', 'switching', 'relative'))}")
     ov = c.get("overrides", {}) or {}
     if not isinstance(ov, dict):
         raise ConfigError(f"{f}: controller.overrides: expected a mapping of parameter name to value")
@@ -333,7 +337,8 @@ def parse_scenario(data: dict, path: str = "<scenario>") -> Scenario:
     b = _check_keys(f"{f}: broadcast", data.get("broadcast", {}), {"mode", "lam", "mu", "max_silence_ticks"})
     bmode = b.get("mode", "every_tick")
     if bmode not in ("every_tick", "relative"):
-        raise ConfigError(f"{f}: broadcast.mode: expected every_tick or relative, got {bmode!r}")
+        raise ConfigError(f"{f}: broadcast.mode: expected every_tick or relative, got {bmode!r}"
+                          f"{did_you_mean(str(bmode), ('every_tick', 'relative'))}")
     lam = _num(f"{f}: broadcast.lam", b.get("lam", 0.1), nonneg=True)
     if lam >= 1.0:
         raise ConfigError(f"{f}: broadcast.lam: must be in [0, 1), got {lam}")
@@ -354,7 +359,8 @@ def parse_scenario(data: dict, path: str = "<scenario>") -> Scenario:
         raise ConfigError(f"{f}: sitl.fleet_name: use letters, digits, '-' and '_' only (a Zenoh key chunk)")
     bus_mode = si.get("bus_mode", "client")
     if bus_mode not in ("peer", "client"):
-        raise ConfigError(f"{f}: sitl.bus_mode: expected 'peer' or 'client', got {bus_mode!r}")
+        raise ConfigError(f"{f}: sitl.bus_mode: expected 'peer' or 'client', got {bus_mode!r}"
+                          f"{did_you_mean(str(bus_mode), ('peer', 'client'))}")
     key_file = si.get("signing_key_file")
     if key_file is not None:
         if not isinstance(key_file, str) or not key_file:

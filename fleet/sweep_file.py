@@ -29,6 +29,7 @@ from autopilot.params.vehicle_params import table as param_table
 from autopilot.control.trigger import STRATEGIES
 from contracts.config_error import ConfigError
 from contracts.config_values import check_keys, load_yaml_mapping
+from contracts.suggest import did_you_mean
 from contracts.scenario import parse_scenario
 
 SPECIAL_AXES = ("seed", "strategy", "envelope_scale")
@@ -79,7 +80,8 @@ def _check_axis(f: str, name: str, values: Any) -> tuple[Any, ...]:
     elif name == "strategy":
         bad = [v for v in values if v not in STRATEGIES]
         if bad:
-            raise ConfigError(f"{where}: {bad[0]!r} is not one of {', '.join(STRATEGIES)}")
+            raise ConfigError(f"{where}: {bad[0]!r} is not one of {', '.join(STRATEGIES)}"
+                              f"{did_you_mean(str(bad[0]), STRATEGIES)}")
     elif name == "envelope_scale":
         if any(isinstance(v, bool) or not isinstance(v, (int, float)) or not (math.isfinite(v) and v > 0)
                for v in values):
@@ -87,7 +89,7 @@ def _check_axis(f: str, name: str, values: Any) -> tuple[Any, ...]:
     elif name.startswith("params."):
         param = name[len("params."):]
         if param not in param_table():
-            raise ConfigError(f"{where}: no controller parameter named {param!r}")
+            raise ConfigError(f"{where}: no controller parameter named {param!r}{did_you_mean(param, param_table())}")
         if any(isinstance(v, bool) or not isinstance(v, (int, float)) for v in values):
             raise ConfigError(f"{where}: expected numbers, got {values!r}")
     if len({repr(v) for v in values}) != len(values):

@@ -34,6 +34,7 @@ from autopilot.control.trigger import STRATEGIES, TriggerParams
 from contracts.config_error import ConfigError
 from contracts.config_values import number as _num
 from contracts.config_values import read_yaml as _read_yaml
+from contracts.suggest import did_you_mean
 
 PARAMS_DIR = Path(__file__).resolve().parent.parent / "params"
 TABLE_PATH = PARAMS_DIR / "params.yaml"
@@ -146,7 +147,8 @@ def table() -> dict[str, ParamMeta]:
 def _check_value(meta: ParamMeta, value: Any, where: str) -> float:
     v = _num(where, value)
     if not meta.min <= v <= meta.max:
-        raise ConfigError(f"{where}: {v:g} out of bounds [{meta.min:g}, {meta.max:g}] {meta.unit}".rstrip())
+        unit = f" {meta.unit}" if meta.unit not in ("", "-") else ""
+        raise ConfigError(f"{where}: {v:g} out of bounds [{meta.min:g}, {meta.max:g}]{unit}")
     if meta.is_int and v != int(v):
         raise ConfigError(f"{where}: {v:g} must be an integer")
     if meta.values and int(v) not in dict(meta.values):
@@ -162,7 +164,8 @@ def _merge(tab: dict[str, ParamMeta], values: dict[str, float], updates: Any, wh
     for name, value in updates.items():
         meta = tab.get(name) if isinstance(name, str) else None
         if meta is None:
-            raise ConfigError(f"{where}.{name}: unknown parameter (see {TABLE_PATH.name})")
+            raise ConfigError(f"{where}.{name}: unknown parameter{did_you_mean(str(name), tab)} "
+                              f"(see {TABLE_PATH.name})")
         values[name] = _check_value(meta, value, f"{where}.{name}")
 
 
@@ -177,8 +180,9 @@ def load_params(preset: str, instance: int, overrides: Mapping[str, float] | Non
     """Parameters of vehicle ``instance`` (0-based) from ``preset`` plus ``overrides``."""
     path = preset_path(preset)
     if not path.is_file():
-        known = ", ".join(sorted(p.stem for p in PRESETS_DIR.glob("*.yaml")))
-        raise ConfigError(f"{path}: no such preset (built-in presets: {known})")
+        known = sorted(p.stem for p in PRESETS_DIR.glob("*.yaml"))
+        raise ConfigError(f"{path}: no such preset{did_you_mean(preset, known)} "
+                          f"(built-in presets: {', '.join(known)})")
     data = _read_yaml(path)
     src = str(path)
     if not isinstance(data, dict) or set(data) - {"description", "common", "instances"}:
@@ -269,22 +273,29 @@ def with_param(params: ControllerParams, name: str, value: float) -> ControllerP
     """``params`` with one parameter changed (PARAM_SET); bounds- and cross-checked."""
     meta = table().get(name)
     if meta is None:
-        raise ConfigError(f"{name}: unknown parameter")
+        raise ConfigError(f"{name}: unknown parameter{did_you_mean(name, table())}")
     v = dict(params.values)
     v[name] = _check_value(meta, value, name)
     return _build(v, params.source, params.instance)
 
 
 def parse_overrides(items: list[str]) -> dict[str, float]:
-    """``NAME=VALUE`` command-line overrides (``--set``) as a mapping; bounds are checked later,
-    by ``load_params``, like any other value."""
+    """``NAME=VALUE`` command-line overrides (``--set``) as a mapping, each name and value checked
+    against the table here, so that an error names what was typed (``--set ATT_C1=3: unknown
+    parameter ATT_C1 (did you mean ...?)``); ``load_params`` checks them again with the rest."""
     out = {}
+    tab = table()
     for item in items:
         name, sep, value = item.partition("=")
+        name = name.strip()
         try:
             if not sep:
                 raise ValueError
-            out[name.strip()] = float(value)
+            v = float(value)
         except ValueError:
-            raise ConfigError(f"--set {item!r}: expected NAME=NUMBER, e.g. POS_DIFF=1") from None
+            raise ConfigError(f"--set {item}: expected NAME=NUMBER, e.g. POS_DIFF=1") from None
+        meta = tab.get(name)
+        if meta is None:
+            raise ConfigError(f"--set {item}: unknown parameter {name}{did_you_mean(name, tab)}")
+        out[name] = _check_value(meta, v, f"--set {item}")
     return out

@@ -139,6 +139,6 @@ def test_cli_writes_json_and_rejects_bad_input(tmp_path):
     p = _cli("run", str(bad), "--in-process")
     assert p.returncode == 2 and p.stderr.strip().count("\n") == 0 and "unknown key 'sede'" in p.stderr
     p = _cli("run", str(MISSIONS / "scenarios" / "paper_scenario.yaml"), "--in-process", "--set", "ATT_C1_Q=3")
-    assert p.returncode == 2 and "ATT_C1_Q: unknown parameter" in p.stderr and "Traceback" not in p.stderr
+    assert p.returncode == 2 and "--set ATT_C1_Q=3: unknown parameter ATT_C1_Q (did you mean ATT_C1_" in p.stderr and "Traceback" not in p.stderr
     p = _cli("run", str(MISSIONS / "scenarios" / "paper_cascade.yaml"), "--in-process", "--duration", "3")
     assert p.returncode == 1 and "DIVERGED" in p.stdout
