@@ -26,22 +26,19 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import os
-import signal
 import sys
 import time
 
+from contracts.cli_main import ArgumentParser, run_main
 from contracts.config_error import ConfigError
 
 DEFAULT_PEER_LISTEN = "tcp/127.0.0.1:0"  # peer mode without --bus-listen: an ephemeral loopback port
 
 
-class _Parser(argparse.ArgumentParser):
-    def error(self, message: str) -> None:
-        raise ConfigError(message)
-
-
 def _parser() -> argparse.ArgumentParser:
-    p = _Parser(prog="hexa-autopilot", description="One vehicle's autopilot process.")
+    p = ArgumentParser(prog="hexa-autopilot", description="One vehicle's autopilot process.",
+                       epilog="exit codes: 0 the simulator ended the run, 1 a fault, 2 a user error, "
+                              "130 interrupted (docs/cli.md)")
     p.add_argument("--instance", type=int, required=True, help="vehicle index i (MAVLink system id i+1)")
     p.add_argument("--scenario", required=True, help="scenario YAML (fleet, graph, controller, mission)")
     p.add_argument("--sim-host", help="lockstep server address (default: the scenario's sitl.sim_host)")
@@ -66,7 +63,8 @@ def _parser() -> argparse.ArgumentParser:
                    help="serve the ground link; the vehicle then waits for a ground station to arm and start")
     g.add_argument("--autostart", action="store_true",
                    help="with --ground: still fly the scenario's mission from the first tick")
-    g.add_argument("--ground-host", default="127.0.0.1")
+    g.add_argument("--ground-host", default="127.0.0.1",
+                   help="address the ground-link sockets bind to and send their telemetry to")
     g.add_argument("--gcs-port", type=int, default=18570, help="GCS link socket base (vehicle i binds BASE + i)")
     g.add_argument("--gcs-remote-port", type=int, default=14550, help="where the GCS link sends")
     g.add_argument("--api-port", type=int, default=14580, help="API link socket base (vehicle i binds BASE + i)")
@@ -105,10 +103,6 @@ def wait_for_neighbours(bus, timeout_s: float, poll_s: float = 0.005) -> list[in
         if not missing or time.monotonic() >= deadline:
             return missing
         time.sleep(poll_s)
-
-
-def _terminate(signum, frame) -> None:
-    raise KeyboardInterrupt
 
 
 def run(argv: list[str] | None) -> int:
@@ -287,15 +281,8 @@ def run(argv: list[str] | None) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
-    signal.signal(signal.SIGTERM, _terminate)
-    try:
-        return run(argv)
-    except ConfigError as err:
-        print(f"hexa-autopilot: {err}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print("hexa-autopilot: interrupted", file=sys.stderr)
-        return 130
+    """Exit codes: contracts/cli_main.py (SIGTERM stops like Ctrl-C: the record is written)."""
+    return run_main("hexa-autopilot", run, argv)
 
 
 if __name__ == "__main__":

@@ -1,10 +1,13 @@
 """hexa-fleet: fly a scenario.
 
-    hexa-fleet run SCENARIO.yaml --in-process [--strategy fixed|switching|relative|all]
-                   [--duration S] [--json OUT] [--markdown OUT] [--plots DIR]
+    hexa-fleet run SCENARIO.yaml [--in-process] [--strategy fixed|switching|relative|all]
+                   [--duration S] [--json OUT] [--markdown OUT] [--plots DIR] [--set NAME=VALUE]
+    hexa-fleet up SCENARIO.yaml [--run-dir DIR] [--speed X|max]      hexa-fleet down [RUN_DIR]
+    hexa-fleet sweep SWEEP.yaml --out DIR [--workers N | --scheduler ADDRESS]
 
-The SITL form (without ``--in-process``) and ``up``/``down`` land with issue 4 and say so.
-User errors (bad files, unknown keys, impossible envelopes) print one line and exit 2.
+Exit codes (contracts/cli_main.py): 0 ok; 1 the run failed (a run diverged, a process died, a
+bound passed); 2 a user error (bad files, unknown keys or parameters, impossible envelopes: one
+line); 130 interrupted.
 """
 from __future__ import annotations
 
@@ -15,9 +18,20 @@ import sys
 from pathlib import Path
 
 from autopilot.params.vehicle_params import parse_overrides
+from contracts.cli_main import ArgumentParser, run_main
 from contracts.config_error import ConfigError
 
 STRATEGIES = ("fixed", "switching", "relative")
+
+EPILOG = """examples:
+  .venv/bin/hexa-fleet run missions/scenarios/paper_scenario.yaml --in-process --strategy all --plots plots/
+  .venv/bin/hexa-fleet run missions/scenarios/paper_scenario.yaml --in-process --set TRIG_LAMBDA=0.5
+  .venv/bin/hexa-fleet run missions/scenarios/paper_scenario.yaml --json runs/sitl.json
+  .venv/bin/hexa-fleet up missions/scenarios/fleet_flight.yaml --run-dir runs/demo --speed max
+  .venv/bin/hexa-fleet down runs/demo
+  .venv/bin/hexa-fleet sweep missions/sweeps/paper_seeds_strategies.yaml --out runs/sweep
+
+exit codes: 0 ok, 1 the run failed, 2 a user error, 130 interrupted (docs/cli.md)"""
 
 
 def json_safe(obj):
@@ -51,6 +65,7 @@ def _summary_lines(report: dict) -> list[str]:
 def _cmd_run(args: argparse.Namespace) -> int:
     from contracts.scenario import load_scenario
 
+    overrides = parse_overrides(args.set)      # names and bounds checked before anything starts
     scenario = load_scenario(args.scenario)
     from fleet.report import table1_markdown
 
@@ -58,7 +73,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     if args.in_process:
         from fleet.in_process import run_scenario
 
-        report, hists = run_scenario(scenario, strategies, args.duration, overrides=parse_overrides(args.set))
+        report, hists = run_scenario(scenario, strategies, args.duration, overrides=overrides)
     else:
         from fleet.sitl_run import run_sitl
 
@@ -122,9 +137,10 @@ def _speed(text: str) -> float | None:
     return v
 
 
-def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="hexa-fleet", description=__doc__.split("\n\n")[0])
-    sub = ap.add_subparsers(dest="cmd", required=True)
+def parser() -> argparse.ArgumentParser:
+    ap = ArgumentParser(prog="hexa-fleet", description=__doc__.split("\n\n")[0], epilog=EPILOG,
+                        formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = ap.add_subparsers(dest="cmd", required=True, metavar="COMMAND", parser_class=ArgumentParser)
     run = sub.add_parser("run", help="fly a scenario file")
     run.add_argument("scenario", help="scenario YAML (see missions/scenarios/paper_scenario.yaml)")
     run.add_argument("--in-process", action="store_true", help="plant and controllers in one process, no sockets")
@@ -164,32 +180,29 @@ def main(argv: list[str] | None = None) -> int:
     sw.add_argument("--scheduler", help="a running Dask scheduler's address instead of a LocalCluster")
     dn = sub.add_parser("down", help="stop the fleet started by `up`")
     dn.add_argument("run_dir", nargs="?", help="its run folder (default: runs/current)")
-    args = ap.parse_args(argv)
-    try:
-        if args.cmd == "run":
-            if args.duration is not None and not (args.duration > 0 and math.isfinite(args.duration)):
-                raise ConfigError(f"--duration: expected a positive number of seconds, got {args.duration}")
-            return _cmd_run(args)
-        if args.cmd == "sweep":
-            return _cmd_sweep(args)
-        from fleet.up_down import down, up
+    return ap
 
-        if args.cmd == "up":
-            return up(args.scenario, args.run_dir, args.base_port, args.router, args.gcs_port_base,
-                      args.gcs_remote_port, args.api_port_base, args.api_remote_port, args.speed, args.signing_key)
-        return down(args.run_dir)
-    except ConfigError as err:
-        print(f"hexa-fleet: {err}", file=sys.stderr)
-        return 2
-    except RuntimeError as err:  # FleetFailure, RecordError: a process died or a bound passed
-        print(f"hexa-fleet: {err}", file=sys.stderr)
-        return 1
-    except KeyboardInterrupt:
-        print("hexa-fleet: interrupted", file=sys.stderr)
-        return 130
-    except BrokenPipeError:  # stdout piped into e.g. head: not an error of the run
-        sys.stderr.close()
-        return 0
+
+def run(argv: list[str] | None = None) -> int:
+    args = parser().parse_args(argv)
+    if args.cmd == "run":
+        if args.duration is not None and not (args.duration > 0 and math.isfinite(args.duration)):
+            raise ConfigError(f"--duration: expected a positive number of seconds, got {args.duration}")
+        return _cmd_run(args)
+    if args.cmd == "sweep":
+        return _cmd_sweep(args)
+    from fleet.up_down import down, up
+
+    if args.cmd == "up":
+        return up(args.scenario, args.run_dir, args.base_port, args.router, args.gcs_port_base,
+                  args.gcs_remote_port, args.api_port_base, args.api_remote_port, args.speed, args.signing_key)
+    return down(args.run_dir)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Exit codes: contracts/cli_main.py; a RuntimeError (FleetFailure, RecordError: a process
+    died or a bound passed) is a run failure, 1."""
+    return run_main("hexa-fleet", run, argv, failures=(RuntimeError,), sigterm=False)
 
 
 if __name__ == "__main__":

@@ -19,19 +19,24 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import signal
 import sys
 import time
 from pathlib import Path
 
+from contracts.cli_main import ArgumentParser, run_main
 from contracts.config_error import ConfigError
 
 PROG = "hexa-gcs"
 
+EPILOG = """examples (a fleet up: .venv/bin/hexa-fleet up missions/scenarios/fleet_flight.yaml):
+  .venv/bin/hexa-gcs --all 4 upload missions/plans/paper_helix_fleet.yaml
+  .venv/bin/hexa-gcs --all 4 arm
+  .venv/bin/hexa-gcs --all 4 start
+  .venv/bin/hexa-gcs --all 4 wait
+  .venv/bin/hexa-gcs --vehicles 2 params get TRIG_LAMBDA
+  .venv/bin/hexa-gcs report runs/main-*/tlog/*.tlog --plots plots/
 
-class _Parser(argparse.ArgumentParser):
-    def error(self, message: str) -> None:
-        raise ConfigError(message)
+exit codes: 0 ok, 1 a vehicle timed out or rejected, 2 a user error, 130 interrupted (docs/cli.md)"""
 
 
 def _vehicles(a: argparse.Namespace) -> list[int]:
@@ -49,43 +54,55 @@ def _vehicles(a: argparse.Namespace) -> list[int]:
 
 
 def parser() -> argparse.ArgumentParser:
-    p = _Parser(prog=PROG, description="Command-line ground station for a hexafleet fleet.")
+    p = ArgumentParser(prog=PROG, description="Command-line ground station for a hexafleet fleet.", epilog=EPILOG,
+                       formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--vehicles", default="1", help="comma-separated system ids (default 1)")
-    p.add_argument("--all", type=int, metavar="N", help="vehicles 1..N")
+    p.add_argument("--all", type=int, metavar="N", help="vehicles 1..N (instead of --vehicles)")
     p.add_argument("--host", default="127.0.0.1", help="vehicles' address (default 127.0.0.1)")
-    p.add_argument("--gcs-port-base", type=int, default=18570, help="vehicle s listens on BASE + s - 1")
+    p.add_argument("--gcs-port-base", type=int, default=18570,
+                   help="vehicle s listens on BASE + s - 1 (default 18570)")
     p.add_argument("--signing-key", metavar="FILE",
                    help="sign every frame (MAVLink 2 signing): FILE holds the passphrase; key = its SHA-256, "
                         "as MAVProxy's signing module, so both share a key by sharing the passphrase")
-    p.add_argument("--timeout", type=float, default=60.0, help="backstop for one operation [s]")
-    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    p.add_argument("--timeout", type=float, default=60.0, help="backstop for one operation [s] (default 60)")
+    sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND", parser_class=ArgumentParser)
     up = sub.add_parser("upload", help="upload a mission YAML or items JSON (FENCE / RALLY plans: JSON, "
                                        "mission_type 1 / 2)")
-    up.add_argument("plan")
+    up.add_argument("plan", help="mission YAML (missions/plans/*.yaml) or items JSON")
     dn = sub.add_parser("download", help="download the plan")
     dn.add_argument("--out", help="FILE.yaml (mission) or FILE.json (items); default: JSON on stdout")
     dn.add_argument("--type", choices=("mission", "fence", "rally"), default="mission",
                     help="which plan (default mission)")
-    for name in ("clear", "arm", "disarm", "start", "land"):
-        sub.add_parser(name)
+    for name, what in (("clear", "clear the vehicles' mission plan"),
+                       ("arm", "arm the vehicles"),
+                       ("disarm", "disarm the vehicles"),
+                       ("start", "start the uploaded mission (take-off, helix, landing)"),
+                       ("land", "land where the vehicles are")):
+        sub.add_parser(name, help=what, description=what[0].upper() + what[1:] + ".")
     st = sub.add_parser("status", help="live table per vehicle")
     st.add_argument("--once", action="store_true", help="print one table and exit")
-    st.add_argument("--wait", type=float, default=2.5, help="--once: listen this long at most [s]")
+    st.add_argument("--wait", type=float, default=2.5, help="--once: listen this long at most [s] (default 2.5)")
     wt = sub.add_parser("wait", help="show progress until every vehicle's mission is complete")
-    wt.add_argument("--max", type=float, default=600.0, help="give up after this many wall seconds")
-    pa = sub.add_parser("params", help="parameters")
-    pa.add_argument("action", choices=("list", "get", "set"))
-    pa.add_argument("args", nargs="*")
+    wt.add_argument("--max", type=float, default=600.0, help="give up after this many wall seconds (default 600)")
+    pa = sub.add_parser("params", help="list, read or change the vehicles' parameters")
+    pas = pa.add_subparsers(dest="action", required=True, metavar="ACTION", parser_class=ArgumentParser)
+    pas.add_parser("list", help="print every parameter (sysid, name, value)")
+    pg = pas.add_parser("get", help="print one parameter")
+    pg.add_argument("name", help="parameter name, e.g. TRIG_LAMBDA (autopilot/params/params.yaml)")
+    ps = pas.add_parser("set", help="change one parameter (the vehicle checks its bounds)")
+    ps.add_argument("name", help="parameter name, e.g. TRIG_LAMBDA (autopilot/params/params.yaml)")
+    ps.add_argument("value", help="new value (a number)")
     lg = sub.add_parser("log", help="write one .tlog per vehicle")
     lg.add_argument("--out", required=True, help="directory for vehicle-<sysid>.tlog")
-    lg.add_argument("--listen-port", type=int, default=14550)
-    lg.add_argument("--listen-host", default="127.0.0.1")
+    lg.add_argument("--listen-port", type=int, default=14550,
+                    help="UDP port the vehicles' GCS-link telemetry goes to (default 14550)")
+    lg.add_argument("--listen-host", default="127.0.0.1", help="address to listen on (default 127.0.0.1)")
     lg.add_argument("--duration", type=float, help="stop after this many seconds (default: Ctrl-C/SIGTERM)")
     lg.add_argument("--no-heartbeat", action="store_true",
                     help="send no GCS heartbeat: the logger then does not keep the vehicles' ground-station "
                          "link alive (their link-loss failsafe sees only the real ground stations)")
     rp = sub.add_parser("report", help="tables and plots from .tlog files")
-    rp.add_argument("logs", nargs="+")
+    rp.add_argument("logs", nargs="+", metavar="LOG.tlog", help=".tlog files written by `hexa-gcs log`")
     rp.add_argument("--json", help="write the report as JSON here")
     rp.add_argument("--plots", help="write PNG figures into this directory")
     return p
@@ -93,21 +110,60 @@ def parser() -> argparse.ArgumentParser:
 
 # ----------------------------------------------------------------------------- vehicle operations
 
-def _fail_lines(results: dict[int, object], sysids: list[int], what: str) -> list[str]:
+#: a vehicle that sent nothing at all this long after the first request is not there [s]: three
+#: retry windows of the command and parameter protocols (0.5 s each); more retries would not help
+NO_ANSWER_S = 1.5
+#: what to try when no vehicle answers
+FLEET_HINT = "is a fleet up? `.venv/bin/hexa-fleet up missions/scenarios/fleet_flight.yaml`"
+
+
+def _ports(a: argparse.Namespace, sysids: list[int]) -> list[int]:
+    return [a.gcs_port_base + s - 1 for s in sysids]
+
+
+def _endpoints(host: str, ports: list[int]) -> str:
+    """``udp:HOST:PORT``, ``udp:HOST:FIRST-LAST`` (consecutive ports) or ``udp:HOST:P1,P2``."""
+    if len(ports) == 1:
+        return f"udp:{host}:{ports[0]}"
+    if ports == list(range(ports[0], ports[0] + len(ports))):
+        return f"udp:{host}:{ports[0]}-{ports[-1]}"
+    return f"udp:{host}:{','.join(map(str, ports))}"
+
+
+def silence_lines(host: str, port_of: dict[int, int], silent: list[int], sysids: list[int],
+                  after_s: float) -> list[str]:
+    """The lines for vehicles that sent nothing at all: one with the fleet hint when none of
+    ``sysids`` answered, else one per silent vehicle."""
+    if not silent:
+        return []
+    if len(silent) == len(sysids):
+        where = _endpoints(host, [port_of[s] for s in silent])
+        return [f"{PROG}: no vehicle answered on {where} within {after_s:g} s ({FLEET_HINT})"]
+    return [f"{PROG}: vehicle {s}: no answer on {_endpoints(host, [port_of[s]])} within {after_s:g} s "
+            f"(the others answer: is vehicle {s} in this fleet?)" for s in silent]
+
+
+def _fail_lines(results: dict[int, object], sysids: list[int], what: str, link=None) -> list[str]:
     lines = []
+    silent = [s for s in sysids if s not in results and link is not None and s not in link.heard]
     for s in sysids:
         r = results.get(s)
+        if s in silent:
+            continue
         if r is None:
             lines.append(f"{PROG}: vehicle {s}: {what} timed out (no answer within the time limit)")
         elif not r.ok:
             reason = f": {r.reason}" if r.reason else ""
             verb = "timed out" if r.result_name == "TIMEOUT" else f"rejected {r.result_name}"
             lines.append(f"{PROG}: vehicle {s}: {what} {verb}{reason}")
+    if silent:
+        host = link.addr[silent[0]][0]
+        lines += silence_lines(host, {s: link.addr[s][1] for s in sysids}, silent, sysids, NO_ANSWER_S)
     return lines
 
 
 def _report(results: dict[int, object], sysids: list[int], what: str, link=None) -> int:
-    lines = _fail_lines(results, sysids, what)
+    lines = _fail_lines(results, sysids, what, link)
     if lines and link is not None:
         for s in sysids:
             r = results.get(s)
@@ -156,7 +212,7 @@ def _missions(a: argparse.Namespace, sysids: list[int], op: str) -> int:
                  "clear": lambda now, c=c: c.start_clear(now)}[op]
         sessions.append(Session(s, c, start))
     with _link(a, sysids) as link:
-        results = dict(drive(link, sessions, a.timeout))
+        results = dict(drive(link, sessions, a.timeout, no_answer_s=NO_ANSWER_S))
     if op == "download":
         _write_downloads(results, sysids, out)
     code = _report(results, sysids, op, link)
@@ -194,7 +250,7 @@ def _command(a: argparse.Namespace, sysids: list[int]) -> int:
         c = CommandClient(s)
         sessions.append(Session(s, c, lambda now, c=c: c.start(cmd, params, now)))
     with _link(a, sysids) as link:
-        results = dict(drive(link, sessions, a.timeout))
+        results = dict(drive(link, sessions, a.timeout, no_answer_s=NO_ANSWER_S))
     code = _report(results, sysids, a.command, link)
     if code == 0:
         print(f"{PROG}: {a.command} accepted by vehicle(s) {','.join(map(str, sysids))}")
@@ -204,32 +260,55 @@ def _command(a: argparse.Namespace, sysids: list[int]) -> int:
 def _params(a: argparse.Namespace, sysids: list[int]) -> int:
     from gcs.link import Session, drive
     from gcs.param_client import ParamClient
-    want = {"list": 0, "get": 1, "set": 2}[a.action]
-    if len(a.args) != want:
-        raise ConfigError(f"params {a.action}: expected {want} argument(s), got {len(a.args)}")
+    name = getattr(a, "name", "")
     value = 0.0
     if a.action == "set":
         try:
-            value = float(a.args[1])
+            value = float(a.value)
         except ValueError:
-            raise ConfigError(f"params set {a.args[0]}: value {a.args[1]!r} is not a number") from None
-    if a.args and len(a.args[0].encode("ascii", "replace")) > 16:
-        raise ConfigError(f"params {a.action}: name {a.args[0]!r} longer than 16 characters")
+            raise ConfigError(f"params set {name} {a.value}: {a.value!r} is not a number") from None
+    if name and len(name.encode("ascii", "replace")) > 16:
+        raise ConfigError(f"params {a.action} {name}: name longer than 16 characters (the wire's limit)")
     sessions = []
     for s in sysids:
         c = ParamClient(s)
         start = {"list": lambda now, c=c: c.start_list(now),
-                 "get": lambda now, c=c: c.start_get(a.args[0], now),
-                 "set": lambda now, c=c: c.start_set(a.args[0], value, now)}[a.action]
+                 "get": lambda now, c=c: c.start_get(name, now),
+                 "set": lambda now, c=c: c.start_set(name, value, now)}[a.action]
         sessions.append(Session(s, c, start))
     with _link(a, sysids) as link:
-        results = dict(drive(link, sessions, a.timeout))
-    for s in sysids:
-        r = results.get(s)
-        if r is not None and r.values:
-            for name, v in r.values:
-                print(f"{s}\t{name}\t{v:.9g}")
-    return _report(results, sysids, f"params {a.action}", link)
+        results = dict(drive(link, sessions, a.timeout, no_answer_s=NO_ANSWER_S))
+        for s in sysids:
+            r = results.get(s)
+            if r is not None and r.values:
+                for n, v in r.values:
+                    print(f"{s}\t{n}\t{v:.9g}")
+        unknown = [s for s in sysids if _unknown_name(results.get(s))]
+        if unknown:
+            return _unknown_param(link, a, unknown, name, [s for s in sysids if s not in unknown], results)
+        return _report(results, sysids, f"params {a.action}", link)
+
+
+def _unknown_name(r) -> bool:
+    return r is not None and not r.ok and ("no parameter" in r.reason or "unknown parameter" in r.reason)
+
+
+def _unknown_param(link, a: argparse.Namespace, unknown: list[int], name: str, others: list[int],
+                   results: dict[int, object]) -> int:
+    """One line for a name the vehicles do not know, with the nearest names of the first such
+    vehicle's table (fetched now); the other vehicles' failures as usual. Exit 1."""
+    from contracts.suggest import did_you_mean
+    from gcs.link import Session, drive
+    from gcs.param_client import ParamClient
+    c = ParamClient(unknown[0])
+    listed = drive(link, [Session(unknown[0], c, c.start_list)], min(a.timeout, 10.0)).get(unknown[0])
+    names = [n for n, _ in listed.values] if listed is not None and listed.ok else []
+    who = f"vehicle {unknown[0]}" if len(unknown) == 1 else f"vehicles {','.join(map(str, unknown))}"
+    hint = did_you_mean(name, names) or (" (`hexa-gcs params list` shows them)" if not names else "")
+    print(f"{PROG}: params {a.action} {name}: {who}: no parameter {name}{hint}", file=sys.stderr)
+    if others:
+        _report(results, others, f"params {a.action}", link)
+    return 1
 
 
 #: shortest time between two receives of the long-running views [s]: the datagrams of a fleet are
@@ -255,6 +334,7 @@ def _status(a: argparse.Namespace, sysids: list[int]) -> int:
     with _link(a, sysids) as link:
         start = time.monotonic()
         next_print = start + 0.5
+        hinted = False
         try:
             now = -math.inf
             while True:
@@ -272,8 +352,16 @@ def _status(a: argparse.Namespace, sysids: list[int]) -> int:
                         silent = [s for s in sysids if not rows[s].heard]
                         for s in silent:
                             print(f"{PROG}: vehicle {s}: no data (no telemetry within {a.wait:g} s)", file=sys.stderr)
+                        if len(silent) == len(sysids):
+                            print(f"{PROG}: nothing answered on {_endpoints(a.host, _ports(a, sysids))} "
+                                  f"({FLEET_HINT})", file=sys.stderr)
                         return 1 if silent else 0
-                elif now >= next_print:
+                elif not hinted and now - start >= NO_ANSWER_S and not any(r.heard for r in rows.values()):
+                    hinted = True       # the live view goes on (a fleet may come up): say it once
+                    for line in silence_lines(a.host, dict(zip(sysids, _ports(a, sysids))), sysids, sysids,
+                                              NO_ANSWER_S):
+                        print(line, file=sys.stderr, flush=True)
+                if not a.once and now >= next_print:
                     next_print = now + 0.5
                     out.show(table_lines([rows[s] for s in sysids], now), time.strftime("-- %Y-%m-%dT%H:%M:%S"))
         except KeyboardInterrupt:       # Ctrl-C / SIGTERM is how the live view ends: not an error
@@ -297,6 +385,11 @@ def _wait(a: argparse.Namespace, sysids: list[int]) -> int:
             for msg in link.recv(0.05, wants):
                 prog.fold(msg, time.monotonic())
             now = time.monotonic()
+            if not prog.last_heard and now - start >= NO_ANSWER_S:
+                for line in silence_lines(a.host, dict(zip(sysids, _ports(a, sysids))), sysids, sysids,
+                                          NO_ANSWER_S):
+                    print(line, file=sys.stderr)
+                return 1
             gone = prog.silent(now, 3.0, start)
             if gone:
                 print(f"{PROG}: vehicle(s) {', '.join(map(str, gone))}: no telemetry for 3 s (vehicle lost)",
@@ -380,22 +473,9 @@ def run(argv: list[str] | None) -> int:
     return _status(a, sysids)
 
 
-def _terminate(signum, frame) -> None:
-    raise KeyboardInterrupt
-
-
 def main(argv: list[str] | None = None) -> int:
-    signal.signal(signal.SIGTERM, _terminate)
-    try:
-        return run(argv)
-    except ConfigError as err:
-        print(f"{PROG}: {err}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print(f"{PROG}: interrupted", file=sys.stderr)
-        return 130
-    except BrokenPipeError:
-        return 0
+    """Exit codes: contracts/cli_main.py (module docstring: what 1 and 2 mean here)."""
+    return run_main(PROG, run, argv)
 
 
 if __name__ == "__main__":

@@ -23,6 +23,7 @@ retries bound it, and ``limit_s`` is the backstop.
 """
 from __future__ import annotations
 
+import math
 import select
 import socket
 import struct
@@ -129,6 +130,7 @@ class GcsLink:
         self.unsigned_from: Counter = Counter()      # sysid -> unsigned frames among them
         self._parsers: dict[tuple[str, int], FrameParser] = {}
         self.received = 0
+        self.heard: set[int] = set()                 # system ids that sent any frame (verified or not)
         self._next_heartbeat_s = 0.0
 
     @property
@@ -165,6 +167,8 @@ class GcsLink:
                 continue
             parser = self._parsers.get(addr) or self._parsers.setdefault(addr, FrameParser())
             msgs = parser.parse(data, wants)
+            if msgs:
+                self.heard.update(m.get_srcSystem() for m in msgs)
             if self._verifier is not None:
                 msgs = [m for m in msgs if self._accept(m)]
             self.received += len(msgs)
@@ -200,18 +204,28 @@ class Session:
 
 
 def drive(link: GcsLink, sessions: Iterable[Session], limit_s: float = 120.0,
-          on_message: Callable[[Message], None] | None = None) -> Mapping[int, object]:
+          on_message: Callable[[Message], None] | None = None,
+          no_answer_s: float | None = None) -> Mapping[int, object]:
     """Run every session until its client has a result; {sysid: result}. After ``limit_s`` [s]
-    the unfinished ones are missing from the answer (the caller reports them as timed out)."""
+    the unfinished ones are missing from the answer (the caller reports them as timed out);
+    so are, after ``no_answer_s`` [s] (None: never), those whose vehicle sent nothing at all
+    (not in ``link.heard``): nothing is listening there, more retries would not change that."""
     sessions = list(sessions)
     now = time.monotonic()
     end = now + limit_s
+    give_up_silent = now + no_answer_s if no_answer_s is not None else math.inf
     link.heartbeat(now)
     by_sysid: dict[int, Session] = {s.sysid: s for s in sessions}
     done: dict[int, object] = {}
     for s in sessions:
         link.send(s.sysid, s.start(now).messages)
     while len(done) < len(sessions) and now < end:
+        if now >= give_up_silent:
+            live = [s for s in sessions if s.sysid in done or s.sysid in link.heard]
+            if len(live) < len(sessions):
+                sessions = live
+                if len(done) == len(sessions):
+                    break
         for msg in link.recv(0.02):
             if on_message is not None:
                 on_message(msg)

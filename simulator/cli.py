@@ -12,12 +12,12 @@ from __future__ import annotations
 import argparse
 import math
 import os
-import signal
 import sys
 
 import numpy as np
 
 from contracts.battery_state import BATTERY_STATUS_PERIOD_US
+from contracts.cli_main import ArgumentParser, run_main
 from contracts.config_error import ConfigError
 from contracts.lockstep_codec import ned_wire_values
 from contracts.scenario import FleetConfig, PlantConfig, Spawn, load_scenario
@@ -26,25 +26,28 @@ from simulator.lockstep_server import LockstepError, LockstepServer, ServerConfi
 from simulator.plant_factory import FleetSimulation
 
 
-class _Parser(argparse.ArgumentParser):
-    def error(self, message: str) -> None:  # one line, exit 2 (argparse's default prints usage)
-        raise ConfigError(f"hexa-sim: {message}")
-
-
 def _parser() -> argparse.ArgumentParser:
-    p = _Parser(prog="hexa-sim", description="Lockstep six-rotor fleet simulator (MAVLink HIL over TCP).")
+    p = ArgumentParser(prog="hexa-sim", description="Lockstep six-rotor fleet simulator (MAVLink HIL over TCP).",
+                       formatter_class=_Formatter,
+                       epilog="examples:\n"
+                              "  .venv/bin/hexa-sim --scenario missions/scenarios/paper_scenario.yaml --duration 30\n"
+                              "  .venv/bin/hexa-sim --vehicles 2 --spawn 0,0,0 --spawn 2,0,0 --speed 1\n"
+                              "exit codes: 0 done, 1 a vehicle fault or start-up timeout, 2 a user error, "
+                              "130 interrupted (docs/cli.md)")
     p.add_argument("--scenario", help="scenario YAML (its fleet section is used)")
     p.add_argument("--vehicles", type=int, help="number of vehicles (without --scenario)")
     p.add_argument("--airframe", default="hexa_2kg", help="built-in airframe name or YAML path")
-    p.add_argument("--plant", choices=("rigid", "paper"), default="rigid")
+    p.add_argument("--plant", choices=("rigid", "paper"), default="rigid",
+                   help="rigid: rigid-body six-rotor model, rotor commands; paper: the paper's decoupled channels, channel commands")
     p.add_argument("--dt", type=float, default=0.001, help="physics step [s]")
     p.add_argument("--exchange-dt", type=float,
                    help="lockstep exchange period, a whole multiple of --dt [s] (default: --dt)")
-    p.add_argument("--seed", type=int, default=1)
+    p.add_argument("--seed", type=int, default=1, help="random seed of the wind and the measurement noise")
     p.add_argument("--spawn", action="append", default=[],
-                   help="x,y,z[,roll,pitch,yaw] in W [m, rad]; repeat once per vehicle")
+                   help="x,y,z[,roll,pitch,yaw] in W (x north, y west, z up) [m, rad]; repeat once per vehicle "
+                        "(default: 2 m apart on x)")
     p.add_argument("--speed", type=float, help="pace sim time to SPEED x wall time (default: as fast as possible)")
-    p.add_argument("--host", default="127.0.0.1")
+    p.add_argument("--host", default="127.0.0.1", help="address the lockstep server listens on")
     p.add_argument("--base-port", type=int, default=4560, help="vehicle i listens on BASE_PORT + i")
     p.add_argument("--duration", type=float, help="sim seconds to run (default: the scenario's, else forever)")
     p.add_argument("--silent-timeout", type=float, default=5.0, help="wall seconds before a silent vehicle is a fault")
@@ -58,6 +61,17 @@ def _parser() -> argparse.ArgumentParser:
                         "(a whole flight: take-off, mission, landing)")
     p.add_argument("--record", help="write the run record (true states and actuators per tick, .npz) here on exit")
     return p
+
+
+class _Formatter(argparse.ArgumentDefaultsHelpFormatter, argparse.RawDescriptionHelpFormatter):
+    """Defaults stated after each help (a help that already says its default is left alone);
+    the epilog's example lines kept as written."""
+
+    def _get_help_string(self, action: argparse.Action) -> str:
+        text = action.help or ""
+        if "default" in text or action.default in (None, False, [], argparse.SUPPRESS):
+            return text
+        return super()._get_help_string(action)
 
 
 class RunRecorder:
@@ -186,26 +200,11 @@ def _battery_line(sim: FleetSimulation) -> str:
             f"{BATTERY_STATUS_PERIOD_US // 1000} ms of sim time)")
 
 
-def _terminate(signum, frame) -> None:
-    raise KeyboardInterrupt  # SIGTERM: stop like Ctrl-C, so the record and sockets are closed
-
-
 def main(argv: list[str] | None = None) -> int:
-    signal.signal(signal.SIGTERM, _terminate)
-    try:
-        return run(argv)
-    except ConfigError as err:
-        print(str(err) if str(err).startswith("hexa-sim") else f"hexa-sim: {err}", file=sys.stderr)
-        return 2
-    except LockstepError as err:
-        print(f"hexa-sim: {err}", file=sys.stderr)
-        return 1
-    except OSError as err:
-        print(f"hexa-sim: {err.strerror or err}" + (f": {err.filename}" if err.filename else ""), file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print("hexa-sim: interrupted", file=sys.stderr)
-        return 130
+    """Exit codes (contracts/cli_main.py): 0 done, 1 a vehicle fault or start-up timeout (LockstepError),
+    2 a user error (ConfigError, or an OSError such as a busy port), 130 interrupted (Ctrl-C, SIGTERM:
+    the record and sockets are closed first)."""
+    return run_main("hexa-sim", run, argv, failures=(LockstepError,), user_errors=(OSError,))
 
 
 if __name__ == "__main__":

@@ -1,5 +1,5 @@
-"""hexa-gcs CLI: user errors are one line with exit 2; an absent vehicle is one line naming it
-with exit 1 within the retry budget."""
+"""hexa-gcs CLI: user errors are one line with exit 2; vehicles that send nothing at all are one
+line saying where nothing answered, exit 1, after NO_ANSWER_S (not the whole retry budget)."""
 from __future__ import annotations
 
 import socket
@@ -8,7 +8,6 @@ import time
 import pytest
 
 from gcs import cli
-from gcs.command_client import COMMAND_TIMEOUT_S, MAX_RETRIES
 
 
 def _run(capsys, argv):
@@ -22,7 +21,9 @@ def _run(capsys, argv):
     (["--vehicles", "1,x", "arm"], "--vehicles"),
     (["--vehicles", "1,1", "arm"], "distinct"),
     (["--all", "0", "arm"], "--all"),
-    (["params", "get"], "params get: expected 1 argument"),
+    (["params", "get"], "params get: the following arguments are required: name"),
+    (["params", "frob"], "invalid choice: 'frob'"),
+    (["params", "set", "KP"], "required: value"),
     (["params", "set", "KP", "fast"], "is not a number"),
     (["params", "get", "A_NAME_LONGER_THAN_16"], "longer than 16"),
     (["upload", "/nonexistent/m.yaml"], "/nonexistent/m.yaml"),
@@ -41,17 +42,28 @@ def _silent_port() -> int:
         return s.getsockname()[1]
 
 
-def test_absent_vehicles_time_out_one_line_each(capsys):
+@pytest.mark.parametrize("argv", [["land"], ["params", "get", "TRIG_LAMBDA"], ["upload", "missions/plans/paper_helix.yaml"],
+                                  ["wait"], ["status", "--once", "--wait", "1"]])
+def test_absent_vehicles_are_one_line_saying_nothing_answered(capsys, monkeypatch, argv):
+    monkeypatch.chdir(cli.Path(__file__).resolve().parents[2])
     base = _silent_port()
     t0 = time.monotonic()
-    code, out, err = _run(capsys, ["--gcs-port-base", str(base), "--vehicles", "2,3", "land"])
+    code, out, err = _run(capsys, ["--gcs-port-base", str(base), "--vehicles", "2,3", *argv])
     took = time.monotonic() - t0
     assert code == 1
-    assert err.splitlines() == [
-        f"hexa-gcs: vehicle {s}: land timed out: no COMMAND_ACK for command 21 after {MAX_RETRIES} retries"
-        for s in (2, 3)]
-    budget = (MAX_RETRIES + 1) * COMMAND_TIMEOUT_S
-    assert budget <= took < budget + 1.0               # both vehicles waited on concurrently
+    where = f"udp:127.0.0.1:{base + 1}-{base + 2}"
+    last = err.splitlines()[-1]
+    assert where in last and "is a fleet up?" in last and "hexa-fleet up" in last, err
+    if argv[0] != "status":            # status --once names each silent vehicle first (no data)
+        assert err.splitlines() == [last] and f"no vehicle answered on {where} within 1.5 s" in last
+        assert cli.NO_ANSWER_S <= took < cli.NO_ANSWER_S + 1.0   # both vehicles waited on concurrently
+
+
+def test_a_silent_vehicle_among_answering_ones_is_named():
+    lines = cli.silence_lines("127.0.0.1", {1: 18570, 2: 18571}, [2], [1, 2], 1.5)
+    assert lines == ["hexa-gcs: vehicle 2: no answer on udp:127.0.0.1:18571 within 1.5 s "
+                     "(the others answer: is vehicle 2 in this fleet?)"]
+    assert cli._endpoints("h", [5, 7]) == "udp:h:5,7"
 
 
 def test_vehicle_selection():

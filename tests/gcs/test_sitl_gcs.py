@@ -169,6 +169,15 @@ def test_params_set_get_and_rejected_set(vehicle, capsys):
     assert run_cli(capsys, gcs(vehicle, "params", "set", name, repr(old)))[0] == 0
 
 
+def test_an_unknown_parameter_name_suggests_the_vehicle_s_nearest(vehicle, capsys):
+    code, out, err = run_cli(capsys, gcs(vehicle, "params", "get", "TRIG_LAMDA"))
+    assert code == 1 and out == "", err
+    assert err.count("\n") == 1 and err.startswith(
+        "hexa-gcs: params get TRIG_LAMDA: vehicle 1: no parameter TRIG_LAMDA (did you mean TRIG_LAMBDA"), err
+    code, out, err = run_cli(capsys, gcs(vehicle, "params", "set", "trig_lambda", "0.5"))
+    assert code == 1 and err.count("\n") == 1 and "no parameter trig_lambda (did you mean TRIG_LAMBDA?)" in err, err
+
+
 def test_status_once_shows_the_vehicle(vehicle, capsys):
     code, out, err = run_cli(capsys, gcs(vehicle, "status", "--once"))
     assert code == 0, err
