@@ -1,5 +1,6 @@
 """``hexa-gcs wait``: follow the fleet until every vehicle's mission is complete (pure fold +
-one-line progress text). Complete = MISSION_CURRENT.mission_state COMPLETE, which the vehicle
+one-line progress text: ``FleetProgress.line``; mission time before the helix shows as the
+countdown to it, ``mission_text``). Complete = MISSION_CURRENT.mission_state COMPLETE, which the vehicle
 sends when its helix item is reached (autopilot/mission/flight_manager.py)."""
 from __future__ import annotations
 
@@ -73,11 +74,29 @@ class FleetProgress:
         return all(self.complete.values())
 
     def line(self, wall_s: float, sim0: float | None) -> str:
+        """One progress line: the least advanced vehicle's sim time and mission time (``mission_text``),
+        the real-time factor, the fleet's events and violations, how many are complete."""
         sims = [v for v in self.sim_s.values() if not math.isnan(v)]
         mis = [v for v in self.mission_s.values() if not math.isnan(v)]
         sim = min(sims) if sims else math.nan
         rtf = (sim - sim0) / wall_s if sims and sim0 is not None and wall_s > 0 else math.nan
         done = sum(self.complete.values())
-        return (f"sim {sim:7.2f} s  mission {min(mis) if mis else math.nan:6.2f} s  real-time x{rtf:4.1f}  "
+        return (f"sim {_num(sim, 7, 2)} s  {mission_text(min(mis) if mis else math.nan)}  "
+                f"real-time x{_num(rtf, 4, 1)}  "
                 f"events {sum(self.events.values()):6d}  violations {sum(self.violations.values())}  "
                 f"complete {done}/{len(self.sysids)}")
+
+
+def _num(v: float, width: int, digits: int) -> str:
+    return "-".rjust(width) if math.isnan(v) else f"{v:{width}.{digits}f}"
+
+
+def mission_text(mission_s: float) -> str:
+    """Mission time (T_MIS: 0 at the helix start) in words: before the helix it counts down
+    through take-off and the entry to the helix (``helix in 3.20 s``), then it is the time on
+    the helix (``helix t 12.34 s``); ``-`` before any T_MIS arrived."""
+    if math.isnan(mission_s):
+        return f"helix t {'-':>7} s"
+    if mission_s < 0.0:
+        return f"helix in {-mission_s:5.2f} s (take-off, entry)"
+    return f"helix t {mission_s:7.2f} s"
