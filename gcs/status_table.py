@@ -7,7 +7,7 @@ Sources (autopilot/GROUND_LINK.md "Telemetry", "Failsafes"):
   GPS_RAW_INT          fix_type, satellites_visible
   SYS_STATUS           battery_remaining [%] (-1 unknown); BATTERY_STATUS battery_remaining wins
                        when the vehicle sends one with a known value
-  LOCAL_POSITION_NED   x, y, z (NED) -> shown as north, east, up [m]; GLOBAL_POSITION_INT (lat, lon,
+  LOCAL_POSITION_NED   x, y, z (NED) -> shown as sent, north/east/down [m]; GLOBAL_POSITION_INT (lat, lon,
                        relative_alt) only while no LOCAL_POSITION_NED was heard
   MISSION_CURRENT      seq (0-based), total, mission_state
   NAMED_VALUE_FLOAT    MRG_X/Y/Z: the margin column is their minimum and its axis
@@ -285,11 +285,17 @@ def battery_cell(r: VehicleRow) -> str:
     return f"{p}%" if p >= 0 else "-"
 
 
+#: the position column's header: LOCAL_POSITION_NED as sent, north/east/down about the fleet's
+#: shared local origin (the W origin, GROUND_LINK.md; not each vehicle's home)
+POSITION = "N/E/D m from origin"
+
+
 def position_cell(r: VehicleRow) -> str:
-    """north/east/up [m] from LOCAL_POSITION_NED; else lat,lon +relative altitude."""
+    """north/east/down [m] from the local origin, LOCAL_POSITION_NED as sent (down: negative in the air);
+    else GLOBAL_POSITION_INT lat,lon [deg] and altitude above home [m]."""
     x, y, z = r.ned_m
     if not math.isnan(x):
-        return "/".join(f"{round(v, 1) + 0.0:.1f}" for v in (x, y, -z))     # + 0.0: no "-0.0"
+        return "/".join(f"{round(v, 1) + 0.0:.1f}" for v in (x, y, z))     # + 0.0: no "-0.0"
     lat, lon = r.lat_lon_deg
     if not math.isnan(lat):
         return f"{lat:.6f},{lon:.6f} {r.rel_alt_m:+.1f}"
@@ -354,7 +360,7 @@ COLUMNS: tuple[tuple[str, int, Callable[[VehicleRow, float], str]], ...] = (
     ("failsafe", 29, failsafe_cell),
     ("gps", 9, lambda r, t: gps_cell(r)),
     ("bat", 4, lambda r, t: battery_cell(r)),
-    ("N/E/up m", 23, lambda r, t: position_cell(r)),
+    (POSITION, 23, lambda r, t: position_cell(r)),
     ("mission", 17, lambda r, t: mission_cell(r)),
     ("margin", 8, lambda r, t: margin_cell(r)),
     ("brk", 3, lambda r, t: _count(r.env_breaches)),

@@ -137,9 +137,9 @@ def test_once_row_agrees_with_the_vehicle_telemetry(vehicle):
     else:
         assert abs(int(c["bat"].rstrip("%")) - pct) <= 1, (c["bat"], pct)
     pos = ear.last("LOCAL_POSITION_NED", since=since)
-    shown = [float(s) for s in c["N/E/up m"].split("/")]
-    for got, want in zip(shown, (pos.x, pos.y, -pos.z)):
-        assert abs(got - want) <= 0.05 + 0.01, (c["N/E/up m"], pos)   # 0.1 m display, at rest
+    shown = [float(s) for s in c["N/E/D m from origin"].split("/")]
+    for got, want in zip(shown, (pos.x, pos.y, pos.z)):
+        assert abs(got - want) <= 0.05 + 0.01, (c["N/E/D m from origin"], pos)   # 0.1 m display, at rest
     mc = ear.last("MISSION_CURRENT", since=since)
     assert mc is not None, "the nudge's MISSION_CURRENT did not reach the listener"
     assert mc.total > 0 and c["mission"] == f"{mc.seq}/{mc.total} {MISSION_STATE[mc.mission_state]}"

@@ -89,7 +89,7 @@ def test_every_column_from_the_documented_messages():
     assert (r.env_breaches, r.sig_drops, r.sim_time_s) == (1, 7, 12.5)
     c = cells(format_row(r, 100.5))
     assert c == {"sys": "3", "mode": "MISSION", "arm": "yes", "failsafe": "-", "gps": "RTK 20", "bat": "87%",
-                 "N/E/up m": "1.2/-4.5/10.0", "mission": "2/16 active", "margin": "0.250 y", "brk": "1",
+                 "N/E/D m from origin": "1.2/-4.5/-10.0", "mission": "2/16 active", "margin": "0.250 y", "brk": "1",
                  "sigdrp": "7", "last text": "item 2 reached"}
     # the header names the same columns at the same places
     assert cells(HEADER) == {n: n for n in [c[0] for c in COLUMNS] + ["last text"]}
@@ -100,7 +100,7 @@ def test_unknown_values_show_a_dash():
     assert not hb.complete
     c = cells(format_row(hb))
     assert (c["mode"], c["arm"], c["failsafe"]) == ("READY", "no", "-")
-    assert all(c[k] == "-" for k in ("gps", "bat", "N/E/up m", "mission", "margin", "brk", "sigdrp"))
+    assert all(c[k] == "-" for k in ("gps", "bat", "N/E/D m from origin", "mission", "margin", "brk", "sigdrp"))
     assert c["last text"] == ""
     # heard, but no heartbeat yet: mode, armed and failsafe unknown
     c = cells(format_row(feed(VehicleRow(1), M.MAVLink_named_value_float_message(1, b"MRG_X", 0.5))))
@@ -126,9 +126,9 @@ def test_unknown_values_show_a_dash():
 def test_position_local_first_else_global():
     gpi = M.MAVLink_global_position_int_message(1, 473978544, 85455345, 498040, -250, 0, 0, 0, 0)
     r = feed(VehicleRow(2), beat(), gpi)
-    assert cells(format_row(r))["N/E/up m"] == "47.397854,8.545535 -0.2"   # lat, lon, relative alt
+    assert cells(format_row(r))["N/E/D m from origin"] == "47.397854,8.545535 -0.2"   # lat, lon, relative alt
     r = feed(r, M.MAVLink_local_position_ned_message(2, -3.0, 2.5, 0.5, 0, 0, 0))
-    assert cells(format_row(r))["N/E/up m"] == "-3.0/2.5/-0.5"              # NED z down: up = -z
+    assert cells(format_row(r))["N/E/D m from origin"] == "-3.0/2.5/0.5"      # as sent: NED, z down
     assert r.complete is False                                              # GPS, SYS_STATUS... missing
 
 
