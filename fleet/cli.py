@@ -45,21 +45,39 @@ def json_safe(obj):
     return obj
 
 
-def _summary_lines(report: dict) -> list[str]:
+def _summary_lines(report: dict, in_neighbours: list[tuple[int, ...]] | None = None) -> list[str]:
+    """Per strategy and vehicle, in words; ``in_neighbours[i]``: vehicle i's in-neighbours
+    (0-based; from the scenario's graph), so that a vehicle without any says so instead of
+    'received 0'. The JSON report's keys are what the lines read, unchanged."""
     lines = []
     for run in report["runs"]:
         div = f", DIVERGED at t = {run['diverged_at_s']:.3f} s" if run["diverged_at_s"] is not None else ""
         lines.append(f"{run['strategy']}: wall {run['wall_s']:.2f} s{div}")
-        for v in run["vehicles"]:
+        for k, v in enumerate(run["vehicles"]):
             if "lost" in v:
                 lines.append(f"  UAV{v['sysid']}: LOST ({v['lost']})")
                 continue
             ev = v["events"]
             viol = sum(v["envelope_violations"].values())
             mm = min(v["min_normalised_margin"].values())
-            lines.append(f"  UAV{v['sysid']}: events roll/pitch/yaw {ev['roll']}/{ev['pitch']}/{ev['yaw']} "
-                         f"of {v['samples']}, envelope violations {viol}, min normalised margin {mm:.3f}")
+            nb = v["neighbour_messages"]
+            none_in = in_neighbours is not None and k < len(in_neighbours) and not in_neighbours[k]
+            rx = "— (no in-neighbours)" if none_in else str(nb["received"])
+            lines.append(f"  UAV{v['sysid']}: actuator events roll {ev['roll']}, pitch {ev['pitch']}, yaw {ev['yaw']} "
+                         f"of {v['samples']} samples; samples outside the envelope {viol}; min normalised margin "
+                         f"{mm:.3f}; neighbour messages sent {nb['sent']}, received {rx}")
+    if report["runs"]:
+        lines.append("  (normalised margin: 1 on the reference, 0 on the envelope's edge, < 0 outside)")
     return lines
+
+
+def _in_neighbours(scenario) -> list[tuple[int, ...]] | None:
+    try:
+        from autopilot.vehicle_setup import scenario_graph
+        g = scenario_graph(scenario)
+        return [g.in_neighbours(i) for i in range(scenario.fleet.n_vehicles)]
+    except ConfigError:
+        return None
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
@@ -81,7 +99,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
                                  args.router, args.run_dir, on_silent=args.on_silent)
     md = table1_markdown(report["runs"])
     report["table1_markdown"] = md
-    for line in _summary_lines(report):
+    for line in _summary_lines(report, _in_neighbours(scenario)):
         print(line)
     print()
     print(md, end="")

@@ -112,7 +112,9 @@ def table1_markdown(runs: list[dict]) -> str:
     n = len(runs[0]["vehicles"])
     head = "| strategy | " + " | ".join(f"UAV{i + 1} measured (paper)" for i in range(n)) + " |"
     sep = "|---|" + "---|" * n
-    rows = [head, sep]
+    caption = ("Roll-channel actuator events per vehicle over the run, measured, with the paper's Table 1 "
+               "figure in brackets (30 s at 1 ms):")
+    rows = [caption, "", head, sep]
     for run in runs:
         paper = PAPER_TABLE_1.get(run["strategy"], ())
         cells = []

@@ -194,22 +194,68 @@ def _fmt(v: Any, f: str = ".4f") -> str:
     return format(v, f) if isinstance(v, float) else str(v)
 
 
+#: the axes of the tracking and envelope figures: the controllers' frame W (x north, y west, z up)
+AXIS_WORDS = ("north", "west", "up")
+
+#: the printed table: (group title, its column titles); the JSON keys stay as they are
+REPORT_COLUMNS = (
+    ("vehicle", ("",)),
+    ("records", ("",)),
+    ("sim time", ("[s]",)),
+    ("real time", ("x",)),
+    ("RMS tracking error [m]", AXIS_WORDS),
+    ("min envelope margin", AXIS_WORDS),
+    ("samples outside", AXIS_WORDS),
+    ("actuator events/tick", ("roll", "pitch", "yaw")),
+    ("neighbour msgs/tick", ("sent", "received")),
+)
+
+REPORT_LEGEND = (
+    "  north/west/up: the controllers' frame W (x north, y west, z up); margin: 1 on the reference, 0 on the "
+    "envelope's edge, < 0 outside;",
+    "  real time x: sim seconds per wall second; '-': not in the log; neighbour msgs 'none': not one sent or "
+    "received (a vehicle without in-neighbours, such as the leader, receives none)")
+
+
+def _table(groups: tuple[tuple[str, tuple[str, ...]], ...], rows: list[list[list[str]]]) -> list[str]:
+    """Two header lines (group titles over column titles) and the rows, right-aligned; a group
+    is at least as wide as its title (its columns share the rest)."""
+    widths = []
+    for g, (title, subs) in enumerate(groups):
+        w = [max([len(sub)] + [len(r[g][k]) for r in rows]) for k, sub in enumerate(subs)]
+        short = len(title) - (sum(w) + len(w) - 1)
+        for k in range(max(short, 0)):       # spread what the title needs over the columns
+            w[len(w) - 1 - k % len(w)] += 1
+        widths.append(w)
+    head1 = "  ".join(title.rjust(sum(w) + len(w) - 1) if len(subs) == 1 else title.center(sum(w) + len(w) - 1)
+                      for (title, subs), w in zip(groups, widths))
+    head2 = "  ".join(" ".join(sub.rjust(x) for sub, x in zip(subs, w)) for (_, subs), w in zip(groups, widths))
+    body = ["  ".join(" ".join(c.rjust(x) for c, x in zip(cells, w)) for cells, w in zip(r, widths)) for r in rows]
+    return [head1.rstrip(), head2.rstrip()] + body
+
+
+def _row(r: dict[str, Any]) -> list[list[str]]:
+    tr = r.get("tracking") or r["tracking_telemetry"]
+    env = r.get("envelope")
+    mm = env["min_margin"] if env else r["envelope_telemetry"]["min_margin"]
+    vi = env["violation_samples"] if env else r["envelope_telemetry"]["violations"]
+    rate = r["events"]["rate"]
+    nb = r["neighbours"]
+    tx = "none" if nb["tx"] == 0 else _fmt(nb["tx_per_tick"], ".3f")
+    rx = "none" if nb["rx"] == 0 else _fmt(nb["rx_per_tick"], ".3f")
+    return [[str(r["sysid"])], [str(r["records"])], [_fmt(r["sim_span_s"], ".1f")], [_fmt(r["real_time_factor"], ".2f")],
+            [_fmt(v) for v in tr["rms_m"]], [_fmt(v, ".3f") for v in mm],
+            [_fmt(v if v is None else int(v)) for v in vi], [_fmt(rate[c], ".3f") for c in "RPY"],
+            [tx, rx]]
+
+
 def format_report(reports: list[dict[str, Any]]) -> str:
-    lines = [f"{'sys':>3} {'records':>8} {'sim_s':>7} {'rtf':>6} {'rms err x/y/z [m]':>26} "
-             f"{'min margin x/y/z':>22} {'viol x/y/z':>11} {'ev/tick r/p/y':>20} {'nb tx/rx per tick':>18}"]
-    for r in reports:
-        tr = r.get("tracking") or r["tracking_telemetry"]
-        env = r.get("envelope")
-        mm = env["min_margin"] if env else r["envelope_telemetry"]["min_margin"]
-        vi = env["violation_samples"] if env else r["envelope_telemetry"]["violations"]
-        rate = r["events"]["rate"]
-        nb = r["neighbours"]
-        lines.append(
-            f"{r['sysid']:>3} {r['records']:>8} {_fmt(r['sim_span_s'], '.1f'):>7} {_fmt(r['real_time_factor'], '.2f'):>6} "
-            f"{'/'.join(_fmt(v) for v in tr['rms_m']):>26} {'/'.join(_fmt(v, '.3f') for v in mm):>22} "
-            f"{'/'.join(_fmt(v if v is None else int(v)) for v in vi):>11} "
-            f"{'/'.join(_fmt(rate[c], '.3f') for c in 'RPY'):>20} "
-            f"{_fmt(nb['tx_per_tick'], '.3f') + '/' + _fmt(nb['rx_per_tick'], '.3f'):>18}")
+    """The table of ``hexa-gcs report``: per vehicle one row (``REPORT_COLUMNS``) and its notes
+    (battery, telemetry consistency, failsafe texts) under it; a legend at the end."""
+    table = _table(REPORT_COLUMNS, [_row(r) for r in reports])
+    lines = table[:2]
+    for r, row in zip(reports, table[2:]):
+        lines.append(row)
         if r["note"]:
             lines.append(f"    note: {r['note']}")
         b = r.get("battery")
@@ -225,4 +271,4 @@ def format_report(reports: list[dict[str, Any]]) -> str:
             lines.append(f"    telemetry consistency FAILED: {', '.join(bad) or 'no HOME_POSITION'}")
         for x in r.get("failsafe", {}).get("texts", []):
             lines.append(f"    t_sim {x['t_s']:8.3f} s  {x['text']}")
-    return "\n".join(lines)
+    return "\n".join(lines + list(REPORT_LEGEND))

@@ -148,6 +148,24 @@ def test_report_cli_writes_json_and_pngs(tlog, tmp_path, capsys):
         assert p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and p.stat().st_size > 5000
 
 
+def test_the_printed_table_says_its_columns_in_words_and_none_where_nothing_came(tlog):
+    import copy
+
+    from gcs.report import format_report
+    path, _, _ = tlog
+    r = vehicle_report(load_vehicle_log(path))
+    leader = copy.deepcopy(r)
+    leader["sysid"], leader["neighbours"]["rx"], leader["neighbours"]["rx_per_tick"] = 1, 0.0, 0.0
+    lines = format_report([leader, r]).splitlines()
+    assert "RMS tracking error [m]" in lines[0] and "actuator events/tick" in lines[0] and "neighbour msgs/tick" in lines[0]
+    assert ["north", "west", "up"] == lines[1].split()[2:5] and lines[1].split()[-2:] == ["sent", "received"]
+    row1, row2 = (next(line for line in lines if line.split()[:1] == [str(s)]) for s in (1, 2))
+    assert row1.split()[-2:] == ["0.500", "none"]              # no message received: not a rate of 0.000
+    assert row2.split()[-2:] == ["0.500", "1.000"]
+    assert any("without in-neighbours" in line for line in lines[-2:])
+    assert "ev/tick" not in "\n".join(lines) and "nb tx" not in "\n".join(lines)
+
+
 def test_report_of_a_log_without_plan(tmp_path):
     p = tmp_path / "vehicle-1.tlog"
     mav = M.MAVLink(None, srcSystem=1, srcComponent=1)
