@@ -143,7 +143,8 @@ def test_report_cli_writes_json_and_pngs(tlog, tmp_path, capsys):
     data = json.loads(out.read_text())
     assert data[0]["envelope"]["violation_samples"] == [5, 0, 0]
     pngs = sorted(p.name for p in (tmp_path / "plots").iterdir())
-    assert pngs == ["attitudes.png", "events.png", "helix_3d.png", "tracking_axes.png", "tracking_errors.png"]
+    assert pngs == ["attitudes.png", "envelope_margin.png", "events.png", "helix_3d.png", "tracking_axes.png",
+                    "tracking_errors.png"]
     for p in (tmp_path / "plots").iterdir():
         assert p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and p.stat().st_size > 5000
 
