@@ -11,6 +11,16 @@ from fleet.sweep_file import Sweep
 NO_AXIS = "scenario's"
 
 
+def axis_words(axis: str) -> str:
+    """A sweep axis as a label: ``params.TRIG_LAMBDA`` -> controller parameter TRIG_LAMBDA,
+    ``envelope_scale`` -> envelope scale (x the mission's), a scenario key as it is written."""
+    if axis.startswith("params."):
+        return f"controller parameter {axis[len('params.'):]}"
+    if axis == "envelope_scale":
+        return "envelope scale (x the mission's envelope)"
+    return f"scenario key {axis}" if "." in axis else axis
+
+
 def write_plots(sweep: Sweep, rows: list[dict], out_dir: Path) -> list[Path]:
     import matplotlib
     matplotlib.use("Agg")
@@ -33,9 +43,9 @@ def write_plots(sweep: Sweep, rows: list[dict], out_dir: Path) -> list[Path]:
                     ys.append((min(vals) if smallest_worst else max(vals)) if vals else float("nan"))
                 ax.plot(xs, ys, marker="o", label=s)
             ax.set_xticks(xs, [str(v) for v in values], rotation=20)
-            ax.set_xlabel(axis)
+            ax.set_xlabel(axis_words(axis))
             ax.set_ylabel(label, fontsize=8)
-            ax.set_title(f"{sweep.name}: {label} by {axis}\n(worst over the other axes)", fontsize=9)
+            ax.set_title(f"{sweep.name}: {label} by {axis_words(axis)}\n(worst over the other axes)", fontsize=9)
             ax.grid(True, alpha=0.3)
             ax.legend(title="strategy", fontsize=8)
             fig.tight_layout()
@@ -64,9 +74,9 @@ def _hold_map(plt, sweep: Sweep, rows: list[dict], y_axis, x_axis, out_dir: Path
     im = ax.imshow(frac, origin="lower", cmap="RdYlGn", vmin=0.0, vmax=1.0, aspect="auto")
     ax.set_xticks(range(len(xv)), [str(v) for v in xv], rotation=20)
     ax.set_yticks(range(len(yv)), [str(v) for v in yv])
-    ax.set_xlabel(xa)
-    ax.set_ylabel(ya)
-    ax.set_title(f"{sweep.name}: points that held (ok, no envelope violation)", fontsize=9)
+    ax.set_xlabel(axis_words(xa))
+    ax.set_ylabel(axis_words(ya))
+    ax.set_title(f"{sweep.name}: points that held (ok, no envelope violation; held/all in each cell)", fontsize=9)
     fig.colorbar(im, ax=ax, label="fraction held")
     fig.tight_layout()
     p = out_dir / f"held_{ya.replace('.', '_')}_x_{xa.replace('.', '_')}.png"

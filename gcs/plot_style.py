@@ -41,14 +41,15 @@ def vehicle_colour(k: int, n: int) -> str | tuple:
     return matplotlib.colormaps["tab20"](k % 20)
 
 
-def legend_figure(fig, axes, ncol: int = 8) -> None:
-    """One legend under the figure with every labelled line of ``axes`` once."""
+def legend_figure(fig, axes, ncol: int = 8, first: Sequence[str] = ()) -> None:
+    """One legend under the figure with every labelled line of ``axes`` once: the vehicles
+    (``first``, else the labels that start with "vehicle ") in order, then the rest."""
     seen: dict[str, object] = {}
     for ax in np.ravel(axes):
         for h, lab in zip(*ax.get_legend_handles_labels()):
             seen.setdefault(lab, h)
     # the vehicles first, in order; then the reference, the envelope and the rest
-    seen = dict(sorted(seen.items(), key=lambda kv: not kv[0].startswith("vehicle ")))
+    seen = dict(sorted(seen.items(), key=lambda kv: not (kv[0] in first if first else kv[0].startswith("vehicle "))))
     if seen:
         fig.legend(list(seen.values()), list(seen), loc="lower center", ncol=min(len(seen), ncol), fontsize=8,
                    frameon=False)
@@ -107,7 +108,7 @@ def tracking_error_figure(plt, t: Sequence[np.ndarray], err: Sequence[np.ndarray
             if a == 2:
                 ax.set_xlabel(time_label, fontsize=8)
         axes[a][0].set_ylabel(f"tracking error {AXIS_NAMES[a]} [{unit}]", fontsize=8)
-    legend_figure(fig, axes)
+    legend_figure(fig, axes, first=names)
     fig.suptitle(title, fontsize=11)
     fig.tight_layout(rect=(0, 0.04, 1, 1))
     return fig
