@@ -8,7 +8,7 @@ from collections.abc import Iterable
 def close_names(name: str, choices: Iterable[str], n: int = 3) -> list[str]:
     """Up to ``n`` of ``choices`` nearest to ``name``, nearest first; a name that differs only in
     case is the one answer."""
-    choices = [str(c) for c in choices]
+    choices = list(dict.fromkeys(str(c) for c in choices))
     same = [c for c in choices if c.lower() == str(name).lower() and c != name]
     if same:
         return same[:1]

@@ -97,6 +97,36 @@ def _check_axis(f: str, name: str, values: Any) -> tuple[Any, ...]:
     return tuple(values)
 
 
+#: the axes that are not scenario keys
+SPECIAL_AXES = ("seed", "strategy", "envelope_scale")
+
+
+def _dotted_keys(d: Any, prefix: str = "") -> list[str]:
+    """Every key path of a mapping (``noise.enabled``), sections included."""
+    out = []
+    if isinstance(d, dict):
+        for k, v in d.items():
+            out.append(f"{prefix}{k}")
+            out += _dotted_keys(v, f"{prefix}{k}.")
+    return out
+
+
+def _check_scenario_axis(f: str, name: str, value: Any, base: dict, scenario_path: str) -> None:
+    """An axis that names a scenario key must name one the scenario knows: else one line with
+    the nearest axes and keys (an error of every point alike is an error of the axis)."""
+    if name in SPECIAL_AXES or name.startswith("params."):
+        return
+    scen = copy.deepcopy(base)
+    _set_dotted(scen, name, value, f"{f}: axes.{name}")
+    try:
+        parse_scenario(scen, scenario_path)
+    except ConfigError as err:
+        if "unknown key" in str(err):
+            near = did_you_mean(name, [*SPECIAL_AXES, *_dotted_keys(base)])
+            raise ConfigError(f"{f}: axes.{name}: no such axis: not {', '.join(SPECIAL_AXES)} or params.NAME, "
+                              f"and not a key of {Path(scenario_path).name}{near}") from None
+
+
 def parse_sweep(data: dict, path: str) -> Sweep:
     f = path
     check_keys(f, data, {"name", "scenario", "duration_s", "axes"})
@@ -112,6 +142,8 @@ def parse_sweep(data: dict, path: str) -> Sweep:
     if not isinstance(axes_in, dict) or not axes_in:
         raise ConfigError(f"{f}: axes: expected a mapping of axis name to a list of values")
     axes = tuple((str(k), _check_axis(f, str(k), v)) for k, v in axes_in.items())
+    for name, values in axes:
+        _check_scenario_axis(f, name, values[0], base, scenario_path)
     points = []
     for k, combo in enumerate(itertools.product(*(vals for _, vals in axes))):
         values = tuple((name, v) for (name, _), v in zip(axes, combo))

@@ -41,10 +41,14 @@ def _sweep(tmp_path: Path, body: dict) -> Path:
 
 
 @pytest.mark.parametrize("body, message", [
-    ({"axes": {"sede": [1]}}, "point .*unknown key 'sede'"),
+    ({"axes": {"sede": [1]}}, r"axes.sede: no such axis: .*\(did you mean seed\?\)"),
+    ({"axes": {"stratgy": ["fixed"]}}, r"axes.stratgy: no such axis: .*\(did you mean strategy\?\)"),
+    ({"axes": {"noise.position_std": [0.1]}}, r"axes.noise.position_std: .*did you mean noise.position_std_m"),
     ({"axes": {"seed": [1.5]}}, "axes.seed: expected non-negative integers"),
     ({"axes": {"strategy": ["fastest"]}}, "axes.strategy: 'fastest' is not one of"),
     ({"axes": {"params.NO_SUCH": [1]}}, "axes.params.NO_SUCH: no controller parameter named 'NO_SUCH'"),
+    ({"axes": {"params.TRIG_LAMDA": [1]}}, r"named 'TRIG_LAMDA' \(did you mean TRIG_LAMBDA"),
+    ({"axes": {"strategy": ["relativ"]}}, r"'relativ' is not one of .*\(did you mean relative\?\)"),
     ({"axes": {"params.TRIG_LAMBDA": [7.0]}}, "TRIG_LAMBDA"),
     ({"axes": {"wind.mean_w_mps": [[1, 2]]}}, "wind.mean_w_mps: expected a list of 3 numbers"),
     ({"axes": {}}, "axes: expected a mapping"),
