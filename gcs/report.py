@@ -202,7 +202,7 @@ REPORT_COLUMNS = (
     ("vehicle", ("",)),
     ("records", ("",)),
     ("sim time", ("[s]",)),
-    ("real time", ("x",)),
+    ("real-time", ("factor",)),
     ("RMS tracking error [m]", AXIS_WORDS),
     ("min envelope margin", AXIS_WORDS),
     ("samples outside", AXIS_WORDS),
@@ -213,7 +213,7 @@ REPORT_COLUMNS = (
 REPORT_LEGEND = (
     "  north/west/up: the controllers' frame W (x north, y west, z up); margin: 1 on the reference, 0 on the "
     "envelope's edge, < 0 outside;",
-    "  real time x: sim seconds per wall second; '-': not in the log; neighbour msgs 'none': not one sent or "
+    "  real-time factor: sim seconds per wall second; '-': not in the log; neighbour msgs 'none': not one sent or "
     "received (a vehicle without in-neighbours, such as the leader, receives none)")
 
 
