@@ -10,9 +10,11 @@
       report LOG.tlog... [--json OUT] [--plots DIR]
 
 Vehicle sysid s is reached at HOST:GCS_PORT_BASE + s - 1 (default 127.0.0.1:18570 + s - 1).
-Exit codes: 0 success; 1 a vehicle timed out or rejected (one line per vehicle naming it, the
-MAV_MISSION_RESULT / MAV_RESULT name and the vehicle's STATUSTEXT reason); 2 a user error (bad
-file, key, value or argument); 130 interrupted.
+Exit codes (contracts/cli_main.py, docs/cli.md): 0 success; 1 a vehicle timed out or rejected
+(one line per vehicle naming it, the MAV_MISSION_RESULT / MAV_RESULT name and the vehicle's
+STATUSTEXT reason), or sent nothing at all within NO_ANSWER_S (one line saying where nothing
+answered); 2 a user error (bad file, key, value or argument, with the nearest valid name);
+130 interrupted.
 """
 from __future__ import annotations
 
