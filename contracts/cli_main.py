@@ -17,12 +17,14 @@ from __future__ import annotations
 
 import argparse
 import os
+import re
 import signal
 import sys
 import threading
 from collections.abc import Callable, Sequence
 
 from contracts.config_error import ConfigError
+from contracts.suggest import did_you_mean
 
 EXIT_OK = 0
 EXIT_FAILURE = 1
@@ -42,7 +44,15 @@ class ArgumentParser(argparse.ArgumentParser):
 
     def error(self, message: str) -> None:  # type: ignore[override]
         sub = " ".join(self.prog.split()[1:])
-        raise ConfigError(f"{sub + ': ' if sub else ''}{message} (see {self.prog} --help)")
+        raise ConfigError(f"{sub + ': ' if sub else ''}{message}{_nearest_choice(message)} (see {self.prog} --help)")
+
+
+def _nearest_choice(message: str) -> str:
+    """`` (did you mean X?)`` for argparse's "invalid choice: 'Y' (choose from 'X', ...)"."""
+    m = re.search(r"invalid choice: '([^']*)' \(choose from (.*)\)", message)
+    if m is None:
+        return ""
+    return did_you_mean(m.group(1), re.findall(r"'([^']*)'", m.group(2)))
 
 
 def _terminate(signum, frame) -> None:

@@ -20,7 +20,8 @@ def close_names(name: str, choices: Iterable[str], n: int = 3) -> list[str]:
         m.set_seq1(c.lower())
         if m.real_quick_ratio() >= 0.6 and m.quick_ratio() >= 0.6 and m.ratio() >= 0.6:
             scored.append((-m.ratio(), k, c))
-    return [c for _, _, c in sorted(scored)[:n]]
+    scored.sort()
+    return [c for r, _, c in scored[:n] if r <= scored[0][0] + 0.05]    # only those about as near as the nearest
 
 
 def did_you_mean(name: str, choices: Iterable[str], n: int = 3) -> str:

@@ -101,6 +101,12 @@ def test_run_main_extra_failures_and_user_errors(capsys):
         run_main("p", _raises(ValueError("bug")), [], sigterm=False)
 
 
+def test_a_mistyped_choice_suggests_the_nearest(capsys):
+    assert gcs_cli.main(["params", "lst"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("hexa-gcs: params: argument ACTION: invalid choice: 'lst'") and "(did you mean list?)" in err
+
+
 def test_a_bad_argument_is_one_line_naming_the_subcommand(capsys):
     p = ArgumentParser(prog="tool")
     p.add_subparsers(dest="c", parser_class=ArgumentParser).add_parser("go").add_argument("n")
