@@ -73,7 +73,7 @@ def tracking_error_figure(plt, t: Sequence[np.ndarray], err: Sequence[np.ndarray
     for a in range(3):
         largest = max((float(f[:, a].max()) for f in finite if len(f)), default=0.0)
         scale, unit = length_unit(max(largest, 1e-6))
-        view = max(largest, 1e-4) * 1.6 * scale      # room for the panel's note above the errors
+        view = max(largest, 1e-4) * 1.25 * scale
         nearest = min((float(np.nanmin(np.minimum(-lo[k][:, a], hi[k][:, a]))) for k in range(n) if len(t[k])),
                       default=np.inf)
         if nearest <= ENVELOPE_IN_VIEW * max(largest, 1e-6):   # close enough to be seen with the errors
@@ -90,21 +90,21 @@ def tracking_error_figure(plt, t: Sequence[np.ndarray], err: Sequence[np.ndarray
             ax.fill_between(t[k], hi[k][:, a] * scale, 2.0 * view, color=ENVELOPE["color"], alpha=0.15, lw=0,
                             label="outside the envelope")
             ax.fill_between(t[k], -2.0 * view, lo[k][:, a] * scale, color=ENVELOPE["color"], alpha=0.15, lw=0)
-            if cols > 1 or k == 0:
-                ka = float(np.nanmin(-lo[k][:, a])) if len(t[k]) else np.nan
-                kb = float(np.nanmin(hi[k][:, a])) if len(t[k]) else np.nan
-                own = float(finite[k][:, a].max()) if len(finite[k]) else np.nan
-                times = min(ka, kb) / max(own, 1e-12)
-                # the note goes where neither the envelope nor the errors mostly are
-                low = kb < ka or (kb == ka and float(np.nanmean(err[k][:, a])) > 0.0)
-                ax.text(0.02, 0.03 if low else 0.97, f"envelope at its nearest: -{ka * scale:.3g} / +{kb * scale:.3g} "
-                                                     f"{unit}\n= {times:.3g}x its largest error",
-                        transform=ax.transAxes, va="bottom" if low else "top", fontsize=7, color="0.3",
-                        bbox={"facecolor": "white", "edgecolor": "none", "alpha": 0.7, "pad": 1})
+            if cols > 1 or k == n - 1:
+                # above the panel, where it covers neither the errors nor the envelope: how near
+                # this vehicle's envelope comes (all vehicles' when they share the panel)
+                ks = [k] if cols > 1 else [j for j in range(n) if len(t[j])]
+                ka = min((float(np.nanmin(-lo[j][:, a])) for j in ks), default=np.nan)
+                kb = min((float(np.nanmin(hi[j][:, a])) for j in ks), default=np.nan)
+                own = max((float(finite[j][:, a].max()) for j in ks if len(finite[j])), default=np.nan)
+                whose = "its" if cols > 1 else "the"
+                ax.set_title(f"envelope at its nearest: -{ka * scale:.3g} / +{kb * scale:.3g} {unit}\n"
+                             f"= {min(ka, kb) / max(own, 1e-12):.3g}x {whose} largest error", loc="left",
+                             fontsize=7, color="0.3")
             ax.set_ylim(-view, view)
             ax.grid(True, alpha=0.25)
             if a == 0 and cols > 1:
-                ax.set_title(names[k], fontsize=9, color=c)
+                ax.set_title(names[k], loc="right", fontsize=9, color=c, fontweight="bold")
             if a == 2:
                 ax.set_xlabel(time_label, fontsize=8)
         axes[a][0].set_ylabel(f"tracking error {AXIS_NAMES[a]} [{unit}]", fontsize=8)

@@ -29,8 +29,9 @@ def test_millimetre_errors_fill_the_panel_and_the_far_envelope_is_stated():
         assert axes[0][0].get_ylabel() == "tracking error x (north) [mm]"
         assert [a.get_ylabel() for a in axes[:, 0]][1:] == ["tracking error y (west) [mm]", "tracking error z (up) [mm]"]
         lo, hi = axes[0][0].get_ylim()
-        assert 15 < hi <= 30 and lo == -hi               # the errors' scale, not the envelope's
-        note = " ".join(t.get_text() for t in axes[0][0].texts)
+        assert 15 < hi <= 20 and lo == -hi               # the errors' scale, not the envelope's
+        note = axes[0][0].get_title(loc="left")
+        assert axes[0][1].get_title(loc="right") == "vehicle 2"
         assert "-400 / +800 mm" in note and "26.7x its largest error" in note
         colours = [a.get_lines()[0].get_color() for a in axes[0]]
         assert colours == list(VEHICLE_PALETTE[:4])      # one colour per vehicle, in order
@@ -57,5 +58,6 @@ def test_many_vehicles_share_one_panel_per_axis():
     fig = _figure(8, 0.01, 0.1, 0.1)
     try:
         assert len(fig.axes) == 3 and len({ln.get_color() for ln in fig.axes[0].get_lines()[::1]}) >= 8
+        assert "x the largest error" in fig.axes[0].get_title(loc="left")
     finally:
         plt.close(fig)
