@@ -71,3 +71,26 @@ def test_vehicle_selection():
     assert cli._vehicles(p.parse_args(["--all", "4", "arm"])) == [1, 2, 3, 4]
     assert cli._vehicles(p.parse_args(["--vehicles", "3,1", "arm"])) == [3, 1]
     assert cli._vehicles(p.parse_args(["arm"])) == [1]
+
+
+def test_the_live_view_says_once_that_nothing_answers_and_goes_on():
+    import select
+    import signal
+    import subprocess
+    import sys
+    base = _silent_port()
+    p = subprocess.Popen([sys.executable, "-m", "gcs.cli", "--gcs-port-base", str(base), "status"],
+                         cwd=cli.Path(__file__).resolve().parents[2], stdout=subprocess.DEVNULL,
+                         stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 20
+        err = ""
+        while "no vehicle answered" not in err and time.monotonic() < deadline:
+            if select.select([p.stderr], [], [], 0.2)[0]:
+                err += p.stderr.readline()
+        assert f"no vehicle answered on udp:127.0.0.1:{base} within 1.5 s (is a fleet up?" in err, err
+        assert p.poll() is None                          # still watching: a fleet may come up
+    finally:
+        p.send_signal(signal.SIGTERM)
+        rest = p.communicate(timeout=10)[1]
+    assert p.returncode == 0 and "no vehicle answered" not in rest   # said once; SIGTERM ends the view
