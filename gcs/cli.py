@@ -119,6 +119,11 @@ NO_ANSWER_S = 1.5
 FLEET_HINT = "is a fleet up? `.venv/bin/hexa-fleet up missions/scenarios/fleet_flight.yaml`"
 
 
+def fleet_hint(signed: bool) -> str:
+    """What to try when nothing answers; without a key, a signed fleet is the other reason."""
+    return FLEET_HINT + ("" if signed else "; a signed fleet answers only with --signing-key FILE")
+
+
 def _ports(a: argparse.Namespace, sysids: list[int]) -> list[int]:
     return [a.gcs_port_base + s - 1 for s in sysids]
 
@@ -133,14 +138,15 @@ def _endpoints(host: str, ports: list[int]) -> str:
 
 
 def silence_lines(host: str, port_of: dict[int, int], silent: list[int], sysids: list[int],
-                  after_s: float) -> list[str]:
+                  after_s: float, signed: bool = True) -> list[str]:
     """The lines for vehicles that sent nothing at all: one with the fleet hint when none of
-    ``sysids`` answered, else one per silent vehicle."""
+    ``sysids`` answered, else one per silent vehicle; ``signed``: this ground station signs (else
+    a signed fleet, which answers nothing unsigned, is the other reason)."""
     if not silent:
         return []
     if len(silent) == len(sysids):
         where = _endpoints(host, [port_of[s] for s in silent])
-        return [f"{PROG}: no vehicle answered on {where} within {after_s:g} s ({FLEET_HINT})"]
+        return [f"{PROG}: no vehicle answered on {where} within {after_s:g} s ({fleet_hint(signed)})"]
     return [f"{PROG}: vehicle {s}: no answer on {_endpoints(host, [port_of[s]])} within {after_s:g} s "
             f"(the others answer: is vehicle {s} in this fleet?)" for s in silent]
 
@@ -160,7 +166,8 @@ def _fail_lines(results: dict[int, object], sysids: list[int], what: str, link=N
             lines.append(f"{PROG}: vehicle {s}: {what} {verb}{reason}")
     if silent:
         host = link.addr[silent[0]][0]
-        lines += silence_lines(host, {s: link.addr[s][1] for s in sysids}, silent, sysids, NO_ANSWER_S)
+        lines += silence_lines(host, {s: link.addr[s][1] for s in sysids}, silent, sysids, NO_ANSWER_S,
+                               link.signed)
     return lines
 
 
@@ -356,12 +363,12 @@ def _status(a: argparse.Namespace, sysids: list[int]) -> int:
                             print(f"{PROG}: vehicle {s}: no data (no telemetry within {a.wait:g} s)", file=sys.stderr)
                         if len(silent) == len(sysids):
                             print(f"{PROG}: nothing answered on {_endpoints(a.host, _ports(a, sysids))} "
-                                  f"({FLEET_HINT})", file=sys.stderr)
+                                  f"({fleet_hint(link.signed)})", file=sys.stderr)
                         return 1 if silent else 0
                 elif not hinted and now - start >= NO_ANSWER_S and not any(r.heard for r in rows.values()):
                     hinted = True       # the live view goes on (a fleet may come up): say it once
                     for line in silence_lines(a.host, dict(zip(sysids, _ports(a, sysids))), sysids, sysids,
-                                              NO_ANSWER_S):
+                                              NO_ANSWER_S, link.signed):
                         print(line, file=sys.stderr, flush=True)
                 if not a.once and now >= next_print:
                     next_print = now + 0.5
@@ -389,7 +396,7 @@ def _wait(a: argparse.Namespace, sysids: list[int]) -> int:
             now = time.monotonic()
             if not prog.last_heard and now - start >= NO_ANSWER_S:
                 for line in silence_lines(a.host, dict(zip(sysids, _ports(a, sysids))), sysids, sysids,
-                                          NO_ANSWER_S):
+                                          NO_ANSWER_S, link.signed):
                     print(line, file=sys.stderr)
                 return 1
             gone = prog.silent(now, 3.0, start)

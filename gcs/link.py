@@ -126,6 +126,7 @@ class GcsLink:
         self.sock.setblocking(False)
         self._signer = Signer(sysid, compid, signing_key)
         self._verifier = SigningVerifier(signing_key) if signing_key is not None else None
+        self.signed = signing_key is not None
         self.refused: Counter = Counter()            # sysid -> frames refused by the key
         self.unsigned_from: Counter = Counter()      # sysid -> unsigned frames among them
         self._parsers: dict[tuple[str, int], FrameParser] = {}

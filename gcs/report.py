@@ -243,7 +243,8 @@ def _row(r: dict[str, Any]) -> list[list[str]]:
     nb = r["neighbours"]
     tx = "none" if nb["tx"] == 0 else _fmt(nb["tx_per_tick"], ".3f")
     rx = "none" if nb["rx"] == 0 else _fmt(nb["rx_per_tick"], ".3f")
-    return [[str(r["sysid"])], [str(r["records"])], [_fmt(r["sim_span_s"], ".1f")], [_fmt(r["real_time_factor"], ".2f")],
+    return [[str(r["sysid"])], [str(r["records"])], [_fmt(r["sim_span_s"], ".1f")],
+            [_fmt(r["real_time_factor"], ".2f")],
             [_fmt(v) for v in tr["rms_m"]], [_fmt(v, ".3f") for v in mm],
             [_fmt(v if v is None else int(v)) for v in vi], [_fmt(rate[c], ".3f") for c in "RPY"],
             [tx, rx]]

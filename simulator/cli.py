@@ -38,7 +38,8 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--vehicles", type=int, help="number of vehicles (without --scenario)")
     p.add_argument("--airframe", default="hexa_2kg", help="built-in airframe name or YAML path")
     p.add_argument("--plant", choices=("rigid", "paper"), default="rigid",
-                   help="rigid: rigid-body six-rotor model, rotor commands; paper: the paper's decoupled channels, channel commands")
+                   help="rigid: rigid-body six-rotor model, rotor commands; "
+                        "paper: the paper's decoupled channels, channel commands")
     p.add_argument("--dt", type=float, default=0.001, help="physics step [s]")
     p.add_argument("--exchange-dt", type=float,
                    help="lockstep exchange period, a whole multiple of --dt [s] (default: --dt)")

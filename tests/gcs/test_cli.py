@@ -42,8 +42,9 @@ def _silent_port() -> int:
         return s.getsockname()[1]
 
 
-@pytest.mark.parametrize("argv", [["land"], ["params", "get", "TRIG_LAMBDA"], ["upload", "missions/plans/paper_helix.yaml"],
-                                  ["wait"], ["status", "--once", "--wait", "1"]])
+@pytest.mark.parametrize("argv", [["land"], ["params", "get", "TRIG_LAMBDA"],
+                                  ["upload", "missions/plans/paper_helix.yaml"], ["wait"],
+                                  ["status", "--once", "--wait", "1"]])
 def test_absent_vehicles_are_one_line_saying_nothing_answered(capsys, monkeypatch, argv):
     monkeypatch.chdir(cli.Path(__file__).resolve().parents[2])
     base = _silent_port()

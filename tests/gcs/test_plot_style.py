@@ -27,7 +27,8 @@ def test_millimetre_errors_fill_the_panel_and_the_far_envelope_is_stated():
         axes = np.array(fig.axes).reshape(3, 4)
         assert fig._suptitle.get_text() == "Title"
         assert axes[0][0].get_ylabel() == "tracking error x (north) [mm]"
-        assert [a.get_ylabel() for a in axes[:, 0]][1:] == ["tracking error y (west) [mm]", "tracking error z (up) [mm]"]
+        assert [a.get_ylabel() for a in axes[1:, 0]] == ["tracking error y (west) [mm]",
+                                                         "tracking error z (up) [mm]"]
         lo, hi = axes[0][0].get_ylim()
         assert 15 < hi <= 20 and lo == -hi               # the errors' scale, not the envelope's
         note = axes[0][0].get_title(loc="left")

@@ -381,8 +381,10 @@ def test_clients_without_the_right_key_get_no_answer_and_change_nothing(keyed, t
         assert len(results) == 2
         _, err = hexa.communicate(timeout=30)
         assert hexa.returncode == 1 and "Traceback" not in err, err
-        assert err.strip() == f"hexa-gcs: vehicle 1: params set timed out: no PARAM_VALUE for '{PARAM}' " \
-                              f"after 5 retries", err
+        # the keyed vehicle sends an unkeyed station nothing at all: one line saying so, and why
+        assert err.strip() == (f"hexa-gcs: no vehicle answered on udp:127.0.0.1:{keyed.v.gcs_port} within 1.5 s "
+                               f"(is a fleet up? `.venv/bin/hexa-fleet up missions/scenarios/fleet_flight.yaml`; "
+                               f"a signed fleet answers only with --signing-key FILE)"), err
         mp.expect(re.escape(f"timeout setting {PARAM} to 1.25"), 15)
     finally:
         if hexa.poll() is None:
@@ -621,7 +623,7 @@ def test_hexa_gcs_log_keeps_signatures_and_never_the_key(keyed, tmp_path, capsys
     code = cli.main(["report", str(tl)])
     out, err = capsys.readouterr()
     assert code == 0, err
-    row = out.strip().splitlines()[1].split()
+    row = out.strip().splitlines()[2].split()                   # under the two header lines
     assert row[0] == "1" and int(row[1]) == len(recs), out
 
 
