@@ -90,10 +90,10 @@ def parser() -> argparse.ArgumentParser:
     pas = pa.add_subparsers(dest="action", required=True, metavar="ACTION", parser_class=ArgumentParser)
     pas.add_parser("list", help="print every parameter (sysid, name, value)")
     pg = pas.add_parser("get", help="print one parameter")
-    pg.add_argument("name", help="parameter name, e.g. TRIG_LAMBDA (autopilot/params/params.yaml)")
+    pg.add_argument("name", metavar="NAME", help="parameter name, e.g. TRIG_LAMBDA (autopilot/params/params.yaml)")
     ps = pas.add_parser("set", help="change one parameter (the vehicle checks its bounds)")
-    ps.add_argument("name", help="parameter name, e.g. TRIG_LAMBDA (autopilot/params/params.yaml)")
-    ps.add_argument("value", help="new value (a number)")
+    ps.add_argument("name", metavar="NAME", help="parameter name, e.g. TRIG_LAMBDA (autopilot/params/params.yaml)")
+    ps.add_argument("value", metavar="VALUE", help="new value (a number)")
     lg = sub.add_parser("log", help="write one .tlog per vehicle")
     lg.add_argument("--out", required=True, help="directory for vehicle-<sysid>.tlog")
     lg.add_argument("--listen-port", type=int, default=14550,

@@ -214,5 +214,6 @@ def test_a_vehicle_that_never_answers_is_no_data_and_exit_1():
     assert lines[0].startswith("sys mode") and lines[1:] == ["  1 no data", "  2 no data"]
     assert r.stderr.splitlines() == [f"hexa-gcs: vehicle {s}: no data (no telemetry within 1 s)" for s in (1, 2)] + [
         f"hexa-gcs: nothing answered on udp:127.0.0.1:{port}-{port + 1} (is a fleet up? "
-        f"`.venv/bin/hexa-fleet up missions/scenarios/fleet_flight.yaml`)"]      # none heard: where it looked
+        f"`.venv/bin/hexa-fleet up missions/scenarios/fleet_flight.yaml`; a signed fleet answers only with "
+        f"--signing-key FILE)"]                                          # none heard: where it looked
     assert took < 5.0
