@@ -93,10 +93,11 @@ def _num(v: float, width: int, digits: int) -> str:
 
 def mission_text(mission_s: float) -> str:
     """Mission time (T_MIS: 0 at the helix start) in words: before the helix it counts down
-    through take-off and the entry to the helix (``helix in 3.20 s``), then it is the time on
-    the helix (``helix t 12.34 s``); ``-`` before any T_MIS arrived."""
+    through take-off and the entry to the helix (``helix in 3.20 s``), then it is the time since
+    the helix start (``helix start +12.34 s``: on the helix, then the way home and the landing);
+    ``-`` before any T_MIS arrived."""
     if math.isnan(mission_s):
-        return f"helix t {'-':>7} s"
+        return f"helix start {'-':>7} s"
     if mission_s < 0.0:
         return f"helix in {-mission_s:5.2f} s (take-off, entry)"
-    return f"helix t {mission_s:7.2f} s"
+    return f"helix start {mission_s:+7.2f} s"

@@ -1,5 +1,5 @@
 """The `hexa-gcs wait` progress line says what its mission time is: a countdown to the helix
-through take-off and entry, then the time on the helix; unknown numbers are '-', not 'nan'."""
+through take-off and entry, then the time since the helix start; unknown numbers are '-', not 'nan'."""
 from __future__ import annotations
 
 import math
@@ -9,9 +9,9 @@ from gcs.progress import FleetProgress, mission_text
 
 def test_mission_time_in_words():
     assert mission_text(-3.2) == "helix in  3.20 s (take-off, entry)"
-    assert mission_text(0.0) == "helix t    0.00 s"
-    assert mission_text(12.345) == "helix t   12.35 s"
-    assert mission_text(math.nan) == "helix t       - s"
+    assert mission_text(0.0) == "helix start   +0.00 s"
+    assert mission_text(12.345) == "helix start  +12.35 s"
+    assert mission_text(math.nan) == "helix start       - s"
 
 
 def test_the_line_uses_the_least_advanced_vehicle_and_shows_no_nan():
