@@ -102,8 +102,8 @@ def write_plots(logs: list[VehicleLog], out_dir: str | Path) -> list[Path]:
             axes[a].grid(True, alpha=0.25)
         axes[-1].set_xlabel(MISSION_TIME)
         fig.suptitle("How far each vehicle stays inside its envelope (normalised margin)", fontsize=11)
-        legend_figure(fig, axes)
-        fig.tight_layout(rect=(0, 0.05, 1, 1))
+        legend_figure(fig, axes, ncol=4)
+        fig.tight_layout(rect=(0, 0.07, 1, 1))
         save(fig, "envelope_margin.png")
 
         fig, axes = plt.subplots(3, 1, figsize=(8, 7.5), sharex=True)
