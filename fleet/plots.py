@@ -52,8 +52,17 @@ def write_plots(hists: dict[str, RunHistory], mission: Mission, out_dir: Path, s
     ax.legend(fontsize=7)
     ax.set_title(f"Helix tracking, {strategy} triggering (W frame: x north, y west, z up)", fontsize=9)
     paths.append(_save(fig, out_dir / "fig04_helix_3d.png"))
+    # the helix's envelope holds on the helix only, 0 <= t <= duration (a whole flight's take-off
+    # and landing have their plan's envelope, in the report's "flight" section): not drawn elsewhere
+    off_helix = (t < 0.0) | (t > mission.helix.duration_s)
+
+    def envelope(i: int) -> tuple[np.ndarray, np.ndarray]:
+        lo_i, hi_i = envelope_arrays(mission, i, t)
+        lo_i[off_helix], hi_i[off_helix] = np.nan, np.nan
+        return lo_i, hi_i
+
     # Figs. 5-7: each axis of UAV1 inside its envelope
-    lo, hi = envelope_arrays(mission, 0, t)
+    lo, hi = envelope(0)
     for k, axis in enumerate(AXES):
         fig, ax = plt.subplots(figsize=(7, 3.4))
         ax.plot(t, lo[:, k], **ENVELOPE, label="envelope (lower, upper)")
@@ -68,7 +77,7 @@ def write_plots(hists: dict[str, RunHistory], mission: Mission, out_dir: Path, s
     # Fig. 8: tracking errors, one panel per vehicle and axis with its own envelope
     errs, los, his = [], [], []
     for i in range(n):
-        lo_i, hi_i = envelope_arrays(mission, i, t)
+        lo_i, hi_i = envelope(i)
         errs.append(h.pos_w_m[:, i, :] - h.ref_w_m[:, i, :])
         los.append(lo_i - h.ref_w_m[:, i, :])
         his.append(hi_i - h.ref_w_m[:, i, :])

@@ -55,6 +55,13 @@ def legend_figure(fig, axes, ncol: int = 8, first: Sequence[str] = ()) -> None:
                    frameon=False)
 
 
+def _finite_min(x: np.ndarray) -> float:
+    """The smallest finite value of ``x``, inf when there is none (an envelope not defined there)."""
+    x = np.asarray(x, dtype=float)
+    x = x[np.isfinite(x)]
+    return float(x.min()) if x.size else np.inf
+
+
 def length_unit(largest_m: float) -> tuple[float, str]:
     """(factor, unit) for lengths up to ``largest_m``: millimetres below 0.2 m, else metres."""
     return (1000.0, "mm") if largest_m < 0.2 else (1.0, "m")
@@ -74,8 +81,7 @@ def tracking_error_figure(plt, t: Sequence[np.ndarray], err: Sequence[np.ndarray
         largest = max((float(f[:, a].max()) for f in finite if len(f)), default=0.0)
         scale, unit = length_unit(max(largest, 1e-6))
         view = max(largest, 1e-4) * 1.25 * scale
-        nearest = min((float(np.nanmin(np.minimum(-lo[k][:, a], hi[k][:, a]))) for k in range(n) if len(t[k])),
-                      default=np.inf)
+        nearest = min((_finite_min(np.minimum(-lo[k][:, a], hi[k][:, a])) for k in range(n)), default=np.inf)
         if nearest <= ENVELOPE_IN_VIEW * max(largest, 1e-6):   # close enough to be seen with the errors
             view = max(view, 1.15 * nearest * scale)
         for k in range(n):
@@ -93,14 +99,15 @@ def tracking_error_figure(plt, t: Sequence[np.ndarray], err: Sequence[np.ndarray
             if cols > 1 or k == n - 1:
                 # above the panel, where it covers neither the errors nor the envelope: how near
                 # this vehicle's envelope comes (all vehicles' when they share the panel)
-                ks = [k] if cols > 1 else [j for j in range(n) if len(t[j])]
-                ka = min((float(np.nanmin(-lo[j][:, a])) for j in ks), default=np.nan)
-                kb = min((float(np.nanmin(hi[j][:, a])) for j in ks), default=np.nan)
+                ks = [k] if cols > 1 else list(range(n))
+                ka = min(_finite_min(-lo[j][:, a]) for j in ks)
+                kb = min(_finite_min(hi[j][:, a]) for j in ks)
                 own = max((float(finite[j][:, a].max()) for j in ks if len(finite[j])), default=np.nan)
                 whose = "its" if cols > 1 else "the"
-                ax.set_title(f"envelope at its nearest: -{ka * scale:.3g} / +{kb * scale:.3g} {unit}\n"
-                             f"= {min(ka, kb) / max(own, 1e-12):.3g}x {whose} largest error", loc="left",
-                             fontsize=7, color="0.3")
+                note = "no envelope in this window" if not np.isfinite(min(ka, kb)) else (
+                    f"envelope at its nearest: {-ka * scale:+.3g} / {kb * scale:+.3g} {unit}\n"
+                    f"= {min(ka, kb) / max(own, 1e-12):.3g}x {whose} largest error")
+                ax.set_title(note, loc="left", fontsize=7, color="0.3")
             ax.set_ylim(-view, view)
             ax.grid(True, alpha=0.25)
             if a == 0 and cols > 1:
@@ -110,5 +117,6 @@ def tracking_error_figure(plt, t: Sequence[np.ndarray], err: Sequence[np.ndarray
         axes[a][0].set_ylabel(f"tracking error {AXIS_NAMES[a]} [{unit}]", fontsize=8)
     legend_figure(fig, axes, first=names)
     fig.suptitle(title, fontsize=11)
-    fig.tight_layout(rect=(0, 0.04, 1, 1))
+    rows = -(-(n + 2) // 8)                             # legend rows under the panels
+    fig.tight_layout(rect=(0, 0.02 + 0.03 * rows, 1, 1))
     return fig
