@@ -53,7 +53,9 @@ class FleetProgress:
             raw = msg.chars("name") if isinstance(msg, Frame) else msg.name
             name = (raw.decode("ascii", "replace") if isinstance(raw, bytes) else str(raw)).split("\x00", 1)[0]
             if name == "T_MIS":
-                self.mission_s[s] = float(msg.value)
+                v, last = float(msg.value), self.mission_s[s]
+                if v != 0.0 or math.isnan(last) or last == 0.0:   # 0 after a mission time: the plan ended,
+                    self.mission_s[s] = v                        # keep the last
             elif name.startswith("EV_"):
                 self._acc(self.events, s, name, int(msg.value))
             elif name.startswith("VIOL_"):
