@@ -191,7 +191,10 @@ def test_killed_autopilot_ends_the_flight_with_a_reason_and_no_orphans(fleet):
     os.kill(victim, signal.SIGKILL)
     t0 = time.monotonic()
     w = _run(*gcs, "wait", "--max", "60", timeout=90, check=False)
-    assert w.returncode == 1 and "no telemetry for 3 s" in w.stderr and w.stderr.strip().count("\n") == 0
+    # one line with the reason: vehicles heard and then silent for 3 s, or, when the launcher has
+    # already stopped the fleet before this wait heard anyone, nothing answering at all (1.5 s)
+    assert w.returncode == 1 and w.stderr.strip().count("\n") == 0, w.stderr
+    assert "no telemetry for 3 s" in w.stderr or "no vehicle answered on udp:" in w.stderr, w.stderr
     assert time.monotonic() - t0 < 15
     # the launcher named the dead autopilot, stopped everything and exited
     deadline = time.monotonic() + 15
