@@ -1,12 +1,16 @@
 """hexa-fleet: fly a scenario.
 
-    hexa-fleet run SCENARIO.yaml --in-process [--strategy fixed|switching|relative|all]
-                   [--duration S] [--json OUT] [--markdown OUT] [--plots DIR]
+    hexa-fleet run SCENARIO.yaml [--in-process] [--strategy fixed|switching|relative|all]
+                   [--duration S] [--json OUT] [--markdown OUT] [--plots DIR] [--set NAME=VALUE]
+    hexa-fleet up SCENARIO.yaml [--run-dir DIR] [--speed X|max]      hexa-fleet down [RUN_DIR]
+    hexa-fleet sweep SWEEP.yaml --out DIR [--workers N | --scheduler ADDRESS]
 
 Without ``--in-process`` the scenario flies through real processes (router, hexa-sim, one
 hexa-autopilot per vehicle); ``up``/``down`` keep a SITL fleet up for ground stations;
 ``sweep`` flies every point of a sweep file.
-User errors (bad files, unknown keys, impossible envelopes) print one line and exit 2.
+Exit codes (contracts/cli_main.py): 0 ok; 1 the run failed (a run diverged, a process died, a
+bound passed); 2 a user error (bad files, unknown keys or parameters, impossible envelopes: one
+line); 130 interrupted.
 """
 from __future__ import annotations
 
@@ -17,9 +21,20 @@ import sys
 from pathlib import Path
 
 from autopilot.params.vehicle_params import parse_overrides
+from contracts.cli_main import ArgumentParser, run_main
 from contracts.config_error import ConfigError
 
 STRATEGIES = ("fixed", "switching", "relative")
+
+EPILOG = """examples:
+  .venv/bin/hexa-fleet run missions/scenarios/paper_scenario.yaml --in-process --strategy all --plots plots/
+  .venv/bin/hexa-fleet run missions/scenarios/paper_scenario.yaml --in-process --set TRIG_LAMBDA=0.5
+  .venv/bin/hexa-fleet run missions/scenarios/paper_scenario.yaml --json runs/sitl.json
+  .venv/bin/hexa-fleet up missions/scenarios/fleet_flight.yaml --run-dir runs/demo --speed max
+  .venv/bin/hexa-fleet down runs/demo
+  .venv/bin/hexa-fleet sweep missions/sweeps/paper_seeds_strategies.yaml --out runs/sweep
+
+exit codes: 0 ok, 1 the run failed, 2 a user error, 130 interrupted (docs/cli.md)"""
 
 
 def json_safe(obj):
@@ -33,26 +48,45 @@ def json_safe(obj):
     return obj
 
 
-def _summary_lines(report: dict) -> list[str]:
+def _summary_lines(report: dict, in_neighbours: list[tuple[int, ...]] | None = None) -> list[str]:
+    """Per strategy and vehicle, in words; ``in_neighbours[i]``: vehicle i's in-neighbours
+    (0-based; from the scenario's graph), so that a vehicle without any says so instead of
+    'received 0'. The JSON report's keys are what the lines read, unchanged."""
     lines = []
     for run in report["runs"]:
         div = f", DIVERGED at t = {run['diverged_at_s']:.3f} s" if run["diverged_at_s"] is not None else ""
         lines.append(f"{run['strategy']}: wall {run['wall_s']:.2f} s{div}")
-        for v in run["vehicles"]:
+        for k, v in enumerate(run["vehicles"]):
             if "lost" in v:
                 lines.append(f"  UAV{v['sysid']}: LOST ({v['lost']})")
                 continue
             ev = v["events"]
             viol = sum(v["envelope_violations"].values())
             mm = min(v["min_normalised_margin"].values())
-            lines.append(f"  UAV{v['sysid']}: events roll/pitch/yaw {ev['roll']}/{ev['pitch']}/{ev['yaw']} "
-                         f"of {v['samples']}, envelope violations {viol}, min normalised margin {mm:.3f}")
+            nb = v["neighbour_messages"]
+            none_in = in_neighbours is not None and k < len(in_neighbours) and not in_neighbours[k]
+            rx = "— (no in-neighbours)" if none_in else str(nb["received"])
+            lines.append(f"  UAV{v['sysid']}: actuator events roll {ev['roll']}, pitch {ev['pitch']}, yaw {ev['yaw']} "
+                         f"of {v['samples']} samples; samples outside the envelope {viol}; min normalised margin "
+                         f"{mm:.3f}; neighbour messages sent {nb['sent']}, received {rx}")
+    if report["runs"]:
+        lines.append("  (normalised margin: 1 on the reference, 0 on the envelope's edge, < 0 outside)")
     return lines
+
+
+def _in_neighbours(scenario) -> list[tuple[int, ...]] | None:
+    try:
+        from autopilot.vehicle_setup import scenario_graph
+        g = scenario_graph(scenario)
+        return [g.in_neighbours(i) for i in range(scenario.fleet.n_vehicles)]
+    except ConfigError:
+        return None
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
     from contracts.scenario import load_scenario
 
+    overrides = parse_overrides(args.set)      # names and bounds checked before anything starts
     scenario = load_scenario(args.scenario)
     from fleet.report import table1_markdown
 
@@ -60,7 +94,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     if args.in_process:
         from fleet.in_process import run_scenario
 
-        report, hists = run_scenario(scenario, strategies, args.duration, overrides=parse_overrides(args.set))
+        report, hists = run_scenario(scenario, strategies, args.duration, overrides=overrides)
     else:
         from fleet.sitl_run import run_sitl
 
@@ -68,7 +102,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
                                  args.router, args.run_dir, on_silent=args.on_silent)
     md = table1_markdown(report["runs"])
     report["table1_markdown"] = md
-    for line in _summary_lines(report):
+    for line in _summary_lines(report, _in_neighbours(scenario)):
         print(line)
     print()
     print(md, end="")
@@ -124,9 +158,10 @@ def _speed(text: str) -> float | None:
     return v
 
 
-def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="hexa-fleet", description=__doc__.split("\n\n")[0])
-    sub = ap.add_subparsers(dest="cmd", required=True)
+def parser() -> argparse.ArgumentParser:
+    ap = ArgumentParser(prog="hexa-fleet", description=__doc__.split("\n\n")[0], epilog=EPILOG,
+                        formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = ap.add_subparsers(dest="cmd", required=True, metavar="COMMAND", parser_class=ArgumentParser)
     run = sub.add_parser("run", help="fly a scenario file")
     run.add_argument("scenario", help="scenario YAML (see missions/scenarios/paper_scenario.yaml)")
     run.add_argument("--in-process", action="store_true", help="plant and controllers in one process, no sockets")
@@ -166,32 +201,29 @@ def main(argv: list[str] | None = None) -> int:
     sw.add_argument("--scheduler", help="a running Dask scheduler's address instead of a LocalCluster")
     dn = sub.add_parser("down", help="stop the fleet started by `up`")
     dn.add_argument("run_dir", nargs="?", help="its run folder (default: runs/current)")
-    args = ap.parse_args(argv)
-    try:
-        if args.cmd == "run":
-            if args.duration is not None and not (args.duration > 0 and math.isfinite(args.duration)):
-                raise ConfigError(f"--duration: expected a positive number of seconds, got {args.duration}")
-            return _cmd_run(args)
-        if args.cmd == "sweep":
-            return _cmd_sweep(args)
-        from fleet.up_down import down, up
+    return ap
 
-        if args.cmd == "up":
-            return up(args.scenario, args.run_dir, args.base_port, args.router, args.gcs_port_base,
-                      args.gcs_remote_port, args.api_port_base, args.api_remote_port, args.speed, args.signing_key)
-        return down(args.run_dir)
-    except ConfigError as err:
-        print(f"hexa-fleet: {err}", file=sys.stderr)
-        return 2
-    except RuntimeError as err:  # FleetFailure, RecordError: a process died or a bound passed
-        print(f"hexa-fleet: {err}", file=sys.stderr)
-        return 1
-    except KeyboardInterrupt:
-        print("hexa-fleet: interrupted", file=sys.stderr)
-        return 130
-    except BrokenPipeError:  # stdout piped into e.g. head: not an error of the run
-        sys.stderr.close()
-        return 0
+
+def run(argv: list[str] | None = None) -> int:
+    args = parser().parse_args(argv)
+    if args.cmd == "run":
+        if args.duration is not None and not (args.duration > 0 and math.isfinite(args.duration)):
+            raise ConfigError(f"--duration: expected a positive number of seconds, got {args.duration}")
+        return _cmd_run(args)
+    if args.cmd == "sweep":
+        return _cmd_sweep(args)
+    from fleet.up_down import down, up
+
+    if args.cmd == "up":
+        return up(args.scenario, args.run_dir, args.base_port, args.router, args.gcs_port_base,
+                  args.gcs_remote_port, args.api_port_base, args.api_remote_port, args.speed, args.signing_key)
+    return down(args.run_dir)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Exit codes: contracts/cli_main.py; a RuntimeError (FleetFailure, RecordError: a process
+    died or a bound passed) is a run failure, 1."""
+    return run_main("hexa-fleet", run, argv, failures=(RuntimeError,), sigterm=False)
 
 
 if __name__ == "__main__":

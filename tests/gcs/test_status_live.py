@@ -128,9 +128,9 @@ def test_once_row_agrees_with_the_vehicle_telemetry(vehicle):
     else:
         assert abs(int(c["bat"].rstrip("%")) - pct) <= 1, (c["bat"], pct)
     pos = ear.last("LOCAL_POSITION_NED", since=since)
-    shown = [float(s) for s in c["N/E/up m"].split("/")]
-    for got, want in zip(shown, (pos.x, pos.y, -pos.z)):
-        assert abs(got - want) <= 0.05 + 0.01, (c["N/E/up m"], pos)   # 0.1 m display, at rest
+    shown = [float(s) for s in c["N/E/D m from origin"].split("/")]
+    for got, want in zip(shown, (pos.x, pos.y, pos.z)):
+        assert abs(got - want) <= 0.05 + 0.01, (c["N/E/D m from origin"], pos)   # 0.1 m display, at rest
     mc = ear.last("MISSION_CURRENT", since=since)
     assert mc is not None, "no MISSION_CURRENT reached the listener while status ran"
     assert mc.total > 0 and c["mission"] == f"{mc.seq}/{mc.total} {MISSION_STATE[mc.mission_state]}"
@@ -203,5 +203,8 @@ def test_a_vehicle_that_never_answers_is_no_data_and_exit_1():
     assert r.returncode == 1
     lines = r.stdout.splitlines()
     assert lines[0].startswith("sys mode") and lines[1:] == ["  1 no data", "  2 no data"]
-    assert r.stderr.splitlines() == [f"hexa-gcs: vehicle {s}: no data (no telemetry within 1 s)" for s in (1, 2)]
+    assert r.stderr.splitlines() == [f"hexa-gcs: vehicle {s}: no data (no telemetry within 1 s)" for s in (1, 2)] + [
+        f"hexa-gcs: nothing answered on udp:127.0.0.1:{port}-{port + 1} (is a fleet up? "
+        f"`.venv/bin/hexa-fleet up missions/scenarios/fleet_flight.yaml`; a signed fleet answers only with "
+        f"--signing-key FILE)"]                                          # none heard: where it looked
     assert took < 5.0
