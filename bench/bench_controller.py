@@ -26,9 +26,7 @@ import json
 import os
 import statistics
 import struct
-import subprocess
 import sys
-import tempfile
 import textwrap
 import time
 from pathlib import Path
@@ -45,6 +43,8 @@ from simulator.plant_factory import FleetSimulation
 import fleet.in_process as ip
 
 ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT / "bench"))
+import numba_cache_timing  # noqa: E402
 SCENARIO = ROOT / "missions" / "scenarios" / "paper_scenario.yaml"
 
 
@@ -177,14 +177,7 @@ _WARM_CHILD = textwrap.dedent("""
 
 def compile_figures() -> dict:
     """warm() cold (empty NUMBA_CACHE_DIR) and from that cache, each in a fresh interpreter."""
-    with tempfile.TemporaryDirectory() as cache:
-        env = dict(os.environ, NUMBA_CACHE_DIR=cache)
-        res = {}
-        for label in ("cold", "cache_load"):
-            r = subprocess.run([sys.executable, "-c", _WARM_CHILD], capture_output=True, text=True, env=env,
-                               cwd=ROOT, check=True)
-            res[label] = json.loads(r.stdout)
-    return res
+    return numba_cache_timing.compile_figures(_WARM_CHILD, ROOT)
 
 
 def scenario_wall() -> dict:

@@ -26,9 +26,7 @@ import argparse
 import json
 import os
 import statistics
-import subprocess
 import sys
-import tempfile
 import time
 from pathlib import Path
 
@@ -37,6 +35,8 @@ from scipy.stats import chi2
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "tests" / "estimation"))
+sys.path.insert(0, str(ROOT / "bench"))
+import numba_cache_timing  # noqa: E402
 
 from autopilot.estimation import ekf_kernel as K  # noqa: E402
 from autopilot.estimation.error_state_ekf import ErrorStateEkf, GpsSample, warm  # noqa: E402
@@ -56,14 +56,8 @@ print(json.dumps({"import_wall_s": round(w1 - w0, 3), "warm_wall_s": round(w2 - 
 
 
 def compile_figures() -> dict:
-    with tempfile.TemporaryDirectory() as cache:
-        env = dict(os.environ, NUMBA_CACHE_DIR=cache)
-        res = {}
-        for label in ("cold", "cache_load"):
-            r = subprocess.run([sys.executable, "-c", _WARM_CHILD], capture_output=True, text=True, env=env,
-                               cwd=ROOT, check=True)
-            res[label] = json.loads(r.stdout)
-    return res
+    """warm() cold (empty NUMBA_CACHE_DIR) and from that cache, each in a fresh interpreter."""
+    return numba_cache_timing.compile_figures(_WARM_CHILD, ROOT)
 
 
 def _stats(ns: list[int]) -> dict:
