@@ -120,8 +120,10 @@ def telemetry_consistency(log: VehicleLog) -> dict[str, Any]:
         dq.append(max(abs(math.remainder(roll - a.roll, 2 * math.pi)), abs(pitch - a.pitch),
                       abs(math.remainder(yaw - a.yaw, 2 * math.pi))))
     out["attitude"] = _result(dq, 1e-5)
-    # VFR_HUD has no stamp: paired with the stamp before it in the log, i.e. a telemetry pass
-    # apart at most; tolerances: what 0.25 s of climb / 1.5 m/s^2 acceleration can change
+    # VFR_HUD has no stamp: paired with the stamp before it in the log; its own instant lies
+    # between that stamp and the next GLOBAL_POSITION_INT (at least 0.25 s of sim time later, more
+    # when the sim runs many times faster than the wall clock the telemetry is paced by):
+    # tolerances what the climb over that span / 1.5 m/s^2 acceleration can change
     hud_alt, hud_gs = [], []
     gpos = log.raw.get("GLOBAL_POSITION_INT", [])
     gt = np.array([t for t, _ in gpos])
@@ -129,7 +131,11 @@ def telemetry_consistency(log: VehicleLog) -> dict[str, Any]:
     for t, m in log.raw.get("VFR_HUD", []):
         if len(gt) < 2 or not gt[0] <= t <= gt[-1] or len(lt) < 2 or not lt[0] <= t <= lt[-1]:
             continue
-        hud_alt.append(max(0.0, abs(m.alt - float(np.interp(t, gt, ga))) - 0.25 * abs(m.climb)))
+        k = int(np.searchsorted(gt, t, side="right"))
+        if k == len(gt):
+            continue   # after the last stamp: its instant is not bounded
+        span = max(0.25, float(gt[k] - t))
+        hud_alt.append(max(0.0, abs(m.alt - float(np.interp(t, gt, ga))) - span * abs(m.climb)))
         v = (float(np.interp(t, lt, lv[:, 0])), float(np.interp(t, lt, lv[:, 1])))
         hud_gs.append(abs(m.groundspeed - math.hypot(*v)))
     out["vfr_hud_alt"] = _result(hud_alt, 0.05)
