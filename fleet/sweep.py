@@ -82,12 +82,16 @@ class Progress:
         self.stream.flush()
 
 
+#: how long a sweep tries to reach a --scheduler before saying it cannot [s]
+SCHEDULER_CONNECT_TIMEOUT_S = 10.0
+
+
 def _client(workers: int | None, scheduler: str | None):
     from distributed import Client, LocalCluster  # here: only a sweep needs Dask
 
     if scheduler:
         try:
-            return Client(scheduler, timeout=10), None
+            return Client(scheduler, timeout=SCHEDULER_CONNECT_TIMEOUT_S), None
         except (OSError, TimeoutError) as err:
             raise ConfigError(f"--scheduler {scheduler}: cannot reach the Dask scheduler ({err})") from None
     cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1, processes=True,

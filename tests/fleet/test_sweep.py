@@ -99,8 +99,10 @@ def test_a_diverging_point_is_a_result(tmp_path, client):
     assert all(0.0 < r["diverged_at_s"] < 1.5 for r in rows)
 
 
-def test_an_unreachable_scheduler_is_one_line(tmp_path):
+def test_an_unreachable_scheduler_is_one_line(tmp_path, monkeypatch):
+    import fleet.sweep
     from fleet.ports import free_base_port
+    monkeypatch.setattr(fleet.sweep, "SCHEDULER_CONNECT_TIMEOUT_S", 1.0)   # the bound, not its length, is tested
     port = free_base_port(1)
     sweep = load_sweep(_sweep(tmp_path, {"duration_s": 0.1, "axes": {"seed": [1]}}))
     with pytest.raises(ConfigError, match=f"--scheduler tcp://127.0.0.1:{port}: cannot reach"):

@@ -518,14 +518,15 @@ def run_campaign(tmp: Path, seed: int = 1, ground_datagrams: int = 20_000, fligh
 
 
 def test_a_keyed_vehicle_holds_its_state_and_flies_under_fuzz(tmp_path):
-    r = run_campaign(tmp_path)
+    # a short campaign for the suite; bench/fuzz_ground_link.py runs the long one (200,000 datagrams)
+    r = run_campaign(tmp_path, ground_datagrams=12_000, flight_datagrams=9_000)
     summary = {k: r[k] for k in r if k != "phases"}
     assert r["ok"], "\n".join(r["failures"]) + f"\n{summary}\n{r['phases']}\n" + (
         tmp_path / "autopilot.log").read_text(errors="replace")[-3000:]
     ground, flight = r["phases"]
-    assert ground["datagrams"] == 20_000 and flight["datagrams"] == 15_000
+    assert ground["datagrams"] == 12_000 and flight["datagrams"] == 9_000
     assert set(ground["by_kind"]) == set(fd.KINDS), ground["by_kind"]
-    assert r["sig_drop_total"] > 10_000, r["sig_drop_total"]
+    assert r["sig_drop_total"] > 6_000, r["sig_drop_total"]
     assert r["errors_comm_delta"] > 0
     # the flight blast fell (mostly) inside the flight
     assert flight["blast_during_flight_s"] > 0.5 * flight["wall_s"], flight
