@@ -55,8 +55,11 @@ SCENARIO = "flight_full.yaml"
 MISSION = REPO / "missions" / "plans" / "flight_full_mission.yaml"
 PASSPHRASE = "hexafleet fuzz campaign"
 WRONG_KEY = key_from_passphrase("not the vehicle's passphrase")
-#: the longest silence between two vehicle heartbeats tolerated during a blast [s wall]
-MAX_HEARTBEAT_GAP_S = 1.5
+#: the longest silence between two vehicle heartbeats tolerated during a blast [s wall]: one
+#: missed 1 Hz beat, with room for the scheduling delays of a loaded 2-core machine (seen up to
+#: 1.65 s with the whole suite and other jobs running); a ground station declares the link lost
+#: only after several seconds (QGroundControl 3.5 s, PX4's COM_DL_LOSS_T 10 s)
+MAX_HEARTBEAT_GAP_S = 2.0
 EARTH_RADIUS_M = 6378137.0
 
 

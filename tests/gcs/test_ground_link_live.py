@@ -70,7 +70,9 @@ def _of(msgs, kind):
 
 def test_garbage_bad_crc_unknown_ids_and_flood_are_dropped_and_counted(vehicle):
     v, g = vehicle
-    before = _of(g.collect(1.2), "SYS_STATUS")[-1][1].errors_comm
+    seen = []
+    wait_for(lambda: seen.extend(_of(g.collect(0.3), "SYS_STATUS")) or seen, 10, "a SYS_STATUS (1 Hz)")
+    before = seen[-1][1].errors_comm
     good = M.MAVLink_param_request_read_message(1, 1, b"ATT_C1_R", -1).pack(g.tx)
     bad_crc = bytearray(good)
     bad_crc[-1] ^= 0x5A
@@ -89,8 +91,9 @@ def test_garbage_bad_crc_unknown_ids_and_flood_are_dropped_and_counted(vehicle):
     assert after - before > 100, (before, after, sent)   # counted, not parsed
     # and it still answers a well-formed request afterwards
     g.raw(good)
-    vals = _of(g.collect(1.0), "PARAM_VALUE")
-    assert vals and vals[0][1].param_id.rstrip("\x00") == "ATT_C1_R"
+    vals = []
+    wait_for(lambda: vals.extend(_of(g.collect(0.2), "PARAM_VALUE")) or vals, 5, "the PARAM_VALUE answer")
+    assert vals[0][1].param_id.rstrip("\x00") == "ATT_C1_R"
 
 
 def test_link_answers_while_the_simulation_is_paused(vehicle):
