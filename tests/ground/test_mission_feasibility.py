@@ -302,7 +302,7 @@ def test_the_links_fence_answers_the_field_at_fault(link):
     before = download(link.missions, 1)
     step = upload(link.missions, [item(5003, p=(-1.0, 0, 0, 0), mission_type=1)], 1.0, mission_type=1)
     assert ack_of(step).type == M.MAV_MISSION_INVALID_PARAM1
-    assert text_of(step) == "mission item 0: fence item 0: circle radius param1 must be > 0 m, got -1"
+    assert text_of(step) == "mission item 0: circle radius param1 must be > 0 m, got -1"
     step = upload(link.missions, [item(5003, p=(25.0, 0, 0, 0), x=-910_000_000, mission_type=1)], 2.0,
                   mission_type=1)
     assert ack_of(step).type == M.MAV_MISSION_INVALID_PARAM5_X and "latitude -91 deg" in text_of(step)
