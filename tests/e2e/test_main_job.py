@@ -157,7 +157,10 @@ def check_telemetry(f, vehicles) -> None:
         for name, r in tc["rates_hz"].items():
             if name in ("MISSION_CURRENT", "HOME_POSITION", "FENCE_STATUS") or r["default"] > 10.0:
                 continue   # also on change / only with a fence; 20 Hz streams share the link thread
-            assert 0.6 * r["default"] <= r["measured"] <= 1.3 * r["default"], (v["sysid"], name, r)
+            # HEARTBEAT also goes out at once on every arming and mode change (GROUND_LINK.md): a
+            # short flight's handful of changes adds a few tenths of a hertz on top of the 1 Hz stream
+            top = 2.0 if name == "HEARTBEAT" else 1.3
+            assert 0.6 * r["default"] <= r["measured"] <= top * r["default"], (v["sysid"], name, r)
         log = load_vehicle_log(v["file"])
         spawn = scen["vehicles"][v["sysid"] - 1]["position_m"]
         local = log.raw["LOCAL_POSITION_NED"]
