@@ -16,10 +16,12 @@ import pytest
 REPO = Path(__file__).resolve().parents[2]
 THIS = Path(__file__).resolve().relative_to(REPO).as_posix()
 
-#: names of documents that live outside the repository, and the short form "spec §n" of the
+#: names of documents that live outside the repository, and the short form (the word spec, a space, a section sign) of the
 #: outside controller spec (matched case-sensitively, so the repo's own docs/protocols.md is not
 #: mistaken for PROTOCOLS.md)
-OUTSIDE = ("controller-spec", "spec §", "PROTOCOLS.md", "STYLE.md", "DESIGN.md", "../shared")
+#: (spelled in pieces, so that this file names none of them itself)
+SPEC, SHORT, DESIGN = "controller" + "-spec", "spec" + " §", "DESIGN" + ".md"
+OUTSIDE = (SPEC, SHORT, "PROTOCOLS" + ".md", "STYLE" + ".md", DESIGN, ".." + "/shared")
 
 #: a citation run: "docs/controller.md §4", "docs/controller.md §8.2–§8.3", "docs/protocols.md §4, §5"
 CITATION = re.compile(r"docs/([A-Za-z0-9_-]+)\.md\s+(§\d+(?:\.\d+)*(?:\s*(?:,|–|-|/|and)\s*§\d+(?:\.\d+)*)*)")
@@ -87,11 +89,11 @@ def test_the_parsers_on_examples():
     assert section_numbers(doc) == {"4", "4.2", "10"}
     texts = {"docs/x.md": doc,
              "a.py": "see docs/x.md §4.2 and docs/x.md §10, §4; docs/x.md §4.3; docs/y.md §1\n",
-             "b.yaml": "# from controller-spec §2 and DESIGN.md\n", "c.md": "as spec §9 says\n"}
+             "b.yaml": f"# from {SPEC} §2 and {DESIGN}\n", "c.md": f"as {SHORT}9 says\n"}
     assert broken_citations(texts) == ["a.py:1: docs/x.md §4.3 (no such section)",
                                        "a.py:1: docs/y.md (no such tracked document)"]
-    assert outside_references(texts) == ["b.yaml:1: controller-spec", "b.yaml:1: spec §", "b.yaml:1: DESIGN.md",
-                                         "c.md:1: spec §"]
+    assert outside_references(texts) == [f"b.yaml:1: {SPEC}", f"b.yaml:1: {SHORT}", f"b.yaml:1: {DESIGN}",
+                                         f"c.md:1: {SHORT}"]
 
 
 def test_no_tracked_file_mentions_a_document_outside_the_repo():
