@@ -17,7 +17,7 @@ REPO = Path(__file__).resolve().parents[2]
 THIS = Path(__file__).resolve().relative_to(REPO).as_posix()
 
 #: names of documents that live outside the repository, and the short form (the word spec, a space, a section sign) of the
-#: outside controller spec (matched case-sensitively, so the repo's own docs/protocols.md is not
+#: outside equations document (matched case-sensitively, so the repo's own docs/protocols.md is not
 #: mistaken for PROTOCOLS.md)
 #: (spelled in pieces, so that this file names none of them itself)
 SPEC, SHORT, DESIGN = "controller" + "-spec", "spec" + " §", "DESIGN" + ".md"
