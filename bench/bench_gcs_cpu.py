@@ -41,35 +41,13 @@ from pathlib import Path
 
 import yaml
 
+from fleet.ports import free_base_port
+
 REPO = Path(__file__).resolve().parents[1]
 BIN = Path(sys.executable).parent
 TICKS = os.sysconf("SC_CLK_TCK")
 _SIM = re.compile(r"^sim\s+([0-9.]+) s")
 _FAILED = re.compile(r"vehicle (\d+): ")
-
-
-def free_block(n: int, kind: int, taken: set[int]) -> int:
-    """First of n consecutive loopback ports that bind for ``kind`` now (and not handed out here)."""
-    start = 23000 + (os.getpid() * 131) % 30000
-    for base in range(start, start + 20000, n):
-        block = range(base, base + n)
-        if any(p in taken for p in block):
-            continue
-        ok = True
-        for p in block:
-            s = socket.socket(socket.AF_INET, kind)
-            try:
-                s.bind(("127.0.0.1", p))
-            except OSError:
-                ok = False
-            finally:
-                s.close()
-            if not ok:
-                break
-        if ok:
-            taken.update(block)
-            return base
-    raise RuntimeError("no free ports")
 
 
 def cpu_s(pid: int) -> float:
@@ -124,9 +102,9 @@ def one_run(d: Path, scenario: Path, mission: Path, settle_s: float, window_s: f
             gcs_env: dict[str, str]) -> dict:
     n = len(yaml.safe_load(scenario.read_text())["vehicles"])
     taken: set[int] = set()
-    lock = free_block(n + 1, socket.SOCK_STREAM, taken)
-    gcs, api, api_remote = (free_block(n, socket.SOCK_DGRAM, taken) for _ in range(3))
-    listen = free_block(1, socket.SOCK_DGRAM, taken)
+    lock = free_base_port(n + 1, kind=socket.SOCK_STREAM, taken=taken)
+    gcs, api, api_remote = (free_base_port(n, kind=socket.SOCK_DGRAM, taken=taken) for _ in range(3))
+    listen = free_base_port(1, kind=socket.SOCK_DGRAM, taken=taken)
     run_dir = d / "fleet"
     gcs_args = [str(BIN / "hexa-gcs"), "--all", str(n), "--gcs-port-base", str(gcs)]
     log = wait = None

@@ -11,32 +11,16 @@ from pathlib import Path
 
 import yaml
 
+from fleet.ports import free_base_port
+
 REPO = Path(__file__).resolve().parents[2]
 _handed: set[int] = set()
 
 
 def free(n: int, kind: int) -> int:
-    """First of n consecutive ports free for ``kind`` (SOCK_STREAM / SOCK_DGRAM) on loopback."""
-    start = 22000 + (os.getpid() * 97) % 30000
-    for base in range(start, start + 20000, n):
-        block = range(base, base + n)
-        if any(p in _handed for p in block):
-            continue
-        ok = True
-        for p in block:
-            s = socket.socket(socket.AF_INET, kind)
-            try:
-                s.bind(("127.0.0.1", p))
-            except OSError:
-                ok = False
-            finally:
-                s.close()
-            if not ok:
-                break
-        if ok:
-            _handed.update(block)
-            return base
-    raise RuntimeError("no free ports")
+    """First of n consecutive ports free for ``kind`` (SOCK_STREAM / SOCK_DGRAM) on loopback,
+    none handed out before in this process."""
+    return free_base_port(n, kind=kind, taken=_handed)
 
 
 def bin_path(name: str) -> str:

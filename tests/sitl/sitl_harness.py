@@ -8,7 +8,6 @@ from __future__ import annotations
 import math
 import os
 import signal
-import socket
 import subprocess
 import sys
 import time
@@ -18,6 +17,8 @@ from typing import Callable
 
 import yaml
 
+from fleet.ports import free_base_port
+
 REPO = Path(__file__).resolve().parents[2]
 PAPER_SCENARIO = REPO / "missions" / "scenarios" / "paper_scenario.yaml"
 PY = sys.executable
@@ -25,30 +26,10 @@ PY = sys.executable
 _handed_out: set[int] = set()  # ports given to earlier tests of this session (TIME_WAIT, late exits)
 
 
-def _bindable(port: int) -> bool:
-    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
-        try:
-            s.bind(("127.0.0.1", port))
-        except OSError:
-            return False
-    return True
-
-
-def free_port_block(n: int, start: int = 21000, stop: int = 59000) -> int:
+def free_port_block(n: int) -> int:
     """First port of ``n`` consecutive loopback TCP ports that are bindable now and were not
-    handed out before in this session (searched from a pid-dependent offset, so parallel
-    pytest processes of other engineers rarely collide)."""
-    span = stop - start - n
-    offset = (os.getpid() * 131) % span
-    for k in range(0, span, n):
-        base = start + (offset + k) % span
-        block = range(base, base + n)
-        if any(p in _handed_out for p in block):
-            continue
-        if all(_bindable(p) for p in block):
-            _handed_out.update(block)
-            return base
-    raise RuntimeError(f"no {n} consecutive free TCP ports in {start}..{stop}")
+    handed out before in this session (``fleet.ports.free_base_port``)."""
+    return free_base_port(n, start=21000, stop=59000, taken=_handed_out)
 
 
 @dataclass(frozen=True)
