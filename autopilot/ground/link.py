@@ -310,11 +310,7 @@ class GroundLink:
         try:
             return fence_from_items(items, self.origin)
         except GeofenceError as err:
-            reason = str(err)
-            prefix = f"fence item {err.seq}: "
-            if err.seq is not None and reason.startswith(prefix):
-                reason = reason[len(prefix):]   # the refusal names the item itself ("mission item N: ...")
-            raise PlanError(err.result, err.seq, reason) from None
+            raise PlanError(err.result, err.seq, err.reason) from None
 
     def _validate_rally(self, items):
         """The RALLY validator: rally points the vehicle can fly to (W positions)."""

@@ -39,8 +39,9 @@ class GeofenceError(ConfigError):
     MAV_MISSION_RESULT the upload answers (MAV_MISSION_INVALID unless a field is at fault)."""
 
     def __init__(self, seq: int | None, reason: str, result: int = mavlink2.MAV_MISSION_INVALID) -> None:
-        super().__init__(reason)
+        super().__init__(reason if seq is None else f"fence item {seq}: {reason}")
         self.seq = seq
+        self.reason = reason   # without the item: a mission-protocol refusal names the item itself
         self.result = result
 
 
@@ -135,18 +136,18 @@ NO_FENCE = Geofence()
 
 def _xy(item: Any, home: GeoHome) -> XY:
     if item.frame not in GLOBAL_FRAMES:
-        raise GeofenceError(item.seq, f"fence item {item.seq}: frame {item.frame} is not a global frame "
+        raise GeofenceError(item.seq, f"frame {item.frame} is not a global frame "
                                       f"(latitude/longitude)", mavlink2.MAV_MISSION_UNSUPPORTED_FRAME)
     lat, lon = item.x / LATLON_SCALE, item.y / LATLON_SCALE
     if not -90.0 <= lat <= 90.0:
-        raise GeofenceError(item.seq, f"fence item {item.seq}: latitude {lat:g} deg out of -90..90",
+        raise GeofenceError(item.seq, f"latitude {lat:g} deg out of -90..90",
                             mavlink2.MAV_MISSION_INVALID_PARAM5_X)
     if not -180.0 <= lon <= 180.0:
-        raise GeofenceError(item.seq, f"fence item {item.seq}: longitude {lon:g} deg out of -180..180",
+        raise GeofenceError(item.seq, f"longitude {lon:g} deg out of -180..180",
                             mavlink2.MAV_MISSION_INVALID_PARAM6_Y)
     xy = geo_to_w(home, lat, lon)
     if math.hypot(*xy) > MAX_RANGE_M:
-        raise GeofenceError(item.seq, f"fence item {item.seq}: {math.hypot(*xy) / 1000:.1f} km from home "
+        raise GeofenceError(item.seq, f"{math.hypot(*xy) / 1000:.1f} km from home "
                                       f"(more than {MAX_RANGE_M / 1000:g} km: a typo?)")
     return xy
 
@@ -161,12 +162,12 @@ def fence_from_items(items: Sequence[Any], home: GeoHome) -> Geofence:
         if it.command in (CMD_POLY_INCL, CMD_POLY_EXCL):
             n = it.param1
             if not (math.isfinite(n) and n == int(n) and n >= 3):
-                raise GeofenceError(it.seq, f"fence item {it.seq}: a polygon needs param1 = its vertex count "
+                raise GeofenceError(it.seq, f"a polygon needs param1 = its vertex count "
                                             f">= 3, got {n:g}", mavlink2.MAV_MISSION_INVALID_PARAM1)
             n = int(n)
             group = items[k:k + n]
             if len(group) < n or any(g.command != it.command or g.param1 != it.param1 for g in group):
-                raise GeofenceError(it.seq, f"fence item {it.seq}: the polygon announces {n} vertices but the "
+                raise GeofenceError(it.seq, f"the polygon announces {n} vertices but the "
                                             f"next {n} items are not all its vertices")
             zones.append(FencePolygon(tuple(_xy(g, home) for g in group), it.command == CMD_POLY_INCL))
             k += n
@@ -174,13 +175,13 @@ def fence_from_items(items: Sequence[Any], home: GeoHome) -> Geofence:
         if it.command in (CMD_CIRCLE_INCL, CMD_CIRCLE_EXCL):
             r = it.param1
             if not (math.isfinite(r) and r > 0.0):
-                raise GeofenceError(it.seq, f"fence item {it.seq}: circle radius param1 must be > 0 m, got {r:g}",
+                raise GeofenceError(it.seq, f"circle radius param1 must be > 0 m, got {r:g}",
                                     mavlink2.MAV_MISSION_INVALID_PARAM1)
             zones.append(FenceCircle(_xy(it, home), float(r), it.command == CMD_CIRCLE_INCL))
         elif it.command == CMD_RETURN_POINT:
             ret = _xy(it, home)
         else:
-            raise GeofenceError(it.seq, f"fence item {it.seq}: command {it.command} is not a fence item",
+            raise GeofenceError(it.seq, f"command {it.command} is not a fence item",
                                 mavlink2.MAV_MISSION_UNSUPPORTED)
         k += 1
     return Geofence(tuple(zones), ret)
