@@ -22,6 +22,7 @@ sample and (N, 9) for a GPS sample when they are due), so the same seed gives th
 from __future__ import annotations
 
 import collections
+import dataclasses
 import math
 
 import numpy as np
@@ -84,6 +85,7 @@ class SensorSuite:
         mag_period = 1.0 / cfg.mag.rate_hz
         self.mag = _GaussMarkov(cfg.mag.triad, mag_period, turn_on[:, 6:9])
         self.mag_period_us = round(1e6 * mag_period)
+        self._field_w = FLIP @ np.asarray(cfg.mag.field_ned_gauss, float)   # the earth field in W [G]
         self.baro_period_us = round(1e6 / cfg.baro.rate_hz)
         self.gps_period_us = round(1e6 / cfg.gps.rate_hz)
         self.gps_delay_us = round(1e6 * cfg.gps.delay_s)
@@ -116,9 +118,7 @@ class SensorSuite:
         updated = np.full(n, UPDATED_IMU, dtype=np.uint32)
         if t >= self._next_mag_us:
             self._next_mag_us += self.mag_period_us * (1 + (t - self._next_mag_us) // self.mag_period_us)
-            # the NED field in FRD: m_frd = F R_wb^T F m_ned
-            field_w = FLIP @ np.asarray(self.cfg.mag.field_ned_gauss, float)
-            m_flu = np.einsum("nji,j->ni", r_wb, field_w)
+            m_flu = np.einsum("nji,j->ni", r_wb, self._field_w)   # m_frd = F R_wb^T F m_ned
             dm = self._rng.standard_normal((n, 6))
             self._mag_frd = self.mag.measure(m_flu @ FLIP, dm[:, 0:3], dm[:, 3:6])
             updated |= UPDATED_MAG
@@ -137,8 +137,7 @@ class SensorSuite:
                         self._pressure_alt_m.copy(), self._temperature_degc.copy(), updated)
         delivered = []
         while self._pending and self._pending[0].time_us <= t:
-            fix = self._pending.popleft()
-            delivered.append(GpsFix(fix.vehicle, t, *(getattr(fix, k) for k in _FIX_FIELDS)))
+            delivered.append(dataclasses.replace(self._pending.popleft(), time_us=t))   # stamped when delivered
         return imu, delivered
 
     def _measure_gps(self, truth: FleetState) -> None:
@@ -158,6 +157,3 @@ class SensorSuite:
             self._pending.append(GpsFix(i, t + self.gps_delay_us, t, lat, lon, alt, v, eph, epv, fix_type,
                                         g.satellites))
 
-
-_FIX_FIELDS = ("measured_us", "lat_e7", "lon_e7", "alt_mm", "vel_ned_cmps", "eph_cm", "epv_cm", "fix_type",
-               "satellites")
