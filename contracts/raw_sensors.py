@@ -58,3 +58,28 @@ class GpsFix:
     def ground_speed_cmps(self) -> int:
         vn, ve, _ = self.vel_ned_cmps
         return int(round((vn * vn + ve * ve) ** 0.5))
+
+
+@dataclass(frozen=True)
+class VehicleSensors:
+    """One vehicle's raw sensors at one exchange, as its autopilot holds them: the HIL_SENSOR
+    of the exchange's bundle (float32 on the wire, widened exactly) and the HIL_GPS delivered with
+    it, if any. The same values reach the in-process runner's autopilots (contracts/LOCKSTEP.md)."""
+
+    time_us: int
+    accel_frd_mps2: tuple[float, float, float]
+    gyro_frd_rps: tuple[float, float, float]
+    mag_frd_gauss: tuple[float, float, float]
+    abs_pressure_hpa: float
+    pressure_alt_m: float
+    temperature_degc: float
+    fields_updated: int
+    gps: GpsFix | None = None
+
+    @property
+    def mag_updated(self) -> bool:
+        return bool(self.fields_updated & UPDATED_MAG)
+
+    @property
+    def baro_updated(self) -> bool:
+        return bool(self.fields_updated & UPDATED_PRESSURE_ALT)
