@@ -19,10 +19,12 @@ from autopilot.control.mixer import Mixer, build_mixer
 from autopilot.params.vehicle_params import load_params
 from autopilot.control.trigger import STRATEGIES
 from autopilot.control.vehicle_controller import VehicleControllerConfig
+from autopilot.estimation.estimator_params import EstimatorParams
 from contracts.airframe import Airframe, load_airframe
 from contracts.config_error import ConfigError
 from contracts.mission import Mission
 from contracts.scenario import FlightConfig, Scenario
+from contracts.sensor_models import SensorConfig
 
 
 def airframe_mixer(af: Airframe) -> Mixer:
@@ -83,6 +85,23 @@ def build_vehicle(scenario: Scenario, mission: Mission, instance: int, strategy:
                                    dt_s=fleet.dt_s, mixer=mixer, exchange_steps=k)
 
 
+def estimator_params(sensors: SensorConfig, airframe: Airframe) -> EstimatorParams:
+    """The onboard estimator's parameters on the raw feed: its own defaults (the IMU's datasheet
+    noise, PX4's gates and delays; autopilot/estimation/estimator_params.py), gravity from the
+    airframe the autopilot reads, and the earth field at home from the scenario's magnetometer
+    model — what PX4 looks up in its world magnetic model for the vehicle's position — and the
+    GPS noise floors of an RTK receiver (EKF2_GPS_P_NOISE 0.02 m, EKF2_GPS_V_NOISE 0.05 m/s, as
+    PX4's RTK set-up lowers them from 0.5 m and 0.3 m/s: with those floors the filter trusts a
+    2 cm fix like a 50 cm one and its position wanders by decimetres)."""
+    return EstimatorParams(gravity_mps2=airframe.gravity_mps2, earth_field_ned_gauss=sensors.mag.field_ned_gauss,
+                           gps_pos_noise_min_m=RTK_GPS_POS_NOISE_MIN_M, gps_vel_noise_min_mps=RTK_GPS_VEL_NOISE_MIN_MPS)
+
+
+#: EKF2_GPS_P_NOISE, EKF2_GPS_V_NOISE for an RTK receiver (``estimator_params``)
+RTK_GPS_POS_NOISE_MIN_M = 0.02
+RTK_GPS_VEL_NOISE_MIN_MPS = 0.05
+
+
 def talks_on_bus(graph: CommunicationGraph, instance: int) -> bool:
     """The vehicle has a fleet-bus edge (an in- or out-neighbour): only such a vehicle opens a
     bus and publishes its state."""
@@ -103,13 +122,28 @@ class FlightTiming:
     (the first tick) to the helix start — every vehicle that takes off pads its spin-up hold to
     it (``FlightManager.helix_lead_s``), so the fleet enters the helix on one tick; ``begin_s``
     the mission time of the first tick (t = 0 at the helix start); ``span_s`` the longest plan
-    from the first tick [s]. Computed from the scenario's spawn poses, which every autopilot
+    from the first tick [s]; ``start_delay_s`` the sim time from the first tick to the mission
+    start (``estimator_start_delay_s``). Computed from the scenario's spawn poses, which every autopilot
     knows; each vehicle plans from its measured pose, within ``HELIX_LEAD_MARGIN_S``."""
 
     options: PlanOptions
     helix_lead_s: float
     begin_s: float
     span_s: float
+    start_delay_s: float = 0.0
+
+
+def estimator_start_delay_s(scenario: Scenario) -> float:
+    """Sim time from the first tick to an autostarted mission's start [s]: 0 on the state feed;
+    on the raw feed the navigator aligns on the first GPS fix (autopilot/estimation/navigator.py),
+    measured at t = 0 and delivered at the first exchange at or after the receiver's delay
+    (simulator/sensors.py), and the mission starts there."""
+    fleet = scenario.fleet
+    if not fleet.sensors.raw:
+        return 0.0
+    xchg_us = int(round(fleet.exchange_dt_s * 1e6))
+    delay_us = int(round(fleet.sensors.gps.delay_s * 1e6))
+    return -(-delay_us // xchg_us) * xchg_us / 1e6
 
 
 def flight_timing(scenario: Scenario, mission: Mission) -> FlightTiming:
@@ -122,5 +156,6 @@ def flight_timing(scenario: Scenario, mission: Mission) -> FlightTiming:
     plans = {i: build_plan(steps, scenario.fleet.spawns[i].position_m, scenario.fleet.spawns[i].euler_rad[2], base,
                            mission.offset(i)) for i in ground}
     lead = (max(-p.begin_s for p in plans.values()) + HELIX_LEAD_MARGIN_S) if fc.takeoff and plans else 0.0
-    span = max([lead + p.end_s for p in plans.values()] + [mission.helix.duration_s])
-    return FlightTiming(base, lead, -lead, span)
+    delay = estimator_start_delay_s(scenario)
+    span = max([lead + p.end_s for p in plans.values()] + [mission.helix.duration_s]) + delay
+    return FlightTiming(base, lead, -lead - delay, span, delay)

@@ -10,6 +10,11 @@ class, so the three fly the same sequence and agree sample for sample:
       consensus, actuator trigger), envelope violations and actuator events counted, and the
       neighbour broadcast trigger (autopilot/control/broadcast_trigger.py): a ``NeighbourState``
       to publish, or None;
+  ``step_raw(time_us, sensors, neighbours)``
+      the raw feed: the navigator (autopilot/estimation/navigator.py) takes the exchange's raw
+      sensors; until it has aligned the vehicle is idle (the flight manager is not ticked, so
+      an autostart waits for it); then ``step`` on its pose and its land detector's ground
+      contact. ``self.meas`` is the pose of the exchange either way (None before alignment);
   ``after(time_us, pos_w_m, battery_frac)``
       after the answer is on its way: the failsafes (autopilot/mission/failsafe.py) see the pose,
       home, the margins of this exchange and the battery; a mode they ask for is applied to the
@@ -31,6 +36,7 @@ from autopilot.control.vehicle_controller import (IDLE_OUTPUT, Measurement, Neig
 from autopilot.mission.flight_manager import FlightManager, VehiclePose
 from autopilot.ground.command_protocol import ModeRequested
 from contracts.mission import MissionSample
+from contracts.raw_sensors import VehicleSensors
 
 
 class VehicleTick:
@@ -42,8 +48,10 @@ class VehicleTick:
     """
 
     def __init__(self, cfg: VehicleControllerConfig, flight: FlightManager, broadcast: BroadcastTriggerParams,
-                 failsafes: Failsafes | None = None, publishes: bool = True) -> None:
+                 failsafes: Failsafes | None = None, publishes: bool = True, navigator=None) -> None:
         self.controller = CompiledController(cfg)
+        self.navigator = navigator       # autopilot/estimation/navigator.py on the raw feed, else None
+        self.meas: Measurement | None = None   # the pose of the last exchange
         self.flight = flight
         self.broadcast = broadcast
         self.failsafes = failsafes
@@ -70,6 +78,7 @@ class VehicleTick:
              neighbours: Sequence[NeighbourState | None]) -> NeighbourState | None:
         """One exchange (module docstring); returns the neighbour message to publish, or None.
         The controller output is ``self.out``, the reference ``self.ref``."""
+        self.meas = meas
         flight = self.flight
         flight.offset_m = self.controller.cfg.offset_m  # plans are built without the controller's offset
         ref = flight.reference(time_us, VehiclePose(meas.pos_w_m, meas.euler_rad[2], on_ground))
@@ -95,6 +104,19 @@ class VehicleTick:
         self._last_sent = e
         self._since_sent = 0
         return NeighbourState(self.sysid, self.pub_seq, time_us, e, meas.euler_rad)
+
+    def step_raw(self, time_us: int, sensors: VehicleSensors,
+                 neighbours: Sequence[NeighbourState | None]) -> NeighbourState | None:
+        """One exchange on the raw feed (module docstring)."""
+        nav = self.navigator
+        if not nav.update(sensors):
+            self.meas = self.ref = None
+            self.controller.reset()
+            self.out = IDLE_OUTPUT
+            self._since_sent += 1
+            return None
+        meas = nav.pose()
+        return self.step(time_us, meas, nav.on_ground(meas), neighbours)
 
     def after(self, time_us: int, pos_w_m, battery_frac: float | None) -> list[tuple[int, str]]:
         """The failsafes after the exchange (module docstring); their texts (severity, text)."""

@@ -21,6 +21,7 @@ flies ``flight_duration_s`` of sim time, the same as ``hexa-fleet run`` through 
 """
 from __future__ import annotations
 
+import dataclasses
 import gc
 import math
 import time
@@ -30,9 +31,14 @@ import numpy as np
 from autopilot.control.broadcast_trigger import BroadcastTriggerParams
 from autopilot.control.vehicle_controller import Measurement, NeighbourState, VehicleControllerConfig
 from autopilot.mission.flight_manager import FlightManager
-from autopilot.vehicle_setup import broadcast_params, build_vehicle, flight_timing, scenario_graph, talks_on_bus
+from autopilot.estimation.navigator import Navigator
+from autopilot.vehicle_setup import (broadcast_params, build_vehicle, estimator_params, flight_timing, scenario_graph,
+                                     talks_on_bus)
 from autopilot.vehicle_tick import VehicleTick
+from contracts.airframe import load_airframe
+from contracts.geodesy import GeoHome
 from contracts.mission import Mission, mission_time_s
+from contracts.raw_sensors import VehicleSensors
 from contracts.mission_file import load_mission
 from contracts.scenario import Scenario
 from fleet.history import RunHistory
@@ -40,6 +46,7 @@ from fleet.in_process_flight import FleetFailsafeSetup, FleetFlight
 from fleet.report import vehicle_report
 from simulator.battery_status import BatteryStatusFrames
 from simulator.plant_factory import FleetSimulation
+from simulator.sensors import SensorSuite
 
 #: a run is declared diverged when a position error exceeds this [m] or a state is non-finite
 DIVERGENCE_ERROR_M = 5.0
@@ -65,7 +72,11 @@ def run_strategy(scenario: Scenario, mission: Mission, strategy: str, duration_s
     configs = build_vehicles(scenario, mission, strategy, extra_overrides)
     graph = scenario_graph(scenario)
     broadcast = broadcast or broadcast_params(scenario)
-    sim = FleetSimulation(fleet, np.random.default_rng(fleet.seed))
+    rng = np.random.default_rng(fleet.seed)
+    sim = FleetSimulation(fleet, rng)
+    raw = fleet.sensors.raw
+    suite = (SensorSuite(fleet.sensors, n, fleet.exchange_dt_s, load_airframe(fleet.plant.airframe).gravity_mps2,
+                         GeoHome(), rng.spawn(1)[0]) if raw else None)
     dt = fleet.dt_s
     K = fleet.exchange_steps  # physics steps per exchange: the controllers run once per K steps
     n_exchanges = int(round(duration_s / (K * dt)))  # as hexa-sim --duration
@@ -92,7 +103,9 @@ def run_strategy(scenario: Scenario, mission: Mission, strategy: str, duration_s
     else:  # a whole flight (in_process_flight.py): each manager plans from its tick-0 pose
         flight = FleetFlight(flight_timing(scenario, mission), scenario.flight, mission, configs, failsafe)
         managers, failsafes = flight.managers, flight.failsafes
-    vehicles = [VehicleTick(c, managers[i], broadcast, failsafes[i], publishes=talks_on_bus(graph, i))
+    est = estimator_params(fleet.sensors, load_airframe(scenario.controller.airframe)) if raw else None
+    vehicles = [VehicleTick(c, managers[i], broadcast, failsafes[i], publishes=talks_on_bus(graph, i),
+                            navigator=Navigator(est, GeoHome(), fleet.exchange_dt_s) if raw else None)
                 for i, c in enumerate(configs)]   # each vehicle's exchange, as in SITL
     t0 = time.perf_counter()
     # The loop creates no reference cycles (tuples, NamedTuples, arrays: freed by refcount), so
@@ -103,12 +116,15 @@ def run_strategy(scenario: Scenario, mission: Mission, strategy: str, duration_s
         for x in range(n_exchanges):
             true = sim.true_state()
             time_us = true.time_us
-            # the wire's state: noisy (noise model, one draw per exchange), rounded to float32 =
-            # quantise_state, as rows of 12 Python floats (pos, vel, euler, omega) per vehicle
-            noisy = noise.apply(true)
-            rows = concatenate([noisy.pos_w_m, noisy.vel_w_mps, noisy.euler_rad, noisy.omega_b_rps],
-                               axis=1).astype(f32).tolist()
-            on_ground = true.on_ground.tolist()
+            if raw:   # the raw feed: each vehicle's sensors as its autopilot decodes them
+                sensors = _vehicle_sensors(*suite.sample(true), n)
+            else:
+                # the wire's state: noisy (noise model, one draw per exchange), rounded to float32 =
+                # quantise_state, as rows of 12 Python floats (pos, vel, euler, omega) per vehicle
+                noisy = noise.apply(true)
+                rows = concatenate([noisy.pos_w_m, noisy.vel_w_mps, noisy.euler_rad, noisy.omega_b_rps],
+                                   axis=1).astype(f32).tolist()
+                on_ground = true.on_ground.tolist()
             if flight is not None and flight.finished:  # the exchange after the last disarm is not flown
                 break                                   # (hexa-sim --until-landed)
             # what each autopilot holds of its pack at this exchange (BATTERY_STATUS, every 100 ms)
@@ -122,10 +138,14 @@ def run_strategy(scenario: Scenario, mission: Mission, strategy: str, duration_s
             prev_inbox = inbox
             acts = []
             for i in range(n):
-                r = rows[i]
-                meas_i = Measurement((r[0], r[1], r[2]), (r[3], r[4], r[5]), (r[6], r[7], r[8]), (r[9], r[10], r[11]))
                 vt = vehicles[i]
-                message = vt.step(time_us, meas_i, on_ground[i], [inbox[m] for m in in_nbrs[i]])
+                if raw:
+                    message = vt.step_raw(time_us, sensors[i], [inbox[m] for m in in_nbrs[i]])
+                else:
+                    r = rows[i]
+                    meas_i = Measurement((r[0], r[1], r[2]), (r[3], r[4], r[5]), (r[6], r[7], r[8]),
+                                         (r[9], r[10], r[11]))
+                    message = vt.step(time_us, meas_i, on_ground[i], [inbox[m] for m in in_nbrs[i]])
                 if message is not None:
                     published[i] = message
                 acts.append(vt.out.actuators)
@@ -133,7 +153,7 @@ def run_strategy(scenario: Scenario, mission: Mission, strategy: str, duration_s
             refs = [vt.ref for vt in vehicles]
             if flight is not None:
                 flight.record_exchange(time_us, refs)
-                flight.after_step(time_us, rows, vehicles, battery_now)
+                flight.after_step(time_us, vehicles, battery_now)
             act = np.array(acts, dtype=f32).astype(f64)  # = quantise_actuators: the plant's float32 view
             # the answers' armed bit, held over the exchange: a flight's idle vehicle is disarmed
             armed = None if flight is None else np.array([r is not None for r in refs], dtype=bool)
@@ -197,6 +217,21 @@ def run_strategy(scenario: Scenario, mission: Mission, strategy: str, duration_s
     for i in range(n):
         assert tuple(report["vehicles"][i]["events"].values()) == vehicles[i].controller.event_counts()
     return report, h
+
+
+def _vehicle_sensors(imu, fixes, n: int) -> list[VehicleSensors]:
+    """Each vehicle's raw sensors as its autopilot decodes them off the wire: float32 fields
+    widened, the GPS fix (delivered at this exchange) with its delivery time as measured time."""
+    f = np.float32
+    acc, gyr, mag = (np.asarray(a, dtype=f).tolist() for a in (imu.accel_frd_mps2, imu.gyro_frd_rps, imu.mag_frd_gauss))
+    p, alt, temp = (np.asarray(a, dtype=f).tolist() for a in (imu.abs_pressure_hpa, imu.pressure_alt_m,
+                                                              imu.temperature_degc))
+    gps = [None] * n
+    for fx in fixes:
+        gps[fx.vehicle] = dataclasses.replace(fx, measured_us=fx.time_us)
+    upd = imu.fields_updated.tolist()
+    return [VehicleSensors(imu.time_us, tuple(acc[i]), tuple(gyr[i]), tuple(mag[i]), p[i], alt[i], temp[i], upd[i],
+                           gps[i]) for i in range(n)]
 
 
 def flight_duration_s(scenario: Scenario, mission: Mission, duration_s: float | None = None) -> float:

@@ -96,9 +96,9 @@ class FleetFlight:
                 self.landed_at[i] = t
         self._record(t, refs)
 
-    def after_step(self, time_us: int, rows: list, vehicles: list, batteries: list | None = None) -> None:
-        """Each vehicle's failsafes after its controller step (``VehicleTick.after``, module rules),
-        an injected link loss first; ``batteries``: each vehicle's latest BatteryState (None: the
+    def after_step(self, time_us: int, vehicles: list, batteries: list | None = None) -> None:
+        """Each vehicle's failsafes after its controller step (``VehicleTick.after``, module rules)
+        on the pose it flew, an injected link loss first; ``batteries``: each vehicle's latest BatteryState (None: the
         plant has none)."""
         t = mission_time_s(time_us, self.start_us) + self.begin_s
         for i, (fs, vt) in enumerate(zip(self.failsafes, vehicles)):
@@ -106,9 +106,9 @@ class FleetFlight:
             if lost_at is not None and t >= lost_at and not fs.link_lost:
                 fs.on_link_lost(0.0)
                 self.failsafe_log[i].append((t, "ground station link lost (injected)"))
-            r = rows[i]
             b = batteries[i] if batteries is not None else None
-            texts = vt.after(time_us, (r[0], r[1], r[2]), b.remaining_frac if b is not None else None)
+            pos = vt.meas.pos_w_m if vt.meas is not None else (0.0, 0.0, 0.0)   # only read while flying
+            texts = vt.after(time_us, pos, b.remaining_frac if b is not None else None)
             self.failsafe_log[i].extend((t, text) for _, text in texts)
 
     def between(self, time_us: int) -> list[MissionSample | None]:

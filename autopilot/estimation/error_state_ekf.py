@@ -35,9 +35,8 @@ def warm() -> None:
     K.ekf_step.compile(SIGNATURE)
 
 
-# No ``warm_up`` alias yet: autopilot/fork_server.py calls ``warm_up`` of every autopilot module
-# that defines one, and the estimator is not flown yet; the wiring into the vehicle tick adds
-# ``warm_up = warm`` here, so that the fork server compiles (or loads) it once for all vehicles.
+#: autopilot/fork_server.py compiles (or loads) the kernel once for every vehicle it forks
+warm_up = warm
 
 
 @dataclass(frozen=True)
@@ -174,6 +173,11 @@ class ErrorStateEkf:
     @property
     def horizon_time_s(self) -> float:
         return float(self._sf[K.S_T_HORIZON])
+
+    def output_state(self) -> list[float]:
+        """The output predictor's nominal state as Python floats: p NED (3), v NED (3), q (4),
+        gyro bias (3), accel bias (3) — one call for the per-exchange readers."""
+        return self._sf[K.S_O:K.S_O + K.X_SIZE].tolist()
 
     @property
     def position_ned_m(self) -> np.ndarray:
