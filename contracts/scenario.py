@@ -23,6 +23,9 @@ Schema (units in the key names; frames: world z up, docs/controller.md §1.1)::
       z_disturbance_scale: 0.1      # docs/controller.md §15 item 9: scale of g_32
     wind: {mean_w_mps: [0, 0, 0], gust_std_mps: 0.0, gust_time_constant_s: 2.0}
     noise: {position_std_m: 0.0, velocity_std_mps: 0.0, angle_std_rad: 0.0, rate_std_rps: 0.0}
+                                    # (the state feed's noise; the raw feed's are the sensor models)
+    sensors: {feed: state}          # state | raw (HIL_SENSOR / HIL_GPS; rigid plant only) and the
+                                    # sensor models (contracts/sensor_models.py, contracts/LOCKSTEP.md)
     graph:
       leader_gains: [1, 0, 0, 0]
       adjacency: [[0,0,0,0], [1,0,0,0], [0,1,0,0], [1,0,1,0]]   # row i: from whom i receives
@@ -73,6 +76,7 @@ from contracts.suggest import did_you_mean
 from contracts.config_values import load_yaml_mapping
 from contracts.config_values import number as _num
 from contracts.config_values import vec3 as _vec3
+from contracts.sensor_models import SensorConfig, parse_sensors
 
 
 @dataclass(frozen=True)
@@ -132,6 +136,9 @@ class FleetConfig:
     #: the scenario's ``vehicles[i].battery``, one per spawn; empty (e.g. hexa-sim --vehicles): every
     #: vehicle flies the airframe's pack, full
     batteries: tuple[BatteryOverride, ...] = ()
+    #: the scenario's ``sensors:``: which feed the autopilots fly on (state or raw) and the raw
+    #: feed's sensor models
+    sensors: SensorConfig = field(default_factory=SensorConfig)
 
     @property
     def exchange_dt_s(self) -> float:
@@ -234,7 +241,7 @@ def _flight(f: str, d: Any) -> FlightConfig | None:
 
 
 _TOP_KEYS = {"name", "mission", "mode", "duration_s", "dt_s", "exchange_dt_s", "seed", "plant", "wind", "noise",
-             "flight", "graph", "controller", "vehicles", "broadcast", "sitl"}
+             "flight", "graph", "controller", "vehicles", "broadcast", "sitl", "sensors"}
 
 
 def _airframe(f: str, key: str, value: Any) -> str:
@@ -290,6 +297,13 @@ def parse_scenario(data: dict, path: str = "<scenario>") -> Scenario:
     n = _check_keys(f"{f}: noise", data.get("noise", {}),
                     {"position_std_m", "velocity_std_mps", "angle_std_rad", "rate_std_rps"})
     noise = NoiseConfig(**{k: _num(f"{f}: noise.{k}", v, nonneg=True) for k, v in n.items()})
+    sensors = parse_sensors(f"{f}: sensors", data.get("sensors"))
+    if sensors.raw and kind != "rigid":
+        raise ConfigError(f"{f}: sensors.feed: the raw feed needs plant.kind 'rigid' (the {kind} plant has no "
+                          "rigid-body physics for an IMU to measure)")
+    if sensors.raw and noise.enabled:
+        raise ConfigError(f"{f}: noise: applies to the state feed only; the raw feed's noise is the sensor "
+                          "models' (sensors.gyro, .accel, .mag, .baro, .gps)")
 
     vehicles = data["vehicles"]
     if not isinstance(vehicles, list) or not vehicles:
@@ -381,7 +395,7 @@ def parse_scenario(data: dict, path: str = "<scenario>") -> Scenario:
     if exchange > 0.1:
         raise ConfigError(f"{f}: exchange_dt_s: {exchange} s is slower than any loop of the controller (max 0.1 s)")
     fleet = FleetConfig(plant=plant, spawns=tuple(spawns), dt_s=dt_s, seed=seed, wind=wind, noise=noise,
-                        exchange_steps=steps, batteries=tuple(batteries))
+                        exchange_steps=steps, batteries=tuple(batteries), sensors=sensors)
     if data.get("flight") is not None and kind != "rigid":
         raise ConfigError(f"{f}: flight: take-off and landing need plant.kind 'rigid' (the paper plant has no ground)")
     return Scenario(path=path, name=str(data.get("name", Path(path).stem)), mode=mode,

@@ -2,9 +2,11 @@
 from pathlib import Path
 
 import pytest
+import yaml
 
 from contracts.config_error import ConfigError
-from contracts.scenario import load_scenario
+from contracts.scenario import load_scenario, parse_scenario
+from contracts.sensor_models import SensorConfig
 
 MISSIONS = Path(__file__).resolve().parents[2] / "missions"
 GOOD = (MISSIONS / "scenarios" / "paper_scenario.yaml").read_text()
@@ -38,3 +40,33 @@ def test_bad_values_are_named(tmp_path, old, new, msg):
 def test_missing_file_is_one_line(tmp_path):
     with pytest.raises(ConfigError, match="cannot read"):
         load_scenario(tmp_path / "nope.yaml")
+
+
+def _flight_helix_without_noise() -> dict:
+    d = yaml.safe_load((MISSIONS / "scenarios" / "flight_helix.yaml").read_text())
+    d["mission"] = str(MISSIONS / "plans" / "flight_helix_mission.yaml")
+    del d["noise"]
+    return d
+
+
+def test_the_sensor_feed_lands_on_the_fleet_and_defaults_to_state():
+    assert load_scenario(MISSIONS / "scenarios" / "paper_scenario.yaml").fleet.sensors == SensorConfig()
+    d = _flight_helix_without_noise()
+    d["sensors"] = {"feed": "raw", "gps": {"delay_s": 0.1}}
+    fleet = parse_scenario(d, "f.yaml").fleet
+    assert fleet.sensors.raw and fleet.sensors.gps.delay_s == 0.1 and fleet.sensors.baro.rate_hz == 50.0
+
+
+def test_the_raw_feed_needs_the_rigid_plant_and_takes_no_state_noise():
+    d = yaml.safe_load(GOOD)
+    d["sensors"] = {"feed": "raw"}
+    with pytest.raises(ConfigError, match="^p.yaml: sensors.feed: the raw feed needs plant.kind 'rigid'"):
+        parse_scenario(d, "p.yaml")
+    d = yaml.safe_load((MISSIONS / "scenarios" / "flight_helix.yaml").read_text())
+    d["sensors"] = {"feed": "raw"}
+    with pytest.raises(ConfigError, match="^f.yaml: noise: applies to the state feed only"):
+        parse_scenario(d, "f.yaml")
+    d = _flight_helix_without_noise()
+    d["sensors"] = {"feed": "sideways"}
+    with pytest.raises(ConfigError, match="^f.yaml: sensors.feed: expected 'state' or 'raw'"):
+        parse_scenario(d, "f.yaml")
