@@ -263,6 +263,9 @@ def run(argv: list[str] | None) -> int:
                               f"{cfg.exchange_steps * dt_us} us: refusing to fly")
         if ann.n_vehicles != scenario.fleet.n_vehicles:
             raise ConfigError(f"the simulator runs {ann.n_vehicles} vehicles, the scenario {scenario.fleet.n_vehicles}")
+        if ann.sensor_feed != scenario.fleet.sensors.feed:
+            raise ConfigError(f"the simulator sends the {ann.sensor_feed} sensor feed, the scenario's sensors.feed is "
+                              f"{scenario.fleet.sensors.feed}: refusing to fly")
         # tick 0 comes once the whole fleet is connected (and the simulator has compiled its
         # kernels): a slow start is waited for as long as connecting, not one receive's bound
         if not client.wait_readable(a.connect_timeout):

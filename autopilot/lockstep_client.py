@@ -32,13 +32,14 @@ from contracts.lockstep_codec import (ACT_MODE_CODE, AUTOPILOT_COMPID, BATTERY_P
                                       LOCKSTEP_PROTOCOL_VERSION, MAV_AUTOPILOT_GENERIC,
                                       MAV_MODE_FLAG_SAFETY_ARMED, MAV_TYPE_HEXAROTOR, MSG_ATTITUDE,
                                       MSG_DEBUG_VECT, MSG_EXTENDED_SYS_STATE, MSG_HEARTBEAT, MSG_NAMED_VALUE_INT,
-                                      MSG_ODOMETRY, actuator_frame, decode_attitude, decode_debug_vect,
-                                      decode_landed, decode_named_value_int, decode_odometry,
+                                      MSG_ODOMETRY, SENSOR_FEED_CODE, actuator_frame, decode_attitude,
+                                      decode_debug_vect, decode_landed, decode_named_value_int, decode_odometry,
                                       decode_vehicle_bundle, heartbeat_frame, vehicle_state_from_wire)
 from contracts.mavlink_frame import Frame, FrameError, FrameParser
 
 _MODE_BY_CODE = {v: k for k, v in ACT_MODE_CODE.items()}
-_REQUIRED = ("LS_VER", "ACT_MODE", "PHYS_DT_US", "XCHG_DT_US", "N_VEH", "BAT_PER_US")
+_FEED_BY_CODE = {v: k for k, v in SENSOR_FEED_CODE.items()}
+_REQUIRED = ("LS_VER", "ACT_MODE", "PHYS_DT_US", "XCHG_DT_US", "N_VEH", "BAT_PER_US", "SENS_FEED")
 
 
 class LockstepClientError(RuntimeError):
@@ -59,6 +60,7 @@ class Announcement:
     exchange_us: int     # the lockstep exchange period [us], a whole multiple of dt_us
     n_vehicles: int
     battery_period_us: int = 0  # BATTERY_STATUS period in sim time [us]; 0: the plant has no battery
+    sensor_feed: str = "state"  # "state" (ODOMETRY bundles, recv_vehicle) | "raw" (HIL_SENSOR bundles, recv_raw)
 
     @property
     def exchange_steps(self) -> int:
@@ -158,9 +160,11 @@ class LockstepClient:
         if values["BAT_PER_US"] not in BATTERY_PERIODS_US:
             raise LockstepClientError(f"announced BAT_PER_US {values['BAT_PER_US']} is neither 0 (no battery) nor "
                                       f"{BATTERY_PERIODS_US[1]} (BATTERY_STATUS every 100 ms)")
+        if values["SENS_FEED"] not in _FEED_BY_CODE:
+            raise LockstepClientError(f"announced SENS_FEED {values['SENS_FEED']} is neither 0 (state) nor 1 (raw)")
         self.announcement = Announcement(values["LS_VER"], _MODE_BY_CODE[values["ACT_MODE"]],
                                          values["PHYS_DT_US"], values["XCHG_DT_US"], values["N_VEH"],
-                                         values["BAT_PER_US"])
+                                         values["BAT_PER_US"], _FEED_BY_CODE[values["SENS_FEED"]])
         return self.announcement
 
     def wait_readable(self, timeout_s: float) -> bool:

@@ -59,8 +59,10 @@ AUTOPILOT_COMPID = 1
 
 ACT_MODE_CODE: dict[str, int] = {"rotor": 0, "channel": 1}
 # 2: the physics step and the exchange period announced apart; 3: BATTERY_STATUS in the bundle
-# and BAT_PER_US in the announcement
-LOCKSTEP_PROTOCOL_VERSION = 3
+# and BAT_PER_US in the announcement; 4: SENS_FEED in the announcement and the raw feed's bundle
+LOCKSTEP_PROTOCOL_VERSION = 4
+#: SENS_FEED codes of the announcement: the feed the simulator sends (contracts/LOCKSTEP.md)
+SENSOR_FEED_CODE: dict[str, int] = {"state": 0, "raw": 1}
 N_ACTUATORS = 6
 
 # Payload layouts in MAVLink 2 wire order (fields sorted by type size).
@@ -160,17 +162,18 @@ def named_value_int_frame(seq: int, sysid: int, compid: int, name: str, value: i
 
 
 #: frames of the connect-time announcement (seq 0 .. ANNOUNCEMENT_FRAMES - 1)
-ANNOUNCEMENT_FRAMES = 7
+ANNOUNCEMENT_FRAMES = 8
 #: the values BAT_PER_US may announce: no battery, or BATTERY_STATUS every 100 ms of sim time
 BATTERY_PERIODS_US = (0, BATTERY_STATUS_PERIOD_US)
 
 
 def announcement_frames(sysid: int, actuator_mode: ActuatorMode, physics_dt_us: int, exchange_dt_us: int,
-                        n_vehicles: int, battery: bool = False) -> bytes:
+                        n_vehicles: int, battery: bool = False, sensor_feed: str = "state") -> bytes:
     """Connect-time announcement (simulator -> autopilot), in this order: HEARTBEAT, then
     NAMED_VALUE_INT LS_VER, ACT_MODE (0 rotor / 1 channel), PHYS_DT_US (the physics step),
     XCHG_DT_US (the lockstep exchange period, a whole multiple of the step), N_VEH, BAT_PER_US
-    (the BATTERY_STATUS period in sim time, 0 = the plant has no battery). Seq 0..6."""
+    (the BATTERY_STATUS period in sim time, 0 = the plant has no battery), SENS_FEED (0 state,
+    1 raw). Seq 0..7."""
     if physics_dt_us <= 0 or exchange_dt_us <= 0 or exchange_dt_us % physics_dt_us:
         raise ValueError(f"exchange period {exchange_dt_us} us is not a whole multiple of the physics step "
                          f"{physics_dt_us} us")
@@ -179,7 +182,8 @@ def announcement_frames(sysid: int, actuator_mode: ActuatorMode, physics_dt_us: 
                                        ("ACT_MODE", ACT_MODE_CODE[actuator_mode]),
                                        ("PHYS_DT_US", physics_dt_us), ("XCHG_DT_US", exchange_dt_us),
                                        ("N_VEH", n_vehicles),
-                                       ("BAT_PER_US", BATTERY_STATUS_PERIOD_US if battery else 0))):
+                                       ("BAT_PER_US", BATTERY_STATUS_PERIOD_US if battery else 0),
+                                       ("SENS_FEED", SENSOR_FEED_CODE[sensor_feed]))):
         frames.append(named_value_int_frame(k + 1, sysid, SIM_COMPID, name, value))
     return b"".join(frames)
 

@@ -72,11 +72,15 @@ def test_announcement_and_actuators_parse_with_pymavlink():
     m = mav.MAVLink(None)
     ann = m.parse_buffer(codec.announcement_frames(4, "channel", 1000, 2000, 6))
     assert ann[0].get_type() == "HEARTBEAT"
-    assert [(x.name, x.value) for x in ann[1:]] == [("LS_VER", 3), ("ACT_MODE", 1), ("PHYS_DT_US", 1000),
-                                                     ("XCHG_DT_US", 2000), ("N_VEH", 6), ("BAT_PER_US", 0)]
+    assert [(x.name, x.value) for x in ann[1:]] == [("LS_VER", 4), ("ACT_MODE", 1), ("PHYS_DT_US", 1000),
+                                                     ("XCHG_DT_US", 2000), ("N_VEH", 6), ("BAT_PER_US", 0),
+                                                     ("SENS_FEED", 0)]
     assert [x.get_seq() for x in ann] == list(range(codec.ANNOUNCEMENT_FRAMES))
     with_battery = m.parse_buffer(codec.announcement_frames(4, "rotor", 1000, 2000, 6, battery=True))
-    assert (with_battery[-1].name, with_battery[-1].value) == ("BAT_PER_US", 100_000)
+    assert (with_battery[-2].name, with_battery[-2].value) == ("BAT_PER_US", 100_000)
+    raw = m.parse_buffer(codec.announcement_frames(4, "rotor", 1000, 2000, 6, sensor_feed="raw"))
+    assert [x.get_seq() for x in raw] == list(range(codec.ANNOUNCEMENT_FRAMES))
+    assert (raw[-1].name, raw[-1].value) == ("SENS_FEED", 1)
     with pytest.raises(ValueError, match="whole multiple"):
         codec.announcement_frames(4, "channel", 1000, 1500, 6)
     ctl = (0.1, 0.25, -3.5, 1e-9, 0.0, 7.0)

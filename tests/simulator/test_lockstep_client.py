@@ -47,8 +47,8 @@ def test_silent_simulator_ends_recv_after_the_bound(bound_s):
     client = LockstepClient(0, base_port=lis.getsockname()[1], connect_timeout_s=5.0, recv_timeout_s=bound_s)
     try:
         ann = client.connect()
-        assert (ann.actuator_mode, ann.dt_us, ann.exchange_us, ann.exchange_steps, ann.n_vehicles) == \
-            ("channel", 1000, 3000, 3, 1)
+        assert (ann.actuator_mode, ann.dt_us, ann.exchange_us, ann.exchange_steps, ann.n_vehicles, ann.sensor_feed) == \
+            ("channel", 1000, 3000, 3, 1, "state")
         t0 = time.monotonic()
         with pytest.raises(LockstepClientError, match=f"no data from the simulator for {bound_s} s"):
             client.recv_vehicle()
@@ -77,12 +77,17 @@ def _named(seq: int, name: str, value: int) -> bytes:
 
 
 @pytest.mark.parametrize("values, message", [
-    ((("LS_VER", 1),), "lockstep protocol 1, this autopilot 3"),
-    ((("LS_VER", 2),), "lockstep protocol 2, this autopilot 3: run matching versions"),
-    ((("LS_VER", 3), ("ACT_MODE", 1), ("PHYS_DT_US", 1000), ("XCHG_DT_US", 2500), ("N_VEH", 1), ("BAT_PER_US", 0)),
+    ((("LS_VER", 1),), "lockstep protocol 1, this autopilot 4"),
+    ((("LS_VER", 3),), "lockstep protocol 3, this autopilot 4: run matching versions"),
+    ((("LS_VER", 4), ("ACT_MODE", 1), ("PHYS_DT_US", 1000), ("XCHG_DT_US", 2500), ("N_VEH", 1), ("BAT_PER_US", 0),
+      ("SENS_FEED", 0)),
      "2500 us is not a whole multiple of the physics step 1000 us"),
-    ((("LS_VER", 3), ("ACT_MODE", 0), ("PHYS_DT_US", 1000), ("XCHG_DT_US", 1000), ("N_VEH", 1), ("BAT_PER_US", 50_000)),
+    ((("LS_VER", 4), ("ACT_MODE", 0), ("PHYS_DT_US", 1000), ("XCHG_DT_US", 1000), ("N_VEH", 1), ("BAT_PER_US", 50_000),
+      ("SENS_FEED", 0)),
      "announced BAT_PER_US 50000 is neither 0 \\(no battery\\) nor 100000"),
+    ((("LS_VER", 4), ("ACT_MODE", 0), ("PHYS_DT_US", 1000), ("XCHG_DT_US", 1000), ("N_VEH", 1), ("BAT_PER_US", 0),
+      ("SENS_FEED", 2)),
+     "announced SENS_FEED 2 is neither 0 \\(state\\) nor 1 \\(raw\\)"),
 ])
 def test_a_bad_announcement_is_refused_in_one_line(values, message):
     data = b"".join(_named(k + 1, n, v) for k, (n, v) in enumerate(values))
