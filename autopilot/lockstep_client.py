@@ -8,6 +8,12 @@ Usage (one vehicle, instance i, MAVLink system id i + 1)::
         tick = client.recv_state()          # TickState(time_us, FleetState with one row, extras, battery)
         client.send_actuators(tick.time_us, controls)   # answers exactly this tick
 
+Raw feed (announcement SENS_FEED 1, ``announcement.sensor_feed == "raw"``): ``recv_raw()``
+instead of ``recv_vehicle()``; its ``RawVehicleTick`` carries the vehicle's raw sensors
+(``VehicleSensors``: HIL_SENSOR and the HIL_GPS delivered with it) and the truth of
+HIL_STATE_QUATERNION for the record, and no state: reading a pose off it is an AttributeError.
+Each receive path refuses the other feed's bundle with one line.
+
 Battery: ``tick.battery`` is the latest ``BatteryState`` the simulator sent (BATTERY_STATUS on
 tick 0 and every 100 ms of sim time; its ``time_us`` says which tick carried it), None when the
 plant has no battery (``announcement.has_battery``; the frame is also kept in ``extras``).
@@ -28,6 +34,7 @@ import numpy as np
 
 from contracts.battery_state import MSG_BATTERY_STATUS, BatteryState, decode_battery_status
 from contracts.fleet_state import FleetState
+from contracts.hil_state import HilStateTruth
 from contracts.lockstep_codec import (ACT_MODE_CODE, AUTOPILOT_COMPID, BATTERY_PERIODS_US, EULER_RATE_NAME,
                                       LOCKSTEP_PROTOCOL_VERSION, MAV_AUTOPILOT_GENERIC,
                                       MAV_MODE_FLAG_SAFETY_ARMED, MAV_TYPE_HEXAROTOR, MSG_ATTITUDE,
@@ -36,6 +43,9 @@ from contracts.lockstep_codec import (ACT_MODE_CODE, AUTOPILOT_COMPID, BATTERY_P
                                       decode_debug_vect, decode_landed, decode_named_value_int, decode_odometry,
                                       decode_vehicle_bundle, heartbeat_frame, vehicle_state_from_wire)
 from contracts.mavlink_frame import Frame, FrameError, FrameParser
+from contracts.raw_bundle import assemble_raw_bundle, decode_raw_bundle
+from contracts.raw_sensors import VehicleSensors
+from contracts.sensor_codec import MSG_HIL_SENSOR
 
 _MODE_BY_CODE = {v: k for k, v in ACT_MODE_CODE.items()}
 _FEED_BY_CODE = {v: k for k, v in SENSOR_FEED_CODE.items()}
@@ -85,6 +95,19 @@ class VehicleTick(NamedTuple):
     on_ground: bool
     extras: tuple[Frame, ...]
     battery: BatteryState | None = None  # the latest BATTERY_STATUS received (module docstring)
+
+
+class RawVehicleTick(NamedTuple):
+    """One raw-feed tick bundle (module docstring): the sensors as the autopilot holds them
+    (``sensors.time_us`` = ``time_us``, the tick stamp), the truth for the record only, the
+    DEBUG_FLOAT_ARRAY and BATTERY_STATUS frames as extras and the latest battery state. It has no
+    state fields: the pose is the estimator's."""
+
+    time_us: int
+    sensors: VehicleSensors
+    truth: HilStateTruth
+    extras: tuple[Frame, ...]
+    battery: BatteryState | None = None
 
 
 @dataclass(frozen=True)
@@ -219,6 +242,9 @@ class LockstepClient:
             f = self._next_frame()
             if f.msg_id == MSG_ODOMETRY:
                 return f, parts, extras
+            if f.msg_id == MSG_HIL_SENSOR:
+                raise LockstepClientError("the simulator sends the raw sensor feed (HIL_SENSOR bundles): "
+                                          "receive them with recv_raw")
             if f.msg_id in (MSG_EXTENDED_SYS_STATE, MSG_ATTITUDE, MSG_DEBUG_VECT):
                 if f.msg_id in parts:
                     raise LockstepClientError(f"tick bundle holds message id {f.msg_id} twice")
@@ -274,6 +300,35 @@ class LockstepClient:
         # NED/FRD -> W/FLU: F = diag(1, -1, -1) on vectors; roll kept, pitch and yaw negated
         return VehicleTick(t, (o[0], -o[1], -o[2]), (o[7], -o[8], -o[9]), (r, -p, -y), (o[10], -o[11], -o[12]),
                            decode_landed(parts[MSG_EXTENDED_SYS_STATE]), tuple(extras), self._take_battery(t, extras))
+
+    def recv_raw(self) -> RawVehicleTick:
+        """Next raw-feed tick bundle (module docstring). Fast path: one recv that is exactly one
+        well-formed raw bundle; anything else goes through the generic parser, which reports
+        what is wrong."""
+        if not self._frames and not self._parser.buffered:
+            data = self._recv()
+            fast = decode_raw_bundle(data, self.instance)
+            if fast is not None:
+                sensors, truth, extras = fast
+                t = sensors.time_us
+                return RawVehicleTick(t, sensors, truth, extras,
+                                      self._take_battery(t, extras) if extras else self.battery)
+            self._feed(data)
+        frames = []
+        while True:
+            f = self._next_frame()
+            if f.msg_id == MSG_ODOMETRY:
+                raise LockstepClientError("the simulator sends the state feed (ODOMETRY bundles): receive them "
+                                          "with recv_vehicle")
+            if f.msg_id != MSG_HEARTBEAT:
+                frames.append(f)
+            if f.msg_id == MSG_HIL_SENSOR:
+                break
+        try:
+            sensors, truth, extras = assemble_raw_bundle(frames, self.instance)
+        except ValueError as err:
+            raise LockstepClientError(str(err)) from None
+        return RawVehicleTick(sensors.time_us, sensors, truth, extras, self._take_battery(sensors.time_us, extras))
 
     # ------------------------------------------------------------------ send
 

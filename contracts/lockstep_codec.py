@@ -141,6 +141,14 @@ def decode_bus_seqs(frame: Frame, n_vehicles: int) -> tuple[int, tuple[int, ...]
     return t, tuple(map(int, _floats(n).unpack_from(p, _DFA_HEAD.size)))
 
 
+def bus_relay_payload(time_us: int, bus_seqs: list[int]) -> bytes:
+    """DEBUG_FLOAT_ARRAY "BUS_SEQ" payload (full length) of tick ``time_us``: data[m] is vehicle
+    m's last published bus sequence number (the layout ``simulator/bundle_kernel.py`` writes)."""
+    if len(bus_seqs) > BUS_RELAY_MAX_VEHICLES:
+        raise ValueError(f"the bus relay carries at most {BUS_RELAY_MAX_VEHICLES} vehicles")
+    return _DFA.pack(time_us, 0, _BUS_SEQ_RAW, *bus_seqs, *([0.0] * (BUS_RELAY_MAX_VEHICLES - len(bus_seqs))))
+
+
 def bus_seq_frame(published_seq: int, seq: int, sysid: int) -> bytes:
     """NAMED_VALUE_INT "BUS_SEQ" (autopilot -> simulator), sent right before the answer."""
     if not 0 <= published_seq < BUS_SEQ_MAX:

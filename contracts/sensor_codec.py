@@ -29,15 +29,23 @@ _HIL_GPS = struct.Struct("<QiiiHHHhhhHBBBH")
 HIL_SENSOR_LEN = _HIL_SENSOR.size    # 65
 HIL_GPS_LEN = _HIL_GPS.size          # 39
 _UINT16_MAX = 65535
+#: HIL_SENSOR's payload layout (for decoders reading it at known offsets)
+HIL_SENSOR_LAYOUT = _HIL_SENSOR
+#: the largest eph / epv HIL_GPS carries (65535 means unknown): larger values are clipped to it
+GPS_EPH_MAX_CM = _UINT16_MAX - 1
+
+
+def hil_sensor_payload(imu: ImuSample, vehicle: int) -> bytes:
+    """Vehicle ``vehicle``'s row of ``imu`` as one HIL_SENSOR payload (full length)."""
+    a, g, m = imu.accel_frd_mps2[vehicle], imu.gyro_frd_rps[vehicle], imu.mag_frd_gauss[vehicle]
+    return _HIL_SENSOR.pack(imu.time_us, a[0], a[1], a[2], g[0], g[1], g[2], m[0], m[1], m[2],
+                            imu.abs_pressure_hpa[vehicle], 0.0, imu.pressure_alt_m[vehicle],
+                            imu.temperature_degc[vehicle], int(imu.fields_updated[vehicle]), 0)
 
 
 def hil_sensor_frame(imu: ImuSample, vehicle: int, seq: int, sysid: int, compid: int) -> bytes:
     """Vehicle ``vehicle``'s row of ``imu`` as one HIL_SENSOR frame."""
-    a, g, m = imu.accel_frd_mps2[vehicle], imu.gyro_frd_rps[vehicle], imu.mag_frd_gauss[vehicle]
-    payload = _HIL_SENSOR.pack(imu.time_us, a[0], a[1], a[2], g[0], g[1], g[2], m[0], m[1], m[2],
-                               imu.abs_pressure_hpa[vehicle], 0.0, imu.pressure_alt_m[vehicle],
-                               imu.temperature_degc[vehicle], int(imu.fields_updated[vehicle]), 0)
-    return encode_frame(MSG_HIL_SENSOR, payload, seq, sysid, compid)
+    return encode_frame(MSG_HIL_SENSOR, hil_sensor_payload(imu, vehicle), seq, sysid, compid)
 
 
 def _cog_cdeg(vn: int, ve: int) -> int:
@@ -46,12 +54,16 @@ def _cog_cdeg(vn: int, ve: int) -> int:
     return int(round(math.degrees(math.atan2(ve, vn)) * 100.0)) % 36000
 
 
-def hil_gps_frame(fix: GpsFix, seq: int, sysid: int, compid: int) -> bytes:
+def hil_gps_payload(fix: GpsFix) -> bytes:
+    """One HIL_GPS payload (full length); eph and epv clipped to 65534 (65535: unknown)."""
     vn, ve, vd = fix.vel_ned_cmps
-    payload = _HIL_GPS.pack(fix.time_us, fix.lat_e7, fix.lon_e7, fix.alt_mm, min(fix.eph_cm, _UINT16_MAX - 1),
-                            min(fix.epv_cm, _UINT16_MAX - 1), min(fix.ground_speed_cmps, _UINT16_MAX - 1),
-                            vn, ve, vd, _cog_cdeg(vn, ve), fix.fix_type, fix.satellites, 0, 0)
-    return encode_frame(MSG_HIL_GPS, payload, seq, sysid, compid)
+    return _HIL_GPS.pack(fix.time_us, fix.lat_e7, fix.lon_e7, fix.alt_mm, min(fix.eph_cm, GPS_EPH_MAX_CM),
+                         min(fix.epv_cm, GPS_EPH_MAX_CM), min(fix.ground_speed_cmps, _UINT16_MAX - 1),
+                         vn, ve, vd, _cog_cdeg(vn, ve), fix.fix_type, fix.satellites, 0, 0)
+
+
+def hil_gps_frame(fix: GpsFix, seq: int, sysid: int, compid: int) -> bytes:
+    return encode_frame(MSG_HIL_GPS, hil_gps_payload(fix), seq, sysid, compid)
 
 
 def _full(frame: Frame, size: int) -> bytes:

@@ -173,12 +173,13 @@ def run(argv: list[str] | None = None) -> int:
                        exchange_steps=fleet.exchange_steps, until_landed=a.until_landed)
     recorder = RunRecorder(fleet.exchange_steps) if a.record else None
     server = LockstepServer(sim.plant, cfg, measure=sim.noise.apply if fleet.noise.enabled else None,
-                            advance=sim.step, record=recorder, battery=sim.battery)
+                            advance=sim.step, record=recorder, battery=sim.battery, sensors=sim.sensors)
     server.listen()
     ports = server.ports
     print(f"hexa-sim: ready: {fleet.n_vehicles} vehicles, plant {fleet.plant.kind} ({sim.plant.actuator_mode} "
           f"actuators), dt {round(fleet.dt_s * 1e6)} us, exchange every {fleet.exchange_steps} step(s), "
-          f"listening on {a.host} ports {ports[0]}..{ports[-1]}, {_battery_line(sim)}",
+          f"listening on {a.host} ports {ports[0]}..{ports[-1]}, {_battery_line(sim)}, "
+          f"{fleet.sensors.feed} sensor feed",
           file=sys.stderr, flush=True)
     _warm_up(fleet)   # while the autopilots connect: a cold cache compiles now, not after tick 0
     try:

@@ -4,8 +4,9 @@ Contract: contracts/LOCKSTEP.md. In short, for vehicle i (MAVLink system id i + 
 listens on ``host:base_port + i``; once all N links are connected it runs, per exchange k
 (every ``exchange_steps`` physics steps):
 
-    write   send every active vehicle its tick bundle stamped t_k (state after noise; with a
-            battery, BATTERY_STATUS on tick 0 and every 100 ms of sim time)
+    write   send every active vehicle its tick bundle stamped t_k (state after noise, or with the
+            raw feed the sensors sampled from the true state; with a battery, BATTERY_STATUS on
+            tick 0 and every 100 ms of sim time)
     read    wait until every active vehicle answered HIL_ACTUATOR_CONTROLS(time_usec = t_k)
     compute advance all vehicles through exchange_steps physics steps to t_{k+1} with the (N, 6)
             actuator array held (zero-order hold)
@@ -32,6 +33,7 @@ import numpy as np
 
 from contracts.config_error import ConfigError
 from contracts.fleet_state import FleetState
+from contracts.geodesy import GeoHome
 from contracts.lockstep_codec import (ANNOUNCEMENT_FRAMES, BUS_RELAY_MAX_VEHICLES, BUS_SEQ_NAME, MSG_HEARTBEAT,
                                       MSG_HIL_ACTUATOR_CONTROLS, MSG_NAMED_VALUE_INT, N_ACTUATORS,
                                       ActuatorAnswer, announcement_frames, decode_actuators, decode_answer,
@@ -42,6 +44,8 @@ from simulator.battery_status import BatteryStatusFrames
 from simulator.bundle_encoder import BundleEncoder, tick_bundle
 from simulator.fleet_plant import FleetPlant
 from simulator.lockstep_answers import AnswerTracker, Verdict
+from simulator.raw_bundle_encoder import RawBundleEncoder
+from simulator.sensors import SensorSuite
 
 _RECV_BYTES = 65536
 
@@ -139,6 +143,9 @@ class LockstepServer:
              ``hexa-sim --record``)
     battery: the fleet's packs (drawn by ``advance``), None: the plant has no battery; the
              announcement says which (BAT_PER_US) and the bundles carry BATTERY_STATUS
+    sensors: the raw feed's sensor models (sampled once per exchange from the true state; the
+             bundles are raw bundles, SENS_FEED 1, ``measure`` unused), None: the state feed
+    home:    the W origin on the earth (the raw feed's latitudes and longitudes)
     """
 
     def __init__(self, plant: FleetPlant, config: ServerConfig,
@@ -146,7 +153,8 @@ class LockstepServer:
                  advance: Callable[[np.ndarray], None] | None = None,
                  log: TextIO | None = None,
                  record: Callable[[int, FleetState, np.ndarray], None] | None = None,
-                 battery: FleetBattery | None = None) -> None:
+                 battery: FleetBattery | None = None, sensors: SensorSuite | None = None,
+                 home: GeoHome = GeoHome()) -> None:
         if config.on_fault not in ("exit", "drop"):
             raise ConfigError(f"on_fault: expected 'exit' or 'drop', got {config.on_fault!r}")
         if config.speed is not None and not config.speed > 0.0:
@@ -176,6 +184,10 @@ class LockstepServer:
         self._encoder = BundleEncoder(self.n)  # owns each link's outgoing frame sequence number
         self._battery_frames = BatteryStatusFrames(battery) if battery is not None else None
         self._battery_payloads: np.ndarray | None = None  # this tick's BATTERY_STATUS payloads, if due
+        self._sensors = sensors
+        self._raw_encoder = RawBundleEncoder(self.n, home) if sensors is not None else None
+        # each link's outgoing frame sequence numbers, owned by the feed's encoder
+        self._seqs = self._encoder.seqs if self._raw_encoder is None else self._raw_encoder.seqs
 
     # ------------------------------------------------------------------ setup
 
@@ -288,8 +300,9 @@ class LockstepServer:
         link.connected_at = time.monotonic()
         self._sel.register(conn, selectors.EVENT_READ, ("link", i))
         self._send(link, announcement_frames(link.sysid, self.plant.actuator_mode, self.dt_us, self.exchange_us,
-                                             self.n, battery=self._battery_frames is not None))
-        self._encoder.seqs[i] = ANNOUNCEMENT_FRAMES
+                                             self.n, battery=self._battery_frames is not None,
+                                             sensor_feed="state" if self._sensors is None else "raw"))
+        self._seqs[i] = ANNOUNCEMENT_FRAMES
 
     def _receive(self, link: _Link) -> None:
         try:
@@ -423,8 +436,26 @@ class LockstepServer:
             link.waiting_since = now
             link.last_send = now
 
+    def _send_raw_tick(self, truth: FleetState) -> None:
+        """The raw feed's bundles of the true state ``truth``: the sensors sampled (once per
+        exchange), every bundle encoded, then sent in one burst."""
+        imu, fixes = self._sensors.sample(truth)
+        bundles = self._raw_encoder.encode(truth, imu, fixes, self._sensors.specific_force_frd_mps2,
+                                           self._bus_seqs, self._battery_payloads)
+        now = time.monotonic()
+        for link in self._links:
+            if link.dropped:
+                continue
+            self._send(link, bundles[link.index])
+            link.waiting_since = now
+            link.last_send = now
+
     def _send_tick_to(self, link: _Link, state: FleetState) -> None:
-        """Vehicle ``link``'s bundle of ``state`` again (free-wheel at tick 0: no relay yet)."""
+        """Vehicle ``link``'s bundle of ``state`` again (free-wheel at tick 0: no relay yet; the
+        raw feed resends the payloads of the exchange's one sensor sample)."""
+        if self._raw_encoder is not None:
+            self._send(link, self._raw_encoder.resend(link.index))
+            return
         data, self._encoder.seqs[link.index] = tick_bundle(state, ned_wire_values(state), link.index,
                                                            int(self._encoder.seqs[link.index]),
                                                            battery=self._battery_payloads)
@@ -485,11 +516,15 @@ class LockstepServer:
                 while n_ticks is None or self.tick < n_ticks:
                     # write: the state at t_k (after measurement noise: one draw per exchange)
                     truth = self.plant.true_state()
-                    state = self._measure(truth) if self._measure else truth
+                    raw = self._sensors is not None
+                    state = truth if raw or not self._measure else self._measure(truth)
                     if self._battery_frames is not None:
                         self._battery_payloads = self._battery_frames.at_exchange(self._tick_us)
                     self._answered = [link.dropped for link in self._links]
-                    self._send_tick(state)
+                    if raw:  # the raw feed: the sensors of the true state (contracts/LOCKSTEP.md)
+                        self._send_raw_tick(truth)
+                    else:
+                        self._send_tick(state)
                     for rec in pending:  # the vehicles compute meanwhile
                         self._record(*rec)
                     pending = []

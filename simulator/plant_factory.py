@@ -6,6 +6,10 @@ Random streams: two independent children of the passed generator (``rng.spawn(2)
 first drives the wind, the second the measurement noise. Turning noise on or off therefore
 never changes the wind sequence (and vice versa); the same seed gives the same run.
 
+Raw sensors (``sensors.feed: raw``; simulator/sensors.py): a third child of the generator,
+spawned after those two (so it leaves them unchanged), drives the sensor models; with the state
+feed there is no sensor suite and no third child.
+
 Battery (simulator/battery.py): the rigid plant's vehicles carry the airframe's pack (with the
 scenario's per-vehicle overrides), drawn once per physics step from the rotor speeds at the
 step's start, right before the plant's step; the paper plant, or an airframe without
@@ -19,12 +23,14 @@ from contracts.airframe import load_airframe
 from contracts.battery_pack import BatteryOverride
 from contracts.config_error import ConfigError
 from contracts.fleet_state import FleetState
+from contracts.geodesy import GeoHome
 from contracts.scenario import FleetConfig
 from simulator.battery import FleetBattery
 from simulator.disturbances import MeasurementNoise, WindGust
 from simulator.fleet_plant import FleetPlant
 from simulator.paper_plant import PaperFleetPlant
 from simulator.rigid_plant import RigidFleetPlant
+from simulator.sensors import SensorSuite
 
 
 def make_fleet_plant(fleet: FleetConfig, rng: np.random.Generator
@@ -61,14 +67,26 @@ def make_fleet_battery(fleet: FleetConfig, plant: FleetPlant) -> FleetBattery | 
                         fleet.batteries)
 
 
+def make_sensor_suite(fleet: FleetConfig, plant: FleetPlant, rng: np.random.Generator,
+                      home: GeoHome = GeoHome()) -> SensorSuite | None:
+    """The raw feed's sensors (module docstring), sampled once per exchange; None with the
+    state feed. ``rng``: the generator ``make_fleet_plant`` spawned its two children from."""
+    if not fleet.sensors.raw:
+        return None
+    (sensor_rng,) = rng.spawn(1)
+    return SensorSuite(fleet.sensors, fleet.n_vehicles, fleet.exchange_dt_s, plant.airframe.gravity_mps2, home,
+                       sensor_rng)
+
+
 class FleetSimulation:
-    """Plant + wind + noise + battery, stepped together. One ``step`` per physics step: the
+    """Plant + wind + noise + battery (+ the raw feed's sensors), stepped together. One ``step`` per physics step: the
     battery draws the step (rotor speeds at its start), the wind is sampled (advancing its gust
     state) and held over the plant step."""
 
     def __init__(self, fleet: FleetConfig, rng: np.random.Generator) -> None:
         self.fleet = fleet
         self.plant, self.wind, self.noise = make_fleet_plant(fleet, rng)
+        self.sensors = make_sensor_suite(fleet, self.plant, rng)
         self.battery = make_fleet_battery(fleet, self.plant)
         self._rotor_speeds = self.plant.rotor_speeds_view_radps() if self.battery is not None else None
 

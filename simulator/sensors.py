@@ -102,6 +102,8 @@ class SensorSuite:
         self._next_mag_us = self._next_baro_us = self._next_gps_us = 0
         self._prev_vel_w: np.ndarray | None = None
         self._pending: collections.deque[GpsFix] = collections.deque()
+        #: (N, 3) the true specific force in FRD of the last ``sample`` (before bias and noise) [m/s^2]
+        self.specific_force_frd_mps2 = np.zeros((n_vehicles, 3))
 
     def sample(self, truth: FleetState) -> tuple[ImuSample, list[GpsFix]]:
         """The HIL_SENSOR of every vehicle at ``truth.time_us`` and the GPS fixes delivered then."""
@@ -112,8 +114,9 @@ class SensorSuite:
                  else (truth.vel_w_mps - self._prev_vel_w) / self.period_s)
         self._prev_vel_w = truth.vel_w_mps.copy()
         f_flu = np.einsum("nji,nj->ni", r_wb, acc_w - self.g_w)   # R^T (a - g)
+        self.specific_force_frd_mps2 = f_flu @ FLIP
         d = self._rng.standard_normal((n, 12))
-        accel = self.accel.measure(f_flu @ FLIP, d[:, 0:3], d[:, 6:9])
+        accel = self.accel.measure(self.specific_force_frd_mps2, d[:, 0:3], d[:, 6:9])
         gyro = self.gyro.measure(truth.omega_b_rps @ FLIP, d[:, 3:6], d[:, 9:12])
         updated = np.full(n, UPDATED_IMU, dtype=np.uint32)
         if t >= self._next_mag_us:
