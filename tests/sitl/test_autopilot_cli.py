@@ -1,4 +1,4 @@
-"""hexa-autopilot as a process: a plant of the wrong actuator mode is
+"""hexa-autopilot as a process: a plant of the wrong actuator mode, or a simulator of another sensor feed, is
 refused at connect time; user errors are one line with exit 2; an unreachable simulator is one
 line with exit 1 within the connect timeout; so is an in-neighbour that never joins the bus, and
 then the vehicle never connects to the simulator (the bus comes first). Vehicle 1 of the paper
@@ -113,3 +113,29 @@ def test_instance_out_of_range_is_exit_2():
         assert f"--instance {bad}" in line and "0..3" in line, line
     line = one_line(autopilot("--instance", "x", "--scenario", str(PAPER_SCENARIO)), 2)
     assert "--instance" in line, line
+
+
+def test_an_autopilot_refuses_a_simulator_of_another_sensor_feed(tmp_path, ports):
+    p = ports(1)
+    d = yaml.safe_load((REPO / "missions" / "scenarios" / "flight_helix.yaml").read_text())
+    d["mission"] = str(REPO / "missions" / "plans" / "flight_helix_mission.yaml")
+    del d["noise"]
+    d["vehicles"] = d["vehicles"][:1]
+    d["graph"] = {"leader_gains": [1], "adjacency": [[0]]}       # no bus: no router needed
+    files = {}
+    for feed in ("state", "raw"):
+        files[feed] = tmp_path / f"{feed}.yaml"
+        files[feed].write_text(yaml.safe_dump({**d, "sensors": {"feed": feed}}, sort_keys=False))
+    sim = Proc([PY, "-m", "simulator.cli", "--scenario", str(files["raw"]), "--base-port", str(p.base),
+                "--connect-timeout", "20"], tmp_path / "sim.log")
+    try:
+        wait_for(lambda: "ready" in sim.text or sim.proc.poll() is not None, 30, "hexa-sim ready line")
+        assert "raw sensor feed" in sim.text, sim.text
+        r = autopilot("--instance", "0", "--scenario", str(files["state"]), "--base-port", str(p.base),
+                      "--connect-timeout", "10")
+        line = one_line(r, 2)
+        assert line.endswith("the simulator sends the raw sensor feed, the scenario's sensors.feed is state: "
+                             "refusing to fly"), line
+        assert sim.wait(15) == 1
+    finally:
+        sim.close()
