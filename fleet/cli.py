@@ -69,6 +69,14 @@ def _summary_lines(report: dict, in_neighbours: list[tuple[int, ...]] | None = N
             lines.append(f"  UAV{v['sysid']}: actuator events roll {ev['roll']}, pitch {ev['pitch']}, yaw {ev['yaw']} "
                          f"of {v['samples']} samples; samples outside the envelope {viol}; min normalised margin "
                          f"{mm:.3f}; neighbour messages sent {nb['sent']}, received {rx}")
+        for e in run.get("estimator") or ():
+            p, v, a = e["position_m"], e["velocity_mps"], e["attitude_rad"]
+            if p["rms"] is None:
+                lines.append(f"  UAV{e['sysid']}: estimator never aligned")
+                continue
+            lines.append(f"  UAV{e['sysid']}: estimator error against the truth: position RMS {p['rms']:.3f} m "
+                         f"(max {p['max']:.3f}), velocity RMS {v['rms']:.3f} m/s (max {v['max']:.3f}), attitude "
+                         f"RMS {a['rms']:.4f} rad (max {a['max']:.4f})")
     if report["runs"]:
         lines.append("  (normalised margin: 1 on the reference, 0 on the envelope's edge, < 0 outside)")
     return lines

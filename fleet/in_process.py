@@ -21,7 +21,6 @@ flies ``flight_duration_s`` of sim time, the same as ``hexa-fleet run`` through 
 """
 from __future__ import annotations
 
-import dataclasses
 import gc
 import math
 import time
@@ -38,15 +37,15 @@ from autopilot.vehicle_tick import VehicleTick
 from contracts.airframe import load_airframe
 from contracts.geodesy import GeoHome
 from contracts.mission import Mission, mission_time_s
-from contracts.raw_sensors import VehicleSensors
+from contracts.raw_bundle import sensors_as_received
 from contracts.mission_file import load_mission
 from contracts.scenario import Scenario
+from fleet.estimator_figures import estimator_error_figures
 from fleet.history import RunHistory
 from fleet.in_process_flight import FleetFailsafeSetup, FleetFlight
 from fleet.report import vehicle_report
 from simulator.battery_status import BatteryStatusFrames
 from simulator.plant_factory import FleetSimulation
-from simulator.sensors import SensorSuite
 
 #: a run is declared diverged when a position error exceeds this [m] or a state is non-finite
 DIVERGENCE_ERROR_M = 5.0
@@ -72,11 +71,8 @@ def run_strategy(scenario: Scenario, mission: Mission, strategy: str, duration_s
     configs = build_vehicles(scenario, mission, strategy, extra_overrides)
     graph = scenario_graph(scenario)
     broadcast = broadcast or broadcast_params(scenario)
-    rng = np.random.default_rng(fleet.seed)
-    sim = FleetSimulation(fleet, rng)
-    raw = fleet.sensors.raw
-    suite = (SensorSuite(fleet.sensors, n, fleet.exchange_dt_s, load_airframe(fleet.plant.airframe).gravity_mps2,
-                         GeoHome(), rng.spawn(1)[0]) if raw else None)
+    sim = FleetSimulation(fleet, np.random.default_rng(fleet.seed))
+    raw = sim.sensors is not None   # the raw feed (sensors.feed: raw): the vehicles fly on their estimators
     dt = fleet.dt_s
     K = fleet.exchange_steps  # physics steps per exchange: the controllers run once per K steps
     n_exchanges = int(round(duration_s / (K * dt)))  # as hexa-sim --duration
@@ -94,6 +90,8 @@ def run_strategy(scenario: Scenario, mission: Mission, strategy: str, duration_s
     in_nbrs = [c.in_neighbours for c in configs]
     noise = sim.noise
     battery_frames = BatteryStatusFrames(sim.battery) if sim.battery is not None else None
+    est_log: list[list] = []     # raw feed, per exchange: each vehicle's pose estimate (NaN before alignment)
+    est_truth: list[np.ndarray] = []  # ... and its true state then (pos, vel, euler)
     battery_log: list = []  # per exchange: each vehicle's latest BatteryState (None: no battery)
     f32, f64 = np.float32, np.float64
     concatenate, isfinite, absolute = np.concatenate, np.isfinite, np.abs
@@ -117,7 +115,7 @@ def run_strategy(scenario: Scenario, mission: Mission, strategy: str, duration_s
             true = sim.true_state()
             time_us = true.time_us
             if raw:   # the raw feed: each vehicle's sensors as its autopilot decodes them
-                sensors = _vehicle_sensors(*suite.sample(true), n)
+                sensors = sensors_as_received(*sim.sensors.sample(true))
             else:
                 # the wire's state: noisy (noise model, one draw per exchange), rounded to float32 =
                 # quantise_state, as rows of 12 Python floats (pos, vel, euler, omega) per vehicle
@@ -151,6 +149,10 @@ def run_strategy(scenario: Scenario, mission: Mission, strategy: str, duration_s
                 acts.append(vt.out.actuators)
                 rec_out[i].append(vt.out)
             refs = [vt.ref for vt in vehicles]
+            if raw:
+                est_log.append([_NO_ESTIMATE if vt.meas is None else (*vt.meas.pos_w_m, *vt.meas.vel_w_mps,
+                                                                     *vt.meas.euler_rad) for vt in vehicles])
+                est_truth.append(concatenate([true.pos_w_m, true.vel_w_mps, true.euler_rad], axis=1))
             if flight is not None:
                 flight.record_exchange(time_us, refs)
                 flight.after_step(time_us, vehicles, battery_now)
@@ -211,6 +213,9 @@ def run_strategy(scenario: Scenario, mission: Mission, strategy: str, duration_s
         "vehicles": [vehicle_report(hv, mission, i, tuple(a.u_n for a in configs[i].params.attitude),
                                    vehicles[i].pub_seq, received[i]) for i in range(n)],
     }
+    if raw:
+        report["estimator"] = estimator_error_figures(np.array(est_log, dtype=float).reshape(-1, n, 9),
+                                                      np.array(est_truth).reshape(-1, n, 9))
     if flight is not None:
         report["flight"] = flight.report(h, sim.true_state(), sim.battery)
         return report, h
@@ -219,19 +224,7 @@ def run_strategy(scenario: Scenario, mission: Mission, strategy: str, duration_s
     return report, h
 
 
-def _vehicle_sensors(imu, fixes, n: int) -> list[VehicleSensors]:
-    """Each vehicle's raw sensors as its autopilot decodes them off the wire: float32 fields
-    widened, the GPS fix (delivered at this exchange) with its delivery time as measured time."""
-    f = np.float32
-    acc, gyr, mag = (np.asarray(a, dtype=f).tolist() for a in (imu.accel_frd_mps2, imu.gyro_frd_rps, imu.mag_frd_gauss))
-    p, alt, temp = (np.asarray(a, dtype=f).tolist() for a in (imu.abs_pressure_hpa, imu.pressure_alt_m,
-                                                              imu.temperature_degc))
-    gps = [None] * n
-    for fx in fixes:
-        gps[fx.vehicle] = dataclasses.replace(fx, measured_us=fx.time_us)
-    upd = imu.fields_updated.tolist()
-    return [VehicleSensors(imu.time_us, tuple(acc[i]), tuple(gyr[i]), tuple(mag[i]), p[i], alt[i], temp[i], upd[i],
-                           gps[i]) for i in range(n)]
+_NO_ESTIMATE = (math.nan,) * 9
 
 
 def flight_duration_s(scenario: Scenario, mission: Mission, duration_s: float | None = None) -> float:

@@ -52,6 +52,11 @@ def figures(report: dict, events: np.ndarray, dt_s: float) -> dict[str, Any]:
     row["vehicle_violations"] = [sum(v["envelope_violations"].values()) for v in vs]
     row["vehicle_worst_margin"] = [min(v["min_normalised_margin"].values()) for v in vs]
     row["samples"] = vs[0]["samples"] if vs else 0
+    est = [e for e in report.get("estimator") or () if e["position_m"]["rms"] is not None]
+    for key, name in (("position_m", "position_m"), ("velocity_mps", "velocity_mps"), ("attitude_rad", "attitude_rad")):
+        # the raw feed's estimator against the truth, fleet worst case (None on the state feed)
+        row[f"estimator_max_rms_{name}"] = max((e[key]["rms"] for e in est), default=None)
+        row[f"estimator_max_{name}"] = max((e[key]["max"] for e in est), default=None)
     return row
 
 

@@ -25,6 +25,8 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from autopilot.control.vehicle_controller import Measurement
 from autopilot.estimation.error_state_ekf import ErrorStateEkf, GpsSample
 from autopilot.estimation.estimator_params import EstimatorParams
@@ -32,6 +34,7 @@ from autopilot.estimation.isa_altitude import height_above_reference_m
 from autopilot.estimation.land_detector import LandDetector
 from contracts.geodesy import GeoHome, geo_to_w
 from contracts.raw_sensors import VehicleSensors
+from contracts.rotation import euler_to_quat
 
 #: GPS_FIX_TYPE_3D_FIX: the least fix the navigator aligns on and fuses
 GPS_FIX_3D = 3
@@ -58,15 +61,6 @@ def heading_from_mag(roll: float, pitch: float, mx: float, my: float, mz: float,
     hx = mx * cp + my * sr * sp + mz * cr * sp      # the field in the level (yaw-only) frame
     hy = my * cr - mz * sr
     return math.atan2(-hy, hx) + declination_rad
-
-
-def quat_from_euler(roll: float, pitch: float, yaw: float) -> tuple[float, float, float, float]:
-    """Z-Y-X Euler angles -> unit quaternion (w, x, y, z), Hamilton, body -> world."""
-    cr, sr = math.cos(roll / 2), math.sin(roll / 2)
-    cp, sp = math.cos(pitch / 2), math.sin(pitch / 2)
-    cy, sy = math.cos(yaw / 2), math.sin(yaw / 2)
-    return (cr * cp * cy + sr * sp * sy, sr * cp * cy - cr * sp * sy,
-            cr * sp * cy + sr * cp * sy, cr * cp * sy - sr * sp * cy)
 
 
 class Navigator:
@@ -137,7 +131,7 @@ class Navigator:
         g = gps_sample(s.gps, self.home)
         self._ref_hpa = self._p_sum_hpa / self._n_baro
         self._ref_up_m = -g.position_ned_m[2]
-        self.ekf.reset(s.time_us * 1e-6, g.position_ned_m, g.velocity_ned_mps, quat_from_euler(roll, pitch, yaw))
+        self.ekf.reset(s.time_us * 1e-6, g.position_ned_m, g.velocity_ned_mps, euler_to_quat(np.array([roll, pitch, yaw])))
         self.land.reset(self._ref_up_m)
         self.aligned = True
         self.aligned_us = s.time_us
