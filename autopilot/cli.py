@@ -274,9 +274,18 @@ def run(argv: list[str] | None) -> int:
             return 1
         print(f"{tag}: flying ({scenario.mode}, {ann.actuator_mode} actuators, in-neighbours "
               f"{[m + 1 for m in cfg.in_neighbours]}, bus {bus_mode if bus else 'off'})", file=sys.stderr, flush=True)
+        navigator = None
+        if scenario.fleet.sensors.raw:   # the vehicle flies on its own estimate
+            from autopilot.estimation.navigator import Navigator
+            from autopilot.vehicle_setup import estimator_params
+            from contracts.airframe import load_airframe
+            from contracts.geodesy import GeoHome
+            navigator = Navigator(estimator_params(scenario.fleet.sensors, load_airframe(scenario.controller.airframe)),
+                                  flight.home if flight is not None else GeoHome(), scenario.fleet.exchange_dt_s)
         try:
             ticks = run_vehicle(client, bus, cfg, graph, mission, broadcast_params(scenario), fleet_size,
-                                recorder, a.neighbour_timeout, link=link, flight=flight, failsafes=failsafes)
+                                recorder, a.neighbour_timeout, link=link, flight=flight, failsafes=failsafes,
+                                navigator=navigator)
         except LinkClosed:
             ticks = recorder.ticks
             print(f"{tag}: the simulator ended the run after {ticks} ticks "

@@ -42,13 +42,16 @@ from autopilot.ground.link_loss import LinkLost, LinkRegained
 from autopilot.ground.mission_protocol import PlanAccepted, PlanCleared
 from autopilot.ground.link import ParamChanged, Snapshot
 from autopilot.lockstep_client import LockstepClient
-from autopilot.vehicle_record import VehicleRecorder
+from autopilot.vehicle_record import VehicleRecorder, estimate_row
 from autopilot.vehicle_tick import VehicleTick
 from contracts.ground.dialect import mavlink2 as M
 from contracts.ground.mission_items import helix_seq
 from contracts.lockstep_codec import (BUS_SEQ_NAME, MSG_DEBUG_FLOAT_ARRAY, actuator_frame, bus_seq_frame,
                                       decode_bus_seqs)
 from contracts.mission import Mission
+
+
+_NO_POSE = (0.0, 0.0, 0.0)   # before the navigator aligned (the vehicle cannot be flying)
 
 
 class VehicleRunError(RuntimeError):
@@ -136,16 +139,20 @@ def run_vehicle(client: LockstepClient, bus, cfg: VehicleControllerConfig, graph
                 mission: Mission, broadcast: BroadcastTriggerParams, n_vehicles: int,
                 recorder: VehicleRecorder, neighbour_timeout_s: float = 5.0,
                 log: TextIO = sys.stderr, max_ticks: int | None = None, link=None,
-                flight: FlightManager | None = None, failsafes: Failsafes | None = None) -> int:
+                flight: FlightManager | None = None, failsafes: Failsafes | None = None, navigator=None) -> int:
     """Lockstep until the simulator closes the link (normal end) or ``max_ticks``; returns ticks run.
 
     ``bus`` is a FleetBus or None (a vehicle with no neighbours in a fleet of one); ``link`` the
     GroundLink or None; ``flight`` decides when the controller flies (default: autostart, i.e.
     the scenario's mission from the first tick, as ``hexa-fleet run`` and the in-process runner);
-    ``failsafes`` the vehicle's failsafe machine (with a ground link; module docstring)."""
+    ``failsafes`` the vehicle's failsafe machine (with a ground link; module docstring);
+    ``navigator`` the raw feed's estimator (autopilot/estimation/navigator.py; None: the state feed).
+    On the raw feed the vehicle flies, reports and checks its failsafes on its estimate; the
+    bundle's truth (HIL_STATE_QUATERNION) is never read."""
     sysid = cfg.instance + 1
     flight = flight or FlightManager(mission, autostart=True)
-    vt = VehicleTick(cfg, flight, broadcast, failsafes, publishes=bus is not None)
+    vt = VehicleTick(cfg, flight, broadcast, failsafes, publishes=bus is not None, navigator=navigator)
+    recv = client.recv_raw if navigator is not None else client.recv_vehicle
     announced_state = None
     shown = (None, None)   # (armed, mode) of the last snapshot published to the ground link
     lost: set[int] = set()
@@ -154,8 +161,9 @@ def run_vehicle(client: LockstepClient, bus, cfg: VehicleControllerConfig, graph
     ticks = 0
     last_answer = b""
     last_us = None
+    link_ready = False   # the first snapshot is on the ground link
     while max_ticks is None or ticks < max_ticks:
-        tick = client.recv_vehicle()
+        tick = recv()
         if tick.time_us == last_us:
             # a free-wheel resend of a tick already computed: answer it again, never recompute
             client.send_raw(last_answer)
@@ -205,9 +213,14 @@ def run_vehicle(client: LockstepClient, bus, cfg: VehicleControllerConfig, graph
                 if got[s] is not None and prev_used.get(s) != got[s].seq:
                     recorder.bus_received += 1
                     prev_used[s] = got[s].seq
-        meas = Measurement(tick.pos_w_m, tick.vel_w_mps, tick.euler_rad, tick.omega_b_rps)
-        message = vt.step(tick.time_us, meas, tick.on_ground, neighbours)
-        out, ref = vt.out, vt.ref
+        if navigator is None:
+            on_ground = tick.on_ground
+            message = vt.step(tick.time_us, Measurement(tick.pos_w_m, tick.vel_w_mps, tick.euler_rad,
+                                                        tick.omega_b_rps), on_ground, neighbours)
+        else:
+            message = vt.step_raw(tick.time_us, tick.sensors, neighbours)
+            on_ground = navigator.land.landed
+        meas, out, ref = vt.meas, vt.out, vt.ref
         if message is not None:
             bus.publish(message)
             recorder.bus_published = vt.pub_seq
@@ -219,13 +232,13 @@ def run_vehicle(client: LockstepClient, bus, cfg: VehicleControllerConfig, graph
         client.send_raw(data)
         last_answer = data
         # bookkeeping after the answer is on its way: the simulator steps the fleet meanwhile
-        texts = vt.after(tick.time_us, tick.pos_w_m,
+        texts = vt.after(tick.time_us, meas.pos_w_m if meas is not None else _NO_POSE,   # read only while flying
                          tick.battery.remaining_frac if tick.battery is not None else None)
         for severity, text in texts:
             print(f"hexa-autopilot {sysid}: {text}", file=log, flush=True)
             if link is not None:
                 link.announce(text, severity)
-        recorder.add(tick.time_us, out, ref, flight, texts)
+        recorder.add(tick.time_us, out, ref, flight, texts, estimate_row(meas) if navigator is not None else None)
         if link is not None:
             while flight.notes:
                 note = flight.notes.pop(0)
@@ -238,14 +251,14 @@ def run_vehicle(client: LockstepClient, bus, cfg: VehicleControllerConfig, graph
                 link.mission_state(state)
                 announced_state = state
             link.missions.uploads_denied = "flying a mission" if flight.flying_mission else None
-            if not (link.snapshot_wanted or flight.armed is not shown[0] or flight.mode is not shown[1]):
+            if meas is None or not (link.snapshot_wanted or flight.armed is not shown[0] or flight.mode is not shown[1]):
                 ticks += 1
                 continue   # nothing the link reads has been asked for (GroundLink.snapshot_wanted)
             link.snapshot_wanted = False
             shown = (flight.armed, flight.mode)
             ev, vi = vt.events, vt.violations
-            link.snapshot = Snapshot(tick.time_us, tick.pos_w_m, tick.vel_w_mps, tick.euler_rad, tick.omega_b_rps,
-                                     tick.on_ground, flight.armed, flight.mode, flight.mission_time_s(tick.time_us),
+            link.snapshot = Snapshot(tick.time_us, meas.pos_w_m, meas.vel_w_mps, meas.euler_rad, meas.omega_b_rps,
+                                     on_ground, flight.armed, flight.mode, flight.mission_time_s(tick.time_us),
                                      out.margin_frac, out.s1_m, (ev[0], ev[1], ev[2]), vt.pub_seq,
                                      recorder.bus_received, ticks + 1, (vi[0], vi[1], vi[2]),
                                      flight.flying_mission, True,
@@ -255,11 +268,12 @@ def run_vehicle(client: LockstepClient, bus, cfg: VehicleControllerConfig, graph
                                      failsafes.envelope_episodes if failsafes is not None else 0,
                                      flight.home_w_m, sum(out.actuators) / 6.0 if vt.cfg.mode == "cascade" else 0.0,
                                      tick.battery,
-                                     failsafes.arming_problem(tick.pos_w_m, tick.battery.remaining_frac)
+                                     failsafes.arming_problem(meas.pos_w_m, tick.battery.remaining_frac)
                                      if failsafes is not None and tick.battery is not None and not flight.armed
                                      else None,   # only read to arm: not computed in flight
                                      failsafes.battery_level if failsafes is not None else 0)
-            if ticks == 0:
+            if not link_ready:
+                link_ready = True
                 print(f"hexa-autopilot {sysid}: ground link ready (first state at t_sim = {tick.time_us / 1e6:.3f} s)",
                       file=log, flush=True)
         ticks += 1

@@ -7,7 +7,9 @@ offset [m] and margins_m (X, K, 3, 2) its envelope margins (k_a, k_b) per axis [
 idle; the steps after the first are the
 plan in force sampled without acting on it (``FlightManager.planned_sample``), as the in-process
 runner records them. Scalars: sysid, exchange_steps, bus_published, bus_received (neighbour
-messages that entered the computation, the in-process runner's definition).
+messages that entered the computation, the in-process runner's definition). On the raw feed
+also estimate (X, 9): the pose the vehicle flew on — W position, velocity, Euler angles — NaN
+before its navigator aligned.
 
 The flight's outcome (with a flight manager; what the in-process runner reports per vehicle):
 landed, landed_us (the exchange at which the flight manager confirmed the touchdown; -1 if it did
@@ -35,6 +37,13 @@ def _row(ref: MissionSample | None):
     return ref.pos_m, ((m[0][0], m[0][1]), (m[1][0], m[1][1]), (m[2][0], m[2][1]))
 
 
+def estimate_row(meas) -> tuple[float, ...]:
+    """A pose (Measurement, or None before alignment: NaN) as a record row of 9 floats."""
+    if meas is None:
+        return (math.nan,) * 9
+    return (*meas.pos_w_m, *meas.vel_w_mps, *meas.euler_rad)
+
+
 class VehicleRecorder:
     """``keep=False`` counts only (a fleet that stays up must not grow without bound);
     ``exchange_steps``, ``dt_us``: the lockstep exchange (K physics steps of ``dt_us``)."""
@@ -52,12 +61,14 @@ class VehicleRecorder:
         self.bus_received = 0
         self.landed_us: int | None = None
         self.failsafe_log: list[tuple[int, str]] = []
+        self.estimates: list[tuple[float, ...]] = []
 
     def add(self, time_us: int, out: VehicleControllerOutput, ref: MissionSample | None = None,
-            flight=None, texts=()) -> None:
+            flight=None, texts=(), estimate=None) -> None:
         """One exchange: the controller output, the reference it flew (None: idle), the failsafe
         ``texts`` ((severity, text)) of this exchange and, from ``flight`` (its FlightManager,
-        after the failsafes), the plan at the later steps."""
+        after the failsafes), the plan at the later steps; ``estimate`` the raw feed's pose row
+        (``estimate_row``; None on the state feed)."""
         self.ticks += 1
         if not self.keep:
             return
@@ -67,6 +78,8 @@ class VehicleRecorder:
         self.time_us.append(time_us)
         self.outputs.append(out)
         self.refs.append(_row(ref))
+        if estimate is not None:
+            self.estimates.append(estimate)
         for j in range(1, self.exchange_steps):
             self.refs.append(_row(flight.planned_sample(time_us + j * self.dt_us) if flight is not None else None))
 
@@ -84,6 +97,7 @@ class VehicleRecorder:
                  ref_m=np.array([r[0] for r in self.refs], dtype=float).reshape(X, K, 3),
                  margins_m=np.array([r[1] for r in self.refs], dtype=float).reshape(X, K, 3, 2),
                  bus_published=self.bus_published, bus_received=self.bus_received,
+                 **({} if not self.estimates else {"estimate": np.array(self.estimates, dtype=float).reshape(-1, 9)}),
                  **({} if flight is None else {
                      "landed": bool(flight.landed), "armed_at_end": bool(flight.armed),
                      "landed_us": -1 if self.landed_us is None else self.landed_us,

@@ -33,6 +33,7 @@ from autopilot.mission.flight_manager import FlightManager
 from autopilot.estimation.navigator import Navigator
 from autopilot.vehicle_setup import (broadcast_params, build_vehicle, estimator_params, flight_timing, scenario_graph,
                                      talks_on_bus)
+from autopilot.vehicle_record import estimate_row
 from autopilot.vehicle_tick import VehicleTick
 from contracts.airframe import load_airframe
 from contracts.geodesy import GeoHome
@@ -150,8 +151,7 @@ def run_strategy(scenario: Scenario, mission: Mission, strategy: str, duration_s
                 rec_out[i].append(vt.out)
             refs = [vt.ref for vt in vehicles]
             if raw:
-                est_log.append([_NO_ESTIMATE if vt.meas is None else (*vt.meas.pos_w_m, *vt.meas.vel_w_mps,
-                                                                     *vt.meas.euler_rad) for vt in vehicles])
+                est_log.append([estimate_row(vt.meas) for vt in vehicles])
                 est_truth.append(concatenate([true.pos_w_m, true.vel_w_mps, true.euler_rad], axis=1))
             if flight is not None:
                 flight.record_exchange(time_us, refs)
@@ -222,9 +222,6 @@ def run_strategy(scenario: Scenario, mission: Mission, strategy: str, duration_s
     for i in range(n):
         assert tuple(report["vehicles"][i]["events"].values()) == vehicles[i].controller.event_counts()
     return report, h
-
-
-_NO_ESTIMATE = (math.nan,) * 9
 
 
 def flight_duration_s(scenario: Scenario, mission: Mission, duration_s: float | None = None) -> float:

@@ -23,6 +23,7 @@ import numpy as np
 from autopilot.vehicle_setup import flight_timing
 from contracts.mission import Mission, mission_time_s
 from contracts.scenario import Scenario
+from fleet.estimator_figures import estimator_error_figures
 from fleet.history import RunHistory
 from fleet.in_process_flight import flight_outcome, helix_window, plan_envelope_figures
 from fleet.report import vehicle_report
@@ -34,9 +35,10 @@ class RecordError(RuntimeError):
 
 def history_from_records(run_dir: Path, scenario: Scenario, mission: Mission, n_vehicles: int,
                          lost: frozenset[int] = frozenset()
-                         ) -> tuple[RunHistory, list[tuple[int, int]], np.ndarray, list[dict | None]]:
+                         ) -> tuple[RunHistory, list[tuple[int, int]], np.ndarray, list[dict | None], list | None]:
     """(history, (published, received) per vehicle, margins (T, N, 3, 2) the vehicles flew, each
-    vehicle's whole-flight outcome (``flight_outcome``; None without a flight or a record)).
+    vehicle's whole-flight outcome (``flight_outcome``; None without a flight or a record), the
+    estimator's error figures on the raw feed (``estimator_error_figures``; None on the state feed)).
     ``lost``: sysids whose autopilot died under ``--on-silent drop``; their controller-side
     arrays stay zero (the plant side is the simulator's record: it held their last command)."""
     sim = np.load(run_dir / "sim.npz")
@@ -59,6 +61,9 @@ def history_from_records(run_dir: Path, scenario: Scenario, mission: Mission, n_
     counts = []
     outcomes: list[dict | None] = [None] * n_vehicles
     mission_s = (lambda us: mission_time_s(int(us), int(t_us[0])) + begin_s) if whole_flight else None
+    n_x = len(range(0, T, K))  # exchanges in the simulator's record
+    raw = scenario.fleet.sensors.raw
+    estimate = np.full((n_x, n_vehicles, 9), np.nan) if raw else None
     for i in range(n_vehicles):
         offset = np.asarray(mission.offset(i))
         if helix is not None:
@@ -70,7 +75,8 @@ def history_from_records(run_dir: Path, scenario: Scenario, mission: Mission, n_
         if not path.exists():
             raise RecordError(f"{path}: missing (autopilot sysid {i + 1} wrote no record)")
         a = np.load(path)
-        n_x = len(range(0, T, K))  # exchanges in the simulator's record
+        if estimate is not None and "estimate" in a.files:
+            estimate[:, i] = a["estimate"][:n_x]
         if len(a["time_us"]) < n_x or not np.array_equal(a["time_us"][:n_x], t_us[::K]):
             raise RecordError(f"{path}: its exchanges do not match the simulator's record")
         h.att_ref_rad[:, i] = np.repeat(a["att_ref_rad"][:n_x], K, axis=0)[:T]
@@ -91,7 +97,11 @@ def history_from_records(run_dir: Path, scenario: Scenario, mission: Mission, n_
                     [(mission_s(u), s) for u, s in zip(a["failsafe_us"].tolist(), a["failsafe_text"].tolist())],
                     int(a["fence_breaches"]), int(a["envelope_breaches"]), battery)
         counts.append((int(a["bus_published"]), int(a["bus_received"])))
-    return h, counts, margins, outcomes
+    figures = None
+    if estimate is not None:
+        truth = np.concatenate([sim["pos_w_m"][::K], sim["vel_w_mps"][::K], sim["euler_rad"][::K]], axis=2)
+        figures = [f for k, f in enumerate(estimator_error_figures(estimate, truth)) if k + 1 not in lost]
+    return h, counts, margins, outcomes, figures
 
 
 def sitl_run_report(run_dir: Path, scenario: Scenario, mission: Mission, n_vehicles: int, strategy: str,
@@ -100,7 +110,8 @@ def sitl_run_report(run_dir: Path, scenario: Scenario, mission: Mission, n_vehic
     """``lost``: sysid -> why, for autopilots that died under ``--on-silent drop``: such a
     vehicle's entry is ``{"sysid", "lost"}`` only (its controller figures do not exist)."""
     lost = lost or {}
-    h, counts, margins, outcomes = history_from_records(run_dir, scenario, mission, n_vehicles, frozenset(lost))
+    h, counts, margins, outcomes, estimator = history_from_records(run_dir, scenario, mission, n_vehicles,
+                                                                   frozenset(lost))
     hv = h if scenario.flight is None else helix_window(h, mission.helix.duration_s)
     vehicles = [{"sysid": i + 1, "lost": lost[i + 1]} if i + 1 in lost
                 else vehicle_report(hv, mission, i, u_limits[i], *counts[i]) for i in range(n_vehicles)]
@@ -108,6 +119,8 @@ def sitl_run_report(run_dir: Path, scenario: Scenario, mission: Mission, n_vehic
     report = {"strategy": strategy, "diverged_at_s": None, "wall_s": wall_s, "run_dir": str(run_dir),
               "real_time_factor": (h.n_ticks * dt_s / wall_s) if h.n_ticks > 1 and wall_s > 0 else None,
               "lost_vehicles": sorted(lost), "vehicles": vehicles}
+    if estimator is not None:
+        report["estimator"] = estimator
     if scenario.flight is not None:
         report["flight"] = {"helix_figures": "0 <= t < helix duration; take-off and landing in 'flight'",
                             "mission_time_begin_s": float(h.t_s[0]) if h.n_ticks else None,

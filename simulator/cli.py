@@ -79,7 +79,7 @@ class RunRecorder:
     """Per-physics-step truth and actuators of a run, written as .npz (the SITL report's plant side).
 
     Arrays: exchange_steps (physics steps per exchange), time_us (T,), pos_w_m (T, N, 3) and
-    euler_rad (T, N, 3) true state in W (before measurement noise) at every physics step t_k,
+    euler_rad (T, N, 3), vel_w_mps (T, N, 3) true state in W (before measurement noise) at every physics step t_k,
     actuators (T, N, 6) as applied over [t_k, t_k+1) (the answers of the exchange that step
     belongs to). At the end of the run: final_pos_w_m, final_vel_w_mps (N, 3), final_on_ground (N,)
     of the plant's state after the last exchange, and with a battery battery_consumed_mah,
@@ -93,11 +93,11 @@ class RunRecorder:
 
     def __call__(self, tick: int, truth, actuators: np.ndarray) -> None:
         self.time_us.append(truth.time_us)
-        self.rows.append(np.concatenate([truth.pos_w_m, truth.euler_rad], axis=1))
+        self.rows.append(np.concatenate([truth.pos_w_m, truth.euler_rad, truth.vel_w_mps], axis=1))
         self.actuators.append(actuators)
 
     def save(self, path: str, final_state=None, battery=None) -> None:
-        rows = np.stack(self.rows) if self.rows else np.zeros((0, 0, 6))
+        rows = np.stack(self.rows) if self.rows else np.zeros((0, 0, 9))
         end = {} if final_state is None else {"final_pos_w_m": final_state.pos_w_m, "final_vel_w_mps": final_state.vel_w_mps,
                                               "final_on_ground": final_state.on_ground}
         if battery is not None:
@@ -107,6 +107,7 @@ class RunRecorder:
         np.savez(tmp, exchange_steps=self.exchange_steps, time_us=np.array(self.time_us, dtype=np.int64),
                  pos_w_m=rows[:, :, 0:3],
                  euler_rad=rows[:, :, 3:6],
+                 vel_w_mps=rows[:, :, 6:9],
                  actuators=np.stack(self.actuators) if self.actuators else np.zeros((0, 0, 6)), **end)
         os.replace(tmp, path)
 
