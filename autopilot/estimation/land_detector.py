@@ -6,10 +6,12 @@ there needs a vertical speed under LNDMC_Z_VEL_MAX (0.25 m/s) and a low thrust s
 the contact held for a trigger time. Here the ground is flat at the height where the navigator
 aligned (the vehicle rests on it then), and
 
-  * contact:  height above that ground < ``max_height_m`` (0.25 m), |vertical speed| <
-              ``max_vz_mps`` (0.25 m/s, LNDMC_Z_VEL_MAX) and horizontal speed < ``max_vxy_mps``
-              (0.5 m/s);
-  * landed:   contact held for ``trigger_s`` (0.2 s); the flight manager adds its own touchdown
+  * contact:  height above that ground < ``max_height_m`` (0.15 m: three times the estimate's
+              RMS height error on the raw feed), |vertical speed| < ``max_vz_mps`` (0.1 m/s: half
+              the flight plans' touchdown speed, so a vehicle still sinking onto the ground is
+              not at rest; PX4's LNDMC_Z_VEL_MAX is 0.25 m/s beside its thrust test) and
+              horizontal speed < ``max_vxy_mps`` (0.5 m/s);
+  * landed:   contact held for ``trigger_s`` (0.3 s); the flight manager adds its own touchdown
               confirmation (autopilot/mission/flight_manager.py TOUCHDOWN_CONFIRM_S) before it
               disarms;
   * in air:   at once when contact is lost (a climb above the ground band, or speed).
@@ -24,10 +26,10 @@ from dataclasses import dataclass
 
 @dataclass
 class LandDetector:
-    max_height_m: float = 0.25
-    max_vz_mps: float = 0.25
+    max_height_m: float = 0.15
+    max_vz_mps: float = 0.1
     max_vxy_mps: float = 0.5
-    trigger_s: float = 0.2
+    trigger_s: float = 0.3
     dt_s: float = 0.002
     ground_up_m: float = 0.0     # the ground's height in W (z up) [m]
     landed: bool = True

@@ -137,11 +137,13 @@ def test_a_whole_flight_report_equals_in_process(tmp_path):
     assert got["flight"]["all_landed"] is want["flight"]["all_landed"] is False
 
 
-def test_a_landed_flight_report_equals_in_process(tmp_path):
-    """The same fleet flying a 2 s helix to the end: take-off, helix, landing, disarm. The run
-    ends at the same exchange in both (hexa-sim --until-landed; the in-process runner stops when
-    every vehicle has disarmed), and the whole-flight section — envelope figures, items reached,
-    landing time, final state, mode, failsafes, battery — is the same, figure for figure."""
+def test_a_landed_flight_on_raw_sensors_report_equals_in_process(tmp_path):
+    """The same fleet flying a 2 s helix to the end on the raw feed (HIL_SENSOR / HIL_GPS, each
+    vehicle on its own estimator): take-off, helix, landing, disarm. The run ends at the same
+    exchange in both (hexa-sim --until-landed; the in-process runner stops when every vehicle
+    has disarmed), and the whole-flight section — envelope figures on the truth, items reached,
+    landing time, final state, mode, failsafes, battery — and the estimator's error figures are
+    the same, figure for figure."""
     import yaml
 
     from contracts.mission_file import load_mission
@@ -152,17 +154,27 @@ def test_a_landed_flight_report_equals_in_process(tmp_path):
     (tmp_path / "mission.yaml").write_text(yaml.safe_dump(mission))
     scen_d = yaml.safe_load((REPO / "missions" / "scenarios" / "fleet_flight.yaml").read_text())
     scen_d["mission"] = str(tmp_path / "mission.yaml")
+    scen_d["sensors"] = {"feed": "raw"}
+    scen_d.pop("noise", None)            # the state feed's noise: the raw feed has its sensor models
     scen = tmp_path / "scenario.yaml"
     scen.write_text(yaml.safe_dump(scen_d))
     base = free_port_block(5)
     out = tmp_path / "report.json"
     run_launcher(scen, Ports(base, base + 4), tmp_path / "run", 60.0, out, timeout_s=180)
-    got = json.loads(out.read_text())["runs"][0]["flight"]
+    run = json.loads(out.read_text())["runs"][0]
+    got = run["flight"]
     sc = load_scenario(scen)
-    want = run_strategy(sc, load_mission(sc.mission_path), "relative", 60.0)[0]["flight"]
+    want_run = run_strategy(sc, load_mission(sc.mission_path), "relative", 60.0)[0]
+    want = want_run["flight"]
     assert got["all_landed"] is want["all_landed"] is True
     for v in got["vehicles"]:
         assert v["landed"] and not v["armed_at_end"] and v["final_on_ground"] and v["final_mode"] == "READY"
         assert v["final_speed_mps"] < 0.05 and v["battery"]["consumed_mah"] > 0.0
+        assert sum(v["plan_envelope_violations"].values()) == 0     # on the truth
     diffs = differences(got, want, "flight", tol=0.0)
     assert not diffs, "\n".join(diffs[:20])
+    diffs = differences(run["estimator"], want_run["estimator"], "estimator", tol=0.0)
+    assert not diffs, "\n".join(diffs[:20])
+    for e in run["estimator"]:   # an RTK-aided estimate: centimetres, a few degrees at most
+        assert e["exchanges"] > 1000
+        assert 0.0 < e["position_m"]["rms"] < 0.08 and e["attitude_rad"]["max"] < 0.2
