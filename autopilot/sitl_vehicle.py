@@ -271,7 +271,9 @@ def run_vehicle(client: LockstepClient, bus, cfg: VehicleControllerConfig, graph
                                      failsafes.arming_problem(meas.pos_w_m, tick.battery.remaining_frac)
                                      if failsafes is not None and tick.battery is not None and not flight.armed
                                      else None,   # only read to arm: not computed in flight
-                                     failsafes.battery_level if failsafes is not None else 0)
+                                     failsafes.battery_level if failsafes is not None else 0,
+                                     navigator.last_gps if navigator is not None else None,
+                                     navigator.status() if navigator is not None else None)
             if not link_ready:
                 link_ready = True
                 print(f"hexa-autopilot {sysid}: ground link ready (first state at t_sim = {tick.time_us / 1e6:.3f} s)",

@@ -125,8 +125,10 @@ class VehicleTick:
             return []
         flight = self.flight
         flying = self.ref is not None
+        nav = self.navigator
+        position = nav.position_health(time_us) if nav is not None and nav.aligned else None
         decision = fs.step(time_us, flight.armed, flying, pos_w_m, flight.home_w_m,
-                           self.out.margin_frac if flying else None, battery_frac)
+                           self.out.margin_frac if flying else None, battery_frac, position)
         if decision.mode is not None:
             flight.apply(ModeRequested(decision.mode), time_us)
         return list(decision.texts)

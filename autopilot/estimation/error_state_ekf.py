@@ -215,6 +215,11 @@ class ErrorStateEkf:
         return self._P.copy()
 
     @property
+    def last_position_fusion_s(self) -> float:
+        """Time of validity of the last fused GPS position [s] (long before the start if none)."""
+        return float(self._sf[K.S_T_POS_FUSED])
+
+    @property
     def variances(self) -> np.ndarray:
         return np.diag(self._P).copy()
 

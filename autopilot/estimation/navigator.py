@@ -24,6 +24,7 @@ The land detector (``land_detector.py``) decides the ground contact the flight m
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 
@@ -38,6 +39,22 @@ from contracts.rotation import euler_to_quat
 
 #: GPS_FIX_TYPE_3D_FIX: the least fix the navigator aligns on and fuses
 GPS_FIX_3D = 3
+
+
+class EstimatorStatus(NamedTuple):
+    """What the ground link reports of the estimator (ESTIMATOR_STATUS, SYS_STATUS health):
+    MAVLink ESTIMATOR_STATUS_FLAGS, PX4's innovation test ratios (innovation^2 / (gate^2
+    variance); > 1: rejected), the 1-sigma horizontal and vertical position accuracy at the
+    fusion horizon [m] and PX4's innovation_fault_status bits of the latest checks."""
+
+    flags: int
+    vel_ratio: float
+    pos_horiz_ratio: float
+    pos_vert_ratio: float
+    mag_ratio: float
+    pos_horiz_accuracy_m: float
+    pos_vert_accuracy_m: float
+    innovation_fail_flags: int
 
 
 def gps_sample(fix, home: GeoHome) -> GpsSample:
@@ -147,6 +164,23 @@ class Navigator:
         gx, gy, gz = self._gyro
         return Measurement((pn, -pe, -pd), (vn, -ve, -vd), (roll, -pitch, -yaw),
                            (gx - bgx, -(gy - bgy), -(gz - bgz)))
+
+    def status(self) -> EstimatorStatus:
+        """The estimator's health for the ground link (``EstimatorStatus``); all zero before alignment."""
+        if not self.aligned:
+            return EstimatorStatus(0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0)
+        ekf = self.ekf
+        r = ekf.test_ratios
+        var = ekf.variances
+        return EstimatorStatus(ekf.solution_flags, max(r.vel_horiz, r.vel_vert), r.pos_horiz, r.hgt, r.mag,
+                               math.sqrt(var[0] + var[1]), math.sqrt(var[2]), ekf.innovation_fail_flags)
+
+    def position_health(self, time_us: int) -> tuple[float, float]:
+        """(seconds since a GPS position was last fused, 1-sigma horizontal position accuracy [m])
+        for the position-loss failsafe (autopilot/mission/failsafe.py)."""
+        var = self.ekf.variances
+        last_s = max(self.ekf.last_position_fusion_s, self.aligned_us * 1e-6)   # aligned on a GPS fix
+        return time_us * 1e-6 - last_s, math.sqrt(var[0] + var[1])
 
     def on_ground(self, meas: Measurement) -> bool:
         """The land detector's verdict for this exchange's pose (``land_detector.py``)."""

@@ -54,6 +54,8 @@ class Snapshot(NamedTuple):
     battery: object | None = None                             # contracts BatteryState, None: no battery
     arm_block: str | None = None                              # a failsafe's reason not to arm (battery)
     battery_level: int = 0                                    # failsafes: 0 ok, 1 low, 2 critical, 3 emergency
+    gps_fix: object | None = None      # raw feed: the latest HIL_GPS fix (contracts GpsFix); None: the state feed
+    estimator: object | None = None    # raw feed: navigator.EstimatorStatus; None: the state feed (no estimator)
 
 
 class GpsModel(NamedTuple):

@@ -13,6 +13,12 @@ Parameters (PX4's names and meanings where PX4 has them; autopilot/params/params
   COM_LOW_BAT_ACT the action at the critical level: 0 warning, 1 return, 2 land, 3 return at
                   critical and land at emergency (PX4's values; 1 is PX4's earlier "return");
                   at the emergency level every action but 0 lands. Levels only rise in a flight.
+  EKF2_NOAID_TOUT / COM_POS_FS_EPH   the raw feed's position estimate is invalid when no GPS
+                  position was fused for EKF2_NOAID_TOUT [s] (ekf2's dead-reckoning limit) or its
+                  1-sigma horizontal accuracy exceeds COM_POS_FS_EPH [m]; flying a plan, the
+                  vehicle then lands, as PX4 fails a position-dependent mode over to land
+                  (descend) on the loss of its local position. Once per episode: the estimate
+                  valid again ends it (the landing stays until the user commands a mode).
 
 Rules
   * A failsafe acts only while the vehicle is armed and flying a plan (``flying``); each source
@@ -73,6 +79,8 @@ class FailsafeParams:
     bat_crit_frac: float = 0.07
     bat_emergency_frac: float = 0.05
     bat_action: int = 0
+    noaid_timeout_s: float = 5.0
+    pos_fs_eph_m: float = 5.0
 
     @classmethod
     def from_values(cls, value) -> "FailsafeParams":
@@ -82,7 +90,8 @@ class FailsafeParams:
                    gf_action=GF_ACTIONS[int(value("GF_ACTION"))], gf_max_hor_m=value("GF_MAX_HOR_DIST"),
                    gf_max_ver_m=value("GF_MAX_VER_DIST"), env_action=ENV_ACTIONS[int(value("ENV_BREACH_ACT"))],
                    bat_low_frac=value("BAT_LOW_THR"), bat_crit_frac=value("BAT_CRIT_THR"),
-                   bat_emergency_frac=value("BAT_EMERGEN_THR"), bat_action=int(value("COM_LOW_BAT_ACT")))
+                   bat_emergency_frac=value("BAT_EMERGEN_THR"), bat_action=int(value("COM_LOW_BAT_ACT")),
+                   noaid_timeout_s=value("EKF2_NOAID_TOUT"), pos_fs_eph_m=value("COM_POS_FS_EPH"))
 
 
 @dataclass(frozen=True)
@@ -111,6 +120,7 @@ class Failsafes:
     envelope_episodes: int = 0
     envelope_samples_outside: int = 0
     battery_level: int = 0              # 0 ok, 1 low, 2 critical, 3 emergency (highest reached)
+    position_lost: bool = False         # the position estimate is invalid (an episode)
     _silent_s: float = 0.0
     _was_armed: bool = False
     _inside_since_us: int | None = None
@@ -124,7 +134,7 @@ class Failsafes:
     @property
     def critical(self) -> bool:
         return (self.in_force >= Action.HOLD or self.breach is not None or self.envelope_outside
-                or self.battery_level >= 2)
+                or self.battery_level >= 2 or self.position_lost)
 
     # ------------------------------------------------------------------ events from the shell
 
@@ -169,10 +179,12 @@ class Failsafes:
 
     def step(self, time_us: int, armed: bool, flying: bool, pos_w_m: Sequence[float],
              home_w_m: Sequence[float] | None, margin_frac: Sequence[float] | None,
-             battery_frac: float | None = None) -> Decision:
+             battery_frac: float | None = None, position: tuple[float, float] | None = None) -> Decision:
         """One tick: ``flying``: armed with a plan; ``margin_frac``: the controller's normalised
         margins (None while idle); ``home_w_m``: where the flight started; ``battery_frac``: the
-        pack's remaining fraction (None: no battery)."""
+        pack's remaining fraction (None: no battery); ``position``: the raw feed's estimate as
+        (seconds since a GPS position was last fused, 1-sigma horizontal accuracy [m]), None on
+        the state feed."""
         if self._was_armed and not armed:
             self.disarmed()
         self._was_armed = armed
@@ -221,6 +233,22 @@ class Failsafes:
                     self._inside_since_us = time_us
                 elif time_us - self._inside_since_us >= EPISODE_GAP_S * 1e6:
                     self.envelope_outside, self._inside_since_us = False, None
+        if position is not None:
+            since_s, eph_m = position
+            bad = (f"no GPS position fused for {since_s:.1f} s (EKF2_NOAID_TOUT {p.noaid_timeout_s:g} s)"
+                   if since_s > p.noaid_timeout_s else
+                   f"horizontal accuracy {eph_m:.2f} m (COM_POS_FS_EPH {p.pos_fs_eph_m:g} m)"
+                   if eph_m > p.pos_fs_eph_m else None)
+            if bad is not None and not self.position_lost:
+                self.position_lost = True
+                text = f"position estimate lost: {bad}"
+                if flying and Action.LAND > want:
+                    want, why = Action.LAND, text
+                else:
+                    self._texts.append((SEVERITY_CRITICAL, text))
+            elif bad is None and self.position_lost:
+                self.position_lost = False
+                self._texts.append((SEVERITY_NOTICE, "position estimate valid again"))
         if battery_frac is not None and battery_frac == battery_frac and armed:
             level = 3 if battery_frac <= p.bat_emergency_frac else 2 if battery_frac <= p.bat_crit_frac else \
                 1 if battery_frac <= p.bat_low_frac else 0

@@ -211,6 +211,8 @@ ENV_BREACH_ACT:
   unit: '-'
   values: {0: 'warning', 1: 'hold', 2: 'land'}
   description: action on the first sample outside the constraint envelope in an episode (hexafleet)
+EKF2_NOAID_TOUT: {group: failsafe, type: float, default: 5.0, min: 0.5, max: 60.0, unit: s, description: 'raw feed: the position estimate is invalid after this long without a fused GPS position (PX4 EKF2_NOAID_TOUT); flying a plan the vehicle lands'}
+COM_POS_FS_EPH: {group: failsafe, type: float, default: 5.0, min: 0.05, max: 100.0, unit: m, description: 'raw feed: the position estimate is invalid above this 1-sigma horizontal accuracy (PX4 COM_POS_FS_EPH); flying a plan the vehicle lands'}
 # --- navigation ---
 NAV_ACC_RAD: {group: navigation, type: float, default: 2.0, min: 0.05, max: 200.0, unit: m, description: 'waypoint acceptance radius when the item gives none (PX4 NAV_ACC_RAD); MISSION_ITEM_REACHED waits for it'}
 # --- battery failsafe (PX4's names and meanings; the simulator's BATTERY_STATUS remaining %) ---
