@@ -11,8 +11,9 @@ Per tick k the simulator sends vehicle i one *tick bundle*, in this order:
 EXTENDED_SYS_STATE (landed state), ATTITUDE (Euler angles), DEBUG_VECT "EUL_RATE" (Euler
 rates), [DEBUG_FLOAT_ARRAY "BUS_SEQ"], [BATTERY_STATUS every 100 ms of sim time,
 ``contracts.battery_state``], ODOMETRY (time_usec = t_k: position, quaternion, velocity, body
-rates). ODOMETRY closes the bundle. The autopilot answers HIL_ACTUATOR_CONTROLS (time_usec = t_k, flags bit 0
-= lockstep). Euler angles and rates are sent, not derived from the quaternion, because their
+rates). ODOMETRY closes the bundle (the state feed, SENS_FEED 0; the raw feed's bundle, closed
+by HIL_SENSOR, is ``contracts.raw_bundle``'s). The autopilot answers HIL_ACTUATOR_CONTROLS
+(time_usec = t_k, flags bit 0 = lockstep). Euler angles and rates are sent, not derived from the quaternion, because their
 meaning is the plant's (the paper plant integrates x_{q1} directly and its Euler rate is
 x_{q2} + f_{q1}, not T(Theta) omega).
 
