@@ -9,7 +9,8 @@
   samples, over a few hundred exchanges of a flying fleet with GPS, magnetometer and barometer
   updates.
 * Free-wheel resends of tick 0 carry the same payloads (the sensors sampled once); each receive
-  path refuses the other feed's bundle with one line.
+  path refuses the other feed's bundle with one line; ``recv_raw`` decodes coalesced and split
+  streams as its fast path does and names what is not a raw bundle.
 * The sensors' random stream leaves the wind and noise streams unchanged.
 """
 from __future__ import annotations
@@ -283,3 +284,59 @@ def test_the_sensor_stream_leaves_the_wind_and_noise_streams_unchanged():
     theirs, _ = ref.sample(truth)
     np.testing.assert_array_equal(ours.accel_frd_mps2, theirs.accel_frd_mps2)
     np.testing.assert_array_equal(ours.gyro_frd_rps, theirs.gyro_frd_rps)
+
+
+class _ChunkSock:
+    """recv() hands out the given byte chunks one per call (what TCP may deliver)."""
+
+    def __init__(self, chunks):
+        self.chunks = list(chunks)
+
+    def recv(self, n):
+        return self.chunks.pop(0)
+
+
+def _raw_bundles(exchanges: int = 61) -> list[bytes]:
+    """Vehicle 0's raw bundles of the first exchanges (the last one carries the first GPS fix)."""
+    fleet = _fleet(n=1)
+    sim = FleetSimulation(fleet, np.random.default_rng(fleet.seed))
+    enc, battery = RawBundleEncoder(1, GeoHome()), BatteryStatusFrames(sim.battery)
+    out = []
+    for k in range(exchanges):
+        truth = sim.true_state()
+        imu, fixes = sim.sensors.sample(truth)
+        out.append(enc.encode(truth, imu, fixes, sim.sensors.specific_force_frd_mps2, [k],
+                              battery.at_exchange(truth.time_us))[0])
+        for _ in range(fleet.exchange_steps):
+            sim.step(_commands(1, k), np.ones(1, dtype=bool))
+    return out
+
+
+def test_recv_raw_takes_coalesced_split_and_padded_streams_through_the_generic_parser():
+    from contracts.lockstep_codec import heartbeat_frame
+    from contracts.raw_bundle import decode_raw_bundle
+    bundles = _raw_bundles()
+    a, b, c = bundles[0], bundles[1], bundles[60]          # tick 0 (battery), tick 1, the first fix
+    hb = heartbeat_frame(0, 1, 25, 0, 8)
+    client = LockstepClient(0)
+    client._sock = _ChunkSock([a, b + hb + c[:17], c[17:], a])
+    ticks = [client.recv_raw() for _ in range(4)]
+    for tick, data in zip(ticks, (a, b, c, a)):
+        sensors, truth, extras = decode_raw_bundle(data, 0)
+        assert (tick.sensors, tick.truth) == (sensors, truth)
+        assert [f.payload for f in tick.extras] == [f.payload for f in extras]
+    assert ticks[2].sensors.gps is not None and ticks[2].time_us == 120_000
+    assert ticks[0].battery is not None and ticks[3].battery.time_us == 0
+    # what is not a raw bundle is declined by the fast path and named by the generic one
+    bad = bytearray(a)
+    bad[20] ^= 0x01
+    sensor_only = a[12 + a[1]:]                              # a bundle without its HIL_STATE_QUATERNION
+    for data in (a[:-1], a + b, bytes(bad), sensor_only, b""):
+        assert decode_raw_bundle(data, 0) is None
+    client._sock = _ChunkSock([bytes(bad)])
+    with pytest.raises(LockstepClientError, match="CRC mismatch"):
+        client.recv_raw()
+    client = LockstepClient(0)
+    client._sock = _ChunkSock([sensor_only])
+    with pytest.raises(LockstepClientError, match="^raw bundle is not HIL_STATE_QUATERNION ... HIL_SENSOR"):
+        client.recv_raw()
