@@ -25,9 +25,11 @@ MSG_HIL_STATE_QUATERNION = 115
 STANDARD_GRAVITY_MPS2 = 9.80665   # 1 G of the mG fields
 _HIL_STATE = struct.Struct("<Q4f3f3i3hHH3h")
 HIL_STATE_QUATERNION_LEN = _HIL_STATE.size   # 64
-_INT16 = (-32768, 32767)
-_Q_SIGNS = np.array([1.0, 1.0, -1.0, -1.0])
-_F = np.array([1.0, -1.0, -1.0])
+_INT16_MIN, _INT16_MAX = -32768.0, 32767.0
+# W/FLU -> NED/FRD: the quaternion (w, x, -y, -z), the rates F omega; vx vy vz [cm/s] of F vel,
+# xacc yacc zacc [mG] of the specific force already in FRD
+_FLOAT_SIGNS = np.array([1.0, 1.0, -1.0, -1.0, 1.0, -1.0, -1.0])
+_INT_SCALES = np.array([100.0, -100.0, -100.0] + [1000.0 / STANDARD_GRAVITY_MPS2] * 3)
 
 
 class HilStateTruth(NamedTuple):
@@ -44,22 +46,15 @@ class HilStateTruth(NamedTuple):
     specific_force_frd_mg: tuple[int, int, int]
 
 
-def _int16(values: np.ndarray) -> list[int]:
-    return np.clip(np.rint(values), *_INT16).astype(np.int64).tolist()
-
-
 def hil_state_payloads(truth: FleetState, specific_force_frd_mps2: np.ndarray, home: GeoHome) -> list[bytes]:
     """Every vehicle's HIL_STATE_QUATERNION payload (full length) of the true state ``truth``
     and the true specific force (N, 3) in FRD [m/s^2]."""
-    quat = (truth.quat_wb * _Q_SIGNS).tolist()
-    omega = (truth.omega_b_rps * _F).tolist()
-    vel = _int16(100.0 * truth.vel_w_mps * _F)
-    acc = _int16(1000.0 / STANDARD_GRAVITY_MPS2 * np.asarray(specific_force_frd_mps2, dtype=float))
-    out = []
-    for i in range(truth.n_vehicles):
-        lat, lon, alt = geodetic(home, truth.pos_w_m[i])
-        out.append(_HIL_STATE.pack(truth.time_us, *quat[i], *omega[i], lat, lon, alt, *vel[i], 0, 0, *acc[i]))
-    return out
+    floats = (np.concatenate((truth.quat_wb, truth.omega_b_rps), axis=1) * _FLOAT_SIGNS).tolist()
+    ints = np.rint(np.concatenate((truth.vel_w_mps, specific_force_frd_mps2), axis=1) * _INT_SCALES)
+    ints = np.minimum(np.maximum(ints, _INT16_MIN), _INT16_MAX).astype(np.int64).tolist()
+    pack, t = _HIL_STATE.pack, truth.time_us
+    return [pack(t, *f, *geodetic(home, p), i[0], i[1], i[2], 0, 0, i[3], i[4], i[5])
+            for f, i, p in zip(floats, ints, truth.pos_w_m.tolist())]
 
 
 def decode_hil_state(payload: bytes) -> HilStateTruth:

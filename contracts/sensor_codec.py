@@ -18,6 +18,8 @@ from __future__ import annotations
 import math
 import struct
 
+import numpy as np
+
 from contracts.mavlink_frame import Frame, encode_frame
 from contracts.raw_sensors import GpsFix, ImuSample
 
@@ -41,6 +43,15 @@ def hil_sensor_payload(imu: ImuSample, vehicle: int) -> bytes:
     return _HIL_SENSOR.pack(imu.time_us, a[0], a[1], a[2], g[0], g[1], g[2], m[0], m[1], m[2],
                             imu.abs_pressure_hpa[vehicle], 0.0, imu.pressure_alt_m[vehicle],
                             imu.temperature_degc[vehicle], int(imu.fields_updated[vehicle]), 0)
+
+
+def hil_sensor_payloads(imu: ImuSample) -> list[bytes]:
+    """Every vehicle's HIL_SENSOR payload (full length): ``hil_sensor_payload`` of each row."""
+    rows = np.concatenate((imu.accel_frd_mps2, imu.gyro_frd_rps, imu.mag_frd_gauss, imu.abs_pressure_hpa[:, None],
+                           np.zeros((len(imu.fields_updated), 1)), imu.pressure_alt_m[:, None],
+                           imu.temperature_degc[:, None]), axis=1).tolist()
+    pack, t = _HIL_SENSOR.pack, imu.time_us
+    return [pack(t, *r, u, 0) for r, u in zip(rows, imu.fields_updated.tolist())]
 
 
 def hil_sensor_frame(imu: ImuSample, vehicle: int, seq: int, sysid: int, compid: int) -> bytes:

@@ -17,7 +17,7 @@ from contracts.hil_state import MSG_HIL_STATE_QUATERNION, hil_state_payloads
 from contracts.lockstep_codec import MSG_DEBUG_FLOAT_ARRAY, SIM_COMPID, bus_relay_payload
 from contracts.mavlink_frame import encode_frame
 from contracts.raw_sensors import GpsFix, ImuSample
-from contracts.sensor_codec import MSG_HIL_GPS, MSG_HIL_SENSOR, hil_gps_payload, hil_sensor_payload
+from contracts.sensor_codec import MSG_HIL_GPS, MSG_HIL_SENSOR, hil_gps_payload, hil_sensor_payloads
 
 
 class RawBundleEncoder:
@@ -39,6 +39,7 @@ class RawBundleEncoder:
         payloads (None: no frame at this exchange)."""
         states = hil_state_payloads(truth, specific_force_frd_mps2, self.home)
         gps = {fix.vehicle: hil_gps_payload(fix) for fix in fixes}
+        sensors = hil_sensor_payloads(imu)
         relay_payload = None if relay is None else bus_relay_payload(truth.time_us, relay)
         out = []
         for i in range(len(self.seqs)):
@@ -49,7 +50,7 @@ class RawBundleEncoder:
                 parts.append((MSG_DEBUG_FLOAT_ARRAY, relay_payload))
             if battery is not None:
                 parts.append((MSG_BATTERY_STATUS, battery[i].tobytes()))
-            parts.append((MSG_HIL_SENSOR, hil_sensor_payload(imu, i)))
+            parts.append((MSG_HIL_SENSOR, sensors[i]))
             self._payloads[i] = parts
             out.append(self.resend(i))
         return out

@@ -10,7 +10,8 @@ from pymavlink.dialects.v20 import common as mavlink
 
 from contracts.mavlink_frame import FrameParser
 from contracts.raw_sensors import GpsFix, ImuSample
-from contracts.sensor_codec import decode_hil_gps, decode_hil_sensor, hil_gps_frame, hil_sensor_frame
+from contracts.sensor_codec import (decode_hil_gps, decode_hil_sensor, hil_gps_frame, hil_sensor_frame,
+                                    hil_sensor_payload, hil_sensor_payloads)
 
 
 def _pymavlink(data: bytes):
@@ -71,3 +72,7 @@ def test_hil_gps_reads_the_same_in_pymavlink_and_back(vel, cog):
     back = decode_hil_gps(_ours(data), 0)
     assert (back.time_us, back.lat_e7, back.lon_e7, back.alt_mm, back.vel_ned_cmps, back.eph_cm, back.epv_cm,
             back.fix_type, back.satellites) == (5_000_000, 473977420, 85455940, 500250, vel, 2, 4, 6, 16)
+
+
+def test_the_fleets_payloads_at_once_are_each_rows_payload():
+    assert hil_sensor_payloads(IMU) == [hil_sensor_payload(IMU, 0), hil_sensor_payload(IMU, 1)]
