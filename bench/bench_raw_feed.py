@@ -1,7 +1,7 @@
 """What the raw feed costs per exchange against the state feed, both sides, no sockets:
 
-* simulator: the sensor models' sample and the raw bundles of the fleet
-  (``SensorSuite.sample`` + ``RawBundleEncoder.encode``) against the state feed's
+* simulator: the sensor models' sample (``SensorSuite.sample``) and the raw bundles of the
+  fleet (``RawBundleEncoder.encode``), each alone, against the state feed's
   ``ned_wire_values`` + ``BundleEncoder.encode`` (compiled), N = 1, 4, 16;
 * autopilot: one vehicle's bundle decoded, ``decode_raw_bundle`` (into ``VehicleSensors``)
   against ``decode_vehicle_bundle``, with and without a HIL_GPS in the bundle.
@@ -56,14 +56,13 @@ def bench(exchanges: int, repeats: int) -> dict:
         state_enc.encode(truth, ned_wire_values(truth))          # compile / load the kernel
         suite = sim.sensors
 
-        def raw():
-            imu, fixes = suite.sample(truth)
-            raw_enc.encode(truth, imu, fixes, suite.specific_force_frd_mps2)
-
+        imu, fixes = suite.sample(truth)
         out["simulator_us_per_exchange"].append({
             "n_vehicles": n,
             "state": _median_us(lambda: state_enc.encode(truth, ned_wire_values(truth)), exchanges, repeats),
-            "raw": _median_us(raw, exchanges, repeats)})
+            "raw_sample": _median_us(lambda: suite.sample(truth), exchanges, repeats),
+            "raw_encode": _median_us(lambda: raw_enc.encode(truth, imu, fixes, suite.specific_force_frd_mps2),
+                                     exchanges, repeats)})
     sim = _sim(1)
     truth = sim.true_state()
     state_bundle = BundleEncoder(1).encode(truth, ned_wire_values(truth))
