@@ -165,3 +165,29 @@ def test_battery_levels_rise_once_and_act_per_com_low_bat_act():
         assert d.mode is mode and "battery" in d.texts[0][1]
     f = Failsafes(FailsafeParams(bat_action=1))
     assert f.step(0, True, True, (0.0, 0.0, 2.0), HOME, None, float("nan")).texts == ()   # unknown: nothing
+
+
+def test_a_lost_position_estimate_lands_once_per_episode():
+    """EKF2_NOAID_TOUT / COM_POS_FS_EPH (the raw feed): no GPS position fused for longer than the
+    timeout, or an accuracy worse than the threshold, makes a flying vehicle land, once, with
+    the reason; the estimate valid again ends the episode but not the landing."""
+    fs = Failsafes(FailsafeParams(noaid_timeout_s=5.0, pos_fs_eph_m=5.0))
+
+    def step(k, since_s, eph_m, flying=True):
+        return fs.step(k * 2000, True, flying, (0.0, 0.0, 2.0), HOME, (0.5, 0.5, 0.5) if flying else None,
+                       None, (since_s, eph_m))
+
+    assert step(0, 0.2, 0.05).mode is None and not fs.critical
+    assert step(1, 4.9, 4.9).mode is None                       # both just inside their limits
+    d = step(2, 5.1, 0.3)
+    assert d.mode is FlightMode.LAND and "EKF2_NOAID_TOUT" in d.texts[0][1] and fs.critical
+    assert step(3, 6.0, 0.3).mode is None                       # one episode: no second action
+    d = step(4, 0.2, 0.05)
+    assert d.mode is None and "valid again" in d.texts[0][1]
+    assert fs.in_force is Action.LAND                           # the landing stays
+    d = step(5, 0.2, 7.5)
+    assert "COM_POS_FS_EPH" in d.texts[0][1]                    # a new episode, named by its cause
+    assert d.mode is None                                        # land is already in force
+    fs2 = Failsafes(FailsafeParams())
+    d = fs2.step(0, True, False, (0.0, 0.0, 0.0), HOME, None, None, (9.0, 0.1))
+    assert d.mode is None and "position estimate lost" in d.texts[0][1]   # not flying: a text only
