@@ -169,11 +169,18 @@ def run(argv: list[str] | None) -> int:
             from autopilot.control.envelope_feasibility import envelope_problem
 
             checked = [None, None, None]   # mission, params, reason: both immutable, nothing else counts
+            est_err = (0.0, 0.0, 0.0)
+            if scenario.fleet.sensors.raw:   # the truth's error adds the estimator's
+                from autopilot.control.envelope_feasibility import estimation_error_bound_m
+                from autopilot.vehicle_setup import estimator_params
+                from contracts.airframe import load_airframe
+                ep = estimator_params(scenario.fleet.sensors, load_airframe(scenario.controller.airframe))
+                est_err = estimation_error_bound_m(ep.gps_pos_noise_min_m, ep.baro_noise_m)
 
             def envelope_check(m):
                 p = view["params"]
                 if checked[0] is not m or checked[1] is not p:
-                    checked[:] = m, p, envelope_problem(m, p, p.rates.outer_divisor * scenario.fleet.dt_s)
+                    checked[:] = m, p, envelope_problem(m, p, p.rates.outer_divisor * scenario.fleet.dt_s, est_err)
                 return checked[2]
 
         key_file = a.signing_key or sitl.signing_key_file

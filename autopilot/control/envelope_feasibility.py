@@ -19,6 +19,13 @@ loop rates, at the tighter side's margin k(t) = min(k_a, k_b):
   modelled: the flight scenarios' gusts, noise and up to 3 m/s of mean wind put 14-25 mm of
   error into the tightest instants (≈ 1.0 m/s² / K_crit; missions/sweeps/tight_envelopes_below.yaml).
 
+On the raw feed the vehicle flies on its estimate, and the truth's error is the control error
+plus the estimator's: ``estimation_error_m`` (per axis) is added to what a margin must exceed —
+the bounded barrier's disturbance error, and for the paper barrier the margin itself. The
+autopilot passes the 1-sigma position noise its estimator assumes at its floors
+(``estimation_error_bound_m``: EKF2_GPS_P_NOISE horizontally, the barometer's per-sample height
+noise vertically); 0 on the state feed.
+
 The paper's decoupled mode is not checked: its position loop drives the model (24) directly,
 there is no attitude loop in between.
 """
@@ -35,14 +42,22 @@ SCAN_STEP_S = 0.01
 AXES = ("x", "y", "z")
 
 
-def envelope_problem(mission: Mission, params: ControllerParams, dt_outer_s: float) -> str | None:
+def estimation_error_bound_m(gps_pos_noise_min_m: float, baro_noise_m: float) -> tuple[float, float, float]:
+    """The per-axis position error the check allows the raw feed's estimator (module docstring)."""
+    return gps_pos_noise_min_m, gps_pos_noise_min_m, baro_noise_m
+
+
+def envelope_problem(mission: Mission, params: ControllerParams, dt_outer_s: float,
+                     estimation_error_m: tuple[float, float, float] = (0.0, 0.0, 0.0)) -> str | None:
     """None if the vehicle (``params``, outer-loop period ``dt_outer_s``) can hold ``mission``'s
-    envelope, else one line saying why and what would make it feasible (module docstring)."""
+    envelope, else one line saying why and what would make it feasible (module docstring);
+    ``estimation_error_m``: the estimator's error bound per axis (0: the state feed)."""
     bandwidth = attitude_bandwidth_rps(params.attitude)
     disturbance = params.disturbance_mps2
     steps = int(mission.helix.duration_s / SCAN_STEP_S) + 1
     for n, ax in enumerate(AXES):
         p = params.position[n]
+        e_est = estimation_error_m[n]
         name = ax.upper()
         try:
             k_crit = critical_stiffness(p.c2, dt_outer_s, bandwidth)
@@ -59,18 +74,23 @@ def envelope_problem(mission: Mission, params: ControllerParams, dt_outer_s: flo
             base = (p.c2 + 0.5) * (p.c1 + cbar)
             k_req = base + 1.0 / (k * k)
             k_eff = min(k_req, max(k_crit, base))  # the stiffness the bounded barrier uses
-            excess = disturbance / k_eff - k if p.xi_bound else k_req - k_crit
+            excess = (disturbance / k_eff + e_est - k if p.xi_bound else
+                      max(k_req - k_crit, (e_est - k) * 1e6 if e_est > 0.0 else -1.0))
             if excess > 0.0 and (worst is None or excess > worst[0]):
                 worst = (excess, t, k, k_req, base, k_eff)
         if worst is None:
             continue
         _, t, k, k_req, base, k_eff = worst
         loop = (f"ATT_C1 {bandwidth:g} rad/s, POS_C2_{name} {p.c2:g} 1/s, outer loop {1.0 / dt_outer_s:g} Hz")
+        est = f" plus its estimator's {e_est * 1e3:.0f} mm" if e_est > 0.0 else ""
         if p.xi_bound:
-            need = disturbance / k_eff
+            need = disturbance / k_eff + e_est
             return (f"{ax}: the {k * 1e3:.1f} mm margin at t = {t:.2f} s is below the {need * 1e3:.1f} mm this vehicle "
                     f"holds against POS_DIST_ACC {disturbance:g} m/s^2 (stiffness {k_eff:.0f} "
-                    f"1/s^2; {loop}): widen it to more than {need * 1e3:.1f} mm")
+                    f"1/s^2; {loop}){est}: widen it to more than {need * 1e3:.1f} mm")
+        if k <= e_est:
+            return (f"{ax}: the {k * 1e3:.1f} mm margin at t = {t:.2f} s is within this vehicle's estimator error "
+                    f"({e_est * 1e3:.0f} mm): widen it to more than {e_est * 1e3:.0f} mm")
         room = k_crit - base
         fix = (f"set POS_XI_BOUND 1 or widen it to at least {1.0 / math.sqrt(room):.3f} m" if room > 0.0
                else f"set POS_XI_BOUND 1, or lower POS_C1_{name}/POS_C2_{name}")

@@ -58,3 +58,26 @@ def test_a_faster_attitude_loop_holds_what_a_slower_one_cannot():
     slow = load_params("flight", 0, {"POS_XI_BOUND": 0, "ATT_C1_R": 8.0, "ATT_C1_P": 8.0})
     fast = load_params("flight", 0, {"POS_XI_BOUND": 0})
     assert envelope_problem(m, slow, 0.02) is not None and envelope_problem(m, fast, 0.02) is None
+
+
+def test_the_estimators_error_bound_widens_what_a_margin_must_exceed():
+    """On the raw feed the truth's error is the control error plus the estimator's: the smallest
+    envelope scale the state feed's check accepts is refused with a 20 mm estimator bound (the
+    reason names it), and accepted again once its tightest margin (90 mm at scale 1) has grown
+    by those 20 mm."""
+    from autopilot.control.envelope_feasibility import estimation_error_bound_m
+    from autopilot.params.vehicle_params import with_param
+
+    p = with_param(load_params("flight", 0), "POS_XI_BOUND", 1)
+    m = load_mission(MISSION)
+    assert estimation_error_bound_m(0.02, 0.083) == (0.02, 0.02, 0.083)
+    lo, hi = 0.01, 1.0                         # bisect the smallest scale accepted on the state feed
+    assert envelope_problem(scale_envelope(m, hi), p, 0.02) is None
+    assert envelope_problem(scale_envelope(m, lo), p, 0.02) is not None
+    for _ in range(14):                        # to 6e-5 of scale (5 um of margin)
+        mid = 0.5 * (lo + hi)
+        lo, hi = (lo, mid) if envelope_problem(scale_envelope(m, mid), p, 0.02) is None else (mid, hi)
+    est = (0.02, 0.02, 0.0)
+    why = envelope_problem(scale_envelope(m, hi), p, 0.02, est)
+    assert why is not None and "estimator's 20 mm" in why
+    assert envelope_problem(scale_envelope(m, hi + 0.02 / 0.0901 + 1e-3), p, 0.02, est) is None
