@@ -42,16 +42,16 @@ def test_missing_file_is_one_line(tmp_path):
         load_scenario(tmp_path / "nope.yaml")
 
 
-def _flight_helix_without_noise() -> dict:
-    d = yaml.safe_load((MISSIONS / "scenarios" / "flight_helix.yaml").read_text())
-    d["mission"] = str(MISSIONS / "plans" / "flight_helix_mission.yaml")
-    del d["noise"]
+def _fleet_flight_without_noise() -> dict:
+    d = yaml.safe_load((MISSIONS / "scenarios" / "fleet_flight.yaml").read_text())
+    d["mission"] = str(MISSIONS / "plans" / "paper_helix_fleet.yaml")
+    d.pop("noise", None)
     return d
 
 
 def test_the_sensor_feed_lands_on_the_fleet_and_defaults_to_state():
     assert load_scenario(MISSIONS / "scenarios" / "paper_scenario.yaml").fleet.sensors == SensorConfig()
-    d = _flight_helix_without_noise()
+    d = _fleet_flight_without_noise()
     d["sensors"] = {"feed": "raw", "gps": {"delay_s": 0.1}}
     fleet = parse_scenario(d, "f.yaml").fleet
     assert fleet.sensors.raw and fleet.sensors.gps.delay_s == 0.1 and fleet.sensors.baro.rate_hz == 50.0
@@ -66,7 +66,13 @@ def test_the_raw_feed_needs_the_rigid_plant_and_takes_no_state_noise():
     d["sensors"] = {"feed": "raw"}
     with pytest.raises(ConfigError, match="^f.yaml: noise: applies to the state feed only"):
         parse_scenario(d, "f.yaml")
-    d = _flight_helix_without_noise()
+    d = _fleet_flight_without_noise()
     d["sensors"] = {"feed": "sideways"}
     with pytest.raises(ConfigError, match="^f.yaml: sensors.feed: expected 'state' or 'raw'"):
+        parse_scenario(d, "f.yaml")
+    d = _fleet_flight_without_noise()
+    d["sensors"] = {"feed": "raw"}
+    d["vehicles"][2]["position_m"] = [0.0, 3.0, 1.5]      # aloft: no alignment at rest
+    with pytest.raises(ConfigError, match=r"^f.yaml: sensors.feed: the raw feed needs every vehicle resting on "
+                                          r"the ground .*vehicles\[2\] spawns 1.5 m up"):
         parse_scenario(d, "f.yaml")
