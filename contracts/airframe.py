@@ -36,7 +36,7 @@ is no rotor power to draw (its vehicles report "no battery").
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -98,6 +98,11 @@ class Airframe:
     def spins(self) -> np.ndarray:
         """(n_rotors,) spin signs (+1 clockwise seen from above)."""
         return np.array([float(r.spin) for r in self.rotors])
+
+    def spin_layout(self) -> str:
+        """The spin directions in rotor order as letters, ``P`` for +1 (clockwise seen from above)
+        and ``N`` for −1: ``"PNPNPN"`` for the paper's hexa (the notation of Du et al. 2015)."""
+        return "".join("P" if r.spin > 0 else "N" for r in self.rotors)
 
     def mixing_matrix(self) -> np.ndarray:
         """(4, n_rotors) map from squared rotor speeds w = Ω² [rad²/s²] to the wrench
@@ -214,6 +219,21 @@ def parse_airframe(data: dict, where: str = "<airframe>") -> Airframe:
         raise ConfigError(f"{where}: rotor_speed_max_radps: max thrust {af.max_thrust_n():.3g} N does "
                           f"not exceed the weight {af.weight_n():.3g} N (hover infeasible)")
     return af
+
+
+def with_spin_layout(af: Airframe, layout: str, where: str = "spin layout") -> Airframe:
+    """``af`` with its rotors' spin directions replaced by ``layout`` (``P``/``N`` per rotor in
+    rotor order, as ``Airframe.spin_layout``), everything else unchanged; validated as a file is."""
+    if (not isinstance(layout, str) or len(layout) != af.n_rotors
+            or any(ch not in "PN" for ch in layout.upper())):
+        raise ConfigError(f"{where}: expected {af.n_rotors} letters P (clockwise from above) or N "
+                          f"(counter-clockwise), one per rotor, got {layout!r}")
+    rotors = tuple(replace(r, spin=1 if ch == "P" else -1) for r, ch in zip(af.rotors, layout.upper()))
+    new = replace(af, rotors=rotors)
+    if np.linalg.matrix_rank(new.mixing_matrix()) < 4:
+        raise ConfigError(f"{where}: {layout!r} cannot produce independent roll, pitch and yaw torques "
+                          "(mixing matrix rank < 4)")
+    return new
 
 
 def load_airframe(name_or_path: str | Path) -> Airframe:

@@ -131,3 +131,28 @@ def test_bad_yaml_names_file_and_key(tmp_path, changes, key):
 def test_unknown_builtin_name():
     with pytest.raises(ConfigError, match="no_such_frame"):
         load_airframe("no_such_frame")
+
+
+def test_spin_layout_of_the_built_in_hexas_is_alternating():
+    for name in ("paper", "hexa_2kg"):
+        assert load_airframe(name).spin_layout() == "PNPNPN"
+
+
+def test_with_spin_layout_changes_only_the_yaw_row():
+    from contracts.airframe import with_spin_layout
+    a = load_airframe("hexa_2kg")
+    b = with_spin_layout(a, "ppnnpn")
+    assert b.spin_layout() == "PPNNPN" and [r.spin for r in b.rotors] == [1, 1, -1, -1, 1, -1]
+    ma, mb = a.mixing_matrix(), b.mixing_matrix()
+    assert np.array_equal(ma[:3], mb[:3])
+    ups = a.drag_torque_constant_nm_per_radps2
+    assert np.array_equal(mb[3], ups * np.array([1.0, 1.0, -1.0, -1.0, 1.0, -1.0]))
+    assert with_spin_layout(a, "PNPNPN") == a
+
+
+@pytest.mark.parametrize("layout", ["PNPNP", "PNPNPX", 3])
+def test_with_spin_layout_rejects_bad_layouts_in_one_line(layout):
+    from contracts.airframe import with_spin_layout
+    with pytest.raises(ConfigError) as err:
+        with_spin_layout(load_airframe("hexa_2kg"), layout, where="--spin-layout")
+    assert "--spin-layout" in str(err.value) and "\n" not in str(err.value)
