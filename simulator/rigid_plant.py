@@ -31,6 +31,15 @@ Ground contact (the plane z = 0), applied after each step:
   * spawns at z = 0 start on the ground, levelled (their roll and pitch are ignored);
     spawns above start in the air at rest with the given attitude. Rotors start at Ω_min.
 
+Rotor failures (``set_rotor_failure``; the failure types of PX4's MAV_CMD_INJECT_FAILURE):
+  * OFF: the rotor's commanded speed is 0 and its floor Ω_min no longer applies, so it spins down
+    by the motor lag τ (Ω = Ω0 e^(−t/τ); at once when τ = 0); its thrust b Ω² and reaction
+    torque υ Ω² (and its share of Ω̄) follow the speed and vanish with it (< 1 % of the hover
+    thrust after 2.3 τ, 0.07 s on hexa_2kg);
+  * STUCK: the rotor holds the speed it had when the failure was set, whatever it is commanded.
+  The failure is plain per-rotor arrays (the held speed replaces the command, the floor is fed
+  to the step); with no failure set the step is the same arithmetic as without the feature.
+
 Integration: classical RK4 at a fixed step, all vehicles in one numba-jitted call (a numpy
 version costs ~300 µs per step in call overhead; the kernel a few µs).
 """
@@ -50,6 +59,7 @@ from contracts.scenario import Spawn
 from simulator.fleet_plant import checked_step_inputs
 
 N_STATE = 19  # p(3) v(3) q(4) ω(3) Ω(6)
+ROTOR_HEALTHY, ROTOR_OFF, ROTOR_STUCK = 0, 1, 2   # PX4's failure types: 1 OFF, 2 STUCK
 _P, _V, _Q, _W, _R = 0, 3, 6, 10, 13
 
 
@@ -156,11 +166,12 @@ def _rest_level(x):
 
 
 @numba.njit(cache=True)
-def rk4_fleet_step(state, om_cmd, wind, on_ground, mix, spin, prm, om_lim, dt):
+def rk4_fleet_step(state, om_cmd, wind, on_ground, mix, spin, prm, om_lim, om_floor, dt):
     """Advance every vehicle by one RK4 step of length dt [s], in place.
 
     state (N, 19), om_cmd (N, 6) [rad/s], wind (N, 3) [m/s], on_ground (N,) bool,
-    mix (4, 6), spin (6,), prm (13,), om_lim = (Ω_min, Ω_max). Ground rule: module docstring.
+    mix (4, 6), spin (6,), prm (13,), om_lim = (Ω_min, Ω_max), om_floor (N, 6) the lowest
+    speed of each rotor (Ω_min, 0 for a rotor that is OFF) [rad/s]. Ground rule: module docstring.
     """
     n = state.shape[0]
     k1 = np.empty(19)
@@ -191,7 +202,7 @@ def rk4_fleet_step(state, om_cmd, wind, on_ground, mix, spin, prm, om_lim, dt):
         for k in range(6, 10):
             x[k] /= qn
         for r in range(6):
-            x[13 + r] = min(om_lim[1], max(om_lim[0], x[13 + r]))
+            x[13 + r] = min(om_lim[1], max(om_floor[i, r], x[13 + r]))
         if on_ground[i]:
             if x[2] <= 0.0:  # held by the ground: the pose before the step is kept
                 x[0] = x0
@@ -244,6 +255,11 @@ class RigidFleetPlant:
             self._state[i, _R:_R + 6] = a.rotor_speed_min_radps
             self._on_ground[i] = ground
         self._zero_wind = np.zeros((self.n_vehicles, 3))
+        # rotor failures: kind per rotor (ROTOR_HEALTHY/OFF/STUCK), the speed a failed rotor is
+        # held at [rad/s] (0 when OFF) and each rotor's speed floor [rad/s]
+        self._rotor_failure = np.zeros((self.n_vehicles, 6), dtype=np.int8)
+        self._failed_speed_radps = np.zeros((self.n_vehicles, 6))
+        self._om_floor = np.full((self.n_vehicles, 6), a.rotor_speed_min_radps)
 
     @property
     def time_us(self) -> int:
@@ -263,14 +279,54 @@ class RigidFleetPlant:
         cmd, wind = checked_step_inputs(self.n_vehicles, actuators, wind_w_mps, self._zero_wind, "rotor command")
         if armed is not None and not np.asarray(armed).all():
             cmd = np.where(np.asarray(armed, dtype=bool)[:, None], cmd, 0.0)
-        rk4_fleet_step(self._state, self.command_to_speed_radps(cmd), wind, self._on_ground,
-                       self._mix, self._spin, self._prm, self._om_lim, self.dt_s)
+        om_cmd = self.command_to_speed_radps(cmd)
+        if self._rotor_failure.any():
+            om_cmd = np.where(self._rotor_failure != ROTOR_HEALTHY, self._failed_speed_radps, om_cmd)
+        rk4_fleet_step(self._state, om_cmd, wind, self._on_ground,
+                       self._mix, self._spin, self._prm, self._om_lim, self._om_floor, self.dt_s)
         self._k += 1
+
+    def set_rotor_failure(self, vehicle: int, rotor: int, kind: str) -> None:
+        """Fail rotor ``rotor`` (0-based, airframe rotor order) of vehicle ``vehicle`` (0-based):
+        ``kind`` "off" (spins down, no thrust) or "stuck" (holds its present speed); see the
+        module docstring. A rotor that has failed fails anew (a stuck rotor can then be cut)."""
+        self._check_rotor(vehicle, rotor)
+        if kind == "off":
+            self._rotor_failure[vehicle, rotor] = ROTOR_OFF
+            self._failed_speed_radps[vehicle, rotor] = 0.0
+            self._om_floor[vehicle, rotor] = 0.0
+        elif kind == "stuck":
+            self._rotor_failure[vehicle, rotor] = ROTOR_STUCK
+            self._failed_speed_radps[vehicle, rotor] = self._state[vehicle, _R + rotor]
+            self._om_floor[vehicle, rotor] = self._om_lim[0]
+        else:
+            raise ValueError(f"rotor failure: kind must be 'off' or 'stuck', got {kind!r}")
+
+    def clear_rotor_failure(self, vehicle: int, rotor: int) -> None:
+        """Rotor ``rotor`` of vehicle ``vehicle`` follows its commands again (from its present
+        speed, raised to Ω_min if it had spun down below)."""
+        self._check_rotor(vehicle, rotor)
+        self._rotor_failure[vehicle, rotor] = ROTOR_HEALTHY
+        self._failed_speed_radps[vehicle, rotor] = 0.0
+        self._om_floor[vehicle, rotor] = self._om_lim[0]
+        x = self._state[vehicle]
+        x[_R + rotor] = max(x[_R + rotor], self._om_lim[0])
+
+    def rotor_failures(self) -> np.ndarray:
+        """(N, 6) int8: ROTOR_HEALTHY (0), ROTOR_OFF (1) or ROTOR_STUCK (2) per rotor (a copy)."""
+        return self._rotor_failure.copy()
+
+    def _check_rotor(self, vehicle: int, rotor: int) -> None:
+        if not 0 <= vehicle < self.n_vehicles:
+            raise ValueError(f"rotor failure: vehicle {vehicle} is not in 0..{self.n_vehicles - 1}")
+        if not 0 <= rotor < 6:
+            raise ValueError(f"rotor failure: rotor {rotor} is not in 0..5")
 
     def set_state(self, index: int, *, pos_w_m=None, vel_w_mps=None, euler_rad=None,
                   omega_b_rps=None, rotor_speeds_radps=None, on_ground: bool | None = None) -> None:
         """Overwrite parts of vehicle ``index``'s state (test set-ups, scenario initial rates).
-        Units as in FleetState; rotor speeds are clipped to the airframe's limits."""
+        Units as in FleetState; rotor speeds are clipped to the airframe's limits (from 0 for a
+        rotor that is OFF)."""
         x = self._state[index]
         if pos_w_m is not None:
             x[_P:_P + 3] = pos_w_m
@@ -281,7 +337,7 @@ class RigidFleetPlant:
         if omega_b_rps is not None:
             x[_W:_W + 3] = omega_b_rps
         if rotor_speeds_radps is not None:
-            x[_R:_R + 6] = np.clip(rotor_speeds_radps, *self._om_lim)
+            x[_R:_R + 6] = np.clip(rotor_speeds_radps, self._om_floor[index], self._om_lim[1])
         if on_ground is not None:
             self._on_ground[index] = on_ground
 
