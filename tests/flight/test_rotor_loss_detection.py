@@ -1,0 +1,63 @@
+"""The rotor-loss detector (autopilot/control/rotor_loss_detector.py) in closed loop with the
+rigid plant in process (fleet/rotor_failure_hover.py): a hexa_2kg hovering under the main
+job's wind and sensor noise loses a rotor at a known time; the detector, fed only the
+commands and the measured body rates, names that rotor quickly and raises nothing over a
+healthy 20 s hover."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from autopilot.control import rotor_loss_detector as rld
+from contracts.airframe import load_airframe
+from contracts.scenario import load_scenario
+from fleet.rotor_failure_hover import fly_hover
+
+ROOT = Path(__file__).resolve().parents[2]
+SCENARIO = ROOT / "missions" / "scenarios" / "fleet_flight.yaml"   # wind 1.5 m/s + gusts, noise
+DETECTION_BOUND_S = 0.25      # docs/rotor_failure.md §4: measured 0.06-0.08 s
+
+
+@pytest.fixture(scope="module")
+def scenario():
+    return load_scenario(SCENARIO)
+
+
+@pytest.mark.parametrize("rotor", range(6))
+def test_a_rotor_cut_in_hover_is_named_within_the_bound(scenario, rotor):
+    r = fly_hover(scenario, 1.6, failure=(1.0, rotor, "off"), stop_at_detection=False)
+    assert r.detected_rotor == rotor
+    assert 0.0 < r.detected_s - r.failure_s < DETECTION_BOUND_S
+    assert r.detected_kind == "off"            # 0.6 s after the cut the rotor has spun down
+    assert r.max_residual_radps2 < 3.0         # before the cut: noise only
+
+
+def test_no_false_alarm_over_a_healthy_20_s_hover(scenario):
+    r = fly_hover(scenario, 20.0, failure=None)
+    assert r.detected_rotor is None and r.crashed_s is None
+    # the filtered residual stays well under the threshold (6 rad/s²) with the scenario's noise
+    assert r.max_residual_radps2 < 3.0
+
+
+def test_compiled_core_equals_the_plain_function():
+    af = load_airframe("hexa_2kg")
+    a = rld.detector_arrays(af, 0.002)
+    rng = np.random.default_rng(8)
+    s_py = rld.new_detector_state(af.rotor_speed_min_radps)
+    s_nb = s_py.copy()
+    for k in range(400):
+        omega = rng.normal(0, 0.5, 3) + (np.array([3.0, -2.0, 0.1]) * (k - 200) * 0.002 if k > 200 else 0.0)
+        cmd = np.clip(0.67 + rng.normal(0, 0.05, 6), 0, 1)
+        out_py = rld.detector_step(a.torque_per_w, a.inertia, a.signature, a.limits, s_py, omega, cmd)
+        out_nb = rld._compiled_step(a.torque_per_w, a.inertia, a.signature, a.limits, s_nb, omega, cmd)
+        assert out_py == out_nb and np.array_equal(s_py, s_nb)
+
+
+def test_signature_of_opposite_rotors_is_opposite_on_the_alternating_hexa():
+    """Why only the sign names the rotor: rotors r and r + 3 of PNPNPN have opposite levers and
+    opposite spins, so their torque columns are exact negatives (docs/rotor_failure.md §4)."""
+    a = rld.detector_arrays(load_airframe("hexa_2kg"), 0.002)
+    for r in range(3):
+        np.testing.assert_allclose(a.signature[:, r], -a.signature[:, r + 3], rtol=1e-12, atol=1e-18)
