@@ -2,14 +2,20 @@
 hover (docs/rotor_failure.md §4).
 
     .venv/bin/python bench/rotor_loss_detection.py [--scenario missions/scenarios/fleet_flight.yaml]
-        [--seeds 1,2,3] [--failure-s 2.0] [--healthy-s 20] [--json OUT]
+        [--seeds 1,2,3] [--failure-s 2.0] [--healthy-s 20] [--recovery-s 12] [--layouts PNPNPN,PPNNPN]
+        [--json OUT]
 
 In process (fleet/rotor_failure_hover.py): vehicle 0 of the scenario hovers under its wind
 and noise; per seed and rotor (1..6) the rotor is cut (OFF) at ``--failure-s`` and the time to
 the detector's latch is recorded; per seed a healthy hover of ``--healthy-s`` gives the largest
 filtered residual and whether anything was flagged. Prints JSON: per rotor the detection
 delays [s] over the seeds, which rotor was named and the largest roll/pitch up to the latch
-(the vehicle is still flown by the healthy mixer), per seed the healthy figures.
+(the vehicle is still flown by the healthy mixer), per seed the healthy figures. With
+``--recovery-s`` > 0, per spin layout and rotor a hover of that length (seed of the scenario)
+in which the detection switches the allocation to the remaining rotors
+(autopilot/control/failed_rotor_allocation.py): the largest tilt and distance from the hover
+point, the yaw rate at the end and whether the vehicle was lost; and one run per layout
+without the switch.
 """
 from __future__ import annotations
 
@@ -33,6 +39,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seeds", default="1,2,3", help="comma-separated seeds (wind gusts and noise)")
     ap.add_argument("--failure-s", type=float, default=2.0, help="when the rotor is cut [s]")
     ap.add_argument("--healthy-s", type=float, default=20.0, help="length of the healthy hover [s]")
+    ap.add_argument("--recovery-s", type=float, default=12.0, help="length of the reallocation hovers [s] (0: none)")
+    ap.add_argument("--layouts", default="PNPNPN,PPNNPN", help="spin layouts of the reallocation hovers")
     ap.add_argument("--json", type=Path, default=None, help="also write the JSON here")
     args = ap.parse_args(argv)
     try:
@@ -56,9 +64,22 @@ def main(argv: list[str] | None = None) -> int:
     for seed in seeds:
         r = fly_hover(scenario, args.healthy_s, failure=None, seed=seed)
         healthy.append({"seed": seed, "false_alarm": r.detected_rotor is not None,
-                        "max_residual_radps2": round(r.max_residual_radps2, 3), "crashed": r.crashed_s is not None})
+                        "max_residual_radps2": round(r.max_residual_radps2, 3), "lost": r.lost_s is not None})
+    recovery = {}
+    for layout in ([x for x in args.layouts.split(",") if x] if args.recovery_s > 0 else []):
+        rows = {}
+        for rotor in [*range(6), None]:
+            r = fly_hover(scenario, args.recovery_s, failure=(args.failure_s, 0 if rotor is None else rotor, "off"),
+                          spin_layout=layout, reallocate=rotor is not None, stop_at_detection=False)
+            rows["1, no reallocation" if rotor is None else str(rotor + 1)] = {
+                "named": None if r.detected_rotor is None else r.detected_rotor + 1,
+                "max_tilt_deg": round(math.degrees(r.max_tilt_rad), 1), "max_error_m": round(r.max_error_m, 2),
+                "final_yaw_rate_rps": round(r.final_yaw_rate_rps, 2),
+                "lost_s": None if r.lost_s is None else round(r.lost_s, 2)}
+        recovery[layout] = rows
     result = {"scenario": scenario.path, "failure_s": args.failure_s, "rotors": rotors,
-              "healthy_hover_s": args.healthy_s, "healthy": healthy}
+              "healthy_hover_s": args.healthy_s, "healthy": healthy,
+              "recovery_s": args.recovery_s, "recovery": recovery}
     text = json.dumps(result, indent=1)
     print(text)
     if args.json:

@@ -3,8 +3,6 @@ itself when all are healthy (bit for bit), the requested wrench when the failure
 four axes, and the least yaw torque a linear programme finds when yaw must be given up."""
 from __future__ import annotations
 
-import types
-
 import numpy as np
 import pytest
 
@@ -38,7 +36,7 @@ def test_all_healthy_is_the_mixer_bit_for_bit(name):
     for u in _random_wrenches(af, rng, 3000):
         ref = mix(m, *u)
         paths.add((ref.thrust_scale == 1.0, ref.tilt_scale == 1.0, ref.yaw_scale == 1.0))
-        w, cmd, applied, ks, kt, ky = allocate(alloc, *u)
+        w, cmd, applied, ks, kt, ky = allocate(alloc, *u, compiled=False)
         assert tuple(w) == ref.w_rad2ps2 and tuple(cmd) == ref.command
         assert tuple(applied) == ref.applied and (ks, kt, ky) == (ref.thrust_scale, ref.tilt_scale, ref.yaw_scale)
     # every desaturation branch was taken: unsaturated, yaw scaled, roll/pitch scaled, thrust clamped
@@ -55,6 +53,8 @@ def _near_hover(af, rng):
 
 @pytest.mark.parametrize("failed", [0, 1, 2, 3])
 def test_ppnnpn_keeps_all_four_axes_for_rotors_one_to_four(failed):
+    """The failures whose control authority index is positive (§3): every wrench near hover
+    is met exactly, the failed rotor stopped and the others within their limits."""
     af, m = _setup("PPNNPN")
     healthy = np.ones(6, bool)
     healthy[failed] = False
@@ -98,23 +98,13 @@ def test_yaw_given_up_holds_thrust_roll_pitch_with_the_least_yaw_torque(layout, 
         np.testing.assert_allclose((mm @ w)[:3], req[:3], rtol=1e-9, atol=1e-9)
 
 
-def test_core_compiles_with_numba_and_agrees():
-    numba = pytest.importorskip("numba")
-    import autopilot.control.failed_rotor_allocation as fra
-    max_scale = numba.njit(fra._max_scale)
-    f = fra.allocate_with_failures
-    glob = dict(f.__globals__, _max_scale=max_scale)
-    jitted = numba.njit(types.FunctionType(f.__code__, glob, f.__name__))
-    af, m = _setup()
-    alloc = build_failed_rotor_allocation(m, [True, True, False, True, True, True], af.weight_n())
+def test_compiled_core_equals_the_plain_function():
+    af, m = _setup("PPNNPN")
     rng = np.random.default_rng(2)
-    for u in _random_wrenches(af, rng, 50):
-        out_py = [np.empty(6), np.empty(6), np.empty(4)]
-        out_nb = [np.empty(6), np.empty(6), np.empty(4)]
-        args = (alloc.inverse, alloc.yaw_coupling, alloc.mix, alloc.w_min, alloc.w_max, alloc.omega_min_rps,
-                alloc.omega_max_rps, alloc.thrust_min_n, alloc.thrust_max_n, *u)
-        s_py = f(*args, *out_py)
-        s_nb = jitted(*args, *out_nb)
-        assert tuple(s_py) == tuple(s_nb)
-        for a, b in zip(out_py, out_nb):
-            assert np.array_equal(a, b)
+    for healthy in ([True] * 6, [True, True, False, True, True, True], [True, True, True, True, False, True],
+                    [True, False, True, True, False, True]):
+        alloc = build_failed_rotor_allocation(m, healthy, af.weight_n())
+        for u in _random_wrenches(af, rng, 100):
+            a = allocate(alloc, *u, compiled=False)
+            b = allocate(alloc, *u, compiled=True)
+            assert all(np.array_equal(x, y) for x, y in zip(a, b))

@@ -36,7 +36,7 @@ def test_a_rotor_cut_in_hover_is_named_within_the_bound(scenario, rotor):
 
 def test_no_false_alarm_over_a_healthy_20_s_hover(scenario):
     r = fly_hover(scenario, 20.0, failure=None)
-    assert r.detected_rotor is None and r.crashed_s is None
+    assert r.detected_rotor is None and r.lost_s is None
     # the filtered residual stays well under the threshold (6 rad/s²) with the scenario's noise
     assert r.max_residual_radps2 < 3.0
 
@@ -61,3 +61,23 @@ def test_signature_of_opposite_rotors_is_opposite_on_the_alternating_hexa():
     a = rld.detector_arrays(load_airframe("hexa_2kg"), 0.002)
     for r in range(3):
         np.testing.assert_allclose(a.signature[:, r], -a.signature[:, r + 3], rtol=1e-12, atol=1e-18)
+
+
+@pytest.mark.parametrize("layout, rotor, yaw_held", [("PNPNPN", 0, False), ("PNPNPN", 3, False),
+                                                     ("PPNNPN", 1, True)])
+def test_detection_then_reallocation_holds_the_hover(scenario, layout, rotor, yaw_held):
+    """Detected, the failed rotor is taken out of the allocation (failed_rotor_allocation.py):
+    the vehicle keeps its point; on PNPNPN it turns slowly (yaw given up, docs/rotor_failure.md
+    §3.2), on PPNNPN with rotor 2 lost it holds yaw too. Without reallocation it flips."""
+    r = fly_hover(scenario, 4.0, failure=(1.0, rotor, "off"), spin_layout=layout, reallocate=True)
+    assert r.detected_rotor == rotor and r.lost_s is None
+    assert r.max_error_m < 0.3 and r.max_tilt_rad < np.radians(20.0)
+    if yaw_held:
+        assert abs(r.final_yaw_rate_rps) < 0.2
+    else:
+        assert 0.3 < abs(r.final_yaw_rate_rps) < 3.0
+
+
+def test_without_reallocation_the_vehicle_is_lost(scenario):
+    r = fly_hover(scenario, 4.0, failure=(1.0, 0, "off"), stop_at_detection=False)
+    assert r.detected_rotor == 0 and r.max_tilt_rad > np.radians(90.0) and r.lost_s is not None
