@@ -2,7 +2,9 @@
 holds a point in the air under the scenario's wind and sensor noise, the plant fails a rotor at
 a given time, and the rotor-loss detector (autopilot/control/rotor_loss_detector.py) watches the
 commands and the measured body rates. The controller is the vehicles' own (the compiled
-cascade of the scenario's preset) and flies on with the mixer: nothing reallocates yet.
+cascade of the scenario's preset), unchanged; it flies on with its mixer unless ``reallocate``
+asks this loop to allocate its wrench to the remaining rotors from the detection on
+(autopilot/control/failed_rotor_allocation.py).
 
 Used by tests/flight/test_rotor_loss_detection.py and bench/rotor_loss_detection.py
 (docs/rotor_failure.md §4). The exchange follows fleet/in_process.py's wire rules: the
