@@ -350,8 +350,8 @@ def allocate_with_failures(inverse, null_basis, null_dim, mix, w_min, w_max, ome
         for r in range(n):
             w4[r] = k4 * w4[r]
     else:
-        if _max_scale(w1, w23, w_min, w_max) < 1.0:
-            k23 = _max_scale(w1, w23, w_min, w_max)
+        k23 = _max_scale(w1, w23, w_min, w_max)   # roll and pitch scaled only if the limits bind
+        if k23 < 1.0:
             if k23 < 0.0:
                 k23 = 0.0
             for r in range(n):

@@ -81,3 +81,26 @@ def test_detection_then_reallocation_holds_the_hover(scenario, layout, rotor, ya
 def test_without_reallocation_the_vehicle_is_lost(scenario):
     r = fly_hover(scenario, 4.0, failure=(1.0, 0, "off"), stop_at_detection=False)
     assert r.detected_rotor == 0 and r.max_tilt_rad > np.radians(90.0) and r.lost_s is not None
+
+
+def test_a_rotor_stuck_well_below_its_command_is_named_stuck():
+    """Open loop, true rates: rotor 5 stuck at 400 rad/s while hover (707 rad/s) is commanded
+    leaves 32 % of the modelled Ω²: more than half missing (flagged), more than a quarter
+    left (STUCK, not OFF)."""
+    from contracts.scenario import Spawn
+    from simulator.rigid_plant import RigidFleetPlant
+    af = load_airframe("hexa_2kg")
+    plant = RigidFleetPlant(af, [Spawn((0.0, 0.0, 50.0), (0.0, 0.0, 0.0))], 0.001)
+    om_h = af.hover_rotor_speed_radps()
+    speeds = np.full(6, om_h)
+    speeds[4] = 400.0
+    plant.set_state(0, rotor_speeds_radps=speeds)
+    plant.set_rotor_failure(0, 4, "stuck")
+    det = rld.RotorLossDetector(af, 0.002)
+    det.reset(om_h)
+    cmd = np.full(6, af.hover_command())
+    for _ in range(100):                      # 0.2 s of exchanges, two physics steps each
+        det.step(plant.true_state().omega_b_rps[0], cmd)
+        plant.step(cmd[None, :])
+        plant.step(cmd[None, :])
+    assert det.rotor == 4 and det.kind == "stuck"
