@@ -3,7 +3,7 @@ hover (docs/rotor_failure.md §4).
 
     .venv/bin/python bench/rotor_loss_detection.py [--scenario missions/scenarios/fleet_flight.yaml]
         [--seeds 1,2,3] [--failure-s 2.0] [--healthy-s 20] [--recovery-s 12] [--layouts PNPNPN,PPNNPN]
-        [--json OUT]
+        [--helix-scenario missions/scenarios/flight_helix.yaml] [--helix-s 30] [--json OUT]
 
 In process (fleet/rotor_failure_hover.py): vehicle 0 of the scenario hovers under its wind
 and noise; per seed and rotor (1..6) the rotor is cut (OFF) at ``--failure-s`` and the time to
@@ -15,7 +15,9 @@ delays [s] over the seeds, which rotor was named and the largest roll/pitch up t
 in which the detection switches the allocation to the remaining rotors
 (autopilot/control/failed_rotor_allocation.py): the largest tilt and distance from the hover
 point, the yaw rate at the end and whether the vehicle was lost; and one run per layout
-without the switch.
+without the switch. With ``--helix-s`` > 0, the helix scenario's vehicle 0 flies its helix
+from the start for that long, healthy (largest residual, alarms) and with each rotor cut at
+half of it and reallocated (delay, tracking error, lost).
 """
 from __future__ import annotations
 
@@ -41,6 +43,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--healthy-s", type=float, default=20.0, help="length of the healthy hover [s]")
     ap.add_argument("--recovery-s", type=float, default=12.0, help="length of the reallocation hovers [s] (0: none)")
     ap.add_argument("--layouts", default="PNPNPN,PPNNPN", help="spin layouts of the reallocation hovers")
+    ap.add_argument("--helix-scenario", default=str(ROOT / "missions" / "scenarios" / "flight_helix.yaml"))
+    ap.add_argument("--helix-s", type=float, default=30.0, help="length of the helix runs [s] (0: none)")
     ap.add_argument("--json", type=Path, default=None, help="also write the JSON here")
     args = ap.parse_args(argv)
     try:
@@ -77,9 +81,30 @@ def main(argv: list[str] | None = None) -> int:
                 "final_yaw_rate_rps": round(r.final_yaw_rate_rps, 2),
                 "lost_s": None if r.lost_s is None else round(r.lost_s, 2)}
         recovery[layout] = rows
+    helix = {}
+    if args.helix_s > 0:
+        try:
+            hs = load_scenario(args.helix_scenario)
+        except ConfigError as e:
+            print(f"error: {e}", file=sys.stderr)
+            return 2
+        r = fly_hover(hs, args.helix_s, failure=None, follow_helix=True)
+        helix["healthy"] = {"false_alarm": r.detected_rotor is not None, "lost": r.lost_s is not None,
+                            "max_residual_radps2": round(r.max_residual_radps2, 3),
+                            "max_error_m": round(r.max_error_m, 3)}
+        for rotor in range(6):
+            cut = 0.5 * args.helix_s
+            r = fly_hover(hs, args.helix_s, failure=(cut, rotor, "off"), follow_helix=True, reallocate=True,
+                          stop_at_detection=False)
+            helix[str(rotor + 1)] = {"named": None if r.detected_rotor is None else r.detected_rotor + 1,
+                                     "delay_s": None if r.detected_s is None else round(r.detected_s - cut, 4),
+                                     "max_error_m": round(r.max_error_m, 3),
+                                     "lost_s": None if r.lost_s is None else round(r.lost_s, 2)}
     result = {"scenario": scenario.path, "failure_s": args.failure_s, "rotors": rotors,
               "healthy_hover_s": args.healthy_s, "healthy": healthy,
-              "recovery_s": args.recovery_s, "recovery": recovery}
+              "recovery_s": args.recovery_s, "recovery": recovery,
+              "helix_scenario": args.helix_scenario if args.helix_s > 0 else None, "helix_s": args.helix_s,
+              "helix": helix}
     text = json.dumps(result, indent=1)
     print(text)
     if args.json:

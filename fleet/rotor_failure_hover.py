@@ -1,5 +1,5 @@
 """An in-process hover with a rotor failure injected: one vehicle of a scenario's rigid fleet
-holds a point in the air under the scenario's wind and sensor noise, the plant fails a rotor at
+holds a point in the air (or flies the mission's helix) under the scenario's wind and sensor noise, the plant fails a rotor at
 a given time, and the rotor-loss detector (autopilot/control/rotor_loss_detector.py) watches the
 commands and the measured body rates. The controller is the vehicles' own (the compiled
 cascade of the scenario's preset), unchanged; it flies on with its mixer unless ``reallocate``
@@ -58,7 +58,8 @@ class HoverFailureResult(NamedTuple):
 
 def fly_hover(scenario: Scenario, duration_s: float, failure: tuple[float, int, str] | None = None,
               seed: int | None = None, stop_at_detection: bool = True, spin_layout: str | None = None,
-              reallocate: bool = False, **detector_settings: float) -> HoverFailureResult:
+              reallocate: bool = False, follow_helix: bool = False, **detector_settings: float
+              ) -> HoverFailureResult:
     """Hover vehicle 0 of ``scenario`` (a rigid cascade fleet) at ``HOVER_ALTITUDE_M`` for
     ``duration_s`` [s]; ``failure`` = (time [s], rotor (0-based), "off"/"stuck") fails that rotor
     in the plant. ``seed`` replaces the scenario's (wind gusts and noise draws); ``spin_layout``
@@ -66,14 +67,17 @@ def fly_hover(scenario: Scenario, duration_s: float, failure: tuple[float, int, 
     ``reallocate``: from the detection on, the controller's wrench (its thrust and its saturated
     channel torques J·sat(u, u_N)) is allocated to the remaining rotors by
     autopilot/control/failed_rotor_allocation.py instead of its mixer, and when that allocation
-    gives up yaw the yaw reference follows the measured yaw (the guidance gives yaw up too)."""
+    gives up yaw the yaw reference follows the measured yaw (the guidance gives yaw up too).
+    ``follow_helix``: instead of the hover point, fly the scenario's mission from its helix start
+    (mission time t = 0 at the first exchange, the mission's own envelope), as the paper's
+    in-process run does; distances are then from the reference."""
     fleet = scenario.fleet
     if fleet.plant.kind != "rigid" or scenario.mode != "cascade":
         raise ValueError("rotor-failure hover: needs a rigid plant flown in cascade mode")
     mission = load_mission(scenario.mission_path)
     cfg = build_vehicle(scenario, mission, 0)
     off = np.array(cfg.offset_m)
-    hover_w = np.array([0.0, 0.0, HOVER_ALTITUDE_M])
+    hover_w = np.array(mission.helix.position(0.0)) if follow_helix else np.array([0.0, 0.0, HOVER_ALTITUDE_M])
     spawn = Spawn(tuple(hover_w + off), (0.0, 0.0, 0.0))
     one = dataclasses.replace(fleet, spawns=(spawn,), batteries=(),
                               seed=fleet.seed if seed is None else seed)
@@ -102,6 +106,7 @@ def fly_hover(scenario: Scenario, duration_s: float, failure: tuple[float, int, 
     max_res = 0.0
     max_tilt = 0.0
     max_err = 0.0
+    yaw_follow = 0.0
     f32 = np.float32
     for x in range(n_ex):
         t = x * dt_x
@@ -113,7 +118,9 @@ def fly_hover(scenario: Scenario, duration_s: float, failure: tuple[float, int, 
             lost_at = t
             break
         max_tilt = max(max_tilt, float(np.abs(true.euler_rad[0, :2]).max()))
-        max_err = max(max_err, float(np.linalg.norm(true.pos_w_m[0] - off - hover_w)))
+        sample = mission.sample(t) if follow_helix else None
+        point = hover_w if sample is None else np.array(sample.pos_m)
+        max_err = max(max_err, float(np.linalg.norm(true.pos_w_m[0] - off - point)))
         noisy = noise.apply(true)
         with np.errstate(over="ignore"):   # a vehicle lost far away overflows float32: caught below
             row32 = np.concatenate([noisy.pos_w_m[0], noisy.vel_w_mps[0], noisy.euler_rad[0],
@@ -123,8 +130,18 @@ def fly_hover(scenario: Scenario, duration_s: float, failure: tuple[float, int, 
             break
         row = row32.tolist()
         meas = Measurement(tuple(row[0:3]), tuple(row[3:6]), tuple(row[6:9]), tuple(row[9:12]))
-        yaw_ref = row[8] if alloc is not None and not alloc.keeps_yaw else 0.0
-        ref = MissionSample(t, tuple(hover_w), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), yaw_ref, margins)
+        if alloc is not None and not alloc.keeps_yaw:
+            # yaw given up: the reference follows the measured yaw, unwrapped (a jump of 2π at
+            # ±π would reach the reference's differentiators as a spike)
+            yaw_follow += (row[8] - yaw_follow + math.pi) % (2.0 * math.pi) - math.pi
+            yaw_ref = yaw_follow
+        else:
+            yaw_follow = row[8]
+            yaw_ref = 0.0
+        if sample is None:
+            ref = MissionSample(t, tuple(hover_w), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), yaw_ref, margins)
+        else:
+            ref = sample if alloc is None or alloc.keeps_yaw else sample._replace(yaw_rad=yaw_ref)
         out = ctrl.step(meas, ref, [])
         if alloc is None:
             act = np.array([out.actuators], dtype=f32).astype(np.float64)

@@ -9,8 +9,9 @@ measured body rates ω [rad/s] in B. No oracle: the plant's failure state is nev
    over the exchange period: Ω̂ ← Ω̂ + (1 − e^(−dt/τ)) (Ω_cmd − Ω̂). The command of exchange k
    acts over the interval [k, k+1].
 2. **Residual.** Over each interval, the angular acceleration the commands predict,
-   α̂ = J⁻¹ (M(ŵ) − ω × J ω) with M the torque rows of the mixing matrix and ŵ the mean of Ω̂²
-   at the interval's ends, against the measured one, (ω_{k+1} − ω_k)/dt; the residual
+   α̂ = J⁻¹ (M(ŵ) − ω × J ω − G_a + D) with M the torque rows of the mixing matrix, ŵ the mean
+   of Ω̂² at the interval's ends, G_a and D the gyroscopic and damping torques of eq. (1)
+   (D with Θ̇ ≈ ω), against the measured one, (ω_{k+1} − ω_k)/dt; the residual
    r = α_meas − α̂ [rad/s²] is low-pass filtered with time constant ``filter_s``.
 3. **Attribution.** A rotor r whose squared speed is off its model by δw_r leaves the residual
    δw_r d_r with d_r = J⁻¹ (torque column r). For every rotor the least-squares δw_r of the
@@ -71,13 +72,16 @@ class DetectorArrays(NamedTuple):
     torque_per_w: (3, 6) torque rows of the mixing matrix [N·m per (rad/s)²]
     inertia:      (3,) J [kg·m²]
     signature:    (3, 6) d_r = J⁻¹ torque column r [rad/s² per (rad/s)²]
-    limits:       (8,) Ω_min, Ω_max [rad/s], lag 1 − e^(−dt/τ), dt [s], low-pass weight,
-                  threshold [rad/s²], confirm count [exchanges], 0
+    spin:         (6,) spin signs (+1 clockwise seen from above)
+    limits:       (11,) Ω_min, Ω_max [rad/s], lag 1 − e^(−dt/τ), dt [s], low-pass weight,
+                  threshold [rad/s²], confirm count [exchanges], J_r [kg·m²], d_φ, d_θ, d_ψ
+                  [N·m·s/rad]
     """
 
     torque_per_w: np.ndarray
     inertia: np.ndarray
     signature: np.ndarray
+    spin: np.ndarray
     limits: np.ndarray
 
 
@@ -94,8 +98,9 @@ def detector_arrays(af: Airframe, dt_s: float, filter_s: float = 0.03, threshold
     tau = af.motor_time_constant_s
     lag = 1.0 - math.exp(-dt_s / tau) if tau > 0.0 else 1.0
     limits = np.array([af.rotor_speed_min_radps, af.rotor_speed_max_radps, lag, dt_s,
-                       dt_s / (filter_s + dt_s), threshold_radps2, max(1.0, round(confirm_s / dt_s)), 0.0])
-    return DetectorArrays(torque, inertia, np.ascontiguousarray(torque / inertia[:, None]), limits)
+                       dt_s / (filter_s + dt_s), threshold_radps2, max(1.0, round(confirm_s / dt_s)),
+                       af.rotor_inertia_kgm2, *af.damping_torque_coeff_nmsprad])
+    return DetectorArrays(torque, inertia, np.ascontiguousarray(torque / inertia[:, None]), af.spins(), limits)
 
 
 def new_detector_state(omega_min_rps: float) -> np.ndarray:
@@ -107,7 +112,7 @@ def new_detector_state(omega_min_rps: float) -> np.ndarray:
     return s
 
 
-def detector_step(torque_per_w, inertia, signature, limits, state, omega_b_rps, command):
+def detector_step(torque_per_w, inertia, signature, spin, limits, state, omega_b_rps, command):
     """One exchange: the rates measured now close the interval the stored command acted over;
     then ``command`` (6,) becomes the command of the next interval. Returns the latched rotor
     index (0-based, −1 while none). The kind ``state[S_KIND]`` is set at the latch and kept up to
@@ -120,9 +125,11 @@ def detector_step(torque_per_w, inertia, signature, limits, state, omega_b_rps, 
     weight = limits[4]
     threshold = limits[5]
     confirm = limits[6]
+    j_r = limits[7]
     if state[S_STARTED] > 0.0:
         # the rotor model over the interval, and the mean squared speed
         w_mean = np.empty(6)
+        omega_bar = 0.0          # net rotor speed along +z_B, −Σ spin_r Ω_r (mean over the interval)
         for r in range(6):
             c = state[S_CMD + r]
             c = 0.0 if c < 0.0 else (1.0 if c > 1.0 else c)
@@ -130,17 +137,22 @@ def detector_step(torque_per_w, inertia, signature, limits, state, omega_b_rps, 
             om1 = om0 + lag * (om_min + c * om_span - om0)
             state[S_OMEGA_HAT + r] = om1
             w_mean[r] = 0.5 * (om0 * om0 + om1 * om1)
+            omega_bar -= spin[r] * 0.5 * (om0 + om1)
         # the angular acceleration the commands predict, and the measured one
         wx = 0.5 * (state[S_RATE] + omega_b_rps[0])
         wy = 0.5 * (state[S_RATE + 1] + omega_b_rps[1])
         wz = 0.5 * (state[S_RATE + 2] + omega_b_rps[2])
         jx, jy, jz = inertia[0], inertia[1], inertia[2]
-        gyro = (wy * jz * wz - wz * jy * wy, wz * jx * wx - wx * jz * wz, wx * jy * wy - wy * jx * wx)
+        # ω × J ω, the rotors' gyroscopic torque G_a = J_r Ω̄ (ωy, −ωx, 0) and the damping
+        # D = diag(d) Θ̇ with Θ̇ ≈ ω (small angles: the detector has no attitude)
+        other = (-(wy * jz * wz - wz * jy * wy) - j_r * omega_bar * wy + limits[8] * wx,
+                 -(wz * jx * wx - wx * jz * wz) + j_r * omega_bar * wx + limits[9] * wy,
+                 -(wx * jy * wy - wy * jx * wx) + limits[10] * wz)
         for a in range(3):
             m = 0.0
             for r in range(6):
                 m += torque_per_w[a, r] * w_mean[r]
-            pred = (m - gyro[a]) / inertia[a]
+            pred = (m + other[a]) / inertia[a]
             meas = (omega_b_rps[a] - state[S_RATE + a]) / dt
             state[S_RES + a] += weight * ((meas - pred) - state[S_RES + a])
         r0, r1, r2 = state[S_RES], state[S_RES + 1], state[S_RES + 2]
@@ -216,7 +228,8 @@ class RotorLossDetector:
         self._omega[:] = omega_b_rps
         self._cmd[:] = command
         a = self.arrays
-        r = _compiled_step(a.torque_per_w, a.inertia, a.signature, a.limits, self.state, self._omega, self._cmd)
+        r = _compiled_step(a.torque_per_w, a.inertia, a.signature, a.spin, a.limits, self.state, self._omega,
+                           self._cmd)
         return None if r < 0 else r
 
     @property

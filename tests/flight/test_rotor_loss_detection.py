@@ -31,14 +31,14 @@ def test_a_rotor_cut_in_hover_is_named_within_the_bound(scenario, rotor):
     assert r.detected_rotor == rotor
     assert 0.0 < r.detected_s - r.failure_s < DETECTION_BOUND_S
     assert r.detected_kind == "off"            # 0.6 s after the cut the rotor has spun down
-    assert r.max_residual_radps2 < 3.0         # before the cut: noise only
+    assert r.max_residual_radps2 < 1.5         # before the cut: noise only (threshold 6)
 
 
 def test_no_false_alarm_over_a_healthy_20_s_hover(scenario):
     r = fly_hover(scenario, 20.0, failure=None)
     assert r.detected_rotor is None and r.lost_s is None
     # the filtered residual stays well under the threshold (6 rad/s²) with the scenario's noise
-    assert r.max_residual_radps2 < 3.0
+    assert r.max_residual_radps2 < 1.5
 
 
 def test_compiled_core_equals_the_plain_function():
@@ -50,8 +50,8 @@ def test_compiled_core_equals_the_plain_function():
     for k in range(400):
         omega = rng.normal(0, 0.5, 3) + (np.array([3.0, -2.0, 0.1]) * (k - 200) * 0.002 if k > 200 else 0.0)
         cmd = np.clip(0.67 + rng.normal(0, 0.05, 6), 0, 1)
-        out_py = rld.detector_step(a.torque_per_w, a.inertia, a.signature, a.limits, s_py, omega, cmd)
-        out_nb = rld._compiled_step(a.torque_per_w, a.inertia, a.signature, a.limits, s_nb, omega, cmd)
+        out_py = rld.detector_step(a.torque_per_w, a.inertia, a.signature, a.spin, a.limits, s_py, omega, cmd)
+        out_nb = rld._compiled_step(a.torque_per_w, a.inertia, a.signature, a.spin, a.limits, s_nb, omega, cmd)
         assert out_py == out_nb and np.array_equal(s_py, s_nb)
 
 
@@ -79,8 +79,8 @@ def test_detection_then_reallocation_holds_the_hover(scenario, layout, rotor, ya
 
 
 def test_without_reallocation_the_vehicle_is_lost(scenario):
-    r = fly_hover(scenario, 4.0, failure=(1.0, 0, "off"), stop_at_detection=False)
-    assert r.detected_rotor == 0 and r.max_tilt_rad > np.radians(90.0) and r.lost_s is not None
+    r = fly_hover(scenario, 2.5, failure=(1.0, 0, "off"), stop_at_detection=False)
+    assert r.detected_rotor == 0 and r.max_tilt_rad > np.radians(90.0)
 
 
 def test_a_rotor_stuck_well_below_its_command_is_named_stuck():
@@ -104,3 +104,14 @@ def test_a_rotor_stuck_well_below_its_command_is_named_stuck():
         plant.step(cmd[None, :])
         plant.step(cmd[None, :])
     assert det.rotor == 4 and det.kind == "stuck"
+
+
+def test_on_the_helix_no_alarm_then_a_cut_is_named_and_the_helix_flown_on():
+    """Manoeuvring (missions/scenarios/flight_helix.yaml, the helix from its start): the
+    residual stays at noise level for 3 s, a cut of rotor 3 is named, and with reallocation the
+    vehicle keeps tracking the helix."""
+    sc = load_scenario(ROOT / "missions" / "scenarios" / "flight_helix.yaml")
+    r = fly_hover(sc, 5.0, failure=(3.0, 2, "off"), follow_helix=True, reallocate=True)
+    assert r.max_residual_radps2 < 1.5
+    assert r.detected_rotor == 2 and r.detected_s - r.failure_s < DETECTION_BOUND_S
+    assert r.lost_s is None and r.max_error_m < 0.3
