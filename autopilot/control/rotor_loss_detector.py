@@ -25,6 +25,9 @@ measured body rates ω [rad/s] in B. No oracle: the plant's failure state is nev
    row latches the detection: the rotor, and OFF when less than ``OFF_REMAINING`` of its
    modelled ŵ remains, else STUCK (it delivers less than commanded).
 
+Run it airborne only (``RotorLossDetector.reset`` at take-off): on the ground the vehicle
+cannot turn, so any torque the commands make is a residual.
+
 The body-rate difference is the noisy part: with rate noise σ per exchange the raw residual
 has σ √2 / dt per axis (2.1 rad/s² for 0.003 rad/s at 500 Hz); losing a rotor of ``hexa_2kg``
 at hover leaves about 33 rad/s² in roll/pitch. The measured specific force (velocity
