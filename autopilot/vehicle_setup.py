@@ -92,14 +92,21 @@ def estimator_params(sensors: SensorConfig, airframe: Airframe) -> EstimatorPara
     model — what PX4 looks up in its world magnetic model for the vehicle's position — and the
     GPS noise floors of an RTK receiver (EKF2_GPS_P_NOISE 0.02 m, EKF2_GPS_V_NOISE 0.05 m/s, as
     PX4's RTK set-up lowers them from 0.5 m and 0.3 m/s: with those floors the filter trusts a
-    2 cm fix like a 50 cm one and its position wanders by decimetres)."""
+    2 cm fix like a 50 cm one and its position wanders by decimetres), and an accelerometer-bias
+    process noise ten times the sensor's random walk (EKF2_ACC_B_NOISE: ekf2's process noises
+    sit above the datasheet's; at the sensor's own value the filter grows overconfident in its
+    tilt while the vehicle rests — tilt and accelerometer bias are not separable at rest — and
+    a take-off after a few seconds on the ground had its GPS fixes rejected and diverged)."""
     return EstimatorParams(gravity_mps2=airframe.gravity_mps2, earth_field_ned_gauss=sensors.mag.field_ned_gauss,
-                           gps_pos_noise_min_m=RTK_GPS_POS_NOISE_MIN_M, gps_vel_noise_min_mps=RTK_GPS_VEL_NOISE_MIN_MPS)
+                           gps_pos_noise_min_m=RTK_GPS_POS_NOISE_MIN_M, gps_vel_noise_min_mps=RTK_GPS_VEL_NOISE_MIN_MPS,
+                           accel_bias_random_walk_mps3_rthz=ACCEL_BIAS_PROCESS_NOISE_MPS3_RTHZ)
 
 
 #: EKF2_GPS_P_NOISE, EKF2_GPS_V_NOISE for an RTK receiver (``estimator_params``)
 RTK_GPS_POS_NOISE_MIN_M = 0.02
 RTK_GPS_VEL_NOISE_MIN_MPS = 0.05
+#: EKF2_ACC_B_NOISE of the raw feed's estimator (``estimator_params``)
+ACCEL_BIAS_PROCESS_NOISE_MPS3_RTHZ = 0.06
 
 
 def talks_on_bus(graph: CommunicationGraph, instance: int) -> bool:
