@@ -38,6 +38,7 @@ from autopilot.bus.fleet_bus import NeighbourLost, NeighbourTimeout
 from autopilot.mission.flight_manager import FlightManager
 from autopilot.ground.command_protocol import (ArmRequested, LandRequested, MissionStartRequested, ModeRequested,
                                                TakeoffRequested)
+from autopilot.ground.estimator_report import NOT_ALIGNED, arming_problem as estimator_arming_problem
 from autopilot.ground.link_loss import LinkLost, LinkRegained
 from autopilot.ground.mission_protocol import PlanAccepted, PlanCleared
 from autopilot.ground.link import ParamChanged, Snapshot
@@ -162,6 +163,8 @@ def run_vehicle(client: LockstepClient, bus, cfg: VehicleControllerConfig, graph
     last_answer = b""
     last_us = None
     link_ready = False   # the first snapshot is on the ground link
+    if link is not None and navigator is not None:
+        link.no_state_reason = NOT_ALIGNED   # no snapshot before the navigator aligned
     while max_ticks is None or ticks < max_ticks:
         tick = recv()
         if tick.time_us == last_us:
@@ -257,6 +260,7 @@ def run_vehicle(client: LockstepClient, bus, cfg: VehicleControllerConfig, graph
             link.snapshot_wanted = False
             shown = (flight.armed, flight.mode)
             ev, vi = vt.events, vt.violations
+            est = navigator.status() if navigator is not None else None   # raw feed: the estimator's health
             link.snapshot = Snapshot(tick.time_us, meas.pos_w_m, meas.vel_w_mps, meas.euler_rad, meas.omega_b_rps,
                                      on_ground, flight.armed, flight.mode, flight.mission_time_s(tick.time_us),
                                      out.margin_frac, out.s1_m, (ev[0], ev[1], ev[2]), vt.pub_seq,
@@ -268,12 +272,14 @@ def run_vehicle(client: LockstepClient, bus, cfg: VehicleControllerConfig, graph
                                      failsafes.envelope_episodes if failsafes is not None else 0,
                                      flight.home_w_m, sum(out.actuators) / 6.0 if vt.cfg.mode == "cascade" else 0.0,
                                      tick.battery,
-                                     failsafes.arming_problem(meas.pos_w_m, tick.battery.remaining_frac)
-                                     if failsafes is not None and tick.battery is not None and not flight.armed
-                                     else None,   # only read to arm: not computed in flight
+                                     None if flight.armed else   # only read to arm: not computed in flight
+                                     (est is not None and failsafes is not None
+                                      and estimator_arming_problem(est, failsafes.params.pos_fs_eph_m))
+                                     or (failsafes.arming_problem(meas.pos_w_m, tick.battery.remaining_frac)
+                                         if failsafes is not None and tick.battery is not None else None),
                                      failsafes.battery_level if failsafes is not None else 0,
                                      navigator.last_gps if navigator is not None else None,
-                                     navigator.status() if navigator is not None else None)
+                                     est)
             if not link_ready:
                 link_ready = True
                 print(f"hexa-autopilot {sysid}: ground link ready (first state at t_sim = {tick.time_us / 1e6:.3f} s)",

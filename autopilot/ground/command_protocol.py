@@ -5,7 +5,10 @@ Design rules:
    (``ArmRequested``, ``MissionStartRequested`` ...) for the shell to execute.
 2. ``handle(msg, now_s, status)`` takes the vehicle's current ``VehicleStatus``; arming also asks
    the ``arm_check`` callback, which returns a reason while no valid mission and envelope are
-   loaded (or the vehicle is outside its envelope) and None when arming may proceed.
+   loaded (or the vehicle is outside its envelope) and None when arming may proceed. A reason
+   that is a ``NotReady`` (waiting fixes it: the estimator has no valid position yet) is
+   answered TEMPORARILY_REJECTED, as common.xml describes that result ("can't arm because have
+   not got GPS lock") and PX4 answers arm commands its checks refuse; any other DENIED.
 3. Handlers per command id are in ``_HANDLERS``; an id not there answers UNSUPPORTED (3).
 4. Retries: MAVSDK repeats a command with ``confirmation`` incremented. A repeat (same sender,
    command and params, higher confirmation, within DEDUP_WINDOW_S) is answered with the same
@@ -33,16 +36,26 @@ CAPABILITIES = (M.MAV_PROTOCOL_CAPABILITY_MISSION_INT | M.MAV_PROTOCOL_CAPABILIT
                 | M.MAV_PROTOCOL_CAPABILITY_MISSION_RALLY | M.MAV_PROTOCOL_CAPABILITY_MAVLINK2)
 
 
+class NotReady(str):
+    """A refusal's reason that waiting fixes (answered TEMPORARILY_REJECTED, rule 2)."""
+
+
+def _refused(reason: str) -> int:
+    return M.MAV_RESULT_TEMPORARILY_REJECTED if isinstance(reason, NotReady) else M.MAV_RESULT_DENIED
+
+
 @dataclass(frozen=True)
 class VehicleStatus:
     """What the command machine needs to decide; ``home``: the HOME_POSITION message the
-    vehicle's telemetry sends now (autopilot/ground/telemetry.py), None before it has one."""
+    vehicle's telemetry sends now (autopilot/ground/telemetry.py), None before it has one;
+    ``estimator``: its ESTIMATOR_STATUS now, None without one (the state feed, or not aligned)."""
 
     armed: bool
     landed: bool
     mode: FlightMode
     mission_items: int
     home: Message | None = None
+    estimator: Message | None = None
 
 
 @dataclass(frozen=True)
@@ -161,7 +174,7 @@ class CommandServer:
                 return _Outcome(M.MAV_RESULT_ACCEPTED)
             reason = None if forced else self.arm_check()
             if reason is not None:
-                return _Outcome(M.MAV_RESULT_DENIED, f"Arming denied: {reason}")
+                return _Outcome(_refused(reason), f"Arming denied: {reason}")
             return _Outcome(M.MAV_RESULT_ACCEPTED, events=(ArmRequested(True, forced),))
         if p[0] == 0.0:
             if not s.armed:
@@ -190,7 +203,7 @@ class CommandServer:
                        ) -> _Outcome:
         reason = self.arm_check()
         if reason is not None:
-            return _Outcome(M.MAV_RESULT_DENIED, f"Mission start denied: {reason}")
+            return _Outcome(_refused(reason), f"Mission start denied: {reason}")
         if s.mission_items == 0:
             return _Outcome(M.MAV_RESULT_DENIED, "Mission start denied: no mission")
         reason = self.start_check() if self.start_check is not None else None
@@ -231,6 +244,11 @@ class CommandServer:
             return _Outcome(M.MAV_RESULT_ACCEPTED, extra=(self.autopilot_version(),))
         if mid == M.MAVLINK_MSG_ID_HOME_POSITION:
             return self._get_home(p, s)
+        if mid == M.MAVLINK_MSG_ID_ESTIMATOR_STATUS:
+            if s.estimator is None:
+                return _Outcome(M.MAV_RESULT_DENIED, "request message: no ESTIMATOR_STATUS (no estimator: the state "
+                                                     "feed, or not aligned yet)")
+            return _Outcome(M.MAV_RESULT_ACCEPTED, extra=(s.estimator,))
         return _Outcome(M.MAV_RESULT_DENIED, f"request message: {p[0]} not available")
 
     def _set_current(self, p: tuple, s: VehicleStatus) -> _Outcome:

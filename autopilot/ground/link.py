@@ -192,6 +192,9 @@ class GroundLink:
         # fresh one at its next exchange (and otherwise builds none: nothing per exchange that the
         # link does not read)
         self.snapshot_wanted = True
+        # why arming is refused while no snapshot is published; the raw feed's flight loop sets its
+        # estimator's (autopilot/ground/estimator_report.py NOT_ALIGNED: no snapshot before alignment)
+        self.no_state_reason: str = "no state from the simulator yet"
         self.missions = MissionServer(self.sysid, validators={MISSION: self._validate_mission,
                                                               FENCE: self._validate_fence,
                                                               RALLY: self._validate_rally})
@@ -337,7 +340,7 @@ class GroundLink:
                 return f"envelope not holdable: {reason}"
         s = self.snapshot
         if s is None:
-            return "no state from the simulator yet"
+            return self.no_state_reason
         if not s.link_ok:
             return "the lockstep link to the simulator is down"
         fence = self.fence.arming_problem(s.pos_w_m)   # this link's fence: fresh even before the flight loop has it
@@ -371,7 +374,9 @@ class GroundLink:
                              mode=s.mode if s else FlightMode.READY,
                              mission_items=len(self.missions.plan(MISSION)),
                              home=next(iter(messages(M.MAVLINK_MSG_ID_HOME_POSITION, s, self.origin, self.cfg.gps,
-                                                     LinkFigures())), None))
+                                                     LinkFigures())), None),
+                             estimator=next(iter(messages(M.MAVLINK_MSG_ID_ESTIMATOR_STATUS, s, self.origin,
+                                                          self.cfg.gps, LinkFigures())), None))
 
     # ------------------------------------------------------------------ the thread
 

@@ -11,12 +11,18 @@ agree to their wire precision:
   * attitude: ATTITUDE's (roll, pitch, yaw) in NED/FRD are (r, -p, -y) of W's Euler angles;
     ATTITUDE_QUATERNION is the ZYX quaternion of those three angles.
 Time stamps are sim time (time_boot_ms / time_usec since the simulator started).
+On the raw feed (the snapshot carries ``estimator``) the pose is the navigator's estimate;
+GPS_RAW_INT is the GPS sensor's latest fix, ESTIMATOR_STATUS and SYS_STATUS's sensor health
+come from the estimator (autopilot/ground/estimator_report.py); the state feed has neither
+(no ESTIMATOR_STATUS is sent).
 """
 from __future__ import annotations
 
 import math
 from typing import NamedTuple
 
+from autopilot.ground.estimator_report import (ESTIMATOR_SENSORS, estimator_status_fields, gps_raw_fields,
+                                               sensor_health)
 from autopilot.mission.nav_plan import GeoHome
 from contracts.geodesy import geodetic  # noqa: F401 (re-exported)
 from contracts.ground.dialect import mavlink2 as M
@@ -152,6 +158,8 @@ def fields(mid: int, s: Snapshot | None, origin: GeoHome, gps: GpsModel, link: L
         return [(t_ms, lat, lon, alt, int(round((z - home[2]) * 1000)), int(round(vx * 100)), int(round(-vy * 100)),
                  int(round(-vz * 100)), hdg)]
     if mid == M.MAVLINK_MSG_ID_GPS_RAW_INT:
+        if s.estimator is not None:   # the raw feed: the sensor, not the estimate
+            return [gps_raw_fields(s.gps_fix)] if s.gps_fix is not None else []
         lat, lon, alt = geodetic(origin, s.pos_w_m)
         fix, eph, epv, h_acc, v_acc, vel_acc, sats = gps.fix()
         gs = math.hypot(vx, vy)
@@ -182,6 +190,10 @@ def fields(mid: int, s: Snapshot | None, origin: GeoHome, gps: GpsModel, link: L
             present |= M.MAV_SYS_STATUS_SENSOR_BATTERY
             if getattr(s.battery, "healthy", True):
                 healthy |= M.MAV_SYS_STATUS_SENSOR_BATTERY
+        if s.estimator is not None:   # the raw feed: the estimator's sensors, healthy by its checks
+            present |= ESTIMATOR_SENSORS
+            if s.link_ok:
+                healthy = (healthy & ~ESTIMATOR_SENSORS) | sensor_health(s.estimator)
         if not link.prearm_ok:
             healthy &= ~M.MAV_SYS_STATUS_PREARM_CHECK
         mv, ca, pct = _battery_fields(s)
@@ -199,6 +211,8 @@ def fields(mid: int, s: Snapshot | None, origin: GeoHome, gps: GpsModel, link: L
             M.MAV_BATTERY_FAULT_OVER_CURRENT if b.power_limited else 0)
         return [(0, M.MAV_BATTERY_FUNCTION_ALL, M.MAV_BATTERY_TYPE_LIPO, 32767, cells, ca, int(round(b.consumed_mah)),
                  int(round(b.energy_consumed_j / 100)), pct, 0, charge, [0, 0, 0, 0], 0, faults)]
+    if mid == M.MAVLINK_MSG_ID_ESTIMATOR_STATUS:
+        return [estimator_status_fields(s.time_us, s.estimator)] if s.estimator is not None else []
     if mid == M.MAVLINK_MSG_ID_FENCE_STATUS:
         if s.fence_status is None:
             return []

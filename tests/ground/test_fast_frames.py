@@ -8,6 +8,7 @@ import math
 
 import pytest
 
+from autopilot.estimation.navigator import EstimatorStatus
 from autopilot.mission.nav_plan import GeoHome
 from autopilot.ground import fast_frames as F
 from autopilot.ground.mission_protocol import MissionServer
@@ -17,6 +18,7 @@ from contracts.ground.dialect import mavlink2 as M
 from contracts.ground.modes import FlightMode
 from contracts.ground.signing import SigningClock, pack_signed, sign_with
 from contracts.ground.telemetry_rates import DEFAULT_INTERVALS_S
+from contracts.raw_sensors import GpsFix
 
 ORIGIN = GeoHome(47.397742, 8.545594, 488.0)
 KEY = bytes(range(32))
@@ -52,6 +54,14 @@ SNAPSHOTS = {
                       fence_status=(1, 65535, 2, 2**32 - 1), battery_level=1,
                       battery=BatteryState(1, 99.0, 300.0, 2e6, 2e8, 1.5, False, False), mode=FlightMode.LAND,
                       armed=True),
+    "raw_feed": _snap(on_ground=True, gps_fix=GpsFix(0, 320_000, 200_000, 473_977_421, 85_455_939, 488_003,
+                                                     (1, -2, 0), 2, 4, 6, 16),
+                      estimator=EstimatorStatus(0x33F, 0.1, 0.2, 0.3, 0.4, 0.012, 0.034, 0)),
+    "raw_feed_flying": _snap(armed=True, mode=FlightMode.MISSION, flying_mission=True, vel_w_mps=(3.0, -4.0, 1.0),
+                             gps_fix=GpsFix(0, 2**40, 2**40 - 120_000, -473_977_421, -85_455_939, -12_000,
+                                            (-30_000, 40_000, -100), 65534, 65534, 3, 255),
+                             estimator=EstimatorStatus(0xFFFFF, 2.5, 1e6, 0.0, 3.25, 7.5, 12.0, 0xFF),
+                             battery=BatteryState(1, 22.2, 15.25, 3000.0, 1e5, 0.6, False, False)),
     "landing_battery": _snap(armed=True, mode=FlightMode.LAND, vel_w_mps=(0.0, 0.0, -0.8), battery_level=2,
                              battery=BatteryState(1, 22.2, 15.25, 3000.0, 1e5, 0.06, False, False)),
 }
