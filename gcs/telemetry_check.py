@@ -8,6 +8,13 @@ tolerance (wire quantisation + interpolation at the vehicle's speed):
   * global_position / gps_raw: lat, lon, alt of GLOBAL_POSITION_INT and GPS_RAW_INT against
     LOCAL_POSITION_NED through HOME_POSITION (which gives the same point in both frames): north
     and east [m], altitude [m]; GLOBAL_POSITION_INT.relative_alt = alt - home alt;
+  * gps_raw on the raw feed (the log holds ESTIMATOR_STATUS): GPS_RAW_INT is the GPS sensor, stamped
+    with its delivery, and LOCAL_POSITION_NED the estimate, so they agree only within the fix's
+    accuracy: each fix against LOCAL_POSITION_NED interpolated at its stamp, per sample within
+    5 x its eph (north and east) or epv (altitude) [cm -> m, 1-sigma] + the distance flown in the
+    GPS delay (the largest LOCAL_POSITION_NED speed from GPS_DELAY_S before the stamp to the
+    next sample, times GPS_DELAY_S) + the interpolation's error (|dv| x gap / 4 between the two
+    samples: twice a constant acceleration's chord error) + the wire's quantisation;
   * altitude: ALTITUDE amsl / local / relative against the same;
   * vfr_hud: alt and groundspeed (VFR_HUD has no stamp: paired with the stamp before it);
   * home: HOME_POSITION's lat/lon/alt and x/y/z describe one point (the W origin they imply is
@@ -25,10 +32,15 @@ from typing import Any
 import numpy as np
 
 from contracts.ground.telemetry_rates import default_rates_hz
+from contracts.sensor_models import GpsReceiverModel
 from gcs.tlog_load import RAW_TYPES, VehicleLog
 
 EARTH_RADIUS_M = 6378137.0
 LATLON_STEP_M = EARTH_RADIUS_M * math.radians(1e-7)   # one unit of lat * 1e7 [m] (~1.1 cm)
+#: the GPS delay the raw feed's check allows for [s]: the receiver model's default (the fix does not say)
+GPS_DELAY_S = GpsReceiverModel().delay_s
+#: the raw feed's gps_raw tolerance in 1-sigma accuracies of the fix
+GPS_SIGMAS = 5.0
 
 
 def _local(log: VehicleLog) -> dict[float, Any]:
@@ -69,9 +81,50 @@ def _geo_vs_local(log: VehicleLog, kind: str, origin, local: dict) -> dict[str, 
     return {"horizontal_m": _result(dn, 2.0 * LATLON_STEP_M), "altitude_m": _result(dalt, 0.0025)}
 
 
+def _within(dev: list[float], tol: list[float], min_n: int = 5) -> dict[str, Any]:
+    """Per-sample tolerances: the sample nearest its own (largest dev / tol) is reported."""
+    if not dev:
+        return {"n": 0, "max_dev": None, "tolerance": None, "max_ratio": None, "ok": False}
+    k = max(range(len(dev)), key=lambda i: dev[i] / tol[i])
+    return {"n": len(dev), "max_dev": float(dev[k]), "tolerance": float(tol[k]), "max_ratio": float(dev[k] / tol[k]),
+            "ok": bool(len(dev) >= min_n and all(d <= t for d, t in zip(dev, tol)))}
+
+
+def _gps_sensor_vs_estimate(log: VehicleLog, origin) -> dict[str, Any]:
+    """The raw feed's gps_raw check (module docstring)."""
+    lat0, lon0, alt0 = origin
+    lpn = log.raw.get("LOCAL_POSITION_NED", [])
+    dh, th, dv, tv = [], [], [], []
+    if len(lpn) >= 2:
+        lt = np.array([t for t, _ in lpn])
+        order = np.argsort(lt, kind="stable")
+        lt = lt[order]
+        a = np.array([(m.x, m.y, m.z, m.vx, m.vy, m.vz) for _, m in lpn])[order]
+        for t, m in log.raw.get("GPS_RAW_INT", []):
+            if not lt[0] <= t <= lt[-1] or m.eph == 65535 or m.epv == 65535:
+                continue
+            k = min(max(int(np.searchsorted(lt, t, side="right")), 1), len(lt) - 1)
+            gap = float(lt[k] - lt[k - 1])
+            w = (t - lt[k - 1]) / gap if gap > 0 else 0.0
+            p = a[k - 1] + w * (a[k] - a[k - 1])
+            span = a[(lt >= t - GPS_DELAY_S) & (lt <= lt[k])]
+            v_h = float(np.max(np.hypot(span[:, 3], span[:, 4]), initial=0.0))
+            v_z = float(np.max(np.abs(span[:, 5]), initial=0.0))
+            north = EARTH_RADIUS_M * math.radians(m.lat * 1e-7 - lat0)
+            east = EARTH_RADIUS_M * math.cos(math.radians(lat0)) * math.radians(m.lon * 1e-7 - lon0)
+            dh.append(max(abs(north - p[0]), abs(east - p[1])))
+            th.append(GPS_SIGMAS * m.eph / 100.0 + v_h * GPS_DELAY_S
+                      + gap * float(np.hypot(*(a[k, 3:5] - a[k - 1, 3:5]))) / 4.0 + 2.0 * LATLON_STEP_M)
+            dv.append(abs(m.alt / 1000.0 - (alt0 - p[2])))
+            tv.append(GPS_SIGMAS * m.epv / 100.0 + v_z * GPS_DELAY_S + gap * abs(float(a[k, 5] - a[k - 1, 5])) / 4.0
+                      + 0.001)
+    return {"horizontal_m": _within(dh, th), "altitude_m": _within(dv, tv)}
+
+
 def telemetry_consistency(log: VehicleLog) -> dict[str, Any]:
     """The section (module docstring); ``ok`` when every check with samples passed."""
     out: dict[str, Any] = {}
+    raw_feed = bool(log.raw.get("ESTIMATOR_STATUS"))   # only the raw feed has an estimator to report
     local = _local(log)
     lt = np.array(sorted(local))
     lv = np.array([(local[t].vx, local[t].vy) for t in lt]).reshape(-1, 2)
@@ -88,7 +141,8 @@ def telemetry_consistency(log: VehicleLog) -> dict[str, Any]:
         arms = sum(1 for a, b in zip(log.modes, log.modes[1:]) if b[2] and not a[2])
         out["home_changes"] = {"homes": len(distinct), "armings": arms, "ok": len(distinct) <= arms + 1}
         out["global_position"] = _geo_vs_local(log, "GLOBAL_POSITION_INT", origin, local)
-        out["gps_raw"] = _geo_vs_local(log, "GPS_RAW_INT", origin, local)
+        out["gps_raw"] = (_gps_sensor_vs_estimate(log, origin) if raw_feed
+                          else _geo_vs_local(log, "GPS_RAW_INT", origin, local))
         rel = []
         for t, m in log.raw.get("GLOBAL_POSITION_INT", []):
             h = [hh for hh in homes if hh[0] <= t]   # the home in force: the last one logged by then
@@ -155,7 +209,8 @@ def telemetry_consistency(log: VehicleLog) -> dict[str, Any]:
     span = float(log.wall_s[-1] - log.wall_s[0]) if len(log.wall_s) > 1 else 0.0
     if span > 0:
         out["rates_hz"] = {k: {"measured": len(log.raw.get(k, [])) / span, "default": r}
-                           for k, r in default_rates_hz().items() if k in RAW_TYPES}
+                           for k, r in default_rates_hz().items()
+                           if k in RAW_TYPES and (raw_feed or k != "ESTIMATOR_STATUS")}
     checks = [v for k, v in out.items() if isinstance(v, dict) and "ok" in v]
     checks += [v for k in ("global_position", "gps_raw") if k in out for v in out[k].values()]
     out["ok"] = all(c["ok"] for c in checks if c.get("n", 1)) and "home_one_point" in out

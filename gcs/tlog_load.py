@@ -50,7 +50,7 @@ class VehicleLog:
 #: kept whole for gcs/telemetry_check.py
 RAW_TYPES = frozenset({"LOCAL_POSITION_NED", "GLOBAL_POSITION_INT", "GPS_RAW_INT", "HOME_POSITION", "ALTITUDE",
                        "VFR_HUD", "ATTITUDE", "ATTITUDE_QUATERNION", "SYS_STATUS", "BATTERY_STATUS", "HEARTBEAT",
-                       "EXTENDED_SYS_STATE", "MISSION_CURRENT", "FENCE_STATUS"})
+                       "EXTENDED_SYS_STATE", "MISSION_CURRENT", "FENCE_STATUS", "ESTIMATOR_STATUS"})
 
 
 def _arrays(rows: list[tuple[float, ...]], width: int) -> tuple[np.ndarray, np.ndarray]:
