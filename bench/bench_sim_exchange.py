@@ -1,0 +1,117 @@
+"""The simulator's CPU per lockstep exchange: ``hexa-sim`` on a scenario's fleet (rigid plant,
+wind, noise, battery) against N trivial clients (bench/trivial_client.py, one process each).
+
+    .venv/bin/python bench/bench_sim_exchange.py [--scenarios S ...] [--exchanges 3000] [--repeats 3]
+                                                 [--trees DIR_A DIR_B]
+
+Per run: the ``hexa-sim`` process's CPU (user + sys, from /proc/PID/stat) from the moment it
+prints ``hexa-sim: flying`` (every vehicle answered tick 0: imports, numba cache loads and the
+clients' start-up are behind it) to its exit (os.wait4), divided by the exchanges after tick 0.
+That is the whole exchange as the lockstep runs it: bundle encode, sockets, barrier, answer
+decode, noise, battery and K physics steps. ``--trees`` runs the same measurement on the code of
+other source trees (each a checkout root, used as PYTHONPATH with this interpreter), the trees
+alternating run by run; the JSON gives every run, the medians per tree and scenario, and the
+ratios to the first tree. Default scenarios: fleet_flight.yaml (N = 4) and fleet16_flight.yaml
+(N = 16), both with a 2 ms exchange of two 1 ms physics steps.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+SCENARIOS = ["missions/scenarios/fleet_flight.yaml", "missions/scenarios/fleet16_flight.yaml"]
+CLOCK_TICK_S = 1.0 / os.sysconf("SC_CLK_TCK")
+
+
+def _cpu_s(pid: int) -> float:
+    """utime + stime of a live process [s] (/proc/PID/stat fields 14 and 15)."""
+    with open(f"/proc/{pid}/stat") as f:
+        fields = f.read().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) * CLOCK_TICK_S
+
+
+def _free_base_port(tree: Path, n: int) -> int:
+    sys.path.insert(0, str(tree))
+    try:
+        from fleet.ports import free_base_port
+        return free_base_port(n)
+    finally:
+        sys.path.pop(0)
+
+
+def run_once(tree: Path, scenario: str, n: int, exchanges: int, exchange_s: float) -> dict:
+    env = dict(os.environ, PYTHONPATH=str(tree))
+    base = _free_base_port(tree, n)
+    sim = subprocess.Popen([sys.executable, "-m", "simulator.cli", "--scenario", str(tree / scenario),
+                            "--base-port", str(base), "--duration", f"{exchanges * exchange_s:.6f}"],
+                           env=env, cwd=tree, stderr=subprocess.PIPE, text=True)
+    clients = []
+    try:
+        for line in sim.stderr:  # the ports listen once "ready" is printed
+            if "hexa-sim: ready" in line:
+                break
+        clients = [subprocess.Popen([sys.executable, str(tree / "bench" / "trivial_client.py"), "--instance",
+                                     str(i), "--base-port", str(base)], env=env, cwd=tree) for i in range(n)]
+        cpu_flying = None
+        for line in sim.stderr:
+            if "hexa-sim: flying" in line:
+                cpu_flying = _cpu_s(sim.pid)
+                break
+        rest = sim.stderr.read()
+        _, status, ru = os.wait4(sim.pid, 0)
+        sim.returncode = os.waitstatus_to_exitcode(status)
+    finally:
+        for c in clients:
+            try:
+                c.wait(timeout=30)
+            except subprocess.TimeoutExpired:
+                c.kill()
+                c.wait()
+    if sim.returncode != 0 or cpu_flying is None:
+        raise RuntimeError(f"hexa-sim in {tree} failed ({sim.returncode}): {rest.strip()[-500:]}")
+    cpu_end = ru.ru_utime + ru.ru_stime
+    done = next((ln for ln in rest.splitlines() if "hexa-sim: done" in ln), "")
+    return {"tree": str(tree), "scenario": scenario, "n_vehicles": n,
+            "us_per_exchange": round(1e6 * (cpu_end - cpu_flying) / (exchanges - 1), 1),
+            "rtf": float(done.split("real-time factor ")[1].split()[0]) if "real-time factor " in done else None}
+
+
+def main() -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--scenarios", nargs="+", default=SCENARIOS)
+    p.add_argument("--exchanges", type=int, default=3000, help="exchanges per run")
+    p.add_argument("--repeats", type=int, default=3, help="runs per tree and scenario")
+    p.add_argument("--trees", nargs="+", type=Path, default=[ROOT], help="source trees to compare (default: this one)")
+    a = p.parse_args()
+    sys.path.insert(0, str(ROOT))
+    from contracts.scenario import load_scenario
+    fleets = {s: load_scenario(ROOT / s).fleet for s in a.scenarios}
+    trees = [t.resolve() for t in a.trees]
+    runs = []
+    t0 = time.monotonic()
+    for _ in range(a.repeats):
+        for s in a.scenarios:
+            for tree in trees:  # the trees alternate run by run
+                runs.append(run_once(tree, s, fleets[s].n_vehicles, a.exchanges, fleets[s].exchange_dt_s))
+                print(json.dumps(runs[-1]), file=sys.stderr, flush=True)
+    medians = {}
+    for s in a.scenarios:
+        for tree in trees:
+            vals = [r["us_per_exchange"] for r in runs if r["scenario"] == s and r["tree"] == str(tree)]
+            medians.setdefault(s, {})[str(tree)] = statistics.median(vals)
+    ratios = {s: {t: round(v / m[str(trees[0])], 3) for t, v in m.items()} for s, m in medians.items()}
+    print(json.dumps({"bench": "sim_exchange", "exchanges_per_run": a.exchanges, "repeats": a.repeats,
+                      "load_avg_1min": os.getloadavg()[0], "wall_s": round(time.monotonic() - t0, 1),
+                      "median_us_per_exchange": medians, "ratio_to_first_tree": ratios, "runs": runs}, indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
