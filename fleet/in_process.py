@@ -94,6 +94,28 @@ def run_strategy(scenario: Scenario, mission: Mission, strategy: str, duration_s
         managers, failsafes = flight.managers, flight.failsafes
     vehicles = [VehicleTick(c, managers[i], broadcast, failsafes[i], publishes=talks_on_bus(graph, i))
                 for i, c in enumerate(configs)]   # each vehicle's exchange, as in SITL
+    act = refs = None  # of the current exchange, for record_step
+
+    def record_step(j: int, true) -> bool:
+        """Record the truth before physics step j of the exchange (and a flight's planned
+        references there); True when the run diverged (the exchange ends there)."""
+        nonlocal refs, diverged_at
+        if j and flight is not None:
+            refs = flight.between(true.time_us)
+        true_rows = concatenate([true.pos_w_m, true.euler_rad], axis=1)
+        rec_true.append(true_rows)
+        rec_act.append(act)
+        if flight is not None:
+            ref_w = flight.ref_positions(refs, true.pos_w_m)
+        else:
+            ref_w = np.asarray(refs[0].pos_m if j == 0 else mission.helix.position(mission_time_s(true.time_us)))
+            ref_w = ref_w + offsets_arr
+        if not (isfinite(act).all() and isfinite(true_rows).all()) or \
+                absolute(true.pos_w_m - ref_w).max() > DIVERGENCE_ERROR_M:
+            diverged_at = mission_time_s(true.time_us) if flight is None else flight.rec_t[-1]
+            return True
+        return False
+
     t0 = time.perf_counter()
     # The loop creates no reference cycles (tuples, NamedTuples, arrays: freed by refcount), so
     # the cyclic GC only re-scans the growing per-tick records; off for the loop (~5 % of it).
@@ -137,25 +159,8 @@ def run_strategy(scenario: Scenario, mission: Mission, strategy: str, duration_s
             act = np.array(acts, dtype=f32).astype(f64)  # = quantise_actuators: the plant's float32 view
             # the answers' armed bit, held over the exchange: a flight's idle vehicle is disarmed
             armed = None if flight is None else np.array([r is not None for r in refs], dtype=bool)
-            for j in range(K):  # the plant through the exchange, the answers held; truth at every step
-                if j:
-                    true = sim.true_state()
-                    if flight is not None:
-                        refs = flight.between(true.time_us)
-                true_rows = concatenate([true.pos_w_m, true.euler_rad], axis=1)
-                rec_true.append(true_rows)
-                rec_act.append(act)
-                if flight is not None:
-                    ref_w = flight.ref_positions(refs, true.pos_w_m)
-                else:
-                    ref_w = np.asarray(refs[0].pos_m if j == 0 else mission.helix.position(mission_time_s(true.time_us)))
-                    ref_w = ref_w + offsets_arr
-                if not (isfinite(act).all() and isfinite(true_rows).all()) or \
-                        absolute(true.pos_w_m - ref_w).max() > DIVERGENCE_ERROR_M:
-                    diverged_at = mission_time_s(true.time_us) if flight is None else flight.rec_t[-1]
-                    break
-                sim.step(act, armed)
-            if diverged_at is not None:
+            # the plant through the exchange, the answers held; truth recorded before every step
+            if record_step(0, true) or sim.step_exchange(act, armed, K, stop=record_step) < K:
                 break
     finally:
         if gc_was_enabled:

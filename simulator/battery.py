@@ -144,6 +144,21 @@ class FleetBattery:
         battery_fleet_step(rotor_speeds_radps, self._all_armed if armed is None else armed, self._prm,
                            self._grid, self._st, self.dt_s)
 
+    # the live arrays of ``battery_fleet_step`` (simulator/fleet_exchange.py steps them in place)
+
+    @property
+    def kernel_prm(self) -> np.ndarray:
+        return self._prm
+
+    @property
+    def kernel_grid(self) -> np.ndarray:
+        return self._grid
+
+    @property
+    def kernel_state(self) -> np.ndarray:
+        """(N, 8) the packs' live state (columns above)."""
+        return self._st
+
     # ------------------------------------------------------------------ state (copies)
 
     @property

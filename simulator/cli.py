@@ -173,7 +173,8 @@ def run(argv: list[str] | None = None) -> int:
                        exchange_steps=fleet.exchange_steps, until_landed=a.until_landed)
     recorder = RunRecorder(fleet.exchange_steps) if a.record else None
     server = LockstepServer(sim.plant, cfg, measure=sim.noise.apply if fleet.noise.enabled else None,
-                            advance=sim.step, record=recorder, battery=sim.battery)
+                            advance=sim.step, record=recorder, battery=sim.battery,
+                            advance_exchange=sim.step_exchange)
     server.listen()
     ports = server.ports
     print(f"hexa-sim: ready: {fleet.n_vehicles} vehicles, plant {fleet.plant.kind} ({sim.plant.actuator_mode} "
@@ -196,7 +197,7 @@ def _warm_up(fleet: FleetConfig) -> None:
     scratch = FleetSimulation(fleet, np.random.default_rng(0))
     state = scratch.noise.apply(scratch.true_state())
     BundleEncoder(fleet.n_vehicles).encode(state, ned_wire_values(state))
-    scratch.step(np.zeros((fleet.n_vehicles, 6)), np.ones(fleet.n_vehicles, dtype=bool))
+    scratch.step_exchange(np.zeros((fleet.n_vehicles, 6)), np.ones(fleet.n_vehicles, dtype=bool), fleet.exchange_steps)
 
 
 def _battery_line(sim: FleetSimulation) -> str:

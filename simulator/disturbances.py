@@ -55,6 +55,33 @@ class WindGust:
             self._gust = self._a * self._gust + self._b * self._rng.standard_normal(self._gust.shape)
         return self._mean + self._gust
 
+    # what a compiled loop of ``sample`` needs (simulator/fleet_exchange.py): g <- decay g + drive n,
+    # wind = mean + g, with the normals of ``draw_step_normals``; ``gust_state`` is advanced in place
+
+    def draw_step_normals(self, n_steps: int) -> np.ndarray:
+        """(n_steps, N, 3) the normals ``n_steps`` calls of ``sample`` would draw, in one draw
+        (the same numbers: a Generator fills an array in draw order); (0, N, 3) without gusts."""
+        if self._std > 0.0:
+            return self._rng.standard_normal((n_steps,) + self._gust.shape)
+        return np.empty((0,) + self._gust.shape)
+
+    @property
+    def mean_w_mps(self) -> np.ndarray:
+        return self._mean
+
+    @property
+    def gust_state(self) -> np.ndarray:
+        """(N, 3) the live gust array [m/s]."""
+        return self._gust
+
+    @property
+    def decay(self) -> float:
+        return self._a
+
+    @property
+    def drive(self) -> float:
+        return self._b
+
 
 class MeasurementNoise:
     """White Gaussian measurement noise on the state sent to the autopilot.

@@ -139,6 +139,9 @@ class LockstepServer:
              ``hexa-sim --record``)
     battery: the fleet's packs (drawn by ``advance``), None: the plant has no battery; the
              announcement says which (BAT_PER_US) and the bundles carry BATTERY_STATUS
+    advance_exchange: (actuators, armed, steps, stop) -> steps taken, the exchange's physics
+             steps in one call instead of ``advance`` per step (``FleetSimulation.step_exchange``;
+             ``stop`` sees the truth before each later step, for ``record``)
     """
 
     def __init__(self, plant: FleetPlant, config: ServerConfig,
@@ -146,7 +149,8 @@ class LockstepServer:
                  advance: Callable[[np.ndarray], None] | None = None,
                  log: TextIO | None = None,
                  record: Callable[[int, FleetState, np.ndarray], None] | None = None,
-                 battery: FleetBattery | None = None) -> None:
+                 battery: FleetBattery | None = None,
+                 advance_exchange: Callable[..., int] | None = None) -> None:
         if config.on_fault not in ("exit", "drop"):
             raise ConfigError(f"on_fault: expected 'exit' or 'drop', got {config.on_fault!r}")
         if config.speed is not None and not config.speed > 0.0:
@@ -161,6 +165,7 @@ class LockstepServer:
         self.exchange_us = self.dt_us * config.exchange_steps
         self._measure = measure
         self._advance = advance or (lambda actuators, armed: plant.step(actuators, None, armed))
+        self._advance_exchange = advance_exchange
         self._log = log or sys.stderr
         self._sel = selectors.DefaultSelector()
         self._links: list[_Link] = []
@@ -501,11 +506,18 @@ class LockstepServer:
                               f"the last one connected", file=self._log, flush=True)
                     # compute: integrate every vehicle through the exchange, answers held
                     actuators, armed = self._actuators.copy(), self._armed.copy()
-                    for j in range(steps):
+                    first = self.tick * steps
+                    if self._advance_exchange is not None:
+                        stop = None
                         if self._record is not None:
-                            pending.append((self.tick * steps + j, truth if j == 0 else self.plant.true_state(),
-                                            actuators))
-                        self._advance(actuators, armed)
+                            pending.append((first, truth, actuators))
+                            stop = lambda j, t: pending.append((first + j, t, actuators))  # noqa: E731 (None: go on)
+                        self._advance_exchange(actuators, armed, steps, stop)
+                    else:
+                        for j in range(steps):
+                            if self._record is not None:
+                                pending.append((first + j, truth if j == 0 else self.plant.true_state(), actuators))
+                            self._advance(actuators, armed)
                     expect = self._tick_us + self.exchange_us
                     if self.plant.time_us != expect:
                         raise RuntimeError(f"plant time {self.plant.time_us} us after an exchange, "

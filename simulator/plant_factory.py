@@ -13,6 +13,8 @@ step's start, right before the plant's step; the paper plant, or an airframe wit
 """
 from __future__ import annotations
 
+from typing import Callable
+
 import numpy as np
 
 from contracts.airframe import load_airframe
@@ -22,6 +24,7 @@ from contracts.fleet_state import FleetState
 from contracts.scenario import FleetConfig
 from simulator.battery import FleetBattery
 from simulator.disturbances import MeasurementNoise, WindGust
+from simulator.fleet_exchange import RigidExchange
 from simulator.fleet_plant import FleetPlant
 from simulator.paper_plant import PaperFleetPlant
 from simulator.rigid_plant import RigidFleetPlant
@@ -64,13 +67,16 @@ def make_fleet_battery(fleet: FleetConfig, plant: FleetPlant) -> FleetBattery | 
 class FleetSimulation:
     """Plant + wind + noise + battery, stepped together. One ``step`` per physics step: the
     battery draws the step (rotor speeds at its start), the wind is sampled (advancing its gust
-    state) and held over the plant step."""
+    state) and held over the plant step; ``step_exchange``: the physics steps of one lockstep
+    exchange at once."""
 
     def __init__(self, fleet: FleetConfig, rng: np.random.Generator) -> None:
         self.fleet = fleet
         self.plant, self.wind, self.noise = make_fleet_plant(fleet, rng)
         self.battery = make_fleet_battery(fleet, self.plant)
         self._rotor_speeds = self.plant.rotor_speeds_view_radps() if self.battery is not None else None
+        self._exchange = (RigidExchange(self.plant, self.wind, self.battery)
+                          if isinstance(self.plant, RigidFleetPlant) else None)
 
     @property
     def time_us(self) -> int:
@@ -82,6 +88,21 @@ class FleetSimulation:
         if self.battery is not None:
             self.battery.step(self._rotor_speeds, armed)
         self.plant.step(actuators, self.wind.sample(), armed)  # type: ignore[call-arg]
+
+    def step_exchange(self, actuators: np.ndarray, armed: np.ndarray | None = None, n_steps: int = 1,
+                      stop: Callable[[int, FleetState], bool] | None = None) -> int:
+        """``n_steps`` calls of ``step`` with the same actuators and ``armed``, bit for bit; the
+        rigid plant's in one compiled call (simulator/fleet_exchange.py). ``stop(j, truth)``, if
+        given, sees the true state before each later step j = 1 .. n_steps-1 (a run's per-step
+        record); when it returns True the fleet is left just before step j (a diverged run ends
+        there). Returns the steps taken."""
+        if self._exchange is not None:
+            return self._exchange.run(actuators, armed, n_steps, stop)
+        for j in range(n_steps):
+            if j and stop is not None and stop(j, self.plant.true_state()):
+                return j
+            self.step(actuators, armed)
+        return n_steps
 
     def true_state(self) -> FleetState:
         return self.plant.true_state()

@@ -267,6 +267,36 @@ class RigidFleetPlant:
                        self._mix, self._spin, self._prm, self._om_lim, self.dt_s)
         self._k += 1
 
+    # the live arrays and constants the per-step and per-exchange kernels work on
+    # (simulator/fleet_exchange.py steps them in place)
+
+    @property
+    def kernel_arrays(self) -> tuple[np.ndarray, ...]:
+        """(mix, spin, prm, om_lim) of ``rk4_fleet_step``."""
+        return self._mix, self._spin, self._prm, self._om_lim
+
+    @property
+    def state_array(self) -> np.ndarray:
+        """(N, 19) the live state (p, v, q, ω, Ω), stepped in place."""
+        return self._state
+
+    @property
+    def on_ground_array(self) -> np.ndarray:
+        """(N,) bool, the live ground flags."""
+        return self._on_ground
+
+    @property
+    def steps_taken(self) -> int:
+        return self._k
+
+    @steps_taken.setter
+    def steps_taken(self, k: int) -> None:
+        self._k = k
+
+    @property
+    def dt_us(self) -> int:
+        return self._dt_us
+
     def set_state(self, index: int, *, pos_w_m=None, vel_w_mps=None, euler_rad=None,
                   omega_b_rps=None, rotor_speeds_radps=None, on_ground: bool | None = None) -> None:
         """Overwrite parts of vehicle ``index``'s state (test set-ups, scenario initial rates).
@@ -298,10 +328,13 @@ class RigidFleetPlant:
 
     def true_state(self) -> FleetState:
         """Exact state at ``time_us`` (copies; Euler angles and rates derived from q, ω)."""
-        s = self._state
+        return self.state_of(self._state, self._on_ground, self.time_us)
+
+    def state_of(self, x: np.ndarray, on_ground: np.ndarray, time_us: int) -> FleetState:
+        """The FleetState of a (N, 19) state array and its ground flags at ``time_us`` (copies)."""
         er = np.empty((self.n_vehicles, 6))
-        euler_and_rates(s, er)
-        return FleetState(time_us=self.time_us, pos_w_m=s[:, _P:_P + 3].copy(),
-                          vel_w_mps=s[:, _V:_V + 3].copy(), euler_rad=er[:, 0:3], quat_wb=s[:, _Q:_Q + 4].copy(),
-                          omega_b_rps=s[:, _W:_W + 3].copy(), euler_rate_rps=er[:, 3:6],
-                          on_ground=self._on_ground.copy())
+        euler_and_rates(x, er)
+        return FleetState(time_us=time_us, pos_w_m=x[:, _P:_P + 3].copy(),
+                          vel_w_mps=x[:, _V:_V + 3].copy(), euler_rad=er[:, 0:3], quat_wb=x[:, _Q:_Q + 4].copy(),
+                          omega_b_rps=x[:, _W:_W + 3].copy(), euler_rate_rps=er[:, 3:6],
+                          on_ground=on_ground.copy())
