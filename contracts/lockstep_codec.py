@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import functools
 import struct
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -206,9 +206,9 @@ def actuator_frame(time_us: int, controls: np.ndarray | tuple[float, ...], seq: 
 
 # ----------------------------------------------------------------------------- decoding
 
-@dataclass(frozen=True)
-class ActuatorAnswer:
-    """Decoded HIL_ACTUATOR_CONTROLS. controls: the first 6 of controls[16] (float32 values)."""
+class ActuatorAnswer(NamedTuple):
+    """Decoded HIL_ACTUATOR_CONTROLS. controls: the first 6 of controls[16] (float32 values).
+    (An immutable NamedTuple rather than a frozen dataclass: built per answer, N per exchange.)"""
 
     time_us: int
     controls: tuple[float, ...]
@@ -225,9 +225,8 @@ class ActuatorAnswer:
 
 
 def decode_actuators(frame: Frame) -> ActuatorAnswer:
-    t, flags, *ctl = _ACT.unpack(frame.padded(_ACT.size))
-    mode = ctl.pop()
-    return ActuatorAnswer(t, tuple(ctl[:N_ACTUATORS]), mode, flags)
+    v = _ACT.unpack(frame.padded(_ACT.size))  # time_usec, flags, controls[16], mode
+    return ActuatorAnswer(v[0], v[2:2 + N_ACTUATORS], v[18], v[1])
 
 
 _BUNDLE_HEAD = (MSG_EXTENDED_SYS_STATE, MSG_ATTITUDE, MSG_DEBUG_VECT)
@@ -276,8 +275,8 @@ def decode_answer(data: bytes) -> tuple[int, int, int | None, ActuatorAnswer] | 
         _, bus_seq, name = _NVI.unpack(nvi.padded(_NVI.size))
         if name != _BUS_SEQ_RAW:
             return None
-    t, flags, *ctl = _ACT.unpack(act.padded(_ACT.size))
-    return act.sysid, act.seq, bus_seq, ActuatorAnswer(t, tuple(ctl[:N_ACTUATORS]), ctl[-1], flags)
+    v = _ACT.unpack(act.padded(_ACT.size))  # time_usec, flags, controls[16], mode
+    return act.sysid, act.seq, bus_seq, ActuatorAnswer(v[0], v[2:2 + N_ACTUATORS], v[18], v[1])
 
 
 def decode_odometry(frame: Frame) -> tuple[int, tuple[float, ...]]:
