@@ -8,11 +8,12 @@ from __future__ import annotations
 import dataclasses
 import math
 
+import numba
 import numpy as np
 
 from contracts.config_error import ConfigError
 from contracts.fleet_state import FleetState
-from simulator.quat_kernel import euler_to_quat_fleet
+from simulator.quat_kernel import euler_to_quat_into
 from contracts.scenario import NoiseConfig, WindConfig
 
 
@@ -104,26 +105,42 @@ class MeasurementNoise:
         self._rng = rng
         stds = (config.position_std_m, config.velocity_std_mps, config.angle_std_rad, config.rate_std_rps)
         self._drawn = tuple(k for k, s in enumerate(stds) if s > 0.0)  # which quantities draw, in order
-        self._stds = stds
+        self._slots = np.array([self._drawn.index(k) if k in self._drawn else -1 for k in range(4)], dtype=np.int64)
+        self._stds_arr = np.array(stds, dtype=float)
 
     def apply(self, state: FleetState) -> FleetState:
         """Return a noisy copy of ``state`` (the input is not modified)."""
-        c = self.config
-        if not c.enabled:
+        if not self.config.enabled:
             return state
-        draws = self._rng.standard_normal((len(self._drawn),) + state.pos_w_m.shape)
-        n: list[np.ndarray | None] = [None] * 4
-        for j, k in enumerate(self._drawn):
-            n[k] = self._stds[k] * draws[j]
-        n_p, n_v, n_a, n_w = n
-        pos = state.pos_w_m if n_p is None else state.pos_w_m + n_p
-        vel = state.vel_w_mps if n_v is None else state.vel_w_mps + n_v
-        if n_a is None:
-            euler, quat = state.euler_rad, state.quat_wb
-        else:
-            euler = state.euler_rad + n_a
-            quat = euler_to_quat_fleet(euler)
-        omega = state.omega_b_rps if n_w is None else state.omega_b_rps + n_w
-        erate = state.euler_rate_rps if n_w is None else state.euler_rate_rps + n_w
-        return dataclasses.replace(state, pos_w_m=pos, vel_w_mps=vel, euler_rad=euler, quat_wb=quat,
-                                   omega_b_rps=omega, euler_rate_rps=erate)
+        n = state.pos_w_m.shape[0]
+        draws = self._rng.standard_normal((len(self._drawn), n, 3))
+        out = np.empty((5, n, 3))
+        quat = np.empty((n, 4))
+        noisy_state_into(state.pos_w_m, state.vel_w_mps, state.euler_rad, state.omega_b_rps, state.euler_rate_rps,
+                         state.quat_wb, draws, self._slots, self._stds_arr, out, quat)
+        return FleetState(state.time_us, out[0], out[1], out[2], quat, out[3], out[4], state.on_ground)
+
+
+@numba.njit(cache=True)
+def noisy_state_into(pos, vel, euler, omega, erate, quat, draws, slots, stds, out, quat_out):
+    """``MeasurementNoise.apply`` in one compiled call: out[0..4] = pos, vel, euler, omega,
+    erate (N, 3) plus their noise (quantity k = position, velocity, angles, rates takes draw
+    slots[k] scaled by stds[k], none if slots[k] < 0; the rates' draw goes on omega and erate),
+    quat_out the quaternion of the noisy angles (the input's without angle noise). The
+    operations of the per-quantity numpy expressions: x + std * n."""
+    for i in range(pos.shape[0]):
+        for c in range(3):
+            out[0, i, c] = pos[i, c] + stds[0] * draws[slots[0], i, c] if slots[0] >= 0 else pos[i, c]
+            out[1, i, c] = vel[i, c] + stds[1] * draws[slots[1], i, c] if slots[1] >= 0 else vel[i, c]
+            out[2, i, c] = euler[i, c] + stds[2] * draws[slots[2], i, c] if slots[2] >= 0 else euler[i, c]
+            if slots[3] >= 0:
+                w = stds[3] * draws[slots[3], i, c]
+                out[3, i, c] = omega[i, c] + w
+                out[4, i, c] = erate[i, c] + w
+            else:
+                out[3, i, c] = omega[i, c]
+                out[4, i, c] = erate[i, c]
+    if slots[2] >= 0:
+        euler_to_quat_into(out[2], quat_out)
+    else:
+        quat_out[:] = quat

@@ -8,7 +8,7 @@ import numpy as np
 
 
 @numba.njit(cache=True)
-def _euler_to_quat_into(euler_rad: np.ndarray, out: np.ndarray) -> None:
+def euler_to_quat_into(euler_rad: np.ndarray, out: np.ndarray) -> None:
     for i in range(euler_rad.shape[0]):
         cf, sf = np.cos(euler_rad[i, 0] / 2), np.sin(euler_rad[i, 0] / 2)
         ct, st = np.cos(euler_rad[i, 1] / 2), np.sin(euler_rad[i, 1] / 2)
@@ -29,5 +29,5 @@ def euler_to_quat_fleet(euler_rad: np.ndarray) -> np.ndarray:
     """(N, 3) roll, pitch, yaw [rad] -> (N, 4) unit quaternions (w, x, y, z), w >= 0."""
     e = np.ascontiguousarray(euler_rad, dtype=float)
     out = np.empty((e.shape[0], 4))
-    _euler_to_quat_into(e, out)
+    euler_to_quat_into(e, out)
     return out
