@@ -8,7 +8,8 @@ Per run: the ``hexa-sim`` process's CPU (user + sys, from /proc/PID/stat) from t
 prints ``hexa-sim: flying`` (every vehicle answered tick 0: imports, numba cache loads and the
 clients' start-up are behind it) to its exit (os.wait4), divided by the exchanges after tick 0.
 That is the whole exchange as the lockstep runs it: bundle encode, sockets, barrier, answer
-decode, noise, battery and K physics steps. ``--trees`` runs the same measurement on the code of
+decode, noise, battery and K physics steps. A first short run per tree and scenario fills the
+numba cache and is not counted. ``--trees`` runs the same measurement on the code of
 other source trees (each a checkout root, used as PYTHONPATH with this interpreter), the trees
 alternating run by run; the JSON gives every run, the medians per tree and scenario, and the
 ratios to the first tree. Default scenarios: fleet_flight.yaml (N = 4) and fleet16_flight.yaml
@@ -94,8 +95,16 @@ def main() -> int:
     from contracts.scenario import load_scenario
     fleets = {s: load_scenario(ROOT / s).fleet for s in a.scenarios}
     trees = [t.resolve() for t in a.trees]
-    runs = []
     t0 = time.monotonic()
+    for s in a.scenarios:  # fill each tree's numba cache first (a cold compile outlasts the clients' patience)
+        for tree in trees:
+            for _ in range(2):
+                try:
+                    run_once(tree, s, fleets[s].n_vehicles, 50, fleets[s].exchange_dt_s)
+                    break
+                except RuntimeError as err:
+                    print(f"warm-up: {err}", file=sys.stderr, flush=True)
+    runs = []
     for _ in range(a.repeats):
         for s in a.scenarios:
             for tree in trees:  # the trees alternate run by run
