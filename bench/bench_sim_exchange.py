@@ -9,7 +9,10 @@ prints ``hexa-sim: flying`` (every vehicle answered tick 0: imports, numba cache
 clients' start-up are behind it) to its exit (os.wait4), divided by the exchanges after tick 0.
 That is the whole exchange as the lockstep runs it: bundle encode, sockets, barrier, answer
 decode, noise, battery and K physics steps. A first short run per tree and scenario fills the
-numba cache and is not counted. ``--trees`` runs the same measurement on the code of
+numba cache and is not counted. Beside each run, ``compute_us_per_exchange``: the exchange's
+compute alone in a loop without sockets (truth, noise, bundle encode, answer decode and
+classification, K physics steps; median over the exchanges after 200), far less noisy than the
+whole exchange on a loaded machine. ``--trees`` runs the same measurement on the code of
 other source trees (each a checkout root, used as PYTHONPATH with this interpreter), the trees
 alternating run by run; the JSON gives every run, the medians per tree and scenario, and the
 ratios to the first tree. Default scenarios: fleet_flight.yaml (N = 4) and fleet16_flight.yaml
@@ -84,6 +87,59 @@ def run_once(tree: Path, scenario: str, n: int, exchanges: int, exchange_s: floa
             "rtf": float(done.split("real-time factor ")[1].split()[0]) if "real-time factor " in done else None}
 
 
+_COMPUTE = r"""
+import json, statistics, sys, time
+import numpy as np
+from contracts.lockstep_codec import actuator_frame, decode_answer, ned_wire_values
+from contracts.scenario import load_scenario
+from simulator.battery_status import BatteryStatusFrames
+from simulator.bundle_encoder import BundleEncoder
+from simulator.lockstep_answers import AnswerTracker
+from simulator.plant_factory import FleetSimulation
+fleet = load_scenario(sys.argv[1]).fleet
+n, k, reps = fleet.n_vehicles, fleet.exchange_steps, int(sys.argv[2])
+sim = FleetSimulation(fleet, np.random.default_rng(1))
+enc, frames = BundleEncoder(n), BatteryStatusFrames(sim.battery)
+trackers = [AnswerTracker(t0_us=0, t0_sent=1) for _ in range(n)]
+actuators, armed = np.full((n, 6), 0.7), np.ones(n, dtype=bool)
+exchange = getattr(sim, "step_exchange", None)
+per = []
+for r in range(reps):
+    t0 = time.perf_counter()
+    truth = sim.true_state()
+    state = sim.noise.apply(truth)
+    out, lens = enc.encode(state, ned_wire_values(state), None, frames.at_exchange(truth.time_us))
+    sent = [out[i, :lens[i]].tobytes() for i in range(n)]
+    t1 = time.perf_counter()
+    answers = [actuator_frame(truth.time_us, (0.7,) * 6, r, i + 1) for i in range(n)]  # the clients' part
+    t2 = time.perf_counter()
+    for i, data in enumerate(answers):
+        answer = decode_answer(data)[3]
+        trackers[i].classify(answer, truth.time_us)
+        actuators[i] = answer.controls
+        armed[i] = answer.armed
+    if exchange is not None:
+        exchange(actuators.copy(), armed.copy(), k)
+    else:
+        a, b = actuators.copy(), armed.copy()
+        for _ in range(k):
+            sim.step(a, b)
+    t3 = time.perf_counter()
+    if r >= 200:
+        per.append((t1 - t0) + (t3 - t2))
+print(json.dumps(1e6 * statistics.median(per)))
+"""
+
+
+def compute_once(tree: Path, scenario: str, exchanges: int) -> float:
+    """The exchange's compute alone, without sockets (a model of the server's loop: truth, noise,
+    bundle encode, answer decode and classification, physics): median us per exchange."""
+    env = dict(os.environ, PYTHONPATH=str(tree))
+    res = subprocess.run([sys.executable, "-c", _COMPUTE, str(tree / scenario), str(exchanges)], env=env, cwd=tree,
+                         capture_output=True, text=True, check=True)
+    return round(json.loads(res.stdout), 1)
+
+
 def main() -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--scenarios", nargs="+", default=SCENARIOS)
@@ -109,16 +165,20 @@ def main() -> int:
         for s in a.scenarios:
             for tree in trees:  # the trees alternate run by run
                 runs.append(run_once(tree, s, fleets[s].n_vehicles, a.exchanges, fleets[s].exchange_dt_s))
+                runs[-1]["compute_us_per_exchange"] = compute_once(tree, s, a.exchanges)
                 print(json.dumps(runs[-1]), file=sys.stderr, flush=True)
-    medians = {}
-    for s in a.scenarios:
-        for tree in trees:
-            vals = [r["us_per_exchange"] for r in runs if r["scenario"] == s and r["tree"] == str(tree)]
-            medians.setdefault(s, {})[str(tree)] = statistics.median(vals)
-    ratios = {s: {t: round(v / m[str(trees[0])], 3) for t, v in m.items()} for s, m in medians.items()}
-    print(json.dumps({"bench": "sim_exchange", "exchanges_per_run": a.exchanges, "repeats": a.repeats,
-                      "load_avg_1min": os.getloadavg()[0], "wall_s": round(time.monotonic() - t0, 1),
-                      "median_us_per_exchange": medians, "ratio_to_first_tree": ratios, "runs": runs}, indent=1))
+    result: dict = {"bench": "sim_exchange", "exchanges_per_run": a.exchanges, "repeats": a.repeats,
+                    "load_avg_1min": os.getloadavg()[0]}
+    for key in ("us_per_exchange", "compute_us_per_exchange"):
+        medians: dict = {}
+        for s in a.scenarios:
+            for tree in trees:
+                vals = [r[key] for r in runs if r["scenario"] == s and r["tree"] == str(tree)]
+                medians.setdefault(s, {})[str(tree)] = statistics.median(vals)
+        result[f"median_{key}"] = medians
+        result[f"ratio_{key}"] = {s: {t: round(v / m[str(trees[0])], 3) for t, v in m.items()} for s, m in medians.items()}
+    result.update(wall_s=round(time.monotonic() - t0, 1), runs=runs)
+    print(json.dumps(result, indent=1))
     return 0
 
 
