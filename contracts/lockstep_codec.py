@@ -31,7 +31,8 @@ import numpy as np
 
 from contracts.battery_state import BATTERY_STATUS_LEN, BATTERY_STATUS_PERIOD_US, MSG_BATTERY_STATUS
 from contracts.fleet_state import ActuatorMode, FleetState
-from contracts.mavlink_frame import Frame, clean_frames, encode_frame
+from contracts.mavlink_frame import (CRC_EXTRA, CRC_LEN, HEADER_LEN, MAGIC_V2, Frame, clean_frames, encode_frame,
+                                     frame_crc)
 from contracts.rotation import euler_w_to_ned, quat_w_to_ned, vec_flu_to_frd, vec_w_to_ned
 
 # Message ids (pymavlink 2.4.50 common.xml).
@@ -262,21 +263,48 @@ def decode_answer(data: bytes) -> tuple[int, int, int | None, ActuatorAnswer] | 
     """The simulator's per-answer fast path: ``data`` exactly [NAMED_VALUE_INT "BUS_SEQ"] +
     HIL_ACTUATOR_CONTROLS, clean, one system id, consecutive sequence numbers -> (sysid, last
     frame seq, BUS_SEQ value or None, the answer); anything else -> None, for the generic
-    parser and its reports. Values are those of ``decode_actuators`` (same struct)."""
-    frames = clean_frames(data)
-    if frames is None or not 1 <= len(frames) <= 2 or frames[-1].msg_id != MSG_HIL_ACTUATOR_CONTROLS:
+    parser and its reports. Values are those of ``decode_actuators`` (same struct); the frames
+    are checked as ``clean_frames`` checks them, read in place (no Frame objects)."""
+    n = len(data)
+    end = _clean_frame_end(data, 0, n)
+    if end < 0:
         return None
-    act = frames[-1]
     bus_seq = None
-    if len(frames) == 2:
-        nvi = frames[0]
-        if nvi.msg_id != MSG_NAMED_VALUE_INT or nvi.sysid != act.sysid or act.seq != (nvi.seq + 1) & 0xFF:
+    pos = 0
+    if _msg_id_at(data, 0) == MSG_NAMED_VALUE_INT:
+        _, bus_seq, name = _NVI.unpack(_padded(data[HEADER_LEN:end], _NVI.size))
+        pos = end + CRC_LEN
+        end = _clean_frame_end(data, pos, n)
+        if (end < 0 or name != _BUS_SEQ_RAW or data[pos + 5] != data[5]
+                or data[pos + 4] != (data[4] + 1) & 0xFF):
             return None
-        _, bus_seq, name = _NVI.unpack(nvi.padded(_NVI.size))
-        if name != _BUS_SEQ_RAW:
-            return None
-    v = _ACT.unpack(act.padded(_ACT.size))  # time_usec, flags, controls[16], mode
-    return act.sysid, act.seq, bus_seq, ActuatorAnswer(v[0], v[2:2 + N_ACTUATORS], v[18], v[1])
+    if end + CRC_LEN != n or _msg_id_at(data, pos) != MSG_HIL_ACTUATOR_CONTROLS:
+        return None
+    v = _ACT.unpack(_padded(data[pos + HEADER_LEN:end], _ACT.size))  # time_usec, flags, controls[16], mode
+    return data[pos + 5], data[pos + 4], bus_seq, ActuatorAnswer(v[0], v[2:2 + N_ACTUATORS], v[18], v[1])
+
+
+def _msg_id_at(data: bytes, pos: int) -> int:
+    return data[pos + 7] | (data[pos + 8] << 8) | (data[pos + 9] << 16)
+
+
+def _clean_frame_end(data: bytes, pos: int, n: int) -> int:
+    """The payload's end of the frame at data[pos:] if it is one ``clean_frames`` accepts (whole,
+    unsigned, known id, CRC correct), else -1."""
+    if n - pos < HEADER_LEN or data[pos] != MAGIC_V2 or data[pos + 2] != 0:
+        return -1
+    end = pos + HEADER_LEN + data[pos + 1]
+    if end + CRC_LEN > n:
+        return -1
+    msg_id = _msg_id_at(data, pos)
+    if msg_id not in CRC_EXTRA or frame_crc(data[pos + 1:end], msg_id) != data[end] | (data[end + 1] << 8):
+        return -1
+    return end
+
+
+def _padded(payload: bytes, full_len: int) -> bytes:
+    """``Frame.padded``: the payload restored to ``full_len`` bytes."""
+    return payload + bytes(full_len - len(payload)) if len(payload) < full_len else payload[:full_len]
 
 
 def decode_odometry(frame: Frame) -> tuple[int, tuple[float, ...]]:

@@ -164,3 +164,38 @@ def test_answer_fast_path_equals_the_per_frame_decoders_and_declines_the_rest():
     for data in (ans + ans, hb + ans, ans + hb, other + ans, codec.bus_seq_frame(3, 0, 9) + ans,
                  codec.bus_seq_frame(3, 5, 2) + ans, bus + bus + ans, bytes(bad), ans[:-1], bus, b""):
         assert codec.decode_answer(data) is None
+
+
+def _decode_answer_by_frames(data):
+    """decode_answer written over clean_frames' Frame list (the reference of the in-place reading)."""
+    from contracts.mavlink_frame import clean_frames
+    frames = clean_frames(data)
+    if frames is None or not 1 <= len(frames) <= 2 or frames[-1].msg_id != codec.MSG_HIL_ACTUATOR_CONTROLS:
+        return None
+    act, bus_seq = frames[-1], None
+    if len(frames) == 2:
+        nvi = frames[0]
+        if nvi.msg_id != codec.MSG_NAMED_VALUE_INT or nvi.sysid != act.sysid or act.seq != (nvi.seq + 1) & 0xFF:
+            return None
+        _, bus_seq, name = codec._NVI.unpack(nvi.padded(codec._NVI.size))
+        if name != codec.BUS_SEQ_NAME_RAW:
+            return None
+    return act.sysid, act.seq, bus_seq, codec.decode_actuators(act)
+
+
+def test_answer_fast_path_equals_the_frame_list_reading_on_mangled_bytes():
+    rng = np.random.default_rng(5)
+    hb = codec.heartbeat_frame(1, 2, 1, 13, 0)
+    for k in range(3000):
+        ctl = tuple(float(v) for v in rng.normal(0, 1, 6) * (rng.random(6) < 0.7))
+        ans = codec.actuator_frame(int(rng.integers(0, 2 ** 40)), ctl, k & 0xFF, 3, armed=bool(k & 1))
+        data = bytearray((codec.bus_seq_frame(k, (k - 1) & 0xFF, 3) if k % 3 else b"") + ans + (hb if k % 11 == 0 else b""))
+        for _ in range(int(rng.integers(0, 3))):  # flip bytes, cut or extend
+            op = rng.integers(0, 3)
+            if op == 0 and data:
+                data[int(rng.integers(0, len(data)))] ^= int(rng.integers(1, 256))
+            elif op == 1 and data:
+                del data[int(rng.integers(0, len(data))):]
+            else:
+                data += bytes(rng.integers(0, 256, int(rng.integers(1, 4)), dtype=np.uint8))
+        assert codec.decode_answer(bytes(data)) == _decode_answer_by_frames(bytes(data))
