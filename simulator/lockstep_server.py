@@ -169,13 +169,14 @@ class LockstepServer:
         self._log = log or sys.stderr
         self._sel = selectors.DefaultSelector()
         self._links: list[_Link] = []
-        self._actuators = np.zeros((self.n, N_ACTUATORS))
+        # each vehicle's last accepted controls and armed flag, as decoded (one array per exchange)
+        self._controls: list[tuple[float, ...]] = [(0.0,) * N_ACTUATORS] * self.n
         self.anomalies: dict[str, int] = {}
         self.tick = 0
         self._tick_us = plant.time_us
         self._answered = [False] * self.n
         self._record = record
-        self._armed = np.ones(self.n, dtype=bool)  # from each answer's mode flag (SAFETY_ARMED)
+        self._armed = [True] * self.n  # from each answer's mode flag (SAFETY_ARMED)
         # bus relay: last published bus sequence number per vehicle (None until a vehicle uses it)
         self._bus_seqs: list[int] | None = None
         self._encoder = BundleEncoder(self.n)  # owns each link's outgoing frame sequence number
@@ -231,7 +232,7 @@ class LockstepServer:
         if self.cfg.on_fault == "exit":
             raise LockstepError(message)
         self.anomalies["dropped"] = self.anomalies.get("dropped", 0) + 1
-        held = ("its last command " + np.array2string(self._actuators[link.index], precision=4)
+        held = ("its last command " + np.array2string(np.array(self._controls[link.index]), precision=4)
                 if link.tracker and link.tracker.answered_once else "zeros (it never answered)")
         print(f"hexa-sim: {message}; DROPPED from the lockstep, holding {held} for the rest of the run",
               file=self._log, flush=True)
@@ -370,7 +371,7 @@ class LockstepServer:
             return
         verdict = link.tracker.classify(answer, self._tick_us)
         if verdict is Verdict.ACCEPT:
-            self._actuators[link.index] = answer.controls
+            self._controls[link.index] = answer.controls
             self._armed[link.index] = answer.armed
             self._answered[link.index] = True
             if link.pending_bus_seq is not None:
@@ -505,7 +506,7 @@ class LockstepServer:
                         print(f"hexa-sim: flying: every vehicle answered tick 0, {wall0 - wall_start:.3f} s after "
                               f"the last one connected", file=self._log, flush=True)
                     # compute: integrate every vehicle through the exchange, answers held
-                    actuators, armed = self._actuators.copy(), self._armed.copy()
+                    actuators, armed = np.array(self._controls), np.array(self._armed)
                     first = self.tick * steps
                     if self._advance_exchange is not None:
                         stop = None
