@@ -2,7 +2,7 @@
 wind, noise, battery) against N trivial clients (bench/trivial_client.py, one process each).
 
     .venv/bin/python bench/bench_sim_exchange.py [--scenarios S ...] [--exchanges 3000] [--repeats 3]
-                                                 [--trees DIR_A DIR_B]
+                                                 [--trees DIR_A DIR_B] [--compute-only]
 
 Per run: the ``hexa-sim`` process's CPU (user + sys, from /proc/PID/stat) from the moment it
 prints ``hexa-sim: flying`` (every vehicle answered tick 0: imports, numba cache loads and the
@@ -146,13 +146,14 @@ def main() -> int:
     p.add_argument("--exchanges", type=int, default=3000, help="exchanges per run")
     p.add_argument("--repeats", type=int, default=3, help="runs per tree and scenario")
     p.add_argument("--trees", nargs="+", type=Path, default=[ROOT], help="source trees to compare (default: this one)")
+    p.add_argument("--compute-only", action="store_true", help="only the compute figure (no hexa-sim runs)")
     a = p.parse_args()
     sys.path.insert(0, str(ROOT))
     from contracts.scenario import load_scenario
     fleets = {s: load_scenario(ROOT / s).fleet for s in a.scenarios}
     trees = [t.resolve() for t in a.trees]
     t0 = time.monotonic()
-    for s in a.scenarios:  # fill each tree's numba cache first (a cold compile outlasts the clients' patience)
+    for s in [] if a.compute_only else a.scenarios:  # fill each tree's numba cache first (a cold compile outlasts the clients' patience)
         for tree in trees:
             for _ in range(2):
                 try:
@@ -164,12 +165,14 @@ def main() -> int:
     for _ in range(a.repeats):
         for s in a.scenarios:
             for tree in trees:  # the trees alternate run by run
-                runs.append(run_once(tree, s, fleets[s].n_vehicles, a.exchanges, fleets[s].exchange_dt_s))
-                runs[-1]["compute_us_per_exchange"] = compute_once(tree, s, a.exchanges)
+                run = ({"tree": str(tree), "scenario": s, "n_vehicles": fleets[s].n_vehicles} if a.compute_only else
+                       run_once(tree, s, fleets[s].n_vehicles, a.exchanges, fleets[s].exchange_dt_s))
+                run["compute_us_per_exchange"] = compute_once(tree, s, a.exchanges)
+                runs.append(run)
                 print(json.dumps(runs[-1]), file=sys.stderr, flush=True)
     result: dict = {"bench": "sim_exchange", "exchanges_per_run": a.exchanges, "repeats": a.repeats,
                     "load_avg_1min": os.getloadavg()[0]}
-    for key in ("us_per_exchange", "compute_us_per_exchange"):
+    for key in ("compute_us_per_exchange",) if a.compute_only else ("us_per_exchange", "compute_us_per_exchange"):
         medians: dict = {}
         for s in a.scenarios:
             for tree in trees:
