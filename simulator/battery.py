@@ -31,9 +31,11 @@ Integration: one explicit (left-point) step per physics step, the lockstep's zer
 the step from t_k to t_k + dt draws I_k, computed from the rotor speeds at t_k, soc(t_k) and
 the armed flag held over the step; q_{k+1} = q_k + I_k dt, e_{k+1} = e_k + V_k I_k dt. The
 current and voltage reported at t_k are those of the step that ended there (at t = 0: the
-avionics alone). ``FleetSimulation.step`` calls ``step`` right before the plant's step, for the
-lockstep server and the in-process runner alike, so both integrate the same numbers. Cost:
-~0.7 us per physics step for 4 vehicles, ~0.9 us for 16 (bench/bench_battery.py).
+avionics alone). ``FleetSimulation.step`` calls ``step`` right before the plant's step, and
+``FleetSimulation.step_exchange`` the same kernel at the same point of each physics step
+(simulator/fleet_exchange.py), for the lockstep server and the in-process runner alike, so both
+integrate the same numbers. Cost: ~0.7 us per physics step for 4 vehicles, ~0.9 us for 16
+(bench/bench_battery.py).
 """
 from __future__ import annotations
 

@@ -7,8 +7,9 @@ the kernel runs (a Generator's ``standard_normal`` fills an array in draw order,
 (K, N, 3) call is the same numbers as K calls of (N, 3)). The rotor-speed commands are mapped
 once per exchange: the answers are held over it.
 
-Cost: one call of ~10 us for 16 vehicles and two steps, against ~40 us per step of Python
-wrappers around the per-step kernels (bench/bench_sim_exchange.py).
+Cost: two steps of 4 vehicles ~9 us in one call against ~46 us as two calls of ``step`` (whose
+time is mostly the Python around its three kernels); the whole exchange:
+bench/bench_sim_exchange.py.
 """
 from __future__ import annotations
 
