@@ -173,8 +173,7 @@ def run(argv: list[str] | None = None) -> int:
                        exchange_steps=fleet.exchange_steps, until_landed=a.until_landed)
     recorder = RunRecorder(fleet.exchange_steps) if a.record else None
     server = LockstepServer(sim.plant, cfg, measure=sim.noise.apply if fleet.noise.enabled else None,
-                            advance=sim.step, record=recorder, battery=sim.battery,
-                            advance_exchange=sim.step_exchange)
+                            advance_exchange=sim.step_exchange, record=recorder, battery=sim.battery)
     server.listen()
     ports = server.ports
     print(f"hexa-sim: ready: {fleet.n_vehicles} vehicles, plant {fleet.plant.kind} ({sim.plant.actuator_mode} "

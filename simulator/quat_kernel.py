@@ -1,5 +1,5 @@
 """Euler angles -> quaternion in one compiled loop (numba), for the simulator's per-exchange
-noise path: the same formula, operation for operation, as ``contracts.rotation.euler_to_quat``
+noise path (``disturbances.noisy_state_into``): the same formula, operation for operation, as ``contracts.rotation.euler_to_quat``
 (tested bit-identical), at ~0.3 µs instead of ~18 µs of numpy calls for a few vehicles."""
 from __future__ import annotations
 
@@ -9,6 +9,7 @@ import numpy as np
 
 @numba.njit(cache=True)
 def euler_to_quat_into(euler_rad: np.ndarray, out: np.ndarray) -> None:
+    """(N, 3) roll, pitch, yaw [rad] -> out (N, 4) unit quaternions (w, x, y, z), w >= 0."""
     for i in range(euler_rad.shape[0]):
         cf, sf = np.cos(euler_rad[i, 0] / 2), np.sin(euler_rad[i, 0] / 2)
         ct, st = np.cos(euler_rad[i, 1] / 2), np.sin(euler_rad[i, 1] / 2)
@@ -24,10 +25,3 @@ def euler_to_quat_into(euler_rad: np.ndarray, out: np.ndarray) -> None:
         out[i, 2] = y
         out[i, 3] = z
 
-
-def euler_to_quat_fleet(euler_rad: np.ndarray) -> np.ndarray:
-    """(N, 3) roll, pitch, yaw [rad] -> (N, 4) unit quaternions (w, x, y, z), w >= 0."""
-    e = np.ascontiguousarray(euler_rad, dtype=float)
-    out = np.empty((e.shape[0], 4))
-    euler_to_quat_into(e, out)
-    return out

@@ -164,9 +164,10 @@ def test_noise_equals_one_draw_per_quantity_and_the_reference_quaternion(cfg):
 
 def test_quaternion_kernel_is_bit_identical_to_the_reference():
     from contracts.rotation import euler_to_quat
-    from simulator.quat_kernel import euler_to_quat_fleet
+    from simulator.quat_kernel import euler_to_quat_into
     e = np.random.default_rng(4).uniform(-np.pi, np.pi, (20000, 3))
     e[:10] = [[0, 0, 0], [np.pi, 0, 0], [0, np.pi / 2, 0], [0, -np.pi / 2, np.pi], [3, 1.5, -3]] * 2
-    q = euler_to_quat_fleet(e)
+    q = np.empty((e.shape[0], 4))
+    euler_to_quat_into(e, q)
     np.testing.assert_array_equal(q, euler_to_quat(e))
     assert (q[:, 0] >= 0).all() and (q[:, 0] < 0.5).any()      # the w >= 0 flip was exercised
