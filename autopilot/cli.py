@@ -283,12 +283,9 @@ def run(argv: list[str] | None) -> int:
               f"{[m + 1 for m in cfg.in_neighbours]}, bus {bus_mode if bus else 'off'})", file=sys.stderr, flush=True)
         navigator = None
         if scenario.fleet.sensors.raw:   # the vehicle flies on its own estimate
-            from autopilot.estimation.navigator import Navigator
-            from autopilot.vehicle_setup import estimator_params
-            from contracts.airframe import load_airframe
+            from autopilot.vehicle_setup import build_navigator
             from contracts.geodesy import GeoHome
-            navigator = Navigator(estimator_params(scenario.fleet.sensors, load_airframe(scenario.controller.airframe)),
-                                  flight.home if flight is not None else GeoHome(), scenario.fleet.exchange_dt_s)
+            navigator = build_navigator(scenario, a.instance, flight.home if flight is not None else GeoHome())
         try:
             ticks = run_vehicle(client, bus, cfg, graph, mission, broadcast_params(scenario), fleet_size,
                                 recorder, a.neighbour_timeout, link=link, flight=flight, failsafes=failsafes,

@@ -102,6 +102,21 @@ def estimator_params(sensors: SensorConfig, airframe: Airframe) -> EstimatorPara
                            accel_bias_random_walk_mps3_rthz=ACCEL_BIAS_PROCESS_NOISE_MPS3_RTHZ)
 
 
+def build_navigator(scenario: Scenario, instance: int, home):
+    """Vehicle ``instance``'s navigator on the raw feed (autopilot/estimation/navigator.py), with
+    ``estimator_params``; a vehicle spawned above the ground is refused in one line: the
+    navigator aligns at rest on the ground."""
+    from autopilot.estimation.navigator import Navigator
+
+    fleet = scenario.fleet
+    z = fleet.spawns[instance].position_m[2]
+    if z > 0.0:
+        raise ConfigError(f"{scenario.path}: sensors.feed raw: vehicles[{instance}] spawns {z:g} m up; the raw feed's "
+                          f"estimator aligns at rest on the ground (spawn every vehicle at z = 0, or fly the state feed)")
+    return Navigator(estimator_params(fleet.sensors, load_airframe(scenario.controller.airframe)), home,
+                     fleet.exchange_dt_s)
+
+
 #: EKF2_GPS_P_NOISE, EKF2_GPS_V_NOISE for an RTK receiver (``estimator_params``)
 RTK_GPS_POS_NOISE_MIN_M = 0.02
 RTK_GPS_VEL_NOISE_MIN_MPS = 0.05

@@ -323,12 +323,6 @@ def parse_scenario(data: dict, path: str = "<scenario>") -> Scenario:
         spawns.append(Spawn(position_m=_vec3(f"{f}: vehicles[{k}].position_m", v.get("position_m", [0, 0, 0])),
                             euler_rad=e))
     nv = len(spawns)
-    if sensors.raw:
-        aloft = [k for k, sp in enumerate(spawns) if sp.position_m[2] > 0.0]
-        if aloft:
-            raise ConfigError(f"{f}: sensors.feed: the raw feed needs every vehicle resting on the ground at the "
-                              f"start (its estimator aligns at rest); vehicles[{aloft[0]}] spawns "
-                              f"{spawns[aloft[0]].position_m[2]:g} m up")
 
     g = _check_keys(f"{f}: graph", data["graph"], {"leader_gains", "adjacency"})
     lg = g.get("leader_gains")

@@ -30,12 +30,10 @@ import numpy as np
 from autopilot.control.broadcast_trigger import BroadcastTriggerParams
 from autopilot.control.vehicle_controller import Measurement, NeighbourState, VehicleControllerConfig
 from autopilot.mission.flight_manager import FlightManager
-from autopilot.estimation.navigator import Navigator
-from autopilot.vehicle_setup import (broadcast_params, build_vehicle, estimator_params, flight_timing, scenario_graph,
+from autopilot.vehicle_setup import (broadcast_params, build_navigator, build_vehicle, flight_timing, scenario_graph,
                                      talks_on_bus)
 from autopilot.vehicle_record import estimate_row
 from autopilot.vehicle_tick import VehicleTick
-from contracts.airframe import load_airframe
 from contracts.geodesy import GeoHome
 from contracts.mission import Mission, mission_time_s
 from contracts.raw_bundle import sensors_as_received
@@ -102,9 +100,8 @@ def run_strategy(scenario: Scenario, mission: Mission, strategy: str, duration_s
     else:  # a whole flight (in_process_flight.py): each manager plans from its tick-0 pose
         flight = FleetFlight(flight_timing(scenario, mission), scenario.flight, mission, configs, failsafe)
         managers, failsafes = flight.managers, flight.failsafes
-    est = estimator_params(fleet.sensors, load_airframe(scenario.controller.airframe)) if raw else None
     vehicles = [VehicleTick(c, managers[i], broadcast, failsafes[i], publishes=talks_on_bus(graph, i),
-                            navigator=Navigator(est, GeoHome(), fleet.exchange_dt_s) if raw else None)
+                            navigator=build_navigator(scenario, i, GeoHome()) if raw else None)
                 for i, c in enumerate(configs)]   # each vehicle's exchange, as in SITL
     act = refs = None  # of the current exchange, for record_step
 

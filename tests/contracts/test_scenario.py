@@ -70,9 +70,4 @@ def test_the_raw_feed_needs_the_rigid_plant_and_takes_no_state_noise():
     d["sensors"] = {"feed": "sideways"}
     with pytest.raises(ConfigError, match="^f.yaml: sensors.feed: expected 'state' or 'raw'"):
         parse_scenario(d, "f.yaml")
-    d = _fleet_flight_without_noise()
-    d["sensors"] = {"feed": "raw"}
-    d["vehicles"][2]["position_m"] = [0.0, 3.0, 1.5]      # aloft: no alignment at rest
-    with pytest.raises(ConfigError, match=r"^f.yaml: sensors.feed: the raw feed needs every vehicle resting on "
-                                          r"the ground .*vehicles\[2\] spawns 1.5 m up"):
-        parse_scenario(d, "f.yaml")
+

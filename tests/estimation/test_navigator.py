@@ -108,3 +108,24 @@ def test_land_detector_needs_the_ground_band_rest_and_its_trigger_time():
         assert not d.update(1.05, (0.1, 0.1, 0.05))
     assert d.update(1.05, (0.1, 0.1, 0.05))        # 0.3 s: landed
     assert not d.update(1.05, (0.6, 0.0, 0.0))     # sliding at 0.6 m/s is not a rest
+
+
+def test_a_vehicle_spawned_aloft_is_refused_on_the_raw_feed_in_one_line():
+    """The navigator aligns at rest on the ground: a raw-feed vehicle spawned in the air gets a
+    one-line ConfigError naming it (the state feed flies it)."""
+    from pathlib import Path
+
+    import yaml
+
+    from autopilot.vehicle_setup import build_navigator
+    from contracts.config_error import ConfigError
+    from contracts.scenario import parse_scenario
+
+    missions = Path(__file__).resolve().parents[2] / "missions"
+    d = yaml.safe_load((missions / "scenarios" / "fleet_flight_raw.yaml").read_text())
+    d["mission"] = str(missions / "plans" / "paper_helix_fleet.yaml")
+    d["vehicles"][2]["position_m"] = [0.0, 3.0, 1.5]
+    sc = parse_scenario(d, "f.yaml")
+    assert build_navigator(sc, 0, GeoHome()).aligned is False          # on the ground: built
+    with pytest.raises(ConfigError, match=r"^f.yaml: sensors.feed raw: vehicles\[2\] spawns 1.5 m up"):
+        build_navigator(sc, 2, GeoHome())
