@@ -18,6 +18,10 @@ Randomness only from the generator passed in; the draws per call are fixed in nu
 order (turn-on biases at construction; then per exchange one (N, 12) draw — accelerometer and
 gyro noise, their bias steps —, plus (N, 6) for a magnetometer sample, (N,) for a barometer
 sample and (N, 9) for a GPS sample when they are due), so the same seed gives the same run.
+
+The arithmetic of one exchange runs for the whole fleet in one compiled call
+(``simulator/sensor_kernel.py``), bit for bit the numpy formulation of the formulas above; the
+draws are numpy's, made here; the barometer's ISA power law stays in numpy.
 """
 from __future__ import annotations
 
@@ -28,10 +32,11 @@ import math
 import numpy as np
 
 from contracts.fleet_state import FleetState
-from contracts.geodesy import GeoHome, geodetic
+from contracts.geodesy import EARTH_RADIUS_M, GeoHome
 from contracts.raw_sensors import UPDATED_BARO, UPDATED_IMU, UPDATED_MAG, GpsFix, ImuSample
-from contracts.rotation import FLIP, quat_to_rotmat
+from contracts.rotation import FLIP
 from contracts.sensor_models import SensorConfig, TriadModel
+from simulator import sensor_kernel as K
 
 #: ISA troposphere (ICAO Doc 7488): sea-level pressure [Pa] and temperature [K], lapse rate [K/m]
 ISA_P0_PA = 101325.0
@@ -52,7 +57,8 @@ def isa_altitude_m(pressure_pa):
 
 
 class _GaussMarkov:
-    """Per-axis biases b <- phi b + q n of one model sampled every ``period_s`` (module docstring)."""
+    """The constants of one triad's model sampled every ``period_s`` (module docstring):
+    b <- phi b + q n, white noise of std ``white``; ``bias`` the turn-on bias."""
 
     def __init__(self, model: TriadModel, period_s: float, turn_on: np.ndarray) -> None:
         tau = model.bias_correlation_time_s
@@ -60,11 +66,6 @@ class _GaussMarkov:
         self.q = model.bias_random_walk_rthz * math.sqrt(0.5 * tau * (1.0 - self.phi * self.phi))
         self.white = model.noise_density_rthz / math.sqrt(period_s)
         self.bias = model.turn_on_bias_std * turn_on
-
-    def measure(self, true: np.ndarray, white_n: np.ndarray, bias_n: np.ndarray) -> np.ndarray:
-        out = true + self.bias + self.white * white_n
-        self.bias = self.phi * self.bias + self.q * bias_n
-        return out
 
 
 class SensorSuite:
@@ -80,83 +81,105 @@ class SensorSuite:
         self.home = home
         self._rng = rng
         turn_on = rng.standard_normal((n_vehicles, 9))
-        self.accel = _GaussMarkov(cfg.accel, exchange_dt_s, turn_on[:, 0:3])
-        self.gyro = _GaussMarkov(cfg.gyro, exchange_dt_s, turn_on[:, 3:6])
+        accel = _GaussMarkov(cfg.accel, exchange_dt_s, turn_on[:, 0:3])
+        gyro = _GaussMarkov(cfg.gyro, exchange_dt_s, turn_on[:, 3:6])
         mag_period = 1.0 / cfg.mag.rate_hz
-        self.mag = _GaussMarkov(cfg.mag.triad, mag_period, turn_on[:, 6:9])
+        mag = _GaussMarkov(cfg.mag.triad, mag_period, turn_on[:, 6:9])
         self.mag_period_us = round(1e6 * mag_period)
-        self._field_w = FLIP @ np.asarray(cfg.mag.field_ned_gauss, float)   # the earth field in W [G]
+        field_w = FLIP @ np.asarray(cfg.mag.field_ned_gauss, float)   # the earth field in W [G]
         self.baro_period_us = round(1e6 / cfg.baro.rate_hz)
         self.gps_period_us = round(1e6 / cfg.gps.rate_hz)
         self.gps_delay_us = round(1e6 * cfg.gps.delay_s)
         g = cfg.gps
-        self._gps_drift_phi = math.exp(-1.0 / (g.rate_hz * g.drift_correlation_time_s))
-        scale = math.sqrt(1.0 - self._gps_drift_phi ** 2)
-        self._gps_drift_q = np.array([g.horizontal_drift_std_m, g.horizontal_drift_std_m, g.vertical_drift_std_m]) * scale
-        self._gps_drift = np.zeros((n_vehicles, 3))   # NED [m]; starts at 0, grows to its stationary std
-        self._gps_white = np.array([g.horizontal_std_m, g.horizontal_std_m, g.vertical_std_m])
+        gps_drift_phi = math.exp(-1.0 / (g.rate_hz * g.drift_correlation_time_s))
+        scale = math.sqrt(1.0 - gps_drift_phi ** 2)
+        gps_drift_q = np.array([g.horizontal_drift_std_m, g.horizontal_drift_std_m, g.vertical_drift_std_m]) * scale
+        gps_white = np.array([g.horizontal_std_m, g.horizontal_std_m, g.vertical_std_m])
+        p = np.zeros(K.N_PARAMS)
+        p[K.P_PERIOD_S] = exchange_dt_s
+        p[K.P_G_W:K.P_G_W + 3] = self.g_w
+        for at, m in ((K.P_ACCEL, accel), (K.P_GYRO, gyro), (K.P_MAG, mag)):
+            p[at:at + 3] = m.phi, m.q, m.white
+        p[K.P_FIELD_W:K.P_FIELD_W + 3] = field_w
+        p[K.P_GPS_PHI] = gps_drift_phi
+        p[K.P_GPS_DRIFT_Q:K.P_GPS_DRIFT_Q + 3] = gps_drift_q
+        p[K.P_GPS_WHITE:K.P_GPS_WHITE + 3] = gps_white
+        p[K.P_GPS_VEL_STD] = g.velocity_std_mps
+        p[K.P_LAT0_DEG], p[K.P_LON0_DEG], p[K.P_ALT0_M] = home.lat_deg, home.lon_deg, home.alt_m
+        p[K.P_EARTH_RADIUS_M] = EARTH_RADIUS_M
+        p[K.P_EAST_RADIUS_M] = EARTH_RADIUS_M * math.cos(math.radians(home.lat_deg))
+        p[K.P_RAD_TO_DEG] = math.degrees(1.0)
+        self._params = p
+        #: (N, 15) the models' state: biases (FRD), the last velocity (W), the GPS drift (NED; starts at 0)
+        self._state = np.zeros((n_vehicles, K.N_STATE))
+        self._state[:, K.S_ACCEL_BIAS:K.S_ACCEL_BIAS + 3] = accel.bias
+        self._state[:, K.S_GYRO_BIAS:K.S_GYRO_BIAS + 3] = gyro.bias
+        self._state[:, K.S_MAG_BIAS:K.S_MAG_BIAS + 3] = mag.bias
+        self._has_prev = False
         self._mag_frd = np.zeros((n_vehicles, 3))
         self._pressure_hpa = np.zeros(n_vehicles)
         self._pressure_alt_m = np.zeros(n_vehicles)
         self._temperature_degc = np.zeros(n_vehicles)
+        self._gps_ints = np.zeros((n_vehicles, K.N_GPS_INTS), dtype=np.int64)
+        self._no_draw = np.zeros((n_vehicles, 9))
+        self._fix_type = GPS_FIX_TYPE_RTK_FIXED if g.horizontal_std_m < 0.05 else GPS_FIX_TYPE_3D
+        self._eph_cm = max(1, round(100.0 * math.hypot(g.horizontal_std_m, g.horizontal_drift_std_m)))
+        self._epv_cm = max(1, round(100.0 * math.hypot(g.vertical_std_m, g.vertical_drift_std_m)))
         self._next_mag_us = self._next_baro_us = self._next_gps_us = 0
-        self._prev_vel_w: np.ndarray | None = None
         self._pending: collections.deque[GpsFix] = collections.deque()
         #: (N, 3) the true specific force in FRD of the last ``sample`` (before bias and noise) [m/s^2]
         self.specific_force_frd_mps2 = np.zeros((n_vehicles, 3))
 
     def sample(self, truth: FleetState) -> tuple[ImuSample, list[GpsFix]]:
-        """The HIL_SENSOR of every vehicle at ``truth.time_us`` and the GPS fixes delivered then."""
+        """The HIL_SENSOR of every vehicle at ``truth.time_us`` and the GPS fixes delivered then.
+        The arrays of the ImuSample are new at every call (never written afterwards)."""
         t = truth.time_us
         n = self.n
-        r_wb = quat_to_rotmat(truth.quat_wb)                       # (N, 3, 3) FLU -> W
-        acc_w = (np.zeros((n, 3)) if self._prev_vel_w is None
-                 else (truth.vel_w_mps - self._prev_vel_w) / self.period_s)
-        self._prev_vel_w = truth.vel_w_mps.copy()
-        f_flu = np.einsum("nji,nj->ni", r_wb, acc_w - self.g_w)   # R^T (a - g)
-        self.specific_force_frd_mps2 = f_flu @ FLIP
-        d = self._rng.standard_normal((n, 12))
-        accel = self.accel.measure(self.specific_force_frd_mps2, d[:, 0:3], d[:, 6:9])
-        gyro = self.gyro.measure(truth.omega_b_rps @ FLIP, d[:, 3:6], d[:, 9:12])
-        updated = np.full(n, UPDATED_IMU, dtype=np.uint32)
-        if t >= self._next_mag_us:
+        rng = self._rng
+        d = rng.standard_normal((n, 12))
+        flags = UPDATED_IMU
+        mag_due = t >= self._next_mag_us
+        if mag_due:
             self._next_mag_us += self.mag_period_us * (1 + (t - self._next_mag_us) // self.mag_period_us)
-            m_flu = np.einsum("nji,j->ni", r_wb, self._field_w)   # m_frd = F R_wb^T F m_ned
-            dm = self._rng.standard_normal((n, 6))
-            self._mag_frd = self.mag.measure(m_flu @ FLIP, dm[:, 0:3], dm[:, 3:6])
-            updated |= UPDATED_MAG
+            d_mag = rng.standard_normal((n, 6))
+            flags |= UPDATED_MAG
+        else:
+            d_mag = self._no_draw
         if t >= self._next_baro_us:
             self._next_baro_us += self.baro_period_us * (1 + (t - self._next_baro_us) // self.baro_period_us)
             alt = self.home.alt_m + truth.pos_w_m[:, 2]
-            p_pa = isa_pressure_pa(alt) + self.cfg.baro.noise_std_pa * self._rng.standard_normal(n)
+            p_pa = isa_pressure_pa(alt) + self.cfg.baro.noise_std_pa * rng.standard_normal(n)
             self._pressure_hpa = p_pa / 100.0
             self._pressure_alt_m = isa_altitude_m(p_pa)
             self._temperature_degc = ISA_T0_K - ISA_LAPSE_KPM * alt - 273.15
-            updated |= UPDATED_BARO
-        if t >= self._next_gps_us:
+            flags |= UPDATED_BARO
+        gps_due = t >= self._next_gps_us
+        if gps_due:
             self._next_gps_us += self.gps_period_us * (1 + (t - self._next_gps_us) // self.gps_period_us)
-            self._measure_gps(truth)
-        imu = ImuSample(t, accel, gyro, self._mag_frd.copy(), self._pressure_hpa.copy(),
-                        self._pressure_alt_m.copy(), self._temperature_degc.copy(), updated)
+            d_gps = rng.standard_normal((n, 9))
+        else:
+            d_gps = self._no_draw
+        out = np.empty((n, K.N_OUT))
+        if not mag_due:
+            out[:, K.O_MAG:K.O_MAG + 3] = self._mag_frd
+        K.sample_sensors(truth.quat_wb, truth.vel_w_mps, truth.omega_b_rps, truth.pos_w_m, self._has_prev,
+                         self._params, self._state, d, mag_due, d_mag, gps_due, d_gps, out, self._gps_ints)
+        self._has_prev = True
+        self._mag_frd = mag_frd = out[:, K.O_MAG:K.O_MAG + 3]
+        self.specific_force_frd_mps2 = out[:, K.O_FORCE:K.O_FORCE + 3]
+        if gps_due:
+            self._queue_fixes(t)
+        imu = ImuSample(t, out[:, K.O_ACCEL:K.O_ACCEL + 3], out[:, K.O_GYRO:K.O_GYRO + 3], mag_frd,
+                        self._pressure_hpa, self._pressure_alt_m, self._temperature_degc,
+                        np.full(n, flags, dtype=np.uint32))
         delivered = []
         while self._pending and self._pending[0].time_us <= t:
             delivered.append(dataclasses.replace(self._pending.popleft(), time_us=t))   # stamped when delivered
         return imu, delivered
 
-    def _measure_gps(self, truth: FleetState) -> None:
-        g = self.cfg.gps
-        d = self._rng.standard_normal((self.n, 9))
-        self._gps_drift = self._gps_drift_phi * self._gps_drift + self._gps_drift_q * d[:, 6:9]
-        err_ned = self._gps_white * d[:, 0:3] + self._gps_drift
-        pos_ned = truth.pos_w_m @ FLIP + err_ned
-        vel_ned = truth.vel_w_mps @ FLIP + g.velocity_std_mps * d[:, 3:6]
-        fix_type = GPS_FIX_TYPE_RTK_FIXED if g.horizontal_std_m < 0.05 else GPS_FIX_TYPE_3D
-        eph = max(1, round(100.0 * math.hypot(g.horizontal_std_m, g.horizontal_drift_std_m)))
-        epv = max(1, round(100.0 * math.hypot(g.vertical_std_m, g.vertical_drift_std_m)))
-        t = truth.time_us
-        for i in range(self.n):
-            lat, lon, alt = geodetic(self.home, (pos_ned[i, 0], -pos_ned[i, 1], -pos_ned[i, 2]))
-            v = tuple(int(round(100.0 * x)) for x in vel_ned[i])
-            self._pending.append(GpsFix(i, t + self.gps_delay_us, t, lat, lon, alt, v, eph, epv, fix_type,
-                                        g.satellites))
-
+    def _queue_fixes(self, t: int) -> None:
+        """The fixes measured at t (``sensor_kernel`` wrote their integers), delivered after the delay."""
+        sats = self.cfg.gps.satellites
+        for i, (lat, lon, alt, vn, ve, vd) in enumerate(self._gps_ints.tolist()):
+            self._pending.append(GpsFix(i, t + self.gps_delay_us, t, lat, lon, alt, (vn, ve, vd), self._eph_cm,
+                                        self._epv_cm, self._fix_type, sats))
