@@ -72,19 +72,17 @@ def decode_raw_bundle(data: bytes, vehicle: int
         return None
 
 
-def _f32_rows(a: np.ndarray) -> list:
-    return np.asarray(a, dtype=np.float64).astype(np.float32).tolist()
-
-
 def sensors_as_received(imu: ImuSample, fixes: list[GpsFix]) -> list[VehicleSensors]:
     """Each vehicle's ``VehicleSensors`` of one exchange exactly as its autopilot decodes it off
     the wire (module docstring), from the sensor models' ``(ImuSample, [GpsFix])``."""
-    acc, gyro, mag = _f32_rows(imu.accel_frd_mps2), _f32_rows(imu.gyro_frd_rps), _f32_rows(imu.mag_frd_gauss)
-    p, alt, temp = _f32_rows(imu.abs_pressure_hpa), _f32_rows(imu.pressure_alt_m), _f32_rows(imu.temperature_degc)
+    rows = np.concatenate((imu.accel_frd_mps2, imu.gyro_frd_rps, imu.mag_frd_gauss, imu.abs_pressure_hpa[:, None],
+                           imu.pressure_alt_m[:, None], imu.temperature_degc[:, None]),
+                          axis=1, dtype=np.float64).astype(np.float32).tolist()   # HIL_SENSOR's floats
     flags = np.asarray(imu.fields_updated).tolist()
     gps: list[GpsFix | None] = [None] * len(flags)
     for fix in fixes:
         gps[fix.vehicle] = dataclasses.replace(fix, measured_us=fix.time_us, eph_cm=min(fix.eph_cm, GPS_EPH_MAX_CM),
                                                epv_cm=min(fix.epv_cm, GPS_EPH_MAX_CM))
-    return [VehicleSensors(imu.time_us, tuple(acc[i]), tuple(gyro[i]), tuple(mag[i]), p[i], alt[i], temp[i], flags[i],
-                           gps[i]) for i in range(len(flags))]
+    t = imu.time_us
+    return [VehicleSensors(t, (r[0], r[1], r[2]), (r[3], r[4], r[5]), (r[6], r[7], r[8]), r[9], r[10], r[11], u, g)
+            for r, u, g in zip(rows, flags, gps)]
