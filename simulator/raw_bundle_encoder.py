@@ -15,7 +15,7 @@ import math
 
 import numpy as np
 
-from contracts.battery_state import MSG_BATTERY_STATUS
+from contracts.battery_state import BATTERY_STATUS_LEN, MSG_BATTERY_STATUS
 from contracts.fleet_state import FleetState
 from contracts.geodesy import EARTH_RADIUS_M, GeoHome
 from contracts.hil_state import _INT_SCALES, MSG_HIL_STATE_QUATERNION
@@ -28,7 +28,9 @@ from simulator import sensor_kernel
 
 #: message ids of the bundle's slots, in wire order (raw_bundle_kernel.SLOT_*)
 _MSG_IDS = (MSG_HIL_STATE_QUATERNION, MSG_HIL_GPS, MSG_DEBUG_FLOAT_ARRAY, MSG_BATTERY_STATUS, MSG_HIL_SENSOR)
-_MAX_BUNDLE = K.N_SLOTS * (K.MAX_PAYLOAD + 12)
+#: the longest bundle: every frame present at its full length
+_MAX_BUNDLE = (K.HIL_STATE_LEN + HIL_GPS_LEN + len(bus_relay_payload(0, [])) + BATTERY_STATUS_LEN + K.HIL_SENSOR_LEN
+               + K.N_SLOTS * 12)
 _NO_RELAY = np.zeros(0, dtype=np.uint8)
 
 
@@ -56,7 +58,8 @@ class RawBundleEncoder:
         self._lens = np.zeros(n_vehicles, dtype=np.int64)
         self._gps = np.zeros((n_vehicles, HIL_GPS_LEN), dtype=np.uint8)
         self._has_gps = np.zeros(n_vehicles, dtype=np.uint8)
-        self._no_battery = np.zeros((0, 54), dtype=np.uint8)
+        self._any_gps = False
+        self._no_battery = np.zeros((0, BATTERY_STATUS_LEN), dtype=np.uint8)
 
     def encode(self, truth: FleetState, imu: ImuSample, fixes: list[GpsFix], specific_force_frd_mps2: np.ndarray,
                relay: list[int] | None = None, battery: np.ndarray | None = None) -> list[bytes]:
@@ -66,13 +69,12 @@ class RawBundleEncoder:
         fleet's bus sequence numbers (None: no bus in use); ``battery``: (N, 54) BATTERY_STATUS
         payloads (None: no frame at this exchange)."""
         has_gps = self._has_gps
-        if fixes:
+        if fixes or self._any_gps:
             has_gps[:] = 0
             for fix in fixes:
                 self._gps[fix.vehicle] = np.frombuffer(hil_gps_payload(fix), dtype=np.uint8)
                 has_gps[fix.vehicle] = 1
-        elif has_gps.any():
-            has_gps[:] = 0
+            self._any_gps = bool(fixes)
         relay_u8 = _NO_RELAY if relay is None else np.frombuffer(bus_relay_payload(truth.time_us, relay), np.uint8)
         battery_u8 = self._no_battery if battery is None else battery
         K.encode_raw_bundles(truth.time_us, truth.quat_wb, truth.omega_b_rps, truth.vel_w_mps, truth.pos_w_m,
