@@ -2,7 +2,8 @@
 
 * simulator: the sensor models' sample (``SensorSuite.sample``) and the raw bundles of the
   fleet (``RawBundleEncoder.encode``), each alone, against the state feed's
-  ``ned_wire_values`` + ``BundleEncoder.encode`` (compiled), N = 1, 4, 16;
+  ``ned_wire_values`` + ``BundleEncoder.encode`` (compiled), N = 1, 4, 16; and the in-process
+  runner's twin of the decode (``sensors_as_received``) of one sample;
 * autopilot: one vehicle's bundle decoded, ``decode_raw_bundle`` (into ``VehicleSensors``)
   against ``decode_vehicle_bundle``, with and without a HIL_GPS in the bundle.
 
@@ -21,7 +22,7 @@ import numpy as np
 
 from contracts.geodesy import GeoHome
 from contracts.lockstep_codec import decode_vehicle_bundle, ned_wire_values
-from contracts.raw_bundle import decode_raw_bundle
+from contracts.raw_bundle import decode_raw_bundle, sensors_as_received
 from contracts.scenario import FleetConfig, PlantConfig, Spawn
 from contracts.sensor_models import SensorConfig
 from simulator.bundle_encoder import BundleEncoder
@@ -62,7 +63,8 @@ def bench(exchanges: int, repeats: int) -> dict:
             "state": _median_us(lambda: state_enc.encode(truth, ned_wire_values(truth)), exchanges, repeats),
             "raw_sample": _median_us(lambda: suite.sample(truth), exchanges, repeats),
             "raw_encode": _median_us(lambda: raw_enc.encode(truth, imu, fixes, suite.specific_force_frd_mps2),
-                                     exchanges, repeats)})
+                                     exchanges, repeats),
+            "raw_twin": _median_us(lambda: sensors_as_received(imu, fixes), exchanges, repeats)})
     sim = _sim(1)
     truth = sim.true_state()
     state_bundle = BundleEncoder(1).encode(truth, ned_wire_values(truth))
