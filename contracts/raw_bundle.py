@@ -72,6 +72,14 @@ def decode_raw_bundle(data: bytes, vehicle: int
         return None
 
 
+#: VehicleSensors' fields in order; ``sensors_as_received`` fills an instance's __dict__ with them
+#: at once, what the generated __init__ of this frozen dataclass (no __post_init__, no slots) does
+#: one ``object.__setattr__`` at a time (about half the twin's cost at N = 16)
+_VS_FIELDS = tuple(f.name for f in dataclasses.fields(VehicleSensors))
+assert not hasattr(VehicleSensors, "__post_init__") and not hasattr(VehicleSensors, "__slots__")
+_new = object.__new__
+
+
 def sensors_as_received(imu: ImuSample, fixes: list[GpsFix]) -> list[VehicleSensors]:
     """Each vehicle's ``VehicleSensors`` of one exchange exactly as its autopilot decodes it off
     the wire (module docstring), from the sensor models' ``(ImuSample, [GpsFix])``."""
@@ -84,5 +92,10 @@ def sensors_as_received(imu: ImuSample, fixes: list[GpsFix]) -> list[VehicleSens
         gps[fix.vehicle] = dataclasses.replace(fix, measured_us=fix.time_us, eph_cm=min(fix.eph_cm, GPS_EPH_MAX_CM),
                                                epv_cm=min(fix.epv_cm, GPS_EPH_MAX_CM))
     t = imu.time_us
-    return [VehicleSensors(t, (r[0], r[1], r[2]), (r[3], r[4], r[5]), (r[6], r[7], r[8]), r[9], r[10], r[11], u, g)
-            for r, u, g in zip(rows, flags, gps)]
+    out = []
+    for r, u, g in zip(rows, flags, gps):
+        v = _new(VehicleSensors)
+        v.__dict__.update(zip(_VS_FIELDS, (t, (r[0], r[1], r[2]), (r[3], r[4], r[5]), (r[6], r[7], r[8]), r[9], r[10],
+                                           r[11], u, g)))
+        out.append(v)
+    return out
