@@ -98,14 +98,14 @@ def _measure(true, params, p, state, i, s, white_n, bias_n, out, i_out, o):
 
 @numba.njit(cache=True)
 def sample_sensors(quat_wb, vel_w_mps, omega_flu_rps, pos_w_m, has_prev, params, state, d_imu, mag_due, d_mag,
-                   gps_due, d_gps, out, gps_ints):
+                   mag_held, gps_due, d_gps, flags, out, fields_updated, gps_ints):
     """One exchange of the fleet's accelerometers, gyros and (when due) magnetometers and GPS.
 
     quat_wb (N, 4), vel_w_mps, omega_flu_rps, pos_w_m (N, 3): the true state at t_k; has_prev:
     False at the first sample (acceleration 0); d_imu (N, 12), d_mag (N, 6), d_gps (N, 9): the
-    normal draws (columns as ``simulator/sensors.py`` slices them); out (N, N_OUT): written
-    (O_MAG carries the last magnetometer sample when none is due); gps_ints (N, 6): written when
-    ``gps_due``. ``state`` advances in place."""
+    normal draws (columns as ``simulator/sensors.py`` slices them); mag_held (N, 3): the last
+    magnetometer sample, copied to O_MAG when none is due; out (N, N_OUT) and fields_updated (N,)
+    (= flags): written; gps_ints (N, 6): written when ``gps_due``. ``state`` advances in place."""
     r = np.empty((3, 3))
     v = np.empty(3)
     m = np.empty(3)
@@ -135,6 +135,10 @@ def sample_sensors(quat_wb, vel_w_mps, omega_flu_rps, pos_w_m, has_prev, params,
             for k in range(3):
                 v[k] = _flip(m[0], m[1], m[2], k)
             _measure(v, params, P_MAG, state, i, S_MAG_BIAS, d_mag[i, 0:3], d_mag[i, 3:6], out, i, O_MAG)
+        else:
+            for k in range(3):
+                out[i, O_MAG + k] = mag_held[i, k]
+        fields_updated[i] = flags
         if gps_due:
             _gps_fix(i, pos_w_m, vel_w_mps, params, state, d_gps[i], gps_ints)
 

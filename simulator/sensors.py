@@ -160,18 +160,17 @@ class SensorSuite:
         else:
             d_gps = self._no_draw
         out = np.empty((n, K.N_OUT))
-        if not mag_due:
-            out[:, K.O_MAG:K.O_MAG + 3] = self._mag_frd
+        updated = np.empty(n, dtype=np.uint32)
         K.sample_sensors(truth.quat_wb, truth.vel_w_mps, truth.omega_b_rps, truth.pos_w_m, self._has_prev,
-                         self._params, self._state, d, mag_due, d_mag, gps_due, d_gps, out, self._gps_ints)
+                         self._params, self._state, d, mag_due, d_mag, self._mag_frd, gps_due, d_gps, flags, out,
+                         updated, self._gps_ints)
         self._has_prev = True
         self._mag_frd = mag_frd = out[:, K.O_MAG:K.O_MAG + 3]
         self.specific_force_frd_mps2 = out[:, K.O_FORCE:K.O_FORCE + 3]
         if gps_due:
             self._queue_fixes(t)
         imu = ImuSample(t, out[:, K.O_ACCEL:K.O_ACCEL + 3], out[:, K.O_GYRO:K.O_GYRO + 3], mag_frd,
-                        self._pressure_hpa, self._pressure_alt_m, self._temperature_degc,
-                        np.full(n, flags, dtype=np.uint32))
+                        self._pressure_hpa, self._pressure_alt_m, self._temperature_degc, updated)
         delivered = []
         while self._pending and self._pending[0].time_us <= t:
             delivered.append(dataclasses.replace(self._pending.popleft(), time_us=t))   # stamped when delivered
