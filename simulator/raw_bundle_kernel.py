@@ -62,7 +62,7 @@ def _put_frame(out, o, msg_id, crc_extra, payload, plen, seq, sysid, compid):
         out[o + 10 + k] = payload[k]
     crc = 0xFFFF
     for k in range(o + 1, o + 10 + n):  # the header after the magic byte, and the payload
-        crc = (crc >> 8) ^ _CRC_TABLE[(crc ^ out[k]) & 0xFF]
+        crc = (crc >> 8) ^ _CRC_TABLE[(crc ^ np.int64(out[k])) & 0xFF]
     crc = (crc >> 8) ^ _CRC_TABLE[(crc ^ crc_extra) & 0xFF]
     out[o + 10 + n] = crc & 0xFF
     out[o + 11 + n] = crc >> 8
