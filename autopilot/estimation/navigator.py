@@ -4,9 +4,11 @@ kernel call per exchange).
 
 Per exchange (``update(sensors)``, ``contracts.raw_sensors.VehicleSensors``):
   * **before alignment** the vehicle rests where it was spawned; the navigator averages the
-    accelerometer, the magnetometer and the static pressure. At the exchange that brings the
-    first GPS fix (3D or better) it **aligns**: roll and pitch from the mean specific force
-    (at rest f = -R^T g), yaw from the tilt-compensated mean magnetometer and the declination of
+    accelerometer, the gyro, the magnetometer and the static pressure. At the exchange that brings the
+    first GPS fix (3D or better) it **aligns**: the gyro bias from the mean rate at rest (as
+    PX4's gyro calibration estimates it on the ground: at rest the rate is zero, and the part of
+    the bias about the earth field is seen by nothing else in a hover), roll and pitch from the
+    mean specific force (at rest f = -R^T g), yaw from the tilt-compensated mean magnetometer and the declination of
     the earth field the vehicle knows for its home (``EstimatorParams.earth_field_ned_gauss``,
     as PX4 looks it up in its world magnetic model), position and velocity from the fix, the
     barometer's reference pressure the mean pressure at rest. Until then ``aligned`` is False
@@ -39,6 +41,8 @@ from contracts.rotation import euler_to_quat
 
 #: GPS_FIX_TYPE_3D_FIX: the least fix the navigator aligns on and fuses
 GPS_FIX_3D = 3
+#: added to the at-rest gyro bias's standard deviation (the mean of n samples) at alignment [rad/s]
+GYRO_BIAS_FLOOR_RADPS = 0.001
 
 
 class EstimatorStatus(NamedTuple):
@@ -95,6 +99,7 @@ class Navigator:
         self.aligned_us: int | None = None
         self._n = 0
         self._f = [0.0, 0.0, 0.0]
+        self._w = [0.0, 0.0, 0.0]
         self._m = [0.0, 0.0, 0.0]
         self._n_mag = 0
         self._p_sum_hpa = 0.0
@@ -124,11 +129,14 @@ class Navigator:
         return True
 
     def _accumulate(self, s: VehicleSensors) -> None:
-        f, m = self._f, self._m
-        a = s.accel_frd_mps2
+        f, w, m = self._f, self._w, self._m
+        a, g = s.accel_frd_mps2, s.gyro_frd_rps
         f[0] += a[0]
         f[1] += a[1]
         f[2] += a[2]
+        w[0] += g[0]
+        w[1] += g[1]
+        w[2] += g[2]
         self._n += 1
         if s.mag_updated:
             b = s.mag_frd_gauss
@@ -148,7 +156,11 @@ class Navigator:
         g = gps_sample(s.gps, self.home)
         self._ref_hpa = self._p_sum_hpa / self._n_baro
         self._ref_up_m = -g.position_ned_m[2]
-        self.ekf.reset(s.time_us * 1e-6, g.position_ned_m, g.velocity_ned_mps, euler_to_quat(np.array([roll, pitch, yaw])))
+        gyro_bias = (self._w[0] / n, self._w[1] / n, self._w[2] / n)
+        var = self.params.init_variances()
+        var[9:12] = self.params.gyro_noise_density_radps_rthz ** 2 / (n * self.dt_s) + GYRO_BIAS_FLOOR_RADPS ** 2
+        self.ekf.reset(s.time_us * 1e-6, g.position_ned_m, g.velocity_ned_mps, euler_to_quat(np.array([roll, pitch, yaw])),
+                       gyro_bias, variances=var)
         self.land.reset(self._ref_up_m)
         self.aligned = True
         self.aligned_us = s.time_us
