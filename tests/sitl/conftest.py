@@ -3,12 +3,15 @@
 ``ports(n)``: a ``Ports`` with n consecutive free lockstep ports and one more free port for the
 Zenoh router (the block of n + 1 is searched together, so the router never lands inside the
 lockstep range); no port is handed out twice in a session.
+
+``sitl_runs``: the SITL equivalence variants flown once per session through real processes (and
+their in-process runs), shared read-only by the modules that compare them.
 """
 from __future__ import annotations
 
 import pytest
 
-from sitl_harness import Ports, free_port_block
+from sitl_harness import Ports, SitlRuns, free_port_block
 
 
 @pytest.fixture
@@ -18,3 +21,10 @@ def ports():
         return Ports(base=base, router_port=base + n)
 
     return make
+
+
+@pytest.fixture(scope="session")
+def sitl_runs(tmp_path_factory) -> SitlRuns:
+    """The SITL equivalence variants (sitl_harness.SITL_VARIANTS), each flown once per session
+    and shared by the modules that read them (test_sitl_equivalence.py, test_sitl_bus_modes.py)."""
+    return SitlRuns(tmp_path_factory.mktemp("sitl-runs"))

@@ -5,6 +5,8 @@ Nothing here sleeps unboundedly: every wait is a predicate with a wall-clock bou
 """
 from __future__ import annotations
 
+import copy
+import json
 import math
 import os
 import signal
@@ -262,3 +264,75 @@ def router_ready(run_dir: Path) -> bool:
         return "listening" in (run_dir / "router.log").read_text(errors="replace")
     except OSError:
         return False
+
+
+# ---------------------------------------------------------------- shared SITL runs
+
+#: the SITL equivalence variants: the paper scenario with these top-level keys replaced
+SITL_VARIANTS = {
+    # the scenario default (client: all bus data through the router), spelled out: the bus-mode
+    # test (test_sitl_bus_modes.py) takes this run as its client-mode flight
+    "plain": {"sitl": {"bus_mode": "client"}},
+    # seeded white noise on every measured quantity (simulator/disturbances.py)
+    "noise": {"noise": {"position_std_m": 0.001, "velocity_std_mps": 0.002, "angle_std_rad": 0.001,
+                        "rate_std_rps": 0.01}},
+    # neighbour-broadcast trigger: publish on a relative change of e_i, keep-alive every 250 ticks
+    "broadcast": {"broadcast": {"mode": "relative", "lam": 0.1, "mu": 0.001, "max_silence_ticks": 250}},
+    # the lockstep at the controller's rate: both loops every 2 ms, one exchange per 2 physics
+    # steps (the plant integrates two 1 ms steps with the answer held), noise on
+    "exchange2": {"exchange_dt_s": 0.002,
+                  "controller": {"preset": "paper", "strategy": "relative",
+                                 "overrides": {"RATE_INNER_DIV": 2, "RATE_OUTER_DIV": 2}},
+                  "noise": {"position_std_m": 0.001, "velocity_std_mps": 0.002, "angle_std_rad": 0.001,
+                            "rate_std_rps": 0.01}},
+}
+SITL_VARIANT_DURATION_S = 3.0
+
+
+@dataclass(frozen=True)
+class SitlRun:
+    """One finished ``hexa-fleet run``: its scenario file, its JSON report, its run folder."""
+
+    scenario: Path
+    report: dict
+    run_dir: Path
+
+
+class SitlRuns:
+    """Each variant flown once per session through real processes, and its in-process run once:
+    the tests only read the results, and every caller gets its own deep copy of a report."""
+
+    def __init__(self, root: Path) -> None:
+        self.root = root
+        self._sitl: dict[str, SitlRun] = {}
+        self._in_process: dict[str, dict] = {}
+
+    def scenario(self, variant: str) -> Path:
+        path = self.root / "scenarios" / f"{variant}.yaml"
+        if not path.exists():
+            path.parent.mkdir(parents=True, exist_ok=True)
+            write_scenario(path.parent, variant, **SITL_VARIANTS[variant])
+        return path
+
+    def sitl(self, variant: str, tag: str = "a") -> SitlRun:
+        """``tag`` names a repeat: the same scenario file flown again into its own run folder."""
+        key = f"{variant}-{tag}"
+        if key not in self._sitl:
+            scen = self.scenario(variant)
+            d = self.root / key
+            d.mkdir(parents=True)
+            base = free_port_block(5)
+            out = d / "report.json"
+            run_launcher(scen, Ports(base, base + 4), d / "run", SITL_VARIANT_DURATION_S, out, timeout_s=60)
+            self._sitl[key] = SitlRun(scen, json.loads(out.read_text()), d / "run")
+        run = self._sitl[key]
+        return SitlRun(run.scenario, copy.deepcopy(run.report), run.run_dir)
+
+    def in_process(self, variant: str) -> dict:
+        """The in-process runner's report of the same scenario and duration (fleet/in_process.py)."""
+        if variant not in self._in_process:
+            from contracts.scenario import load_scenario
+            from fleet.in_process import run_scenario
+            self._in_process[variant] = run_scenario(load_scenario(self.scenario(variant)), ["relative"],
+                                                     SITL_VARIANT_DURATION_S)[0]
+        return copy.deepcopy(self._in_process[variant])

@@ -24,18 +24,26 @@ DURATION_S = 0.5
 
 
 @pytest.mark.parametrize("bus_mode", ["peer", "client"])
-def test_sitl_in_each_bus_mode_equals_in_process(tmp_path, bus_mode):
-    scen = write_scenario(tmp_path, f"bus-{bus_mode}", sitl={"bus_mode": bus_mode})
-    base = free_port_block(5)
-    out = tmp_path / "report.json"
-    run_launcher(scen, Ports(base, base + 4), tmp_path / "run", DURATION_S, out, timeout_s=60)
-    got = json.loads(out.read_text())["runs"][0]["vehicles"]
-    want = run_scenario(load_scenario(scen), ["relative"], DURATION_S)[0]["runs"][0]["vehicles"]
+def test_sitl_in_each_bus_mode_equals_in_process(tmp_path, sitl_runs, bus_mode):
+    if bus_mode == "client":
+        # the SITL equivalence's "plain" variant is this flight (the paper scenario with
+        # sitl.bus_mode client, 3 s): flown once per session, read here
+        run, want = sitl_runs.sitl("plain"), sitl_runs.in_process("plain")["runs"][0]["vehicles"]
+        assert yaml.safe_load(run.scenario.read_text())["sitl"] == {"bus_mode": "client"}
+        got, run_dir = run.report["runs"][0]["vehicles"], run.run_dir
+    else:
+        scen = write_scenario(tmp_path, f"bus-{bus_mode}", sitl={"bus_mode": bus_mode})
+        base = free_port_block(5)
+        out = tmp_path / "report.json"
+        run_dir = tmp_path / "run"
+        run_launcher(scen, Ports(base, base + 4), run_dir, DURATION_S, out, timeout_s=60)
+        got = json.loads(out.read_text())["runs"][0]["vehicles"]
+        want = run_scenario(load_scenario(scen), ["relative"], DURATION_S)[0]["runs"][0]["vehicles"]
     diffs = differences(got, want, "vehicles", tol=1e-9)
     assert not diffs, "\n".join(diffs[:20])
     assert got[3]["neighbour_messages"]["received"] > 0  # UAV4 hears UAV1 and UAV3 over the bus
     for sysid in range(1, 5):  # each autopilot says which session mode it flew
-        assert f"bus {bus_mode})" in (tmp_path / "run" / f"autopilot-{sysid}.log").read_text()
+        assert f"bus {bus_mode})" in (run_dir / f"autopilot-{sysid}.log").read_text()
 
 
 def _argv_of(tmp_path: Path, bus_mode: str | None, sitl: dict | None = None) -> list[list[str]]:

@@ -8,62 +8,33 @@ field is the evidence that wire quantisation, relays and the bus change nothing.
 """
 from __future__ import annotations
 
-import copy
 import json
 
 import pytest
 
-from sitl_harness import REPO, Ports, differences, free_port_block, run_launcher, write_scenario
+from sitl_harness import (REPO, SITL_VARIANT_DURATION_S, SITL_VARIANTS, Ports, differences, free_port_block,
+                          run_launcher)
 from contracts.scenario import load_scenario
-from fleet.in_process import run_scenario
 
-DURATION_S = 3.0
+DURATION_S = SITL_VARIANT_DURATION_S
 WALL_FIELDS = ("wall_s", "real_time_factor", "run_dir")
 
-VARIANTS = {
-    "plain": {},
-    # seeded white noise on every measured quantity (simulator/disturbances.py)
-    "noise": {"noise": {"position_std_m": 0.001, "velocity_std_mps": 0.002, "angle_std_rad": 0.001,
-                        "rate_std_rps": 0.01}},
-    # neighbour-broadcast trigger: publish on a relative change of e_i, keep-alive every 250 ticks
-    "broadcast": {"broadcast": {"mode": "relative", "lam": 0.1, "mu": 0.001, "max_silence_ticks": 250}},
-    # the lockstep at the controller's rate: both loops every 2 ms, one exchange per 2 physics
-    # steps (the plant integrates two 1 ms steps with the answer held), noise on
-    "exchange2": {"exchange_dt_s": 0.002,
-                  "controller": {"preset": "paper", "strategy": "relative",
-                                 "overrides": {"RATE_INNER_DIV": 2, "RATE_OUTER_DIV": 2}},
-                  "noise": {"position_std_m": 0.001, "velocity_std_mps": 0.002, "angle_std_rad": 0.001,
-                            "rate_std_rps": 0.01}},
-}
 
-
-@pytest.fixture(scope="module")
-def sitl(tmp_path_factory):
-    """variant -> (scenario path, SITL JSON report); each variant flown once per module."""
-    cache: dict[str, tuple] = {}
-    scenarios = tmp_path_factory.mktemp("scenarios")
-
+@pytest.fixture
+def sitl(sitl_runs):
+    """(variant, tag) -> (scenario path, SITL JSON report): each variant (sitl_harness.SITL_VARIANTS)
+    flown once per session, a fresh copy of its report per call."""
     def fly(variant: str, tag: str = "a"):
-        """``tag`` names a repeat: the same scenario file flown again into its own run folder."""
-        key = f"{variant}-{tag}"
-        if key not in cache:
-            d = tmp_path_factory.mktemp(key)
-            scen = scenarios / f"{variant}.yaml"
-            if not scen.exists():
-                write_scenario(scenarios, variant, **VARIANTS[variant])
-            base = free_port_block(5)
-            out = d / "report.json"
-            run_launcher(scen, Ports(base, base + 4), d / "run", DURATION_S, out, timeout_s=60)
-            cache[key] = (scen, json.loads(out.read_text()))
-        return cache[key][0], copy.deepcopy(cache[key][1])
+        run = sitl_runs.sitl(variant, tag)
+        return run.scenario, run.report
 
     return fly
 
 
-@pytest.mark.parametrize("variant", list(VARIANTS))
-def test_sitl_report_equals_in_process(sitl, variant):
-    scen, sitl_report = sitl(variant)
-    ref, _ = run_scenario(load_scenario(scen), ["relative"], DURATION_S)
+@pytest.mark.parametrize("variant", list(SITL_VARIANTS))
+def test_sitl_report_equals_in_process(sitl, sitl_runs, variant):
+    _, sitl_report = sitl(variant)
+    ref = sitl_runs.in_process(variant)
     got = sitl_report["runs"][0]["vehicles"]
     want = ref["runs"][0]["vehicles"]
     diffs = differences(got, want, "vehicles", tol=1e-9)
@@ -113,21 +84,23 @@ def test_relative_broadcast_publishes_90_percent_less(sitl):
 
 def test_a_whole_flight_report_equals_in_process(tmp_path):
     """A flying scenario (missions/scenarios/fleet_flight.yaml: four rigid six-rotors resting on the ground,
-    wind, noise, battery) for 6 s of sim time from the first tick: the take-off, with the
-    reference and margins each vehicle flew taken from its own record. The same flight plans
-    (shared flight timing), the same --duration, the same report, figure for figure."""
+    wind, noise, battery) for 3 s of sim time from the first tick: the spin-up and the start of the
+    climb, with the reference and margins each vehicle flew taken from its own record. The same
+    flight plans (shared flight timing), the same --duration, the same report, figure for figure.
+    3 s suffice: the claim is the cut at --duration inside a whole flight, and the take-off
+    alone lasts more than 5 s (the whole flight to its landing is the next test's)."""
     from contracts.mission_file import load_mission
     from fleet.in_process import run_strategy
 
     scen = REPO / "missions" / "scenarios" / "fleet_flight.yaml"
     base = free_port_block(5)
     out = tmp_path / "report.json"
-    run_launcher(scen, Ports(base, base + 4), tmp_path / "run", 6.0, out, timeout_s=120)
+    run_launcher(scen, Ports(base, base + 4), tmp_path / "run", 3.0, out, timeout_s=120)
     got = json.loads(out.read_text())["runs"][0]
     sc = load_scenario(scen)
-    want, _ = run_strategy(sc, load_mission(sc.mission_path), "relative", 6.0)
+    want, _ = run_strategy(sc, load_mission(sc.mission_path), "relative", 3.0)
     for v in got["flight"]["vehicles"]:
-        assert v["armed_samples"] == 6000                 # flying from the first tick, every step
+        assert v["armed_samples"] == 3000                 # flying from the first tick, every step
         assert sum(v["events"].values()) > 0
         assert max(v["max_abs_error_m"].values()) > 0.0
     assert [sorted(v) for v in got["flight"]["vehicles"]] == [sorted(v) for v in want["flight"]["vehicles"]]
@@ -138,7 +111,8 @@ def test_a_whole_flight_report_equals_in_process(tmp_path):
 
 
 def test_a_landed_flight_report_equals_in_process(tmp_path):
-    """The same fleet flying a 2 s helix to the end: take-off, helix, landing, disarm. The run
+    """The same fleet flying a 1 s helix to the end: take-off, helix, landing, disarm (the helix's
+    length adds nothing the comparison needs; take-off and landing are most of the ~25 s flown). The run
     ends at the same exchange in both (hexa-sim --until-landed; the in-process runner stops when
     every vehicle has disarmed), and the whole-flight section — envelope figures, items reached,
     landing time, final state, mode, failsafes, battery — is the same, figure for figure."""
@@ -148,7 +122,7 @@ def test_a_landed_flight_report_equals_in_process(tmp_path):
     from fleet.in_process import run_strategy
 
     mission = yaml.safe_load((REPO / "missions" / "plans" / "paper_helix_fleet.yaml").read_text())
-    mission["helix"]["duration_s"] = 2.0
+    mission["helix"]["duration_s"] = 1.0
     (tmp_path / "mission.yaml").write_text(yaml.safe_dump(mission))
     scen_d = yaml.safe_load((REPO / "missions" / "scenarios" / "fleet_flight.yaml").read_text())
     scen_d["mission"] = str(tmp_path / "mission.yaml")
