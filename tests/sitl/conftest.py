@@ -6,12 +6,15 @@ lockstep range); no port is handed out twice in a session.
 
 ``sitl_runs``: the SITL equivalence variants flown once per session through real processes (and
 their in-process runs), shared read-only by the modules that compare them.
+
+``shared_fleet``: ``get()`` -> one running paper fleet shared by the tests that only look at it
+(test_fork_server.py, test_sitl_faults.py) and then ended by the one that kills an autopilot.
 """
 from __future__ import annotations
 
 import pytest
 
-from sitl_harness import Ports, SitlRuns, free_port_block
+from sitl_harness import Ports, SharedFleet, SitlRuns, free_port_block
 
 
 @pytest.fixture
@@ -28,3 +31,12 @@ def sitl_runs(tmp_path_factory) -> SitlRuns:
     """The SITL equivalence variants (sitl_harness.SITL_VARIANTS), each flown once per session
     and shared by the modules that read them (test_sitl_equivalence.py, test_sitl_bus_modes.py)."""
     return SitlRuns(tmp_path_factory.mktemp("sitl-runs"))
+
+
+@pytest.fixture(scope="session")
+def shared_fleet(tmp_path_factory):
+    fleet = SharedFleet(tmp_path_factory.mktemp("shared-fleet"))
+    try:
+        yield fleet
+    finally:
+        fleet.close()

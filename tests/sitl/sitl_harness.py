@@ -13,7 +13,7 @@ import signal
 import subprocess
 import sys
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
 
@@ -106,6 +106,17 @@ def roles(pid: int) -> dict[str, int]:
     """role -> pid of ``pid``'s children; 'other' (e.g. a fork not yet exec'd) is left out."""
     out = {role_of(c): c for c in children_of(pid)}
     out.pop("other", None)
+    return out
+
+
+def processes_naming(text: str) -> list[int]:
+    """Live pids (other than this one) whose command line contains ``text`` (a run folder or a
+    port: unique per test)."""
+    out = []
+    for e in os.listdir("/proc"):
+        if e.isdigit() and int(e) != os.getpid() and pid_running(int(e)):
+            if any(text in a for a in cmdline(int(e))):
+                out.append(int(e))
     return out
 
 
@@ -336,3 +347,72 @@ class SitlRuns:
             self._in_process[variant] = run_scenario(load_scenario(self.scenario(variant)), ["relative"],
                                                      SITL_VARIANT_DURATION_S)[0]
         return copy.deepcopy(self._in_process[variant])
+
+
+# ---------------------------------------------------------------- a running fleet
+
+FLEET_ROLES = ("router", "simulator", "autopilot-1", "autopilot-2", "autopilot-3", "autopilot-4")
+
+
+@dataclass
+class FleetRun:
+    launcher: Proc
+    run_dir: Path
+    router: str
+    probe: SimClockProbe | None = None
+    pids: dict[str, int] = field(default_factory=dict)  # every child seen, kept after it dies
+
+    def snapshot(self) -> dict[str, int]:
+        self.pids.update(roles(self.launcher.pid))
+        return self.pids
+
+    def running(self) -> list[str]:
+        return [r for r, p in self.pids.items() if pid_running(p)]
+
+
+def start_fleet(tmp_dir: Path, ports: Ports, runs: list[FleetRun], duration_s: float = 60.0) -> FleetRun:
+    """``hexa-fleet run`` of the paper scenario: a FleetRun whose six children exist and whose sim
+    time passed 0.2 s on the fleet bus. Appended to ``runs`` before any wait, so the caller's
+    teardown (``stop_fleets``) stops it even when a wait fails."""
+    run_dir = tmp_dir / f"run{len(runs)}"
+    launcher = Proc(launcher_argv(PAPER_SCENARIO, ports, run_dir, duration_s), tmp_dir / f"launcher{len(runs)}.log")
+    run = FleetRun(launcher, run_dir, ports.router)
+    runs.append(run)
+    wait_for(lambda: router_ready(run_dir) or launcher.proc.poll() is not None, 30, "the router's ready line")
+    assert launcher.proc.poll() is None, launcher.text
+    run.probe = SimClockProbe(ports.router)
+    wait_for(lambda: set(run.snapshot()) >= set(FLEET_ROLES) or launcher.proc.poll() is not None, 30,
+             "router, simulator and 4 autopilots as children of the launcher")
+    # UAV4 publishes each tick (every_tick broadcast): its stamp is the fleet's sim time
+    wait_for(lambda: run.probe.sim_time_s(4) >= 0.2 or launcher.proc.poll() is not None, 30,
+             "sim time 0.2 s on the fleet bus")
+    assert launcher.proc.poll() is None, launcher.text
+    assert set(run.snapshot()) == set(FLEET_ROLES), run.pids
+    return run
+
+
+def stop_fleets(runs: list[FleetRun]) -> None:
+    """Probe closed, launcher terminated then killed, any child left SIGKILLed."""
+    for run in runs:
+        if run.probe is not None:
+            run.probe.close()
+        run.launcher.close()
+        kill_leftovers(run.pids.values())
+
+
+class SharedFleet:
+    """One running paper fleet (60 s) for the tests that only look at it, until a test ends it;
+    ``get()`` starts a new one when there is none or the last one has ended."""
+
+    def __init__(self, root: Path) -> None:
+        self.root = root
+        self.runs: list[FleetRun] = []
+
+    def get(self) -> FleetRun:
+        if not self.runs or self.runs[-1].launcher.proc.poll() is not None:
+            base = free_port_block(5)
+            start_fleet(self.root, Ports(base, base + 4), self.runs)
+        return self.runs[-1]
+
+    def close(self) -> None:
+        stop_fleets(self.runs)

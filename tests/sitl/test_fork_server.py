@@ -1,66 +1,44 @@
 """Autopilots forked from the fork server (autopilot/fork_server.py): one process per vehicle,
-each a child of the launcher with its own pid, command line and log; a SIGKILLed one is named
-by the launcher and nothing is left behind; a finished run leaves no process and no
+each a child of the launcher with its own pid, command line and log (a SIGKILLed one named by
+the launcher with nothing left behind: tests/sitl/test_sitl_faults.py, on the same fleet); a finished run leaves no process and no
 zombie, with or without the fork server."""
 from __future__ import annotations
 
 import os
 import re
-import signal
 import sys
 import types
 from pathlib import Path
 
 import pytest
 
-from sitl_harness import (PAPER_SCENARIO, PY, Proc, cmdline, kill_leftovers, launcher_argv, pid_running,
-                          roles, wait_for)
+from sitl_harness import PAPER_SCENARIO, PY, cmdline, pid_running, processes_naming, wait_for
 
 AUTOPILOTS = [f"autopilot-{i}" for i in range(1, 5)]
 
 
-def _processes_naming(text: str) -> list[int]:
-    """Live pids whose command line contains ``text`` (the run folder or a port: unique per test)."""
-    out = []
-    for e in os.listdir("/proc"):
-        if e.isdigit() and int(e) != os.getpid() and pid_running(int(e)):
-            if any(text in a for a in cmdline(int(e))):
-                out.append(int(e))
-    return out
-
-
-def test_forked_fleet_is_one_child_per_vehicle_and_a_killed_one_is_named_with_no_orphan(tmp_path, ports):
-    p = ports(4)
-    run_dir = tmp_path / "run"
-    launcher = Proc(launcher_argv(PAPER_SCENARIO, p, run_dir, 60.0), tmp_path / "launcher.log")
-    seen: dict[str, int] = {}
-    try:
-        wait_for(lambda: "hexa-fleet: flying" in launcher.text or launcher.proc.poll() is not None, 60,
-                 "the launcher's flying line")
-        assert launcher.proc.poll() is None, launcher.text
-        seen.update(roles(launcher.pid))
-        pids = [seen[r] for r in AUTOPILOTS]
-        assert len(set(pids)) == 4 and launcher.pid not in pids, seen
-        server_log = (run_dir / "fork-server.log").read_text()
-        server_pid = int(re.search(r"fork server: pid (\d+):", server_log).group(1))
-        for i, pid in enumerate(pids):
-            # forked by the server (not exec'd by the launcher), yet the launcher's own child
-            assert f"forked pid {pid}: --instance {i}" in server_log, server_log
-            argv = [a for a in cmdline(pid) if a]
-            assert argv[:5] == [PY, "-m", "autopilot.cli", "--instance", str(i)], argv
-            assert f"hexa-autopilot {i + 1}: flying" in (run_dir / f"autopilot-{i + 1}.log").read_text()
-        assert not pid_running(server_pid), "the fork server outlived the fleet's start"
-        victim = seen["autopilot-3"]
-        os.kill(victim, signal.SIGKILL)
-        assert launcher.wait(20) == 1
-        line = [ln for ln in launcher.text.splitlines() if "autopilot sysid 3" in ln][0]
-        last = (run_dir / "autopilot-3.log").read_text().strip().splitlines()[-1]
-        assert f"autopilot sysid 3 (pid {victim}) died: killed by SIGKILL: {last}" in line, line
-        wait_for(lambda: not any(pid_running(x) for x in seen.values()), 8.0, "every child of the launcher gone")
-        assert not _processes_naming(str(run_dir)) and not _processes_naming(str(p.router_port))
-    finally:
-        launcher.close()
-        kill_leftovers(seen.values())
+def test_forked_fleet_is_one_child_per_vehicle(shared_fleet):
+    """The shared running fleet (tests/sitl/conftest.py; read only here): four autopilots forked by
+    the fork server, each the launcher's own child with its own pid, command line and log, and
+    the server gone once the fleet is up. That a SIGKILLed one is named (pid, signal, its log's
+    last line) and nothing is left behind is test_sitl_faults.py's kill test, on this same fleet."""
+    run = shared_fleet.get()
+    launcher, run_dir = run.launcher, run.run_dir
+    wait_for(lambda: "hexa-fleet: flying" in launcher.text or launcher.proc.poll() is not None, 60,
+             "the launcher's flying line")
+    assert launcher.proc.poll() is None, launcher.text
+    seen = run.snapshot()
+    pids = [seen[r] for r in AUTOPILOTS]
+    assert len(set(pids)) == 4 and launcher.pid not in pids, seen
+    server_log = (run_dir / "fork-server.log").read_text()
+    server_pid = int(re.search(r"fork server: pid (\d+):", server_log).group(1))
+    for i, pid in enumerate(pids):
+        # forked by the server (not exec'd by the launcher), yet the launcher's own child
+        assert f"forked pid {pid}: --instance {i}" in server_log, server_log
+        argv = [a for a in cmdline(pid) if a]
+        assert argv[:5] == [PY, "-m", "autopilot.cli", "--instance", str(i)], argv
+        assert f"hexa-autopilot {i + 1}: flying" in (run_dir / f"autopilot-{i + 1}.log").read_text()
+    assert not pid_running(server_pid), "the fork server outlived the fleet's start"
 
 
 def _children_with_zombies(pid: int) -> list[int]:
@@ -93,7 +71,7 @@ def test_a_finished_run_leaves_no_process_and_no_zombie(tmp_path, ports, fork_se
         assert len(set(pids)) == 4 and all(a.poll() == 0 for a in launcher.autopilots)
         assert (tmp_path / "run" / "fork-server.log").exists() == fork_server
         assert set(_children_with_zombies(os.getpid())) <= before   # every child waited for
-        assert not _processes_naming(str(tmp_path / "run"))
+        assert not processes_naming(str(tmp_path / "run"))
         assert _subreaper(None) == was                               # the flag is back as it was
     finally:
         launcher.stop()
