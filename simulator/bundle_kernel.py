@@ -22,19 +22,26 @@ SLOT_ESS, SLOT_ATT, SLOT_DVEC, SLOT_DFA, SLOT_BAT, SLOT_ODO = range(6)
 FRAME_OVERHEAD = 12  # 10 header + 2 CRC
 
 
-@numba.njit(cache=True)
-def _crc_byte(crc, byte):
-    """One byte into CRC-16/MCRF4XX (MAVLink's X.25)."""
-    tmp = (byte ^ (crc & 0xFF)) & 0xFF
-    tmp = (tmp ^ (tmp << 4)) & 0xFF
-    return ((crc >> 8) ^ (tmp << 8) ^ (tmp << 3) ^ (tmp >> 4)) & 0xFFFF
+def _crc_table() -> np.ndarray:
+    """CRC-16/MCRF4XX (MAVLink's X.25, reflected polynomial 0x8408) of each byte from 0."""
+    table = np.zeros(256, dtype=np.int64)
+    for b in range(256):
+        crc = b
+        for _ in range(8):
+            crc = (crc >> 1) ^ 0x8408 if crc & 1 else crc >> 1
+        table[b] = crc
+    return table
+
+
+_CRC_TABLE = _crc_table()
 
 
 @numba.njit(cache=True)
 def _put_frame(out, o, msg_id, crc_extra, payload, plen, seq, sysid, compid):
-    """Write one frame of payload[:plen] at out[o:]; returns the offset after it."""
+    """One MAVLink 2 frame of payload[:plen] (trailing zeros truncated, >= 1 byte kept) at
+    out[o:]; returns the offset after it. The state and the raw feed's bundles both use it."""
     n = plen
-    while n > 1 and payload[n - 1] == 0:  # MAVLink 2 truncation of trailing zeros (>= 1 byte kept)
+    while n > 1 and payload[n - 1] == 0:
         n -= 1
     out[o] = MAGIC_V2
     out[o + 1] = n
@@ -50,8 +57,8 @@ def _put_frame(out, o, msg_id, crc_extra, payload, plen, seq, sysid, compid):
         out[o + 10 + k] = payload[k]
     crc = 0xFFFF
     for k in range(o + 1, o + 10 + n):  # the header after the magic byte, and the payload
-        crc = _crc_byte(crc, out[k])
-    crc = _crc_byte(crc, crc_extra)
+        crc = (crc >> 8) ^ _CRC_TABLE[(crc ^ np.int64(out[k])) & 0xFF]
+    crc = (crc >> 8) ^ _CRC_TABLE[(crc ^ crc_extra) & 0xFF]
     out[o + 10 + n] = crc & 0xFF
     out[o + 11 + n] = crc >> 8
     return o + FRAME_OVERHEAD + n

@@ -5,7 +5,7 @@ Layouts and meaning: ``contracts/hil_state.py`` (HIL_STATE_QUATERNION), ``contra
 out: per vehicle the payloads HIL_STATE_QUATERNION, [HIL_GPS], [DEBUG_FLOAT_ARRAY "BUS_SEQ"],
 [BATTERY_STATUS], HIL_SENSOR, kept in ``payloads`` (slot by slot, length 0 = absent) for a
 resend, then each framed as MAVLink 2 (zero-truncated payload, X.25 CRC with CRC_EXTRA; the
-frame layout of ``simulator.bundle_kernel._put_frame``, the CRC by a 256-entry table). The HIL_GPS, BUS_SEQ and BATTERY_STATUS payloads come in
+frames of ``simulator.bundle_kernel._put_frame``). The HIL_GPS, BUS_SEQ and BATTERY_STATUS payloads come in
 packed (they are rare or shared by the fleet); HIL_STATE_QUATERNION and HIL_SENSOR are packed
 here, with the roundings of the struct packers: float32 by round to nearest, integers by
 round-half-even (``np.rint``, as Python's ``round``), clipped where the contract clips.
@@ -16,7 +16,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from simulator.bundle_kernel import FRAME_OVERHEAD, MAGIC_V2, _put_int
+from simulator.bundle_kernel import FRAME_OVERHEAD, _put_frame, _put_int
 from simulator.sensor_kernel import geodetic_ints
 
 # payload slots of a bundle, in wire order
@@ -25,48 +25,6 @@ N_SLOTS = 5
 MAX_PAYLOAD = 255
 HIL_STATE_LEN, HIL_SENSOR_LEN = 64, 65
 _INT16_MIN, _INT16_MAX = -32768.0, 32767.0
-
-
-def _crc_table() -> np.ndarray:
-    """CRC-16/MCRF4XX (MAVLink's X.25, reflected polynomial 0x8408) of each byte from 0."""
-    table = np.zeros(256, dtype=np.int64)
-    for b in range(256):
-        crc = b
-        for _ in range(8):
-            crc = (crc >> 1) ^ 0x8408 if crc & 1 else crc >> 1
-        table[b] = crc
-    return table
-
-
-_CRC_TABLE = _crc_table()
-
-
-@numba.njit(cache=True)
-def _put_frame(out, o, msg_id, crc_extra, payload, plen, seq, sysid, compid):
-    """One MAVLink 2 frame of payload[:plen] (trailing zeros truncated, >= 1 byte kept) at
-    out[o:]; returns the offset after it."""
-    n = plen
-    while n > 1 and payload[n - 1] == 0:
-        n -= 1
-    out[o] = MAGIC_V2
-    out[o + 1] = n
-    out[o + 2] = 0
-    out[o + 3] = 0
-    out[o + 4] = seq & 0xFF
-    out[o + 5] = sysid
-    out[o + 6] = compid
-    out[o + 7] = msg_id & 0xFF
-    out[o + 8] = (msg_id >> 8) & 0xFF
-    out[o + 9] = (msg_id >> 16) & 0xFF
-    for k in range(n):
-        out[o + 10 + k] = payload[k]
-    crc = 0xFFFF
-    for k in range(o + 1, o + 10 + n):  # the header after the magic byte, and the payload
-        crc = (crc >> 8) ^ _CRC_TABLE[(crc ^ np.int64(out[k])) & 0xFF]
-    crc = (crc >> 8) ^ _CRC_TABLE[(crc ^ crc_extra) & 0xFF]
-    out[o + 10 + n] = crc & 0xFF
-    out[o + 11 + n] = crc >> 8
-    return o + FRAME_OVERHEAD + n
 
 
 @numba.njit(cache=True)
