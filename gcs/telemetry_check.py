@@ -90,35 +90,53 @@ def _within(dev: list[float], tol: list[float], min_n: int = 5) -> dict[str, Any
             "ok": bool(len(dev) >= min_n and all(d <= t for d, t in zip(dev, tol)))}
 
 
-def _gps_sensor_vs_estimate(log: VehicleLog, origin) -> dict[str, Any]:
-    """The raw feed's gps_raw check (module docstring)."""
+def gps_fixes_vs_estimate(log: VehicleLog, origin) -> list[tuple[float, ...]]:
+    """Each GPS_RAW_INT fix with an accuracy, inside the LOCAL_POSITION_NED span, against
+    LOCAL_POSITION_NED interpolated at its stamp: rows (t_s, north_m, east_m, up_m) of fix minus
+    estimate, and the raw feed's tolerances (horizontal per axis, altitude) [m] (module docstring);
+    ``origin``: the W origin (lat, lon [deg], alt [m]) of ``w_origin``."""
     lat0, lon0, alt0 = origin
     lpn = log.raw.get("LOCAL_POSITION_NED", [])
-    dh, th, dv, tv = [], [], [], []
-    if len(lpn) >= 2:
-        lt = np.array([t for t, _ in lpn])
-        order = np.argsort(lt, kind="stable")
-        lt = lt[order]
-        a = np.array([(m.x, m.y, m.z, m.vx, m.vy, m.vz) for _, m in lpn])[order]
-        for t, m in log.raw.get("GPS_RAW_INT", []):
-            if not lt[0] <= t <= lt[-1] or m.eph == 65535 or m.epv == 65535:
-                continue
-            k = min(max(int(np.searchsorted(lt, t, side="right")), 1), len(lt) - 1)
-            gap = float(lt[k] - lt[k - 1])
-            w = (t - lt[k - 1]) / gap if gap > 0 else 0.0
-            p = a[k - 1] + w * (a[k] - a[k - 1])
-            span = a[(lt >= t - GPS_DELAY_S) & (lt <= lt[k])]
-            v_h = float(np.max(np.hypot(span[:, 3], span[:, 4]), initial=0.0))
-            v_z = float(np.max(np.abs(span[:, 5]), initial=0.0))
-            north = EARTH_RADIUS_M * math.radians(m.lat * 1e-7 - lat0)
-            east = EARTH_RADIUS_M * math.cos(math.radians(lat0)) * math.radians(m.lon * 1e-7 - lon0)
-            dh.append(max(abs(north - p[0]), abs(east - p[1])))
-            th.append(GPS_SIGMAS * m.eph / 100.0 + v_h * GPS_DELAY_S
-                      + gap * float(np.hypot(*(a[k, 3:5] - a[k - 1, 3:5]))) / 4.0 + 2.0 * LATLON_STEP_M)
-            dv.append(abs(m.alt / 1000.0 - (alt0 - p[2])))
-            tv.append(GPS_SIGMAS * m.epv / 100.0 + v_z * GPS_DELAY_S + gap * abs(float(a[k, 5] - a[k - 1, 5])) / 4.0
-                      + 0.001)
-    return {"horizontal_m": _within(dh, th), "altitude_m": _within(dv, tv)}
+    rows: list[tuple[float, ...]] = []
+    if len(lpn) < 2:
+        return rows
+    lt = np.array([t for t, _ in lpn])
+    order = np.argsort(lt, kind="stable")
+    lt = lt[order]
+    a = np.array([(m.x, m.y, m.z, m.vx, m.vy, m.vz) for _, m in lpn])[order]
+    for t, m in log.raw.get("GPS_RAW_INT", []):
+        if not lt[0] <= t <= lt[-1] or m.eph == 65535 or m.epv == 65535:
+            continue
+        k = min(max(int(np.searchsorted(lt, t, side="right")), 1), len(lt) - 1)
+        gap = float(lt[k] - lt[k - 1])
+        w = (t - lt[k - 1]) / gap if gap > 0 else 0.0
+        p = a[k - 1] + w * (a[k] - a[k - 1])
+        span = a[(lt >= t - GPS_DELAY_S) & (lt <= lt[k])]
+        v_h = float(np.max(np.hypot(span[:, 3], span[:, 4]), initial=0.0))
+        v_z = float(np.max(np.abs(span[:, 5]), initial=0.0))
+        north = EARTH_RADIUS_M * math.radians(m.lat * 1e-7 - lat0)
+        east = EARTH_RADIUS_M * math.cos(math.radians(lat0)) * math.radians(m.lon * 1e-7 - lon0)
+        tol_h = (GPS_SIGMAS * m.eph / 100.0 + v_h * GPS_DELAY_S
+                 + gap * float(np.hypot(*(a[k, 3:5] - a[k - 1, 3:5]))) / 4.0 + 2.0 * LATLON_STEP_M)
+        tol_v = (GPS_SIGMAS * m.epv / 100.0 + v_z * GPS_DELAY_S + gap * abs(float(a[k, 5] - a[k - 1, 5])) / 4.0
+                 + 0.001)
+        rows.append((t, north - p[0], east - p[1], m.alt / 1000.0 - (alt0 - p[2]), tol_h, tol_v))
+    return rows
+
+
+def _gps_sensor_vs_estimate(log: VehicleLog, origin) -> dict[str, Any]:
+    """The raw feed's gps_raw check (module docstring)."""
+    rows = gps_fixes_vs_estimate(log, origin)
+    dh = [max(abs(r[1]), abs(r[2])) for r in rows]
+    dv = [abs(r[3]) for r in rows]
+    return {"horizontal_m": _within(dh, [r[4] for r in rows]), "altitude_m": _within(dv, [r[5] for r in rows])}
+
+
+def w_origin(log: VehicleLog) -> tuple[float, float, float] | None:
+    """The W origin (lat, lon [deg], alt [m]) the log's HOME_POSITIONs imply (their median); None
+    without one."""
+    origins, _ = _home_frame(log)
+    return tuple(float(x) for x in np.median(np.array(origins), axis=0)) if origins else None
 
 
 def telemetry_consistency(log: VehicleLog) -> dict[str, Any]:
@@ -136,7 +154,7 @@ def telemetry_consistency(log: VehicleLog) -> dict[str, Any]:
                              np.ptp(o[:, 2])))
         out["home_one_point"] = {"n": len(origins), "max_dev": spread_m, "tolerance": 2.0 * LATLON_STEP_M,
                                  "ok": spread_m <= 2.0 * LATLON_STEP_M}
-        origin = tuple(np.median(o, axis=0))
+        origin = w_origin(log)
         distinct = sorted({(h[4], h[5], h[6]) for h in homes})
         arms = sum(1 for a, b in zip(log.modes, log.modes[1:]) if b[2] and not a[2])
         out["home_changes"] = {"homes": len(distinct), "armings": arms, "ok": len(distinct) <= arms + 1}
