@@ -16,6 +16,13 @@ Per vehicle (sysid s, instance s - 1):
   wall: the ``.wall`` side file written by ``hexa-gcs log``); None without a side file.
 - battery, from BATTERY_STATUS: charge drawn [mAh], energy [J], remaining at the start and the
   end [%], the lowest pack voltage [V] and the highest current [A]; None without a pack;
+- estimator, on the raw feed only (the log holds ESTIMATOR_STATUS; None on the state feed): the
+  median and largest 1-sigma horizontal / vertical accuracy [m], the largest innovation test
+  ratio per check (velocity, horizontal position, height, magnetometer; > 1: rejected), whether
+  every ESTIMATOR_STATUS (the vehicle sends them only once aligned) has ATTITUDE, VELOCITY_HORIZ,
+  POS_HORIZ_ABS and POS_VERT_ABS set, and the GPS sensor against the estimate: RMS and largest
+  horizontal distance [m] between each GPS_RAW_INT fix and LOCAL_POSITION_NED interpolated at
+  its stamp (the fixes of the raw feed's gps_raw check, ``gcs/telemetry_check.py``);
 - telemetry consistency: every position-bearing message against every other, and the message
   rates (``gcs/telemetry_check.py``);
 - failsafe: the STATUSTEXTs of failsafes, breaches, link and neighbour losses with their sim
@@ -33,7 +40,7 @@ from contracts.ground.dialect import mavlink2
 from contracts.ground.mission_items import PlanError, decode_plan
 from contracts.ground.modes import mode_from_custom
 from contracts.mission import AXES, Mission
-from gcs.telemetry_check import telemetry_consistency
+from gcs.telemetry_check import gps_fixes_vs_estimate, telemetry_consistency, w_origin
 from gcs.tlog_load import VehicleLog
 
 
@@ -150,6 +157,7 @@ def vehicle_report(log: VehicleLog) -> dict[str, Any]:
                          "rx_per_tick": rx / ticks if rx is not None and ticks else None}
     rep["failsafe"] = fs
     rep["battery"] = battery_report(log)
+    rep["estimator"] = estimator_report(log)
     rep["telemetry_consistency"] = telemetry_consistency(log)
     return rep
 
@@ -167,6 +175,43 @@ def battery_report(log: VehicleLog) -> dict[str, Any] | None:
             "remaining_start_pct": int(rows[0].battery_remaining), "remaining_end_pct": int(rows[-1].battery_remaining),
             "min_voltage_v": min(m.voltages[0] for m in rows) / 1000.0,
             "max_current_a": max(m.current_battery for m in rows) / 100.0}
+
+
+#: the ESTIMATOR_STATUS_FLAGS a valid position estimate has (GROUND_LINK.md: arming wants them)
+ESTIMATOR_REQUIRED = (("ATTITUDE", mavlink2.ESTIMATOR_ATTITUDE), ("VEL_HORIZ", mavlink2.ESTIMATOR_VELOCITY_HORIZ),
+                      ("POS_HORIZ_ABS", mavlink2.ESTIMATOR_POS_HORIZ_ABS),
+                      ("POS_VERT_ABS", mavlink2.ESTIMATOR_POS_VERT_ABS))
+
+
+def estimator_report(log: VehicleLog) -> dict[str, Any] | None:
+    """The raw feed's estimator figures (module docstring); None without ESTIMATOR_STATUS."""
+    rows = [m for _, m in log.raw.get("ESTIMATOR_STATUS", [])]
+    if not rows:
+        return None
+    h = np.array([m.pos_horiz_accuracy for m in rows], dtype=float)
+    v = np.array([m.pos_vert_accuracy for m in rows], dtype=float)
+    need = 0
+    for _, bit in ESTIMATOR_REQUIRED:
+        need |= bit
+    missing = sum(1 for m in rows if m.flags & need != need)
+    out: dict[str, Any] = {
+        "samples": len(rows),
+        "horiz_accuracy_median_m": float(np.median(h)), "horiz_accuracy_max_m": float(np.max(h)),
+        "vert_accuracy_median_m": float(np.median(v)), "vert_accuracy_max_m": float(np.max(v)),
+        "max_vel_ratio": float(max(m.vel_ratio for m in rows)),
+        "max_pos_horiz_ratio": float(max(m.pos_horiz_ratio for m in rows)),
+        "max_pos_vert_ratio": float(max(m.pos_vert_ratio for m in rows)),
+        "max_mag_ratio": float(max(m.mag_ratio for m in rows)),
+        "flags_required": "|".join(name for name, _ in ESTIMATOR_REQUIRED),
+        "samples_without_required_flags": missing, "required_flags_always": missing == 0,
+        "gps_fixes": 0, "gps_vs_estimate_horiz_rms_m": None, "gps_vs_estimate_horiz_max_m": None}
+    origin = w_origin(log)
+    fixes = gps_fixes_vs_estimate(log, origin) if origin is not None else []
+    if fixes:
+        d = np.array([math.hypot(r[1], r[2]) for r in fixes])
+        out.update(gps_fixes=len(fixes), gps_vs_estimate_horiz_rms_m=float(np.sqrt(np.mean(d * d))),
+                   gps_vs_estimate_horiz_max_m=float(np.max(d)))
+    return out
 
 
 def mission_left_s(log: VehicleLog) -> float:
@@ -252,7 +297,7 @@ def _row(r: dict[str, Any]) -> list[list[str]]:
 
 def format_report(reports: list[dict[str, Any]]) -> str:
     """The table of ``hexa-gcs report``: per vehicle one row (``REPORT_COLUMNS``) and its notes
-    (battery, telemetry consistency, failsafe texts) under it; a legend at the end."""
+    (battery, estimator, telemetry consistency, failsafe texts) under it; a legend at the end."""
     table = _table(REPORT_COLUMNS, [_row(r) for r in reports])
     lines = table[:2]
     for r, row in zip(reports, table[2:]):
@@ -264,6 +309,19 @@ def format_report(reports: list[dict[str, Any]]) -> str:
             lines.append(f"    battery: {b['consumed_mah']:.0f} mAh ({b['energy_j'] / 3600:.1f} Wh), "
                          f"{b['remaining_start_pct']} % -> {b['remaining_end_pct']} %, min {b['min_voltage_v']:.2f} V, "
                          f"max {b['max_current_a']:.1f} A")
+        es = r.get("estimator")
+        if es is not None:
+            gps = (f"; GPS fix vs estimate horizontally RMS {es['gps_vs_estimate_horiz_rms_m']:.3f} m "
+                   f"(max {es['gps_vs_estimate_horiz_max_m']:.3f}, {es['gps_fixes']} fixes)" if es["gps_fixes"]
+                   else "; no GPS fix to compare with the estimate")
+            flags = ("yes" if es["required_flags_always"]
+                     else f"no ({es['samples_without_required_flags']} of {es['samples']} without)")
+            lines.append(f"    estimator: horizontal accuracy median {es['horiz_accuracy_median_m']:.3f} m "
+                         f"(max {es['horiz_accuracy_max_m']:.3f}), vertical {es['vert_accuracy_median_m']:.3f} m "
+                         f"(max {es['vert_accuracy_max_m']:.3f}), largest test ratios velocity "
+                         f"{es['max_vel_ratio']:.2f} / position {es['max_pos_horiz_ratio']:.2f} / height {es['max_pos_vert_ratio']:.2f} / "
+                         f"magnetometer {es['max_mag_ratio']:.2f} (> 1: rejected), flags always {es['flags_required']}"
+                         f" after alignment: {flags}{gps}")
         tc = r.get("telemetry_consistency")
         if tc is not None and not tc["ok"]:
             bad = [k for k, v in tc.items() if isinstance(v, dict) and v.get("ok") is False]
