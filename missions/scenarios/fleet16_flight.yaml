@@ -1,7 +1,7 @@
 # A fleet of 16: sixteen rigid hexa_2kg vehicles on a 4 x 4 grid 2.5 m apart, resting
 # on the ground under their helix starts, take off, fly the paper's helix and envelope about
 # their own offsets (missions/plans/paper_helix_fleet16.yaml), land and disarm; the main job's wind,
-# noise, preset, exchange period and neighbour-broadcast trigger (missions/scenarios/fleet_flight.yaml).
+# raw sensors, preset, exchange period and neighbour-broadcast trigger (missions/scenarios/fleet_flight.yaml).
 #   .venv/bin/hexa-fleet run missions/scenarios/fleet16_flight.yaml --in-process
 #   PATH="$PWD/.venv/bin:$PATH" bash missions/fly_paper_mission.sh missions/scenarios/fleet16_flight.yaml missions/plans/paper_helix_fleet16.yaml
 name: fleet16-flight
@@ -17,11 +17,8 @@ wind:                          # light breeze with turbulence (as missions/scena
   mean_w_mps: [1.5, 0.5, 0.0]
   gust_std_mps: 0.4
   gust_time_constant_s: 2.0
-noise:                         # as missions/scenarios/flight_helix.yaml (RTK/EKF-class position and velocity, AHRS, gyro)
-  position_std_m: 0.002
-  velocity_std_mps: 0.02
-  angle_std_rad: 0.001
-  rate_std_rps: 0.003
+sensors:                       # the raw feed: HIL_SENSOR every exchange, HIL_GPS at 5 Hz 120 ms late
+  feed: raw                    # (contracts/LOCKSTEP.md); each vehicle flies on its own estimator (docs/estimator.md)
 graph:                         # spanning tree from UAV1 over the 4 x 4 grid (docs/controller.md §11): each vehicle hears its
   leader_gains: [1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1]   # left neighbour, the first of a row the first of the row above;
   adjacency:                   # weights 0.1 and b_i = 1 as the 4-vehicle fleet (docs/flight_tuning.md)

@@ -1,6 +1,8 @@
 # The main job's fleet: four rigid hexa_2kg vehicles resting on the ground under
 # their helix starts take off, enter the paper's helix C2, fly its 30 s, leave it C2, descend,
-# touch down at 0.2 m/s and disarm. Mission time t = 0 is the helix start. Flown by
+# touch down at 0.2 m/s and disarm, each on its own estimate: the simulator sends each autopilot its
+# IMU, magnetometer, barometer and GPS (contracts/sensor_models.py), not its state, and a vehicle
+# aligns at the first GPS fix. Mission time t = 0 is the helix start. Flown by
 # missions/fly_paper_mission.sh through hexa-fleet up and hexa-gcs (mission uploaded from
 # missions/plans/paper_helix_fleet.yaml; the file named below is used by --in-process runs).
 # Segments and envelopes: autopilot/mission/flight_plan.py, flight_plan_build.py; in-process rules
@@ -18,11 +20,8 @@ wind:                          # light breeze with turbulence (as missions/scena
   mean_w_mps: [1.5, 0.5, 0.0]
   gust_std_mps: 0.4
   gust_time_constant_s: 2.0
-noise:                         # as missions/scenarios/flight_helix.yaml (RTK/EKF-class position and velocity, AHRS, gyro)
-  position_std_m: 0.002
-  velocity_std_mps: 0.02
-  angle_std_rad: 0.001
-  rate_std_rps: 0.003
+sensors:                       # the raw feed: HIL_SENSOR every exchange, HIL_GPS at 5 Hz 120 ms late
+  feed: raw                    # (contracts/LOCKSTEP.md); each vehicle flies on its own estimator (docs/estimator.md)
 graph:                         # docs/controller.md §11 spanning tree, weights 0.1, b_i = 1 (docs/flight_tuning.md "Consensus weights": ground starts)
   leader_gains: [1, 1, 1, 1]   # with b 1/3/3/3, a 1: seeds 1, 2 have UAV4 diverge in the helix
   adjacency:
