@@ -6,7 +6,7 @@ hover (docs/rotor_failure.md §4).
         [--helix-scenario missions/scenarios/flight_helix.yaml] [--helix-s 30] [--json OUT]
 
 In process (fleet/rotor_failure_hover.py): vehicle 0 of the scenario hovers under its wind
-and noise; per seed and rotor (1..6) the rotor is cut (OFF) at ``--failure-s`` and the time to
+and noise (a raw-feed scenario on the state feed with the flight noise, fleet/state_feed.py); per seed and rotor (1..6) the rotor is cut (OFF) at ``--failure-s`` and the time to
 the detector's latch is recorded; per seed a healthy hover of ``--healthy-s`` gives the largest
 filtered residual and whether anything was flagged. Prints JSON: per rotor the detection
 delays [s] over the seeds, which rotor was named and the largest roll/pitch up to the latch
@@ -33,6 +33,7 @@ sys.path.insert(0, str(ROOT))
 from contracts.config_error import ConfigError  # noqa: E402
 from contracts.scenario import load_scenario  # noqa: E402
 from fleet.rotor_failure_hover import fly_hover  # noqa: E402
+from fleet.state_feed import load_on_state_feed  # noqa: E402
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -49,6 +50,8 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     try:
         scenario = load_scenario(args.scenario)
+        if scenario.fleet.sensors.raw:   # the harness sends the state plus noise
+            scenario = load_on_state_feed(args.scenario)
         seeds = [int(s) for s in args.seeds.split(",")]
     except (ConfigError, ValueError) as e:
         print(f"error: {e}", file=sys.stderr)

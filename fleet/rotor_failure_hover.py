@@ -74,6 +74,9 @@ def fly_hover(scenario: Scenario, duration_s: float, failure: tuple[float, int, 
     fleet = scenario.fleet
     if fleet.plant.kind != "rigid" or scenario.mode != "cascade":
         raise ValueError("rotor-failure hover: needs a rigid plant flown in cascade mode")
+    if fleet.sensors.raw:   # its vehicle starts aloft and is sent its state: no estimator to align at rest
+        raise ValueError("rotor-failure hover: flies the state feed (the state plus the scenario's noise), "
+                         "not a raw-feed scenario (fleet/state_feed.py spells a scenario's state feed out)")
     mission = load_mission(scenario.mission_path)
     cfg = build_vehicle(scenario, mission, 0)
     off = np.array(cfg.offset_m)

@@ -35,6 +35,7 @@ from autopilot.vehicle_setup import build_vehicle, scenario_graph
 from contracts.mission import mission_time_s
 from contracts.mission_file import load_mission
 from contracts.scenario import load_scenario
+from fleet.state_feed import load_on_state_feed
 from simulator.plant_factory import FleetSimulation
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -64,6 +65,8 @@ def record(name: str) -> Recording:
     """Fly the scenario closed loop with the reference controller, recording every call."""
     path, strategy, seconds, overrides, steps, p_drop = SCENARIOS[name]
     sc = load_scenario(MISSIONS / "scenarios" / path)
+    if sc.fleet.sensors.raw:   # the recorder sends the state plus noise: fleet_flight.yaml on the state feed
+        sc = load_on_state_feed(MISSIONS / "scenarios" / path)
     mission = load_mission(sc.mission_path)
     graph = scenario_graph(sc)
     n = sc.fleet.n_vehicles

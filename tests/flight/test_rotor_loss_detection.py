@@ -14,15 +14,23 @@ from autopilot.control import rotor_loss_detector as rld
 from contracts.airframe import load_airframe
 from contracts.scenario import load_scenario
 from fleet.rotor_failure_hover import fly_hover
+from fleet.state_feed import load_on_state_feed
 
 ROOT = Path(__file__).resolve().parents[2]
-SCENARIO = ROOT / "missions" / "scenarios" / "fleet_flight.yaml"   # wind 1.5 m/s + gusts, noise
+SCENARIO = ROOT / "missions" / "scenarios" / "fleet_flight.yaml"   # wind 1.5 m/s + gusts
 DETECTION_BOUND_S = 0.25      # docs/rotor_failure.md §4: measured 0.06-0.08 s
 
 
 @pytest.fixture(scope="module")
 def scenario():
-    return load_scenario(SCENARIO)
+    """The main job's fleet on the state feed with the flight noise: the detector's noise margins are measured on it."""
+    return load_on_state_feed(SCENARIO)
+
+
+def test_the_hover_harness_refuses_a_raw_feed_scenario():
+    """The harness sends its vehicle (spawned aloft) its state plus noise; a raw-feed scenario's estimator is not modelled."""
+    with pytest.raises(ValueError, match="flies the state feed"):
+        fly_hover(load_scenario(SCENARIO), 0.1)
 
 
 @pytest.mark.parametrize("rotor", range(6))
