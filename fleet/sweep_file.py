@@ -4,6 +4,9 @@ Schema (every key checked; paths relative to the sweep file)::
 
     name: envelope-vs-wind
     scenario: ../scenarios/fleet_flight.yaml # the scenario every point starts from
+    set:                                  # optional: scenario keys every point takes, by dotted
+      sensors.feed: state                 # path or as whole sections, before its axes
+      noise: {position_std_m: 0.002}
     duration_s: 30                        # optional: mission seconds of every point
     axes:                                 # full factorial product, in this order
       seed: [1, 2, 3]                     # the scenario's seed
@@ -129,11 +132,21 @@ def _check_scenario_axis(f: str, name: str, value: Any, base: dict, scenario_pat
 
 def parse_sweep(data: dict, path: str) -> Sweep:
     f = path
-    check_keys(f, data, {"name", "scenario", "duration_s", "axes"})
+    check_keys(f, data, {"name", "scenario", "set", "duration_s", "axes"})
     if not isinstance(data.get("scenario"), str):
         raise ConfigError(f"{f}: scenario: expected the path of a scenario file")
     scenario_path = str((Path(path).parent / data["scenario"]).resolve())
     base = load_yaml_mapping(Path(scenario_path))
+    fixed = data.get("set", {})
+    if not isinstance(fixed, dict):
+        raise ConfigError(f"{f}: set: expected a mapping of scenario keys to the values every point takes")
+    for name, v in fixed.items():
+        _set_dotted(base, str(name), v, f"{f}: set.{name}")
+    try:
+        parse_scenario(copy.deepcopy(base), scenario_path)
+    except ConfigError as err:
+        if fixed:
+            raise ConfigError(f"{f}: set: {err}") from None
     duration = data.get("duration_s")
     if duration is not None and (isinstance(duration, bool) or not isinstance(duration, (int, float))
                                  or not (math.isfinite(duration) and duration > 0)):

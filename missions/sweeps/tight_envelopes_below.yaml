@@ -5,6 +5,9 @@
 #   .venv/bin/hexa-fleet sweep missions/sweeps/tight_envelopes_below.yaml --out runs/tight-envelopes-below
 name: tight-envelopes-below
 scenario: ../scenarios/fleet_flight.yaml
+set:                             # flown on the state feed with the flight noise (missions/scenarios/flight_helix.yaml's)
+  sensors: {feed: state}
+  noise: {position_std_m: 0.002, velocity_std_mps: 0.02, angle_std_rad: 0.001, rate_std_rps: 0.003}
 axes:
   envelope_scale: [0.1, 0.15, 0.2, 0.3]
   wind.mean_w_mps: [[0, 0, 0], [1.5, 0, 0], [3, 0, 0]]

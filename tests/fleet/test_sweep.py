@@ -13,7 +13,7 @@ import yaml
 
 from contracts.config_error import ConfigError
 from contracts.mission_file import load_mission
-from contracts.scenario import load_scenario
+from contracts.scenario import load_scenario, parse_scenario
 from fleet.in_process import run_strategy
 from fleet.sweep import run_sweep
 from fleet.sweep_file import load_sweep
@@ -53,6 +53,8 @@ def _sweep(tmp_path: Path, body: dict) -> Path:
     ({"axes": {"wind.mean_w_mps": [[1, 2]]}}, "wind.mean_w_mps: expected a list of 3 numbers"),
     ({"axes": {}}, "axes: expected a mapping"),
     ({"axes": {"seed": [1]}, "bogus": 1}, "unknown key 'bogus'"),
+    ({"set": [1], "axes": {"seed": [1]}}, "set: expected a mapping of scenario keys"),
+    ({"set": {"noise.position_std": 0.1}, "axes": {"seed": [1]}}, r"sweep.yaml: set: .*position_std"),
 ])
 def test_a_bad_sweep_file_is_one_line_before_anything_runs(tmp_path, body, message):
     with pytest.raises(ConfigError, match=message) as info:
@@ -228,6 +230,31 @@ def test_the_flight_acceptance_sweep_reproduces_the_committed_study(tmp_path, cl
         assert sum(row["vehicle_violations"]) == ref["violations"] == 0
         assert row["worst_margin"] == pytest.approx(ref["worst_margin"], abs=1e-12)
         assert max(row[f"max_event_fraction_{c}"] for c in ("roll", "pitch", "yaw")) == ref["max_event_fraction"]
+
+
+def test_set_gives_every_point_scenario_keys_before_its_axes(tmp_path):
+    path = _sweep(tmp_path, {"scenario": str(MISSIONS / "scenarios" / "fleet_flight.yaml"),
+                             "set": {"sensors": {"feed": "state"}, "noise": {"position_std_m": 0.01},
+                                     "wind.mean_w_mps": [0, 0, 0]},
+                             "axes": {"noise.position_std_m": [0.02, 0.03]}})
+    points = load_sweep(path).points
+    for p, std in zip(points, (0.02, 0.03)):
+        sc = parse_scenario(p.scenario_data, p.scenario_path)
+        assert not sc.fleet.sensors.raw and sc.fleet.noise.position_std_m == std   # the axis over the set
+        assert sc.fleet.wind.mean_w_mps == (0.0, 0.0, 0.0) and sc.fleet.wind.gust_std_mps == 0.4
+
+
+@pytest.mark.parametrize("name", ["tight_envelopes.yaml", "tight_envelopes_before.yaml", "tight_envelopes_below.yaml"])
+def test_the_committed_whole_flight_studies_fly_the_state_feed_with_the_flight_noise(name):
+    """docs/envelope_mechanism.md's maps were flown on the state feed: the sweeps keep it, with
+    missions/scenarios/flight_helix.yaml's noise, over the main job's (raw-feed) fleet."""
+    want = load_scenario(MISSIONS / "scenarios" / "flight_helix.yaml").fleet.noise
+    sweep = load_sweep(MISSIONS / "sweeps" / name)
+    assert Path(sweep.scenario_path).name == "fleet_flight.yaml"
+    assert load_scenario(sweep.scenario_path).fleet.sensors.raw
+    for p in sweep.points:
+        fleet = parse_scenario(p.scenario_data, p.scenario_path).fleet
+        assert not fleet.sensors.raw and fleet.noise == want and fleet.noise.enabled
 
 
 def test_a_point_key_follows_the_code_the_scenario_and_the_mission_file(tmp_path):
