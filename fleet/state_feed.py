@@ -33,3 +33,32 @@ def state_feed(data: dict) -> dict:
 def load_on_state_feed(path: str | Path) -> Scenario:
     """The scenario file at ``path`` flown on the state feed with the flight noise."""
     return parse_scenario(state_feed(load_yaml_mapping(Path(path))), str(path))
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m fleet.state_feed SCENARIO OUT``: write SCENARIO on the state feed with the flight
+    noise to OUT (its mission path made absolute, so OUT may live anywhere)."""
+    import argparse
+    import sys
+
+    import yaml
+
+    from contracts.config_error import ConfigError
+
+    ap = argparse.ArgumentParser(description=main.__doc__.split(":")[1].strip())
+    ap.add_argument("scenario", type=Path)
+    ap.add_argument("out", type=Path)
+    args = ap.parse_args(argv)
+    try:
+        data = state_feed(load_yaml_mapping(args.scenario))
+        data["mission"] = str((args.scenario.parent / data["mission"]).resolve())
+        parse_scenario(copy.deepcopy(data), str(args.out))
+    except (ConfigError, KeyError, TypeError) as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    args.out.write_text(yaml.safe_dump(data, sort_keys=False))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
