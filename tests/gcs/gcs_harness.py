@@ -25,9 +25,14 @@ def free_port(kind: int = socket.SOCK_DGRAM) -> int:
         return s.getsockname()[1]
 
 
-def one_vehicle_scenario(tmp: Path, scenario: str = "paper_scenario.yaml", mission: str = "paper_helix.yaml") -> Path:
-    """The first vehicle of ``missions/scenarios/<scenario>`` alone (its own leader), flying ``missions/plans/<mission>``."""
+def one_vehicle_scenario(tmp: Path, scenario: str = "paper_scenario.yaml", mission: str = "paper_helix.yaml",
+                         state_feed: bool = False) -> Path:
+    """The first vehicle of ``missions/scenarios/<scenario>`` alone (its own leader), flying ``missions/plans/<mission>``;
+    ``state_feed``: on the state feed with the flight noise (fleet/state_feed.py)."""
     d = yaml.safe_load((REPO / "missions" / "scenarios" / scenario).read_text())
+    if state_feed:
+        from fleet.state_feed import state_feed as on_state_feed
+        on_state_feed(d)
     d["mission"] = str(REPO / "missions" / "plans" / mission)
     d["graph"] = {"leader_gains": [1], "adjacency": [[0]]}
     d["vehicles"] = d["vehicles"][:1]
@@ -53,10 +58,11 @@ def _spawn(argv, log: Path):
 
 
 def start_vehicle(tmp: Path, scenario: str = "paper_scenario.yaml", mission: str = "paper_helix.yaml",
-                  autopilot_args: tuple[str, ...] = (), sim_speed: str | None = "2") -> Vehicle:
+                  autopilot_args: tuple[str, ...] = (), sim_speed: str | None = "2", state_feed: bool = False) -> Vehicle:
     """``autopilot_args``: appended to hexa-autopilot's argv (e.g. ("--signing-key", FILE));
-    ``sim_speed``: hexa-sim's ``--speed`` (None: as fast as it goes, as ``hexa-fleet up --speed max``)."""
-    scen = one_vehicle_scenario(tmp, scenario, mission)
+    ``sim_speed``: hexa-sim's ``--speed`` (None: as fast as it goes, as ``hexa-fleet up --speed max``);
+    ``state_feed``: the scenario on the state feed with the flight noise."""
+    scen = one_vehicle_scenario(tmp, scenario, mission, state_feed)
     lock = free_port(socket.SOCK_STREAM)
     g, tel, api, api_rem = free_port(), free_port(), free_port(), free_port()
     pace = ("--speed", sim_speed) if sim_speed is not None else ()

@@ -1,5 +1,5 @@
 """The vehicle knows what it can hold: a cascade vehicle (hexa-sim + hexa-autopilot
---ground, the main job's fleet_flight scenario, one vehicle on the ground) refuses at upload an
+--ground, the main job's fleet_flight scenario on the state feed, one vehicle on the ground) refuses at upload an
 envelope its loop cannot hold (MISSION_ACK INVALID, the STATUSTEXT reason, the previous plan
 kept), and refuses arming when a parameter change made the stored envelope unholdable."""
 from __future__ import annotations
@@ -26,7 +26,9 @@ MISSION = REPO / "missions" / "plans" / "paper_helix_fleet.yaml"
 @pytest.fixture(scope="module")
 def vehicle(tmp_path_factory):
     d = tmp_path_factory.mktemp("cascade")
-    v = start_vehicle(d, "fleet_flight.yaml", "paper_helix_fleet.yaml")
+    # on the state feed: the refusals name the loop's own margins (on the raw feed the estimator's
+    # error bound is added: tests/autopilot/test_envelope_feasibility.py)
+    v = start_vehicle(d, "fleet_flight.yaml", "paper_helix_fleet.yaml", state_feed=True)
     try:
         link = GcsLink([1], gcs_port_base=v.gcs_port)
         heard = []

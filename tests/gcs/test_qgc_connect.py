@@ -177,7 +177,9 @@ def _transfer(v, client, start, limit_s=15.0):
 def setup(tmp_path_factory):
     """The vehicle with its three plans uploaded and its parameters read over a clean link."""
     d = tmp_path_factory.mktemp("qgc")
-    v = start_vehicle(d, "fleet_flight.yaml", "paper_helix_fleet.yaml")
+    # on the state feed: the checks at rest hold positions to the millimetre (the flight noise's 2 mm;
+    # on the raw feed the resting estimate wanders by centimetres, the barometer's height noise)
+    v = start_vehicle(d, "fleet_flight.yaml", "paper_helix_fleet.yaml", state_feed=True)
     proxy = None
     try:
         with GcsLink([1], gcs_port_base=v.gcs_port) as link:

@@ -142,7 +142,9 @@ class MavProxy(MavProxyDriver):
 @pytest.fixture(scope="module")
 def vehicle(tmp_path_factory):
     d = tmp_path_factory.mktemp("third_party")
-    v = start_vehicle(d, "fleet_flight.yaml", "paper_helix_fleet.yaml")
+    # on the state feed: the checks at rest hold positions to the millimetre (the flight noise's 2 mm;
+    # on the raw feed the resting estimate wanders by centimetres, the barometer's height noise)
+    v = start_vehicle(d, "fleet_flight.yaml", "paper_helix_fleet.yaml", state_feed=True)
     lis = None
     try:
         lis = Listener(v.telemetry_port)
