@@ -117,9 +117,8 @@ def test_instance_out_of_range_is_exit_2():
 
 def test_an_autopilot_refuses_a_simulator_of_another_sensor_feed(tmp_path, ports):
     p = ports(1)
-    d = yaml.safe_load((REPO / "missions" / "scenarios" / "flight_helix.yaml").read_text())
-    d["mission"] = str(REPO / "missions" / "plans" / "flight_helix_mission.yaml")
-    del d["noise"]
+    d = yaml.safe_load((REPO / "missions" / "scenarios" / "fleet_flight.yaml").read_text())   # a ground start:
+    d["mission"] = str(REPO / "missions" / "plans" / "paper_helix_fleet.yaml")                # the raw feed's
     d["vehicles"] = d["vehicles"][:1]
     d["graph"] = {"leader_gains": [1], "adjacency": [[0]]}       # no bus: no router needed
     files = {}

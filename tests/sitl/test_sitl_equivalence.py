@@ -12,8 +12,9 @@ import copy
 import json
 
 import pytest
+import yaml
 
-from sitl_harness import REPO, Ports, differences, free_port_block, run_launcher, write_scenario
+from sitl_harness import REPO, Ports, differences, free_port_block, run_launcher, scenario_dict, write_scenario
 from contracts.scenario import load_scenario
 from fleet.in_process import run_scenario
 
@@ -115,11 +116,15 @@ def test_a_whole_flight_report_equals_in_process(tmp_path):
     """A flying scenario (missions/scenarios/fleet_flight.yaml: four rigid six-rotors resting on the ground,
     wind, noise, battery) for 6 s of sim time from the first tick: the take-off, with the
     reference and margins each vehicle flew taken from its own record. The same flight plans
-    (shared flight timing), the same --duration, the same report, figure for figure."""
+    (shared flight timing), the same --duration, the same report, figure for figure. On the
+    state feed with the flight noise (a vehicle flies from the first tick); the raw feed's
+    landed flight is the next test."""
     from contracts.mission_file import load_mission
     from fleet.in_process import run_strategy
+    from fleet.state_feed import state_feed
 
-    scen = REPO / "missions" / "scenarios" / "fleet_flight.yaml"
+    scen = tmp_path / "scenario.yaml"
+    scen.write_text(yaml.safe_dump(state_feed(scenario_dict(REPO / "missions" / "scenarios" / "fleet_flight.yaml"))))
     base = free_port_block(5)
     out = tmp_path / "report.json"
     run_launcher(scen, Ports(base, base + 4), tmp_path / "run", 6.0, out, timeout_s=120)
@@ -144,8 +149,6 @@ def test_a_landed_flight_on_raw_sensors_report_equals_in_process(tmp_path):
     has disarmed), and the whole-flight section — envelope figures on the truth, items reached,
     landing time, final state, mode, failsafes, battery — and the estimator's error figures are
     the same, figure for figure."""
-    import yaml
-
     from contracts.mission_file import load_mission
     from fleet.in_process import run_strategy
 
@@ -154,8 +157,7 @@ def test_a_landed_flight_on_raw_sensors_report_equals_in_process(tmp_path):
     (tmp_path / "mission.yaml").write_text(yaml.safe_dump(mission))
     scen_d = yaml.safe_load((REPO / "missions" / "scenarios" / "fleet_flight.yaml").read_text())
     scen_d["mission"] = str(tmp_path / "mission.yaml")
-    scen_d["sensors"] = {"feed": "raw"}
-    scen_d.pop("noise", None)            # the state feed's noise: the raw feed has its sensor models
+    assert scen_d["sensors"]["feed"] == "raw"
     scen = tmp_path / "scenario.yaml"
     scen.write_text(yaml.safe_dump(scen_d))
     base = free_port_block(5)
