@@ -40,7 +40,7 @@ graph:                         # spanning tree from UAV1 over the 4 x 4 grid (do
     - [0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0.1, 0]
 broadcast:                     # neighbour-broadcast trigger: publish e_i when it moved by
   mode: relative               # 0.1 |e_sent| + 0.01 rad; ~93 % fewer messages than one per tick,
-  lam: 0.1                     # envelopes held on seeds 1-3 in process (0 violations, same margins)
+  lam: 0.1                     # envelopes held on seeds 1-3 in process on the state feed (0 violations, same margins)
   mu: 0.01
 controller:
   preset: flight

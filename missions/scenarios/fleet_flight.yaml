@@ -23,7 +23,7 @@ wind:                          # light breeze with turbulence (as missions/scena
 sensors:                       # the raw feed: HIL_SENSOR every exchange, HIL_GPS at 5 Hz 120 ms late
   feed: raw                    # (contracts/LOCKSTEP.md); each vehicle flies on its own estimator (docs/estimator.md)
 graph:                         # docs/controller.md §11 spanning tree, weights 0.1, b_i = 1 (docs/flight_tuning.md "Consensus weights": ground starts)
-  leader_gains: [1, 1, 1, 1]   # with b 1/3/3/3, a 1: seeds 1, 2 have UAV4 diverge in the helix
+  leader_gains: [1, 1, 1, 1]   # with b 1/3/3/3, a 1: seeds 1, 2 have UAV4 diverge in the helix (state feed)
   adjacency:
     - [0.0, 0.0, 0.0, 0.0]
     - [0.1, 0.0, 0.0, 0.0]
@@ -31,7 +31,7 @@ graph:                         # docs/controller.md §11 spanning tree, weights 
     - [0.1, 0.0, 0.1, 0.0]
 broadcast:                     # neighbour-broadcast trigger: publish e_i when it moved by
   mode: relative               # 0.1 |e_sent| + 0.01 rad; ~93 % fewer messages than one per tick,
-  lam: 0.1                     # envelopes held on seeds 1-3 in process (0 violations, same margins)
+  lam: 0.1                     # envelopes held on seeds 1-3 in process on the state feed (0 violations, same margins)
   mu: 0.01
 controller:
   preset: flight
