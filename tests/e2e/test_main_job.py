@@ -7,6 +7,7 @@ reason and no process left behind."""
 from __future__ import annotations
 
 import json
+import math
 import os
 import signal
 import subprocess
@@ -143,10 +144,16 @@ def check_telemetry(f, vehicles) -> None:
     """A map-based ground station's view: at rest and in flight every position-bearing
     message agrees with every other (the report's check), home is where each vehicle armed, the
     vehicle at rest is where the scenario put it on the ground plane z = 0 (within the noise
-    model), and the messages arrive at their documented rates."""
+    model: on the raw feed the GPS receiver's 1-sigma, white plus drift), and the messages arrive
+    at their documented rates."""
+    from contracts.sensor_models import parse_sensors
     from gcs.tlog_load import load_vehicle_log
     scen = yaml.safe_load(Path(f["scenario"]).read_text())
-    std = scen["noise"]["position_std_m"]
+    if scen.get("sensors", {}).get("feed") == "raw":
+        gps = parse_sensors("sensors", scen["sensors"]).gps
+        std, satellites = math.hypot(gps.horizontal_std_m, gps.horizontal_drift_std_m), gps.satellites
+    else:
+        std, satellites = scen["noise"]["position_std_m"], 20
     for v in vehicles:
         tc = v["telemetry_consistency"]
         assert tc["ok"], (v["sysid"], tc)
@@ -175,7 +182,8 @@ def check_telemetry(f, vehicles) -> None:
         assert b["remaining_start_pct"] == 100 and 90 <= b["remaining_end_pct"] < 100 and b["consumed_mah"] > 20
         assert 14.0 < b["min_voltage_v"] < 16.8 and 10.0 < b["max_current_a"] < 60.0
         fix = log.raw["GPS_RAW_INT"][-1][1]
-        assert fix.fix_type == 6 and fix.h_acc == round(std * 1000) and fix.satellites_visible == 20
+        # RTK fixed below 5 cm; h_acc the 1-sigma to the centimetre of the receiver's eph
+        assert fix.fix_type == 6 and abs(fix.h_acc - std * 1000) < 10 and fix.satellites_visible == satellites
 
 
 def test_killed_autopilot_ends_the_flight_with_a_reason_and_no_orphans(fleet):
