@@ -146,6 +146,9 @@ class LockstepServer:
     sensors: the raw feed's sensor models (sampled once per exchange from the true state; the
              bundles are raw bundles, SENS_FEED 1, ``measure`` unused), None: the state feed
     home:    the W origin on the earth (the raw feed's latitudes and longitudes)
+    advance_exchange: (actuators, armed, steps, stop) -> steps taken, the exchange's physics
+             steps in one call instead of ``advance`` per step (``FleetSimulation.step_exchange``;
+             ``stop`` sees the truth before each later step, for ``record``)
     """
 
     def __init__(self, plant: FleetPlant, config: ServerConfig,
@@ -154,7 +157,7 @@ class LockstepServer:
                  log: TextIO | None = None,
                  record: Callable[[int, FleetState, np.ndarray], None] | None = None,
                  battery: FleetBattery | None = None, sensors: SensorSuite | None = None,
-                 home: GeoHome = GeoHome()) -> None:
+                 home: GeoHome = GeoHome(), advance_exchange: Callable[..., int] | None = None) -> None:
         if config.on_fault not in ("exit", "drop"):
             raise ConfigError(f"on_fault: expected 'exit' or 'drop', got {config.on_fault!r}")
         if config.speed is not None and not config.speed > 0.0:
@@ -169,16 +172,18 @@ class LockstepServer:
         self.exchange_us = self.dt_us * config.exchange_steps
         self._measure = measure
         self._advance = advance or (lambda actuators, armed: plant.step(actuators, None, armed))
+        self._advance_exchange = advance_exchange
         self._log = log or sys.stderr
         self._sel = selectors.DefaultSelector()
         self._links: list[_Link] = []
-        self._actuators = np.zeros((self.n, N_ACTUATORS))
+        # each vehicle's last accepted controls and armed flag, as decoded (one array per exchange)
+        self._controls: list[tuple[float, ...]] = [(0.0,) * N_ACTUATORS] * self.n
         self.anomalies: dict[str, int] = {}
         self.tick = 0
         self._tick_us = plant.time_us
         self._answered = [False] * self.n
         self._record = record
-        self._armed = np.ones(self.n, dtype=bool)  # from each answer's mode flag (SAFETY_ARMED)
+        self._armed = [True] * self.n  # from each answer's mode flag (SAFETY_ARMED)
         # bus relay: last published bus sequence number per vehicle (None until a vehicle uses it)
         self._bus_seqs: list[int] | None = None
         self._encoder = BundleEncoder(self.n)  # owns each link's outgoing frame sequence number
@@ -238,7 +243,7 @@ class LockstepServer:
         if self.cfg.on_fault == "exit":
             raise LockstepError(message)
         self.anomalies["dropped"] = self.anomalies.get("dropped", 0) + 1
-        held = ("its last command " + np.array2string(self._actuators[link.index], precision=4)
+        held = ("its last command " + np.array2string(np.array(self._controls[link.index]), precision=4)
                 if link.tracker and link.tracker.answered_once else "zeros (it never answered)")
         print(f"hexa-sim: {message}; DROPPED from the lockstep, holding {held} for the rest of the run",
               file=self._log, flush=True)
@@ -378,7 +383,7 @@ class LockstepServer:
             return
         verdict = link.tracker.classify(answer, self._tick_us)
         if verdict is Verdict.ACCEPT:
-            self._actuators[link.index] = answer.controls
+            self._controls[link.index] = answer.controls
             self._armed[link.index] = answer.armed
             self._answered[link.index] = True
             if link.pending_bus_seq is not None:
@@ -535,12 +540,19 @@ class LockstepServer:
                         print(f"hexa-sim: flying: every vehicle answered tick 0, {wall0 - wall_start:.3f} s after "
                               f"the last one connected", file=self._log, flush=True)
                     # compute: integrate every vehicle through the exchange, answers held
-                    actuators, armed = self._actuators.copy(), self._armed.copy()
-                    for j in range(steps):
+                    actuators, armed = np.array(self._controls), np.array(self._armed)
+                    first = self.tick * steps
+                    if self._advance_exchange is not None:
+                        stop = None
                         if self._record is not None:
-                            pending.append((self.tick * steps + j, truth if j == 0 else self.plant.true_state(),
-                                            actuators))
-                        self._advance(actuators, armed)
+                            pending.append((first, truth, actuators))
+                            stop = lambda j, t: pending.append((first + j, t, actuators))  # noqa: E731 (None: go on)
+                        self._advance_exchange(actuators, armed, steps, stop)
+                    else:
+                        for j in range(steps):
+                            if self._record is not None:
+                                pending.append((first + j, truth if j == 0 else self.plant.true_state(), actuators))
+                            self._advance(actuators, armed)
                     expect = self._tick_us + self.exchange_us
                     if self.plant.time_us != expect:
                         raise RuntimeError(f"plant time {self.plant.time_us} us after an exchange, "
