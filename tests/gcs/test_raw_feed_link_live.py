@@ -36,8 +36,7 @@ def _scenario(tmp: Path) -> Path:
     d["mission"] = str(REPO / "missions" / "plans" / "paper_helix_fleet.yaml")
     d["graph"] = {"leader_gains": [1], "adjacency": [[0]]}
     d["vehicles"] = d["vehicles"][:1]
-    d["sensors"] = {"feed": "raw"}
-    d.pop("noise", None)                 # the state feed's noise: the raw feed has its sensor models
+    assert d["sensors"]["feed"] == "raw"   # the main job's fleet flies on raw sensors
     p = tmp / "raw.yaml"
     p.write_text(yaml.safe_dump(d, sort_keys=False))
     return p
