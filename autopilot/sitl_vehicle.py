@@ -126,13 +126,18 @@ def _apply_link_events(link, flight: FlightManager, cfg: VehicleControllerConfig
 
 
 def _mission_state(flight: FlightManager) -> int:
-    """MISSION_CURRENT.mission_state of the flight: NO_MISSION, NOT_STARTED, ACTIVE, COMPLETE."""
+    """MISSION_CURRENT.mission_state of the flight: NO_MISSION, NOT_STARTED, ACTIVE, COMPLETE. A plan
+    that ends on the ground is complete once the vehicle has landed and disarmed: its reference can
+    reach the plan's end first (on the raw feed the land detector confirms contact 0.3 s later)."""
     if flight.mission is None and not flight.nav_items:
         return M.MISSION_STATE_NO_MISSION
     if flight.flying_mission:
         return M.MISSION_STATE_ACTIVE
-    if flight.done or flight.landed:
+    if flight.landed:
         return M.MISSION_STATE_COMPLETE
+    if flight.done:
+        landing = flight.armed and flight.plan is not None and flight.plan.touchdown_s is not None
+        return M.MISSION_STATE_ACTIVE if landing else M.MISSION_STATE_COMPLETE
     return M.MISSION_STATE_NOT_STARTED
 
 
