@@ -116,7 +116,8 @@ class VehicleTick:
             self._since_sent += 1
             return None
         meas = nav.pose()
-        return self.step(time_us, meas, nav.on_ground(meas), neighbours)
+        armed = self.flight is None or self.flight.armed
+        return self.step(time_us, meas, nav.on_ground(meas, armed), neighbours)
 
     def after(self, time_us: int, pos_w_m, battery_frac: float | None) -> list[tuple[int, str]]:
         """The failsafes after the exchange (module docstring); their texts (severity, text)."""

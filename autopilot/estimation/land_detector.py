@@ -14,7 +14,10 @@ aligned (the vehicle rests on it then), and
   * landed:   contact held for ``trigger_s`` (0.3 s); the flight manager adds its own touchdown
               confirmation (autopilot/mission/flight_manager.py TOUCHDOWN_CONFIRM_S) before it
               disarms;
-  * in air:   at once when contact is lost (a climb above the ground band, or speed).
+  * in air:   at once when contact is lost (a climb above the ground band, or speed);
+  * disarmed: landed, whatever the estimate does (as PX4's land detector: a vehicle with its
+              rotors stopped rests; at rest the estimate's vertical speed can pass 0.1 m/s while
+              the filter converges), the contact counted as held.
 
 There is no thrust test: the controllers' collective commands differ by mode, and the height band
 already separates a hover from a rest. The detector starts landed (a vehicle aligns at rest).
@@ -41,8 +44,12 @@ class LandDetector:
         self.landed = True
         self._contact_s = self.trigger_s
 
-    def update(self, z_up_m: float, vel_w_mps) -> bool:
-        """One exchange's estimate (W height, W velocity); returns ``landed``."""
+    def update(self, z_up_m: float, vel_w_mps, armed: bool = True) -> bool:
+        """One exchange's estimate (W height, W velocity) and whether the vehicle is armed; returns ``landed``."""
+        if not armed:
+            self.landed = True
+            self._contact_s = self.trigger_s
+            return True
         vx, vy, vz = vel_w_mps
         contact = (z_up_m - self.ground_up_m < self.max_height_m and abs(vz) < self.max_vz_mps
                    and vx * vx + vy * vy < self.max_vxy_mps * self.max_vxy_mps)

@@ -182,6 +182,6 @@ class Navigator:
         last_s = max(self.ekf.last_position_fusion_s, self.aligned_us * 1e-6)   # aligned on a GPS fix
         return time_us * 1e-6 - last_s, math.sqrt(var[0] + var[1])
 
-    def on_ground(self, meas: Measurement) -> bool:
+    def on_ground(self, meas: Measurement, armed: bool = True) -> bool:
         """The land detector's verdict for this exchange's pose (``land_detector.py``)."""
-        return self.land.update(meas.pos_w_m[2], meas.vel_w_mps)
+        return self.land.update(meas.pos_w_m[2], meas.vel_w_mps, armed)

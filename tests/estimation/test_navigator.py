@@ -108,3 +108,15 @@ def test_land_detector_needs_the_ground_band_rest_and_its_trigger_time():
         assert not d.update(1.05, (0.1, 0.1, 0.05))
     assert d.update(1.05, (0.1, 0.1, 0.05))        # 0.3 s: landed
     assert not d.update(1.05, (0.6, 0.0, 0.0))     # sliding at 0.6 m/s is not a rest
+
+
+def test_land_detector_holds_a_disarmed_vehicle_landed():
+    """Disarmed (rotors stopped) a vehicle rests whatever its estimate says: a resting estimate's
+    vertical speed passing 0.1 m/s while the filter converges must not put it in the air (the
+    ground station's arming check then takes it for airborne); armed, the same sample does."""
+    d = LandDetector(dt_s=0.002)
+    d.reset(0.0)
+    assert d.update(0.01, (0.0, 0.0, 0.12), armed=False)
+    assert d.update(0.5, (0.0, 0.0, 0.0), armed=False)
+    assert d.update(0.01, (0.0, 0.0, 0.0))               # armed at rest: still landed (contact held)
+    assert not d.update(0.01, (0.0, 0.0, 0.12))          # armed, the same speed: in the air at once
