@@ -14,7 +14,10 @@ aligned (the vehicle rests on it then), and
   * landed:   contact held for ``trigger_s`` (0.3 s); the flight manager adds its own touchdown
               confirmation (autopilot/mission/flight_manager.py TOUCHDOWN_CONFIRM_S) before it
               disarms;
-  * in air:   at once when contact is lost (a climb above the ground band, or speed);
+  * in air:   at once when contact is lost (a climb above the ground band, or speed); a landed
+              vehicle keeps its contact up to ``landed_max_vz_mps`` (0.25 m/s, PX4's
+              LNDMC_Z_VEL_MAX) of vertical speed, so the resting estimate's vertical-speed noise
+              does not lift it off while the climb above the band does;
   * disarmed: landed, whatever the estimate does (as PX4's land detector: a vehicle with its
               rotors stopped rests; at rest the estimate's vertical speed can pass 0.1 m/s while
               the filter converges), the contact counted as held.
@@ -31,6 +34,7 @@ from dataclasses import dataclass
 class LandDetector:
     max_height_m: float = 0.15
     max_vz_mps: float = 0.1
+    landed_max_vz_mps: float = 0.25
     max_vxy_mps: float = 0.5
     trigger_s: float = 0.3
     dt_s: float = 0.002
@@ -51,7 +55,8 @@ class LandDetector:
             self._contact_s = self.trigger_s
             return True
         vx, vy, vz = vel_w_mps
-        contact = (z_up_m - self.ground_up_m < self.max_height_m and abs(vz) < self.max_vz_mps
+        vz_max = self.landed_max_vz_mps if self.landed else self.max_vz_mps
+        contact = (z_up_m - self.ground_up_m < self.max_height_m and abs(vz) < vz_max
                    and vx * vx + vy * vy < self.max_vxy_mps * self.max_vxy_mps)
         if not contact:
             self._contact_s = 0.0

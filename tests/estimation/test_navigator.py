@@ -113,10 +113,13 @@ def test_land_detector_needs_the_ground_band_rest_and_its_trigger_time():
 def test_land_detector_holds_a_disarmed_vehicle_landed():
     """Disarmed (rotors stopped) a vehicle rests whatever its estimate says: a resting estimate's
     vertical speed passing 0.1 m/s while the filter converges must not put it in the air (the
-    ground station's arming check then takes it for airborne); armed, the same sample does."""
+    ground station's arming check then takes it for airborne); armed and landed, a resting
+    estimate keeps contact up to 0.25 m/s."""
     d = LandDetector(dt_s=0.002)
     d.reset(0.0)
     assert d.update(0.01, (0.0, 0.0, 0.12), armed=False)
     assert d.update(0.5, (0.0, 0.0, 0.0), armed=False)
     assert d.update(0.01, (0.0, 0.0, 0.0))               # armed at rest: still landed (contact held)
-    assert not d.update(0.01, (0.0, 0.0, 0.12))          # armed, the same speed: in the air at once
+    assert d.update(0.01, (0.0, 0.0, 0.12))              # landed: up to PX4's LNDMC_Z_VEL_MAX 0.25 m/s
+    assert not d.update(0.01, (0.0, 0.0, 0.3))           # faster: in the air at once
+    assert not d.update(0.01, (0.0, 0.0, 0.12))          # not landed: entering needs under 0.1 m/s
