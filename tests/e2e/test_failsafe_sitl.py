@@ -71,7 +71,7 @@ def fleet(tmp_path):
     # UAV2's estimator stops fusing GPS within seconds of its take-off (position-loss failsafe,
     # LAND, envelope breaches), so the fence and link-loss failsafes under test never act as planned.
     from fleet.state_feed import state_feed
-    f = make_fleet(tmp_path, "fleet_flight.yaml", "paper_helix_fleet.yaml", 8.0, N, edit=state_feed)
+    f = make_fleet(tmp_path, "fleet_flight.yaml", "paper_helix_fleet.yaml", 8.0, N)
     yield f
     run(bin_path("hexa-fleet"), "down", str(f["run"]), check=False)
 

@@ -43,10 +43,9 @@ def test_back_to_back_flights_log_every_arming_and_pass_the_report(tmp_path, cap
     mission["offsets_m"] = [[0.0, 0.0, OFFSET_UP_M]] * len(mission["offsets_m"])
     plan = tmp_path / "mission.yaml"
     plan.write_text(yaml.safe_dump(mission))
-    # On the state feed. Gap of the raw feed here: started by the ground station 0.9 s after its
-    # alignment (t_sim = 1.0 s), the SITL vehicle's estimator stops fusing GPS in the first flight
-    # (position-loss failsafe, LAND, an envelope breach) and its estimate is metres off by the second
-    # start (denied); the same scenario and plan autostarted in process fly clean.
+    # On the state feed. Gap of the raw feed here: the test arms as soon as the resting home is
+    # logged, and on the raw feed that arm can come before the estimator reports its attitude
+    # (TEMPORARILY_REJECTED "estimator not ready: no attitude estimate"); the test arms once.
     v = start_vehicle(tmp_path, "fleet_flight.yaml", "paper_helix_fleet.yaml", sim_speed=None, state_feed=True)
     out_dir = tmp_path / "logs"
     tl = out_dir / "vehicle-1.tlog"
