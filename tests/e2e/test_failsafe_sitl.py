@@ -67,10 +67,6 @@ class GroundStation:
 
 @pytest.fixture
 def fleet(tmp_path):
-    # On the state feed. Gap of the raw feed here: started by the ground station (t_sim = 12 s),
-    # UAV2's estimator stops fusing GPS within seconds of its take-off (position-loss failsafe,
-    # LAND, envelope breaches), so the fence and link-loss failsafes under test never act as planned.
-    from fleet.state_feed import state_feed
     f = make_fleet(tmp_path, "fleet_flight.yaml", "paper_helix_fleet.yaml", 8.0, N)
     yield f
     run(bin_path("hexa-fleet"), "down", str(f["run"]), check=False)
