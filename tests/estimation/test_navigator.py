@@ -123,3 +123,24 @@ def test_land_detector_holds_a_disarmed_vehicle_landed():
     assert d.update(0.01, (0.0, 0.0, 0.12))              # landed: up to PX4's LNDMC_Z_VEL_MAX 0.25 m/s
     assert not d.update(0.01, (0.0, 0.0, 0.3))           # faster: in the air at once
     assert not d.update(0.01, (0.0, 0.0, 0.12))          # not landed: entering needs under 0.1 m/s
+
+
+def test_a_vehicle_spawned_aloft_is_refused_on_the_raw_feed_in_one_line():
+    """The navigator aligns at rest on the ground: a raw-feed vehicle spawned in the air gets a
+    one-line ConfigError naming it (the state feed flies it)."""
+    from pathlib import Path
+
+    import yaml
+
+    from autopilot.vehicle_setup import build_navigator
+    from contracts.config_error import ConfigError
+    from contracts.scenario import parse_scenario
+
+    missions = Path(__file__).resolve().parents[2] / "missions"
+    d = yaml.safe_load((missions / "scenarios" / "fleet_flight.yaml").read_text())
+    d["mission"] = str(missions / "plans" / "paper_helix_fleet.yaml")
+    d["vehicles"][2]["position_m"] = [0.0, 3.0, 1.5]
+    sc = parse_scenario(d, "f.yaml")
+    assert build_navigator(sc, 0, GeoHome()).aligned is False          # on the ground: built
+    with pytest.raises(ConfigError, match=r"^f.yaml: sensors.feed raw: vehicles\[2\] spawns 1.5 m up"):
+        build_navigator(sc, 2, GeoHome())
