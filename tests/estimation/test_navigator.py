@@ -110,6 +110,21 @@ def test_land_detector_needs_the_ground_band_rest_and_its_trigger_time():
     assert not d.update(1.05, (0.6, 0.0, 0.0))     # sliding at 0.6 m/s is not a rest
 
 
+def test_land_detector_holds_a_disarmed_vehicle_landed():
+    """Disarmed (rotors stopped) a vehicle rests whatever its estimate says: a resting estimate's
+    vertical speed passing 0.1 m/s while the filter converges must not put it in the air (the
+    ground station's arming check then takes it for airborne); armed and landed, a resting
+    estimate keeps contact up to 0.25 m/s."""
+    d = LandDetector(dt_s=0.002)
+    d.reset(0.0)
+    assert d.update(0.01, (0.0, 0.0, 0.12), armed=False)
+    assert d.update(0.5, (0.0, 0.0, 0.0), armed=False)
+    assert d.update(0.01, (0.0, 0.0, 0.0))               # armed at rest: still landed (contact held)
+    assert d.update(0.01, (0.0, 0.0, 0.12))              # landed: up to PX4's LNDMC_Z_VEL_MAX 0.25 m/s
+    assert not d.update(0.01, (0.0, 0.0, 0.3))           # faster: in the air at once
+    assert not d.update(0.01, (0.0, 0.0, 0.12))          # not landed: entering needs under 0.1 m/s
+
+
 def test_a_vehicle_spawned_aloft_is_refused_on_the_raw_feed_in_one_line():
     """The navigator aligns at rest on the ground: a raw-feed vehicle spawned in the air gets a
     one-line ConfigError naming it (the state feed flies it)."""
@@ -122,7 +137,7 @@ def test_a_vehicle_spawned_aloft_is_refused_on_the_raw_feed_in_one_line():
     from contracts.scenario import parse_scenario
 
     missions = Path(__file__).resolve().parents[2] / "missions"
-    d = yaml.safe_load((missions / "scenarios" / "fleet_flight_raw.yaml").read_text())
+    d = yaml.safe_load((missions / "scenarios" / "fleet_flight.yaml").read_text())
     d["mission"] = str(missions / "plans" / "paper_helix_fleet.yaml")
     d["vehicles"][2]["position_m"] = [0.0, 3.0, 1.5]
     sc = parse_scenario(d, "f.yaml")

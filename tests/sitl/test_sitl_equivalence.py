@@ -11,9 +11,10 @@ from __future__ import annotations
 import json
 
 import pytest
+import yaml
 
 from sitl_harness import (REPO, SITL_VARIANT_DURATION_S, SITL_VARIANTS, Ports, differences, free_port_block,
-                          run_launcher)
+                          run_launcher, scenario_dict)
 from contracts.scenario import load_scenario
 
 DURATION_S = SITL_VARIANT_DURATION_S
@@ -88,11 +89,14 @@ def test_a_whole_flight_report_equals_in_process(tmp_path):
     climb, with the reference and margins each vehicle flew taken from its own record. The same
     flight plans (shared flight timing), the same --duration, the same report, figure for figure.
     3 s suffice: the claim is the cut at --duration inside a whole flight, and the take-off
-    alone lasts more than 5 s (the whole flight to its landing is the next test's)."""
+    alone lasts more than 5 s (the whole flight to its landing is the next test's). On the
+    state feed with the flight noise (a vehicle flies from the first tick)."""
     from contracts.mission_file import load_mission
     from fleet.in_process import run_strategy
+    from fleet.state_feed import state_feed
 
-    scen = REPO / "missions" / "scenarios" / "fleet_flight.yaml"
+    scen = tmp_path / "scenario.yaml"
+    scen.write_text(yaml.safe_dump(state_feed(scenario_dict(REPO / "missions" / "scenarios" / "fleet_flight.yaml"))))
     base = free_port_block(5)
     out = tmp_path / "report.json"
     run_launcher(scen, Ports(base, base + 4), tmp_path / "run", 3.0, out, timeout_s=120)
@@ -118,8 +122,6 @@ def test_a_landed_flight_on_raw_sensors_report_equals_in_process(tmp_path):
     every vehicle has disarmed), and the whole-flight section — envelope figures on the truth,
     items reached, landing time, final state, mode, failsafes, battery — and the estimator's error
     figures are the same, figure for figure."""
-    import yaml
-
     from contracts.mission_file import load_mission
     from fleet.in_process import run_strategy
 
@@ -128,8 +130,7 @@ def test_a_landed_flight_on_raw_sensors_report_equals_in_process(tmp_path):
     (tmp_path / "mission.yaml").write_text(yaml.safe_dump(mission))
     scen_d = yaml.safe_load((REPO / "missions" / "scenarios" / "fleet_flight.yaml").read_text())
     scen_d["mission"] = str(tmp_path / "mission.yaml")
-    scen_d["sensors"] = {"feed": "raw"}
-    scen_d.pop("noise", None)            # the state feed's noise: the raw feed has its sensor models
+    assert scen_d["sensors"]["feed"] == "raw"
     scen = tmp_path / "scenario.yaml"
     scen.write_text(yaml.safe_dump(scen_d))
     base = free_port_block(5)
