@@ -1,6 +1,6 @@
 """On the raw feed the bundle's HIL_STATE_QUATERNION is the truth for the record only: a vehicle
 whose simulator sends a corrupted truth flies exactly the same. A real lockstep server on real
-sockets serves one rigid six-rotor (missions/scenarios/fleet_flight_raw.yaml's first vehicle);
+sockets serves one rigid six-rotor (missions/scenarios/fleet_flight.yaml's first vehicle, raw feed);
 the client side is the autopilot's own exchange (``VehicleTick.step_raw`` on what
 ``LockstepClient.recv_raw`` decodes), answering with its actuators, twice: once with the truth
 as it is, once with every HIL_STATE_QUATERNION built from a state far from it."""
@@ -30,11 +30,13 @@ DURATION_S = 2.0      # alignment at 0.12 s, the mission's spin-up and the first
 
 
 def _scenario():
-    d = yaml.safe_load((MISSIONS / "scenarios" / "fleet_flight_raw.yaml").read_text())
+    d = yaml.safe_load((MISSIONS / "scenarios" / "fleet_flight.yaml").read_text())
     d["mission"] = str(MISSIONS / "plans" / "paper_helix_fleet.yaml")
     d["vehicles"] = d["vehicles"][:1]
     d["graph"] = {"leader_gains": [1], "adjacency": [[0.0]]}
-    return parse_scenario(d, "one.yaml")
+    sc = parse_scenario(d, "one.yaml")
+    assert sc.fleet.sensors.raw       # the flying scenario's default feed
+    return sc
 
 
 class _Autopilot(threading.Thread):
