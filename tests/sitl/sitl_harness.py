@@ -401,17 +401,28 @@ def stop_fleets(runs: list[FleetRun]) -> None:
 
 
 class SharedFleet:
-    """One running paper fleet (60 s) for the tests that only look at it, until a test ends it;
-    ``get()`` starts a new one when there is none or the last one has ended."""
+    """One running paper fleet (60 s of sim time) for the tests that only look at it, until a test
+    ends it; ``get()`` starts a new one when there is none, the last one has ended, or it was
+    started more than ``FRESH_S`` of wall time ago (at the fastest the fleet flies its 60 s in
+    ~15 s, so an older one may be ending while a test reads it)."""
+
+    FRESH_S = 8.0
 
     def __init__(self, root: Path) -> None:
         self.root = root
         self.runs: list[FleetRun] = []
+        self._started = 0.0
 
     def get(self) -> FleetRun:
-        if not self.runs or self.runs[-1].launcher.proc.poll() is not None:
+        if (not self.runs or self.runs[-1].launcher.proc.poll() is not None
+                or time.monotonic() - self._started > self.FRESH_S):
+            if self.runs:   # the stale one stopped (its probe closed once: close() skips it)
+                stale = self.runs[-1]
+                stop_fleets([stale])
+                stale.probe = None
             base = free_port_block(5)
             start_fleet(self.root, Ports(base, base + 4), self.runs)
+            self._started = time.monotonic()
         return self.runs[-1]
 
     def close(self) -> None:
