@@ -145,7 +145,7 @@ def telemetry_consistency(log: VehicleLog) -> dict[str, Any]:
     raw_feed = bool(log.raw.get("ESTIMATOR_STATUS"))   # only the raw feed has an estimator to report
     local = _local(log)
     lt = np.array(sorted(local))
-    lv = np.array([(local[t].vx, local[t].vy) for t in lt]).reshape(-1, 2)
+    lv = np.array([(local[t].vx, local[t].vy, local[t].vz) for t in lt]).reshape(-1, 3)
     origins, homes = _home_frame(log)
     if origins:
         o = np.array(origins)
@@ -195,7 +195,9 @@ def telemetry_consistency(log: VehicleLog) -> dict[str, Any]:
     # VFR_HUD has no stamp: paired with the stamp before it in the log; its own instant lies
     # between that stamp and the next GLOBAL_POSITION_INT (at least 0.25 s of sim time later, more
     # when the sim runs many times faster than the wall clock the telemetry is paced by):
-    # tolerances what the climb over that span / 1.5 m/s^2 acceleration can change
+    # tolerances what the climb over that span / 1.5 m/s^2 acceleration can change (the climb the
+    # fastest of the HUD's own and LOCAL_POSITION_NED's over the span: a span of seconds, at many
+    # times real time, holds the start or the end of a climb)
     hud_alt, hud_gs = [], []
     gpos = log.raw.get("GLOBAL_POSITION_INT", [])
     gt = np.array([t for t, _ in gpos])
@@ -207,7 +209,9 @@ def telemetry_consistency(log: VehicleLog) -> dict[str, Any]:
         if k == len(gt):
             continue   # after the last stamp: its instant is not bounded
         span = max(0.25, float(gt[k] - t))
-        hud_alt.append(max(0.0, abs(m.alt - float(np.interp(t, gt, ga))) - span * abs(m.climb)))
+        a, b = np.searchsorted(lt, t, side="left"), np.searchsorted(lt, gt[k], side="right")
+        climb = max([abs(m.climb)] + [abs(float(v)) for v in lv[max(0, a - 1):b + 1, 2]])
+        hud_alt.append(max(0.0, abs(m.alt - float(np.interp(t, gt, ga))) - span * climb))
         v = (float(np.interp(t, lt, lv[:, 0])), float(np.interp(t, lt, lv[:, 1])))
         hud_gs.append(abs(m.groundspeed - math.hypot(*v)))
     out["vfr_hud_alt"] = _result(hud_alt, 0.05)
